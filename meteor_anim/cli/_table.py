@@ -1,0 +1,36 @@
+"""Plain-text tables for people (JSON is for scripts)."""
+from __future__ import annotations
+
+from typing import Any, Dict, List, Sequence
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.3f}"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, (list, tuple)):
+        return "..".join(_cell(x) for x in v) if len(v) == 2 else ", ".join(_cell(x) for x in v)
+    return str(v)
+
+
+def render(rows: List[Dict[str, Any]], columns: Sequence[str]) -> str:
+    cells = [[_cell(r.get(c)) for c in columns] for r in rows]
+    widths = [max([len(c)] + [_width(row[i]) for row in cells]) for i, c in enumerate(columns)]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(columns, widths)).rstrip()]
+    lines.append("  ".join("-" * w for w in widths))
+    for row in cells:
+        lines.append("  ".join(_pad(v, w) for v, w in zip(row, widths)).rstrip())
+    return "\n".join(lines)
+
+
+def _width(s: str) -> int:
+    # CJK characters take two columns in a terminal
+    import unicodedata
+    return sum(2 if unicodedata.east_asian_width(ch) in "WF" else 1 for ch in s)
+
+
+def _pad(s: str, w: int) -> str:
+    return s + " " * max(0, w - _width(s))

@@ -1,0 +1,148 @@
+"""A character: skeleton, mesh, pose table and the frame sources found for it.
+
+``load_character(folder, number)`` reads what the game folder has and records what it
+lacks, so a character without the shared ``character.amb`` still loads, shows its mesh
+and plays the poses whose frames are in its own file, and says what the rest would need.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, Iterator, List, Optional, Union
+
+from .. import formats
+from ..formats.amb import AmbFile
+from ..formats.errors import MeteorError, MissingDataError
+from ..formats.pos import Pose, PosFile
+from .clip import SOURCE_OWN, SOURCE_SHARED, Clip, build_clip, pose_playable
+from .folder import SHARED_AMB, GameFolder
+from .mesh import Mesh, build_mesh
+from .skeleton import Skeleton
+from .timing import Timeline
+
+_AMB_CACHE: Dict[tuple, AmbFile] = {}
+
+
+def _read_amb(path: Path) -> AmbFile:
+    """Read (memory-mapped when the reader supports it) and cache by path+mtime: the
+    12 MB shared file is used by every character of a folder."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    amb = _AMB_CACHE.get(key)
+    if amb is None:
+        from ..formats import amb as amb_mod
+        opener = getattr(amb_mod, "open_mmap", None)
+        amb = opener(path) if opener is not None else formats.read(path)
+        if len(_AMB_CACHE) > 8:
+            _AMB_CACHE.clear()
+        _AMB_CACHE[key] = amb
+    return amb
+
+
+@dataclass(eq=False)
+class Character:
+    number: int
+    folder: GameFolder
+    skeleton: Skeleton
+    poses: Optional[PosFile]
+    mesh: Optional[Mesh] = None
+    sources: Dict[int, Optional[AmbFile]] = field(default_factory=dict)
+    lod: Optional[str] = None
+    notes: List[str] = field(default_factory=list)
+    _clips: Dict[int, Clip] = field(default_factory=dict, repr=False)
+
+    # poses ----------------------------------------------------------------------------
+    def pose(self, pose_id: int) -> Pose:
+        if self.poses is None:
+            raise MissingDataError(f"character {self.number}: no .pos pose table found")
+        p = self.poses.by_id().get(int(pose_id))
+        if p is None:
+            raise MeteorError(f"character {self.number}: no pose {pose_id}")
+        return p
+
+    def is_playable(self, pose: Union[int, Pose]) -> bool:
+        p = pose if isinstance(pose, Pose) else self.pose(pose)
+        return pose_playable(p, self.sources)
+
+    def playable_poses(self) -> List[Pose]:
+        return [p for p in (self.poses or []) if self.is_playable(p)]
+
+    def clip(self, pose_id: int) -> Clip:
+        """The clip of a pose (built on first use, then kept)."""
+        c = self._clips.get(int(pose_id))
+        if c is None:
+            c = build_clip(self.skeleton, self.pose(pose_id), self.sources)
+            self._clips[int(pose_id)] = c
+        return c
+
+    def clips(self) -> Iterator[Clip]:
+        for p in self.playable_poses():
+            yield self.clip(p.id)
+
+    def timeline(self, pose: Pose) -> Optional[Timeline]:
+        """The pose's timing even when its frames are absent (fps from a found source, else 30)."""
+        if pose.start is None or pose.end is None or pose.end < pose.start:
+            return None
+        amb = self.sources.get(pose.source) if pose.source is not None else None
+        fps = amb.fps if amb is not None else 30
+        return Timeline.build(pose.start, pose.end, fps, pose.segments, pose.loop_start, pose.loop_end)
+
+    # reporting -------------------------------------------------------------------------
+    def summary(self) -> Dict[str, object]:
+        poses = list(self.poses or [])
+        non_empty = [p for p in poses if p.source is not None]
+        return {"number": self.number, "poses": len(poses),
+                "playable_poses": sum(1 for p in non_empty if self.is_playable(p)),
+                "notes": list(self.notes)}
+
+
+def _missing_costs(number: int, poses: Optional[PosFile], sources: Dict[int, Optional[AmbFile]]) -> List[str]:
+    notes: List[str] = []
+    if poses is None:
+        return notes
+    total = len(poses.poses)
+    for src, label in ((SOURCE_SHARED, SHARED_AMB), (SOURCE_OWN, f"p{number}.amb")):
+        if sources.get(src) is None:
+            need = sum(1 for p in poses if p.source == src)
+            if need:
+                notes.append(f"character {number}: {need} of {total} poses need {label}, not found")
+    return notes
+
+
+def load_character(folder: Union[str, os.PathLike, GameFolder], number: int, lod: Optional[str] = None,
+                   *, with_mesh: bool = True) -> Character:
+    """Load character ``number`` from a game folder.
+
+    ``lod`` is ``"full"``, ``"800"``, ``"300"`` or None (the most detailed mesh found).
+    Missing frames are not an error here: the character records them in ``notes`` and
+    reports the affected poses as not playable.
+    """
+    gf = folder if isinstance(folder, GameFolder) else GameFolder(folder)
+    cf = gf.character(number)
+    if cf.bnc is None:
+        raise MissingDataError(f"character {number}: no p{number}.bnc skeleton in {gf.path}")
+    skeleton = Skeleton.from_bnc(formats.read(cf.bnc))
+    poses = formats.read(cf.pos) if cf.pos is not None else None
+    sources: Dict[int, Optional[AmbFile]] = {
+        SOURCE_SHARED: _read_amb(gf.shared_amb) if gf.shared_amb is not None else None,
+        SOURCE_OWN: _read_amb(cf.amb) if cf.amb is not None else None,
+    }
+    notes = _missing_costs(number, poses, sources)
+    if cf.amb_from is not None:
+        notes.append(f"character {number}: has no .amb of its own; uses p{cf.amb_from}.amb (as the game does)")
+    if poses is None:
+        notes.append(f"character {number}: no p{number}.pos pose table found")
+    mesh = None
+    if with_mesh:
+        skc_path = cf.skc_for(lod)
+        if skc_path is None:
+            if lod is not None and cf.skc:
+                raise MissingDataError(f"character {number}: no LOD {lod!r} mesh (have {', '.join(cf.skc)})")
+            notes.append(f"character {number}: no .skc mesh found")
+        else:
+            mesh = build_mesh(formats.read(skc_path), skeleton, gf.texture, skc_path)
+            for mm in mesh.materials:
+                if mm.material.has_texture and mm.texture_path is None:
+                    notes.append(f"character {number}: texture {mm.material.texture} not found")
+    return Character(number, gf, skeleton, poses, mesh, sources, lod, notes)

@@ -1,0 +1,131 @@
+"""Clips: a pose's frames as dense local-pose arrays on the game's time axis.
+
+A clip is built once from a ``.pos`` pose and the ``.amb`` its ``source`` names, then
+sampled many times by the runtime.  Keys are in skeleton (parents-first) node order:
+bone 0 takes the frame's root position, other bones keep their rest translation and
+only rotate, dummies take their per-frame position and rotation (``d_base`` carries
+root motion).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Optional
+
+import numpy as np
+
+from ..formats.amb import AmbFile
+from ..formats.errors import MeteorError, MissingDataError
+from ..formats.pos import Pose
+from .skeleton import Skeleton
+from .timing import Timeline
+
+#: `.pos` source numbers
+SOURCE_SHARED = 0   # character.amb, shared by all characters, frames numbered from 1
+SOURCE_OWN = 1      # the character's own p{N}.amb, frames numbered from 0 (frame 0 = T-pose)
+SOURCE_FILES = {SOURCE_SHARED: "character.amb", SOURCE_OWN: "the character's own .amb"}
+
+
+class ClipError(MeteorError, ValueError):
+    """A pose cannot be turned into a clip (frames absent from its source, bad range)."""
+
+
+@dataclass(eq=False)
+class Clip:
+    """One playable pose: ``rotations[k]``/``translations[k]`` is the local pose of key ``k``."""
+
+    pose_id: int
+    name: str
+    source: int
+    frame_numbers: np.ndarray   # (K,) int32
+    timeline: Timeline
+    rotations: np.ndarray       # (K,N,4) float32
+    translations: np.ndarray    # (K,N,3) float32
+    fps: float
+
+    @property
+    def duration(self) -> float:
+        return self.timeline.duration
+
+    @property
+    def num_keys(self) -> int:
+        return len(self.frame_numbers)
+
+    @property
+    def loop(self) -> Optional[tuple]:
+        """Loop range as (first, last) frame numbers, or None."""
+        if self.timeline.loop is None:
+            return None
+        a, b = self.timeline.loop
+        return int(self.frame_numbers[a]), int(self.frame_numbers[b])
+
+    def key_time(self, frame_number: int) -> float:
+        """Time at which ``frame_number`` is shown exactly."""
+        hits = np.nonzero(self.frame_numbers == frame_number)[0]
+        if not len(hits):
+            raise ClipError(f"frame {frame_number} is not in pose {self.pose_id}")
+        return self.timeline.frame_time(int(hits[0]))
+
+
+def frame_pose(skeleton: Skeleton, amb: AmbFile, record_indices: np.ndarray) -> tuple:
+    """Local rotations (K,N,4) and translations (K,N,3) of the given ``.amb`` records."""
+    idx = np.asarray(record_indices, dtype=np.int64)
+    k = len(idx)
+    n = skeleton.num_nodes
+    if amb.num_bones != skeleton.num_bones or amb.num_dummies != skeleton.num_dummies:
+        raise ClipError(f"frames have {amb.num_bones} bones/{amb.num_dummies} dummies, skeleton has "
+                        f"{skeleton.num_bones}/{skeleton.num_dummies}")
+    rot = np.empty((k, n, 4), dtype=np.float32)
+    trans = np.empty((k, n, 3), dtype=np.float32)
+    trans[:] = skeleton.rest_translations
+    rot[:, skeleton.bone_nodes] = amb.rotations[idx]
+    if skeleton.num_dummies:
+        rot[:, skeleton.dummy_nodes] = amb.dummy_rotations[idx]
+        trans[:, skeleton.dummy_nodes] = amb.dummy_positions[idx]
+    if skeleton.num_bones:
+        trans[:, skeleton.bone_nodes[0]] = amb.root_positions[idx]
+    # Files hold unit quaternions to 5 digits; renormalise so slerp stays exact.
+    norm = np.linalg.norm(rot, axis=-1, keepdims=True)
+    bad = ~(norm > 1e-8)
+    rot = np.where(bad, np.array([1, 0, 0, 0], np.float32), rot / np.where(bad, 1, norm))
+    return rot.astype(np.float32, copy=False), trans
+
+
+def build_clip(skeleton: Skeleton, pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> Clip:
+    """Clip for ``pose`` from ``sources`` (source number -> AmbFile or None if not found)."""
+    if pose.source is None or pose.start is None or pose.end is None:
+        raise ClipError(f"pose {pose.id} is empty (no source/start/end)")
+    amb = sources.get(pose.source)
+    if amb is None:
+        raise MissingDataError(f"pose {pose.id} needs {SOURCE_FILES.get(pose.source, f'source {pose.source}')},"
+                               " not found")
+    if pose.end < pose.start:
+        raise ClipError(f"pose {pose.id}: End {pose.end} is before Start {pose.start}")
+    frames = np.arange(pose.start, pose.end + 1, dtype=np.int64)
+    try:
+        idx = amb.frame_indices(frames)
+    except (KeyError, IndexError, ValueError) as e:
+        raise ClipError(f"pose {pose.id}: frames {pose.start}..{pose.end} not all in "
+                        f"{SOURCE_FILES.get(pose.source)} (frames {amb.first_frame}..{amb.last_frame})") from e
+    rot, trans = frame_pose(skeleton, amb, idx)
+    timeline = Timeline.build(pose.start, pose.end, amb.fps, pose.segments, pose.loop_start, pose.loop_end)
+    return Clip(pose.id, pose.name or "", pose.source, frames.astype(np.int32), timeline, rot, trans,
+                float(amb.fps))
+
+
+def pose_playable(pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> bool:
+    """Whether every frame of ``pose`` is present in the source it names."""
+    if pose.source is None or pose.start is None or pose.end is None or pose.end < pose.start:
+        return False
+    amb = sources.get(pose.source)
+    if amb is None or amb.num_frames == 0:
+        return False
+    return amb.first_frame <= pose.start and pose.end <= amb.last_frame and \
+        _contiguous(amb, pose.start, pose.end)
+
+
+def _contiguous(amb: AmbFile, start: int, end: int) -> bool:
+    try:
+        amb.frame_indices(np.arange(start, end + 1))
+        return True
+    except (KeyError, IndexError, ValueError, MeteorError):
+        return False

@@ -1,0 +1,36 @@
+"""Shared fixtures: the real game data, found through METEOR_DATA."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+_DEFAULT = Path(__file__).resolve().parents[1] / ".." / "shared" / "meteor-data"
+DATA = Path(os.environ.get("METEOR_DATA", _DEFAULT)).resolve()
+REQUIRE = os.environ.get("METEOR_REQUIRE_DATA") == "1"
+
+
+def _need(path: Path) -> Path:
+    if not path.exists():
+        msg = f"real game data not found at {path} (set METEOR_DATA to the meteor-data folder)"
+        if REQUIRE:
+            pytest.fail(msg + "; METEOR_REQUIRE_DATA=1 forbids skipping")
+        pytest.skip(msg)
+    return path
+
+
+@pytest.fixture(scope="session")
+def data_dir() -> Path:
+    """The meteor-data folder (holds characters/ and textures/)."""
+    return _need(DATA)
+
+
+@pytest.fixture(scope="session")
+def chars_dir(data_dir: Path) -> Path:
+    return _need(data_dir / "characters")
+
+
+def real_file(name: str) -> Path:
+    """Path of one real file under characters/, skipping (or failing in CI) if absent."""
+    return _need(DATA / "characters" / name)
