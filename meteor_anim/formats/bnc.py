@@ -41,12 +41,9 @@ MAX_NODES = 1 << 16
 
 _INDEX_REF = re.compile(r"^([bBdD])(\d+)$")
 _COUNTS = re.compile(
-    r"^\s*(?P<bl>bones?\s*:?)\s*(?P<b>[^\s:]+)\s+(?P<dl>dumm(?:e?y|ies)\s*:?)\s*(?P<d>[^\s:]+)\s*$",
+    r"^\s*(?P<bl>bones?(?:\s*:)?)\s*(?P<b>[^\s:]+)\s+(?P<dl>dumm(?:e?y|ies)(?:\s*:)?)\s*(?P<d>[^\s:]+)\s*$",
     re.IGNORECASE)
 _DUMMY_KEYWORDS = ("dummey", "dummy")
-# Fewest tokens a block can take: keyword NAME { parent R pivot 3 quaternion 4 [children k] }
-_MIN_BONE_TOKENS = 16
-_MIN_DUMMY_TOKENS = 14
 
 
 @dataclass(eq=False)
@@ -293,12 +290,8 @@ def parse(data: bytes, path: PathArg = None) -> BncFile:
     nd = cur.int_(m.group("d"), counts, "dummy count", 0, MAX_NODES)
 
     tk = _Tokens(cur, 1)
-    # A cheap plausibility check before any per-node work: every block takes a minimum of tokens.
-    need = nb * _MIN_BONE_TOKENS + nd * _MIN_DUMMY_TOKENS
-    if need > tk.remaining():
-        raise cur.error(f"counts line promises {nb} bones and {nd} dummies, but the rest of the file "
-                        f"has only {tk.remaining()} tokens (at least {need} needed)", counts)
-
+    # Nothing is sized from the counts: blocks are collected as they are found (at most
+    # one more than the counts promise) and the counts are compared with what was found.
     bones: list = []
     dummies: list = []
     bone_kw: Optional[str] = None
