@@ -34,3 +34,11 @@ def chars_dir(data_dir: Path) -> Path:
 def real_file(name: str) -> Path:
     """Path of one real file under characters/, skipping (or failing in CI) if absent."""
     return _need(DATA / "characters" / name)
+
+
+@pytest.fixture(scope="session")
+def synth_folder(data_dir: Path, tmp_path_factory) -> Path:
+    """The real P0/P1 files re-written by our writers in a game-like layout (mixed case,
+    subfolders), plus a synthetic character.amb so source-0 poses can play."""
+    from meteor_anim.synthetic import make_game_folder
+    return make_game_folder(data_dir, tmp_path_factory.mktemp("game"), layout="game")

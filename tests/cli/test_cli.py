@@ -1,0 +1,95 @@
+"""The meteor-anim command: JSON contracts, human output, errors in one line."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from meteor_anim.cli.main import main
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_info_bnc_json(capsys, chars_dir: Path):
+    code, out, _ = run(capsys, "info", chars_dir / "P0.bnc", "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["format"] == "bnc" and d["bones"] == 30 and d["dummies"] == 6
+
+
+def test_info_skc_json(capsys, chars_dir: Path):
+    d = json.loads(run(capsys, "info", chars_dir / "p0.skc", "--json")[1])
+    assert d["format"] == "skc" and d["vertices"] == 1290 and d["materials"] == 5
+    assert d["max_influences"] == 3 and d["triangles"] > 0
+
+
+def test_info_amb_json(capsys, chars_dir: Path):
+    d = json.loads(run(capsys, "info", chars_dir / "p0.amb", "--json")[1])
+    assert d == {**d, "format": "amb", "bones": 30, "dummies": 6, "frames": 650, "fps": 30,
+                 "first_frame": 0, "last_frame": 649}
+
+
+def test_info_pos_json(capsys, chars_dir: Path):
+    d = json.loads(run(capsys, "info", chars_dir / "P0.pos", "--json")[1])
+    assert d["format"] == "pos" and len(d["poses"]) == 574
+    by_id = {p["id"]: p for p in d["poses"]}
+    assert by_id[295]["name"] == "刀輕右揮"
+    assert by_id[0] == {"id": 0, "name": by_id[0]["name"], "source": 1, "start": 1, "end": 65}
+    assert by_id[101]["source"] is None and by_id[101]["start"] is None
+
+
+def test_info_folder_json(capsys, data_dir: Path):
+    d = json.loads(run(capsys, "info", data_dir, "--json")[1])
+    chars = {c["number"]: c for c in d["characters"]}
+    assert set(chars) == {0, 1}
+    c0 = chars[0]
+    assert c0["poses"] == 574 and 0 < c0["playable_poses"] < 574
+    assert any("character.amb" in m for m in c0["missing"])
+    assert c0["files"]["skc_800"].endswith("p0_800.skc")
+
+
+def test_info_human_table(capsys, data_dir: Path):
+    code, out, _ = run(capsys, "info", data_dir)
+    assert code == 0 and "character" in out and "471 of 574 poses need character.amb" in out
+
+
+def test_poses_json(capsys, data_dir: Path):
+    rows = json.loads(run(capsys, "poses", data_dir, "-c", "0", "--json")[1])
+    assert len(rows) == 574
+    r0 = rows[0]
+    assert set(r0) >= {"id", "name", "source", "start", "end", "duration", "loop", "playable"}
+    assert r0["playable"] is True and r0["loop"] == [1, 65] and r0["duration"] == pytest.approx(65 / 30)
+    r24 = next(r for r in rows if r["id"] == 24)
+    assert r24["playable"] is False and r24["duration"] == pytest.approx(31 / 60)
+    assert next(r for r in rows if r["id"] == 101)["duration"] is None
+
+
+def test_poses_synthetic_all_source0_playable(capsys, synth_folder: Path):
+    rows = json.loads(run(capsys, "poses", synth_folder, "-c", "0", "--json")[1])
+    assert next(r for r in rows if r["id"] == 24)["playable"] is True
+
+
+def test_bad_file_is_one_line_exit_2(capsys, tmp_path: Path):
+    bad = tmp_path / "bad.amb"
+    bad.write_bytes(b"BANIX" + b"\0" * 16)
+    code, out, err = run(capsys, "info", bad)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and "bad.amb" in err and "Traceback" not in err
+
+
+def test_missing_path(capsys, tmp_path: Path):
+    code, _, err = run(capsys, "info", tmp_path / "nothing.pos")
+    assert code == 2 and "nothing.pos" in err
+
+
+def test_help_on_every_command():
+    for cmd in ["info", "poses", "sample", "export"]:
+        r = subprocess.run([sys.executable, "-m", "meteor_anim", cmd, "--help"], capture_output=True, text=True)
+        assert r.returncode == 0 and "usage:" in r.stdout, cmd
