@@ -126,6 +126,7 @@ class Skeleton:
         """(N,4,4) float32 inverses of :meth:`bind_world_matrices` (for skinning and glTF)."""
         inv = getattr(self, "_inv_bind", None)
         if inv is None:
-            inv = np.linalg.inv(self.bind_world_matrices().astype(np.float64)).astype(np.float32)
+            from ..runtime.jobs import inverse_bind_matrices
+            inv = inverse_bind_matrices(self.bind_world_matrices())
             object.__setattr__(self, "_inv_bind", inv)
         return inv
