@@ -12,6 +12,7 @@ from typing import Any, List, Optional, Sequence
 
 from ..formats.errors import MeteorError
 from . import commands
+from . import export  # noqa: F401  (registers the export command)
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -26,15 +26,16 @@ import struct
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Optional, Union
+from typing import Optional, Tuple, Union
 
 import numpy as np
 
+from ._text import MAX_ABS_FLOAT
 from .errors import FormatError, MeteorError, PathArg
 
 __all__ = ["AmbFile", "FILE_TYPE", "parse", "serialize", "open_mmap", "record_dtype",
            "record_size", "FrameNotFoundError", "MAGIC", "HEADER_SIZE",
-           "MAX_BONES", "MAX_DUMMIES", "MAX_FPS"]
+           "MAX_BONES", "MAX_DUMMIES", "MAX_FPS", "check_values"]
 
 MAGIC = b"BANIM"
 HEADER_SIZE = 21
@@ -355,6 +356,49 @@ def open_mmap(path: Union[str, "os.PathLike[str]"]) -> AmbFile:
         rec = np.zeros(0, dtype=dt)
         rec.flags.writeable = False
     return AmbFile(bones, dummies, fps, rec)
+
+
+def check_values(obj: AmbFile, path: PathArg = None, limit: float = MAX_ABS_FLOAT) -> None:
+    """Raise :class:`FormatError` at the byte offset of the first float (position or
+    rotation) that is NaN, infinite or beyond ``limit``.
+
+    :func:`parse` keeps the records byte-exact and does not look at values (a file is
+    read and written back bit for bit, NaN payloads included); call this before using
+    the numbers, e.g. before playing or exporting, to get a clear error instead of NaN
+    poses.  Costs one pass over the floats (not for free on a memory-mapped file).
+    """
+    rec = obj.records
+    if not len(rec):
+        return
+    dt = rec.dtype
+    rs = dt.itemsize
+    ddt = dt.fields["dummies"][0].base
+    fields = [(rec["root_position"], dt.fields["root_position"][1], 3, 0),
+              (rec["rotations"], dt.fields["rotations"][1], 4, 0)]
+    if obj.num_dummies:
+        base = dt.fields["dummies"][1]
+        fields += [(rec["dummies"]["position"], base + ddt.fields["position"][1], 3, ddt.itemsize),
+                   (rec["dummies"]["rotation"], base + ddt.fields["rotation"][1], 4, ddt.itemsize)]
+    first: Optional[Tuple[int, float]] = None     # (file offset, value)
+    for arr, off, width, stride in fields:
+        if arr.size == 0:
+            continue
+        flat = arr.reshape(len(rec), -1)
+        bad = ~(np.isfinite(flat) & (np.abs(flat) <= limit))
+        rows = bad.any(axis=1)
+        if not rows.any():
+            continue
+        r = int(np.argmax(rows))
+        c = int(np.argmax(bad[r]))
+        item, k = divmod(c, width)
+        at = HEADER_SIZE + r * rs + off + (item * stride if stride else item * width * 4) + k * 4
+        if first is None or at < first[0]:
+            first = (at, float(flat[r, c]))
+    if first is not None:
+        at, v = first
+        r = (at - HEADER_SIZE) // rs
+        raise FormatError(f"record {r} (frame {int(rec['frame'][r])}): value {v!r} is not a finite "
+                          f"number within ±{limit:g}", path, offset=at)
 
 
 def serialize(obj: AmbFile) -> bytes:

@@ -28,18 +28,24 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ._text import MAX_INT, Line, TextCursor, detect_newline, format_float
+from ._text import Line, TextCursor, detect_newline, format_float
 from .errors import FormatError, PathArg
 
 __all__ = ["BncFile", "FILE_TYPE", "parse", "serialize", "resolve_parent",
-           "MAX_NODES", "ROOT"]
+           "MAX_NODES", "MAX_HEADER_LINES", "ROOT"]
 
 #: Parent index meaning "no parent" (the scene root).
 ROOT = -1
 #: More nodes than this is not a game skeleton (the game's have 36).
 MAX_NODES = 1 << 16
+#: Comment/blank lines kept before the counts line (the game's files have 3; each kept
+#: line costs ~60 bytes, so an unbounded header could be a memory attack).
+MAX_HEADER_LINES = 10000
+#: ``children`` is stored as int32.
+_INT32_MAX = (1 << 31) - 1
 
 _INDEX_REF = re.compile(r"^([bBdD])(\d+)$")
+_BRACES = re.compile(r"([{}])")
 _COUNTS = re.compile(
     r"^\s*(?P<bl>bones?(?:\s*:)?)\s*(?P<b>[^\s:]+)\s+(?P<dl>dumm(?:e?y|ies)(?:\s*:)?)\s*(?P<d>[^\s:]+)\s*$",
     re.IGNORECASE)
@@ -188,35 +194,44 @@ def resolve_parent(ref: str, name_to_index: Dict[str, int], num_bones: int, num_
 
 
 class _Tokens:
-    """Whitespace/brace-split tokens of the body, each with its line number."""
+    """Whitespace/brace-split tokens of the body, each with its line number.
+
+    Streamed one line at a time: only the current line's tokens are held, so a body of a
+    million ``{`` costs no more memory than the file itself (a list of every token would
+    take ~60 bytes per token)."""
 
     def __init__(self, cur: TextCursor, start: int) -> None:
-        toks: List[Tuple[str, int]] = []
-        for ln in cur.lines[start:]:
-            for t in ln.tokens:
-                if "{" in t or "}" in t:
-                    for part in re.split(r"([{}])", t):
-                        if part:
-                            toks.append((part, ln.number))
-                else:
-                    toks.append((t, ln.number))
-        self.toks = toks
-        self.i = 0
         self.cur = cur
+        self._lines = cur.lines
+        self._j = start                     # next line to split
+        self._buf: List[str] = []           # tokens of the current line, reversed
+        self._line = 0
         self.last_line = cur.lines[-1].number if cur.lines else 1
 
-    def remaining(self) -> int:
-        return len(self.toks) - self.i
+    def _fill(self) -> bool:
+        while not self._buf:
+            if self._j >= len(self._lines):
+                return False
+            ln = self._lines[self._j]
+            self._j += 1
+            toks: List[str] = []
+            for t in ln.tokens:
+                if "{" in t or "}" in t:
+                    toks.extend(part for part in _BRACES.split(t) if part)
+                else:
+                    toks.append(t)
+            toks.reverse()
+            self._buf = toks
+            self._line = ln.number
+        return True
 
     def peek(self) -> Optional[Tuple[str, int]]:
-        return self.toks[self.i] if self.i < len(self.toks) else None
+        return (self._buf[-1], self._line) if self._fill() else None
 
     def next(self, what: str) -> Tuple[str, int]:
-        if self.i >= len(self.toks):
+        if not self._fill():
             raise self.cur.error(f"unexpected end of file, expected {what}", self.last_line)
-        t = self.toks[self.i]
-        self.i += 1
-        return t
+        return self._buf.pop(), self._line
 
 
 def _float(cur: TextCursor, tok: str, line: int, what: str) -> float:
@@ -265,7 +280,7 @@ def _parse_block(cur: TextCursor, tk: _Tokens, is_bone: bool, kw: str, kw_line: 
             fields[key] = vals
         else:  # children
             v, vline = tk.next("a children count")
-            fields[key] = cur.int_(v, Line(vline, b"", []), "children count", 0, MAX_INT)
+            fields[key] = cur.int_(v, Line(vline, b"", []), "children count", 0, _INT32_MAX)
     missing = [k for k in needed if k not in fields]
     if missing:
         raise _error(cur, f"{kind} {name!r} has no {', '.join(missing)}", line)
@@ -279,9 +294,15 @@ def parse(data: bytes, path: PathArg = None) -> BncFile:
     if not cur.lines:
         raise FormatError("empty file: expected a 'Bones: N Dummey: M' line", path, line=1)
     counts = cur.lines[0]
-    raw_lines = data.split(b"\n")
+    if counts.number - 1 > MAX_HEADER_LINES:
+        raise cur.error(f"{counts.number - 1} lines before the counts line (limit {MAX_HEADER_LINES})",
+                        counts)
+    # split only the header: splitting the whole file would hold every line at once
+    head_end = 0
+    for _ in range(counts.number - 1):
+        head_end = data.index(b"\n", head_end) + 1
     header = [(ln[:-1] if ln.endswith(b"\r") else ln).decode("latin-1")
-              for ln in raw_lines[:counts.number - 1]]
+              for ln in data[:head_end].split(b"\n")[:counts.number - 1]]
     m = _COUNTS.match(counts.raw.split(b"#", 1)[0].decode("latin-1"))
     if not m:
         raise cur.error(f"expected 'Bones: N Dummey: M', found {counts.raw.decode('latin-1').strip()!r}",

@@ -93,3 +93,37 @@ def test_help_on_every_command():
     for cmd in ["info", "poses", "sample", "export"]:
         r = subprocess.run([sys.executable, "-m", "meteor_anim", cmd, "--help"], capture_output=True, text=True)
         assert r.returncode == 0 and "usage:" in r.stdout, cmd
+
+
+def test_sample_rest_json(capsys, data_dir: Path):
+    d = json.loads(run(capsys, "sample", data_dir, "-c", "0", "--rest", "--json")[1])
+    assert d["space"] == "native" and len(d["nodes"]) == 36
+    by = {n["name"]: n for n in d["nodes"]}
+    assert set(by["b"]) >= {"name", "kind", "parent", "position", "rotation"}
+    assert by["d_base"]["parent"] is None and by["b"]["parent"] == "d_base" and by["b"]["kind"] == "bone"
+    assert by["d_top"]["kind"] == "dummy" and by["d_top"]["parent"] == "bau_Head"
+    assert by["b"]["position"][2] == pytest.approx(20.264, abs=1e-3)
+
+
+def test_sample_pose_reports_root_motion(capsys, synth_folder: Path):
+    # synthetic character.amb moves d_base along +X; pose 23 plays frames 1625..1660 of it
+    a = json.loads(run(capsys, "sample", synth_folder, "-c", "0", "--pose", "23", "--time", "0", "--json")[1])
+    b = json.loads(run(capsys, "sample", synth_folder, "-c", "0", "--pose", "23", "--time", "0.5", "--json")[1])
+    xa = next(n for n in a["nodes"] if n["name"] == "d_base")["position"][0]
+    xb = next(n for n in b["nodes"] if n["name"] == "d_base")["position"][0]
+    assert xb > xa
+
+
+def test_sample_frame_and_spaces(capsys, data_dir: Path):
+    nat = json.loads(run(capsys, "sample", data_dir, "-c", "1", "--frame", "10", "--json")[1])
+    gl = json.loads(run(capsys, "sample", data_dir, "-c", "1", "--frame", "10", "--space", "gltf", "--json")[1])
+    un = json.loads(run(capsys, "sample", data_dir, "-c", "1", "--frame", "10", "--space", "unity", "--json")[1])
+    assert gl["space"] == "gltf" and un["space"] == "unity"
+    head_n = next(n for n in nat["nodes"] if n["name"] == "d_top")["position"]
+    head_u = next(n for n in un["nodes"] if n["name"] == "d_top")["position"]
+    assert head_u == pytest.approx([head_n[0], head_n[2], head_n[1]], abs=1e-4)
+
+
+def test_sample_source0_missing_is_clear(capsys, data_dir: Path):
+    code, _, err = run(capsys, "sample", data_dir, "-c", "0", "--pose", "23", "--json")
+    assert code == 2 and "character.amb" in err

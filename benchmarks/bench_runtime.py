@@ -1,0 +1,247 @@
+"""Runtime benchmark: batched sample + local_to_model, skinning, per-tick allocations.
+
+    python benchmarks/bench_runtime.py          # a small table
+    python benchmarks/bench_runtime.py --json   # one JSON line (keys below)
+
+Keys: ``sample_fk_ms`` (1,000 characters x 36 nodes, sample + local_to_model with out=
+arrays, best tick), ``sample_fk_speedup`` (the same 1,000 characters through the
+single-character path, one call pair each, over the batched tick), ``skin_mverts_per_s``
+(the P0 mesh, positions + normals, 256 poses), ``skin_vs_einsum`` (over a plain
+``np.einsum`` implementation of the same skinning), ``tick_alloc_bytes`` (tracemalloc peak
+of one warm batched tick), plus the raw timings behind them.
+
+Everything runs on one core: numba and BLAS threads are pinned to 1 before import.
+Real data (``METEOR_DATA``, default ``../shared/meteor-data``) is used when it loads:
+P0's skeleton, every frame of ``p0.amb`` as the clip bank, ``p0.skc`` as the mesh;
+otherwise synthetic arrays of the same sizes stand in (reported as ``"data"``).
+"""
+from __future__ import annotations
+
+import os
+
+for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+import tracemalloc  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any, Callable, Dict, Optional, Tuple  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from meteor_anim.runtime import jobs, quat  # noqa: E402
+
+CHARACTERS = 1000
+SKIN_POSES = 256
+TARGETS = {"sample_fk_ms": ("<=", 3.0), "sample_fk_speedup": (">=", 20.0), "skin_mverts_per_s": (">=", 60.0)}
+
+
+# --------------------------------------------------------------------------------------
+# inputs
+# --------------------------------------------------------------------------------------
+def _data_dir() -> Path:
+    default = Path(__file__).resolve().parents[1] / ".." / "shared" / "meteor-data"
+    return Path(os.environ.get("METEOR_DATA", default)).resolve()
+
+
+def real_inputs() -> Optional[Dict[str, Any]]:
+    """P0: skeleton parents, a bank of every p0.amb frame, the p0.skc mesh; None if unavailable."""
+    try:
+        from meteor_anim.model import load_character
+        from meteor_anim.model.clip import frame_pose
+        ch = load_character(_data_dir(), 0)
+        amb = ch.sources.get(1)
+        if amb is None or ch.mesh is None:
+            return None
+        sk = ch.skeleton
+        rot, trans = frame_pose(sk, amb, np.arange(amb.num_frames))
+        m = ch.mesh
+        return {"data": "P0.bnc + p0.amb + p0.skc", "parents": np.asarray(sk.parents, np.int32),
+                "rot": np.ascontiguousarray(rot, np.float32), "trans": np.ascontiguousarray(trans, np.float32),
+                "inv_bind": sk.inverse_bind_matrices(), "positions": m.positions.astype(np.float32),
+                "normals": m.normals.astype(np.float32), "joints": m.joints, "weights": m.weights}
+    except Exception as e:  # any failure: fall back to synthetic data, and say why
+        print(f"(real data unavailable: {type(e).__name__}: {e}; using synthetic arrays)", file=sys.stderr)
+        return None
+
+
+def synthetic_inputs(rng: np.random.Generator, nodes: int = 36, keys: int = 650, verts: int = 1290,
+                     k: int = 4) -> Dict[str, Any]:
+    """A random tree, a smooth random-walk bank, a random mesh with ``k`` influences per vertex."""
+    parents = np.array([-1] + [int(rng.integers(max(0, i - 5), i)) for i in range(1, nodes)], np.int32)
+    steps = quat.from_axis_angle(rng.normal(size=(keys, nodes, 3)), rng.normal(scale=0.05, size=(keys, nodes)))
+    rot = np.empty((keys, nodes, 4))
+    rot[0] = quat.normalize(rng.normal(size=(nodes, 4)))
+    for i in range(1, keys):
+        rot[i] = quat.normalize(quat.mul(rot[i - 1], steps[i]))
+    trans = np.broadcast_to(rng.normal(scale=3, size=(nodes, 3)), (keys, nodes, 3)).copy()
+    rest = jobs.local_to_model(parents, rot[0].astype(np.float32), trans[0].astype(np.float32), want_matrices=True)
+    w = rng.random((verts, k)).astype(np.float32)
+    nrm = rng.normal(size=(verts, 3)).astype(np.float32)
+    return {"data": "synthetic", "parents": parents, "rot": rot.astype(np.float32), "trans": trans.astype(np.float32),
+            "inv_bind": jobs.inverse_bind_matrices(rest.mat), "positions": rng.normal(scale=10, size=(verts, 3))
+            .astype(np.float32), "normals": nrm / np.linalg.norm(nrm, axis=1, keepdims=True),
+            "joints": rng.integers(0, nodes, (verts, k)).astype(np.int32), "weights": w / w.sum(1, keepdims=True)}
+
+
+# --------------------------------------------------------------------------------------
+# timing helpers
+# --------------------------------------------------------------------------------------
+def best_of(fn: Callable[[], Any], repeat: int, min_time: float = 0.0) -> Tuple[float, float]:
+    """(best, median) wall time of ``fn`` in seconds over ``repeat`` runs (at least ``min_time`` total)."""
+    times = []
+    start = time.perf_counter()
+    while len(times) < repeat or time.perf_counter() - start < min_time:
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), float(np.median(times))
+
+
+def einsum_skin(pos, nrm, idx, w, mats):
+    """The plain numpy way: blend matrices per vertex with einsum, then apply them."""
+    blended = np.einsum("vk,cvkij->cvij", w, mats[:, idx, :3, :])
+    p = np.einsum("cvij,vj->cvi", blended[..., :3], pos) + blended[..., 3]
+    n = np.einsum("cvij,vj->cvi", blended[..., :3], nrm)
+    return p, n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+
+# --------------------------------------------------------------------------------------
+# the benchmark
+# --------------------------------------------------------------------------------------
+def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
+    rng = np.random.default_rng(1234)
+    inp = real_inputs() or synthetic_inputs(rng)
+    parents, rot, trans = inp["parents"], inp["rot"], inp["trans"]
+    k, n = rot.shape[:2]
+    c = CHARACTERS
+    ka = rng.integers(0, k - 1, c)
+    kb = ka + 1
+    alpha = rng.random(c).astype(np.float32)
+    lr, lt = np.empty((c, n, 4), np.float32), np.empty((c, n, 3), np.float32)
+    wr, wp = np.empty((c, n, 4), np.float32), np.empty((c, n, 3), np.float32)
+
+    def tick() -> None:
+        jobs.sample(rot, trans, ka, kb, alpha, out_rot=lr, out_trans=lt)
+        jobs.local_to_model(parents, lr, lt, out_rot=wr, out_pos=wp)
+
+    ka_l, kb_l, al_l = ka.tolist(), kb.tolist(), alpha.tolist()
+
+    def single_path() -> None:  # the same work, one character per call
+        for i in range(c):
+            r1, t1 = jobs.sample(rot, trans, ka_l[i], kb_l[i], al_l[i])
+            jobs.local_to_model(parents, r1, t1)
+
+    out: Dict[str, Any] = {"data": inp["data"], "backend": jobs.get_backend(),
+                           "numba_threads": int(os.environ["NUMBA_NUM_THREADS"]),
+                           "characters": c, "nodes": int(n), "bank_keys": int(k)}
+    tick()
+    single_path()                                     # warm-up: compile, fill scratch
+    t_sample = best_of(lambda: jobs.sample(rot, trans, ka, kb, alpha, out_rot=lr, out_trans=lt), repeat)[0]
+    t_fk = best_of(lambda: jobs.local_to_model(parents, lr, lt, out_rot=wr, out_pos=wp), repeat)[0]
+    # interleave the two contenders so machine load hits both alike
+    t_tick, t_single = [], []
+    for _ in range(3 if quick else 7):
+        t_tick.append(best_of(tick, max(10, repeat // 7))[0])
+        t_single.append(best_of(single_path, 1)[0])
+    out["sample_ms"] = t_sample * 1e3
+    out["fk_ms"] = t_fk * 1e3
+    out["sample_fk_ms"] = min(t_tick) * 1e3
+    out["sample_fk_median_ms"] = float(np.median(t_tick)) * 1e3
+    out["single_path_ms"] = min(t_single) * 1e3
+    out["single_path_us_per_character"] = min(t_single) / c * 1e6
+    out["sample_fk_speedup"] = min(t_single) / min(t_tick)
+
+    # allocations of one warm tick (only small Python objects: no array is created)
+    tracemalloc.start()
+    try:
+        tick()
+        tracemalloc.reset_peak()
+        before = tracemalloc.get_traced_memory()[0]
+        tick()
+        out["tick_alloc_bytes"] = tracemalloc.get_traced_memory()[1] - before
+    finally:
+        tracemalloc.stop()
+
+    if "numpy" in jobs.available_backends() and jobs.get_backend() != "numpy":
+        with jobs.use_backend("numpy"):
+            tick()
+            out["numpy_backend_sample_fk_ms"] = best_of(tick, 5)[0] * 1e3
+
+    # skinning: 256 sampled poses of the real skeleton
+    s = SKIN_POSES
+    pa = rng.integers(0, k - 1, s)
+    r_s, t_s = jobs.sample(rot, trans, pa, pa + 1, rng.random(s).astype(np.float32))
+    world = jobs.local_to_model(parents, r_s, t_s, want_matrices=True)
+    mats = jobs.skinning_matrices(world.mat, inp["inv_bind"])
+    pos, nrm, idx, w = inp["positions"], inp["normals"], inp["joints"], inp["weights"]
+    v = pos.shape[0]
+    o_p, o_n = np.empty((s, v, 3), np.float32), np.empty((s, v, 3), np.float32)
+    skin_fn = lambda: jobs.skin(pos, nrm, idx, w, mats, out_pos=o_p, out_nrm=o_n)  # noqa: E731
+    skin_fn()
+    t_skin = best_of(skin_fn, max(5, repeat // 10), 0.5)[0]
+    t_skin_pos = best_of(lambda: jobs.skin(pos, None, idx, w, mats, out_pos=o_p), max(5, repeat // 10), 0.5)[0]
+    e_p, e_n = einsum_skin(pos, nrm, idx, w, mats)
+    t_einsum = best_of(lambda: einsum_skin(pos, nrm, idx, w, mats), 1 if quick else 2)[0]
+    out["skin_poses"] = s
+    out["skin_vertices"] = int(v)
+    out["skin_influences"] = int(idx.shape[1])
+    out["skin_ms"] = t_skin * 1e3
+    out["skin_mverts_per_s"] = s * v / t_skin / 1e6
+    out["skin_positions_only_mverts_per_s"] = s * v / t_skin_pos / 1e6
+    out["einsum_skin_ms"] = t_einsum * 1e3
+    out["skin_vs_einsum"] = t_einsum / t_skin
+    out["skin_max_abs_diff_vs_einsum"] = float(max(np.abs(o_p - e_p).max(), np.abs(o_n - e_n).max()))
+
+    # the same mesh size with 4 influences everywhere
+    syn = synthetic_inputs(np.random.default_rng(5), nodes=n, keys=2, verts=v, k=4)
+    w4, i4 = syn["weights"], syn["joints"]
+    skin4 = lambda: jobs.skin(pos, nrm, i4, w4, mats, out_pos=o_p, out_nrm=o_n)  # noqa: E731
+    skin4()
+    out["skin_k4_mverts_per_s"] = s * v / best_of(skin4, max(5, repeat // 10), 0.5)[0] / 1e6
+
+    out["targets_met"] = {key: (out[key] <= lim if op == "<=" else out[key] >= lim)
+                          for key, (op, lim) in TARGETS.items()}
+    return out
+
+
+def table(r: Dict[str, Any]) -> str:
+    rows = [
+        ("data", r["data"], ""), ("backend", f"{r['backend']} ({r['numba_threads']} thread)", ""),
+        ("sample + local_to_model, 1000 x 36", f"{r['sample_fk_ms']:.3f} ms", "<= 3 ms"),
+        ("  sample / local_to_model", f"{r['sample_ms']:.3f} / {r['fk_ms']:.3f} ms", ""),
+        ("  single-character path x 1000", f"{r['single_path_ms']:.2f} ms", ""),
+        ("  batched speedup", f"{r['sample_fk_speedup']:.1f}x", ">= 20x"),
+        ("  numpy backend", f"{r.get('numpy_backend_sample_fk_ms', float('nan')):.2f} ms", ""),
+        ("  allocated per warm tick", f"{r['tick_alloc_bytes']} B", "no arrays"),
+        (f"skin {r['skin_vertices']} verts x {r['skin_poses']} poses (K={r['skin_influences']})",
+         f"{r['skin_mverts_per_s']:.1f} M verts/s", ">= 60"),
+        ("  positions only", f"{r['skin_positions_only_mverts_per_s']:.1f} M verts/s", ""),
+        ("  same mesh, 4 influences", f"{r['skin_k4_mverts_per_s']:.1f} M verts/s", ""),
+        ("  vs np.einsum", f"{r['skin_vs_einsum']:.0f}x ({r['einsum_skin_ms']:.0f} ms)", ""),
+    ]
+    w = max(len(a) for a, _, _ in rows)
+    return "\n".join(f"{a:<{w}}  {b:<24} {c}" for a, b, c in rows)
+
+
+def main(argv: Optional[list] = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true", help="print one JSON line")
+    ap.add_argument("--repeat", type=int, default=200, help="timed runs per measurement (best is kept)")
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions (CI smoke run)")
+    args = ap.parse_args(argv)
+    r = run(repeat=20 if args.quick else args.repeat, quick=args.quick)
+    if args.json:
+        print(json.dumps(r, sort_keys=True))
+    else:
+        print(table(r))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

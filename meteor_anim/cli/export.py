@@ -1,0 +1,145 @@
+"""``meteor-anim export``: glTF / GLB / BVH files for one character or a whole game folder."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any, Dict, List, Optional
+
+from ..formats.errors import MeteorError
+from .commands import command
+
+
+def _pose_list(text: str) -> List[int]:
+    from ..outputs import parse_pose_list
+    try:
+        return parse_pose_list(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (v > 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a positive number, not {text}")
+    return v
+
+
+def _jobs(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError("must be at least 1")
+    return v
+
+
+@command
+def add_export(sub: Any) -> None:
+    from ..model.folder import LODS
+    from ..outputs import FORMATS, ROOT_MOTION_MODES
+    p = sub.add_parser(
+        "export", help="write glTF/GLB or BVH files of one character or every character",
+        description="Export character N (or --all) of a game folder: skinned mesh, skeleton with dummies and "
+                    "one animation per pose on the game's timing (glTF/GLB), or the skeleton and the poses "
+                    "at 30 fps (BVH). Files are OUT/p{N}.glb, .gltf or .bvh (+ .bvh.json).",
+        epilog="Conventions (axes, scale, root motion, extras) are in docs/export.md.")
+    p.add_argument("folder", type=Path, help="game folder (searched recursively)")
+    who = p.add_mutually_exclusive_group(required=True)
+    who.add_argument("-c", "--character", type=int, metavar="N", help="character number")
+    who.add_argument("--all", action="store_true", help="every character of the folder, in parallel")
+    p.add_argument("-o", "--out", type=Path, required=True, metavar="OUT", help="output folder (created if needed)")
+    p.add_argument("--format", choices=tuple(FORMATS), default="glb", help="file format (default glb)")
+    p.add_argument("--lod", choices=LODS, default=None, help="mesh detail (default: the most detailed found)")
+    p.add_argument("--poses", type=_pose_list, default=None, metavar="LIST",
+                   help="pose ids like 0,3,10-20 (default: every playable pose)")
+    p.add_argument("--root-motion", choices=ROOT_MOTION_MODES, default="keep",
+                   help="d_base motion: keep = as in the frames, bake = onto the body with the root held "
+                        "at rest, drop = discard (default keep)")
+    p.add_argument("--scale", type=_positive, default=None, metavar="S",
+                   help="metres per game unit (default: meteor_anim.spaces.DEFAULT_GLTF_SCALE)")
+    p.add_argument("--jobs", type=_jobs, default=None, metavar="J", help="worker processes for --all "
+                   "(default min(cpu, 4))")
+    p.add_argument("--force", action="store_true", help="overwrite existing files")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no warnings on stderr")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run_export)
+
+
+def _bar(total: int, unit: str, quiet: bool, desc: str) -> Any:
+    if quiet or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, leave=False, dynamic_ncols=True)
+
+
+def _size(n: int) -> str:
+    return f"{n / 1e6:.1f} MB" if n >= 100_000 else f"{n / 1e3:.1f} kB"
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from ..outputs import ExportOptions
+    from ..outputs.batch import export_character, export_folder
+    from .main import emit
+    opts = ExportOptions(format=args.format, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
+                         scale=args.scale, force=args.force)
+    if args.all:
+        from ..model.folder import GameFolder
+        gf = GameFolder(args.folder)
+        bar = _bar(len(gf.characters), "char", args.quiet, "export")
+
+        def tick(r: Any) -> None:
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(f"p{r.number} {'ok' if r.ok else 'FAILED'}")
+        try:
+            batch = export_folder(args.folder, args.out, opts, jobs=args.jobs, progress=tick)
+        finally:
+            if bar is not None:
+                bar.close()
+        results = batch.results
+        summary: Dict[str, Any] = batch.to_dict()
+    else:
+        bar: Optional[Any] = None
+
+        def step(done: int, total: int) -> None:
+            nonlocal bar
+            if bar is None:
+                bar = _bar(total, "pose", args.quiet, f"p{args.character}")
+                if bar is None:
+                    return
+            bar.n = done
+            bar.refresh()
+        try:
+            r = export_character(args.folder, args.character, args.out, opts, progress=step)
+        finally:
+            if bar is not None:
+                bar.close()
+        results = [r]
+        summary = {"ok": True, "seconds": round(r.seconds, 3), "exported": [r.number], "failed": [],
+                   "results": [r.to_dict()]}
+    if not args.quiet and not args.json:
+        for r in results:
+            for w in r.warnings:
+                print(f"meteor-anim: warning: {w}", file=sys.stderr)
+    lines = []
+    for r in results:
+        if r.ok:
+            lines.append(f"p{r.number}: {', '.join(Path(p).name for p in r.paths)}  {r.animations} animations  "
+                         f"{_size(r.bytes)}  {r.seconds:.2f} s")
+        else:
+            lines.append(f"p{r.number}: FAILED: {r.error}")
+    failed = [r for r in results if not r.ok]
+    lines.append(f"{len(results) - len(failed)} exported, {len(failed)} failed"
+                 + (f" ({', '.join(f'p{r.number}' for r in failed)})" if failed else "")
+                 + f" -> {args.out}")
+    emit(summary, args.json, "\n".join(lines))
+    if failed:
+        print("meteor-anim: error: export failed for " + "; ".join(f"p{r.number}: {r.error}" for r in failed),
+              file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,263 @@
+"""Export one character or every character of a game folder.
+
+- Files are ``OUT/p{N}.glb`` (``.gltf``, ``.bvh`` + ``.bvh.json``), each written to a
+  temporary file and renamed into place, so a reader never sees half a file.
+- Nothing is overwritten without ``force``: existing targets are refused up front (one
+  :class:`OutputError`), and again at rename time in case another process wrote one.
+- A folder is exported by a process pool (``jobs``, default ``min(cpu, 4)``); a broken
+  character is reported in one line and the others carry on.  Ctrl-C stops the workers;
+  their temporary files are removed, so only complete files remain.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import time
+import traceback
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional, Sequence, Union
+
+from ..formats.errors import MeteorError, OutputError
+from . import FORMATS, ExportOptions, prepare_clips, select_poses
+
+__all__ = ["ExportResult", "BatchResult", "output_paths", "export_character", "export_folder",
+           "check_outputs", "default_jobs"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+@dataclass
+class ExportResult:
+    """What one character's export did (picklable: it crosses the process pool)."""
+
+    number: int
+    ok: bool
+    paths: List[str] = field(default_factory=list)
+    animations: int = 0
+    bytes: int = 0
+    seconds: float = 0.0
+    warnings: List[str] = field(default_factory=list)
+    error: Optional[str] = None
+    stats: Dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> Dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass
+class BatchResult:
+    results: List[ExportResult]
+    seconds: float = 0.0
+    interrupted: bool = False
+
+    @property
+    def failures(self) -> List[ExportResult]:
+        return [r for r in self.results if not r.ok]
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures and not self.interrupted
+
+    def to_dict(self) -> Dict[str, Any]:
+        return {"ok": self.ok, "seconds": round(self.seconds, 3), "interrupted": self.interrupted,
+                "exported": [r.number for r in self.results if r.ok],
+                "failed": [{"number": r.number, "error": r.error} for r in self.failures],
+                "results": [r.to_dict() for r in self.results]}
+
+
+def default_jobs() -> int:
+    return max(1, min(os.cpu_count() or 1, 4))
+
+
+def output_paths(out_dir: PathLike, number: int, fmt: str) -> List[Path]:
+    """Every file an export of character ``number`` writes (the main file first)."""
+    out = Path(out_dir)
+    main = out / f"p{int(number)}{FORMATS[fmt]}"
+    if fmt == "bvh":
+        from .bvh import sidecar_path
+        return [main, sidecar_path(main)]
+    return [main]
+
+
+def check_outputs(out_dir: PathLike, numbers: Sequence[int], fmt: str, force: bool) -> None:
+    """Refuse up front when a target exists and ``force`` is off (one line, no work done)."""
+    if force:
+        return
+    existing = [p for n in numbers for p in output_paths(out_dir, n, fmt) if p.exists()]
+    if existing:
+        more = f" (and {len(existing) - 1} more)" if len(existing) > 1 else ""
+        raise OutputError(f"{existing[0]}: exists{more}; use --force to overwrite")
+
+
+def _prepare_out_dir(out_dir: PathLike) -> Path:
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"{out}: cannot create folder: {e.strerror or e}") from None
+    return out
+
+
+def export_character(folder: Any, number: int, out_dir: PathLike, options: Optional[ExportOptions] = None,
+                     progress: Optional[Callable[[int, int], None]] = None) -> ExportResult:
+    """Export character ``number`` of ``folder`` (a path or a GameFolder) into ``out_dir``.
+
+    Raises MeteorError (FormatError, MissingDataError, OutputError, ...) when it cannot;
+    :func:`export_folder` turns those into failed results.  ``progress(done, total)`` is
+    called as poses are prepared.
+    """
+    from ..model.character import load_character
+    opts = options or ExportOptions()
+    t0 = time.perf_counter()
+    out = _prepare_out_dir(out_dir)
+    paths = output_paths(out, number, opts.format)
+    check_outputs(out, [number], opts.format, opts.force)
+    ch = load_character(folder, number, opts.lod, with_mesh=opts.format != "bvh")
+    poses, warnings = select_poses(ch, opts.poses)
+    if opts.poses is not None and not poses:
+        raise MeteorError(f"character {number}: none of the requested poses can be exported"
+                          + (f" ({'; '.join(warnings)})" if warnings else ""))
+    warnings = list(ch.notes) + warnings
+    total = len(poses)
+    done = [0]
+
+    def step(k: int) -> None:
+        done[0] += k
+        if progress is not None:
+            progress(done[0], total)
+
+    clips = prepare_clips(ch, poses, opts.root_motion, progress=step)
+    scale = opts.resolved_scale
+    if opts.format == "bvh":
+        from .bvh import export_bvh
+        stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion, overwrite=opts.force)
+    else:
+        from .gltf import export_gltf
+        stats = export_gltf(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
+                            binary=opts.format == "glb", overwrite=opts.force)
+    warnings = list(dict.fromkeys(warnings + list(stats.pop("warnings", []))))
+    return ExportResult(number=number, ok=True, paths=[str(p) for p in paths], animations=len(clips),
+                        bytes=int(stats.pop("bytes", 0)), seconds=time.perf_counter() - t0, warnings=warnings,
+                        stats={k: v for k, v in stats.items() if k not in ("path", "sidecar")})
+
+
+def _one_line(e: BaseException) -> str:
+    """A failure as one line: our own errors say what is wrong; anything else is a bug,
+    named with its type and where it happened."""
+    msg = " ".join(str(e).split()) or type(e).__name__
+    if isinstance(e, MeteorError):
+        return msg
+    tb = traceback.extract_tb(e.__traceback__)
+    where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
+    return f"{type(e).__name__}: {msg}{where}"
+
+
+def _safe_export(folder: Any, number: int, out_dir: str, options: ExportOptions) -> ExportResult:
+    t0 = time.perf_counter()
+    try:
+        return export_character(folder, number, out_dir, options)
+    except Exception as e:  # carry on past a broken character: report it in one line
+        return ExportResult(number=number, ok=False, seconds=time.perf_counter() - t0, error=_one_line(e))
+
+
+def _worker_init() -> None:
+    # Workers die on Ctrl-C like the parent (temporary files are removed on the way out);
+    # the parent decides what to report.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def _remove_temporaries(out_dir: Path, numbers: Sequence[int], fmt: str) -> None:
+    """Temporary files of our targets left by a worker killed mid-write."""
+    for n in numbers:
+        for p in output_paths(out_dir, n, fmt):
+            for tmp in out_dir.glob(f".{p.name}.*.tmp"):
+                try:
+                    tmp.unlink()
+                except OSError:
+                    pass
+
+
+def export_folder(folder: PathLike, out_dir: PathLike, options: Optional[ExportOptions] = None, *,
+                  numbers: Optional[Sequence[int]] = None, jobs: Optional[int] = None,
+                  progress: Optional[Callable[[ExportResult], None]] = None) -> BatchResult:
+    """Export every character of ``folder`` (or ``numbers``) into ``out_dir``.
+
+    Broken characters become failed results (``BatchResult.failures``) and the others are
+    still exported.  Raises OutputError before any work when a target exists and
+    ``options.force`` is off.  ``progress(result)`` is called as each character finishes.
+    """
+    from ..model.folder import GameFolder
+    opts = options or ExportOptions()
+    t0 = time.perf_counter()
+    gf = GameFolder(folder)
+    nums = sorted(gf.characters) if numbers is None else sorted(set(int(n) for n in numbers))
+    if not nums:
+        raise MeteorError(f"{gf.path}: no character files found")
+    out = _prepare_out_dir(out_dir)
+    check_outputs(out, nums, opts.format, opts.force)
+    jobs = default_jobs() if jobs is None else max(1, int(jobs))
+    results: List[ExportResult] = []
+
+    def finish(r: ExportResult) -> None:
+        results.append(r)
+        if progress is not None:
+            progress(r)
+
+    if jobs == 1 or len(nums) == 1:
+        try:
+            for n in nums:
+                finish(_safe_export(gf, n, str(out), opts))
+        except KeyboardInterrupt:
+            _remove_temporaries(out, nums, opts.format)
+            raise
+        return BatchResult(sorted(results, key=lambda r: r.number), time.perf_counter() - t0)
+
+    import multiprocessing as mp
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(nums)), mp_context=ctx, initializer=_worker_init)
+    pending: Dict[Future, int] = {}
+    try:
+        for n in nums:
+            pending[pool.submit(_safe_export, str(gf.path), n, str(out), opts)] = n
+        while pending:
+            done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+            for f in done:
+                n = pending.pop(f)
+                try:
+                    finish(f.result())
+                except Exception as e:  # a worker died (killed, out of memory)
+                    finish(ExportResult(number=n, ok=False, error=f"worker failed: {_one_line(e)}"))
+    except KeyboardInterrupt:
+        _stop_pool(pool)
+        _remove_temporaries(out, nums, opts.format)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    return BatchResult(sorted(results, key=lambda r: r.number), time.perf_counter() - t0)
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Cancel what has not started and interrupt the workers we started (by pid), then
+    make sure they are gone."""
+    procs = list(getattr(pool, "_processes", {}).values() or [])
+    for f in list(getattr(pool, "_pending_work_items", {}).values()):
+        try:
+            f.future.cancel()
+        except Exception:
+            pass
+    for p in procs:
+        if p.is_alive():
+            try:
+                os.kill(p.pid, signal.SIGINT)
+            except OSError:
+                pass
+    deadline = time.monotonic() + 5.0
+    for p in procs:
+        p.join(max(0.0, deadline - time.monotonic()))
+        if p.is_alive():
+            p.terminate()
+            p.join(1.0)

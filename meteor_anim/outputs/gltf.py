@@ -1,0 +1,539 @@
+"""glTF 2.0 / GLB export of a character: skinned mesh, skeleton with dummies, one animation per pose.
+
+The document is built from :mod:`pygltflib` objects; all binary data (vertex attributes,
+inverse bind matrices, every animation's keys, the textures) is laid out with numpy into
+one buffer.  Conversion to glTF's Y-up metres happens on every node's local transform and
+on the mesh, through :mod:`meteor_anim.spaces` only, so a joint's world transform in the
+file equals ``meteor-anim sample --space gltf`` and no scaled wrapper node is needed.
+
+Layout decisions (see docs/export.md for the whole contract):
+
+- node ``i`` is skeleton node ``i`` (parents first), the skin's joints are all nodes in
+  that order, so a ``JOINTS_0`` value is a skeleton node index;
+- each pose is an animation named ``"{id} {name}"`` with LINEAR keys at the game's key
+  times (segment speeds included) plus one key at the pose's duration (the loop's first
+  key when the loop runs to the last frame, else the last key held);
+- every animation has the same channels: rotation for each node that turns in any
+  exported pose, translation for each node that moves in any, so switching actions in an
+  engine never leaves a node posed by the previous one.
+
+pygltflib's own ``to_json`` walks every object with ``deepcopy``; for ~20,000 animation
+objects that alone takes seconds, so :func:`document_json` serialises the same objects
+with the same rules (drop ``None`` and empty values) in one fast pass.
+"""
+from __future__ import annotations
+
+import base64
+import dataclasses
+import io
+import json
+import os
+import struct
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+import pygltflib as G
+
+from .. import __version__
+from ..formats.errors import MeteorError
+from . import ExportClip, pose_table, root_displacements
+
+__all__ = ["build_gltf", "export_gltf", "gltf_bytes", "document_json", "GltfBuild", "texture_image"]
+
+GENERATOR = f"meteor-anim {__version__} (pygltflib {G.__version__})"
+#: a node turns when 1 - |q . q_rest| exceeds this somewhere (~3e-5 rad, 0.002 degrees)
+ROT_EPS = 1e-10
+#: translations closer than this fraction of the character's height count as equal
+POS_EPS = 1e-6
+
+_GLB_MAGIC = b"glTF"
+_CHUNK_JSON = 0x4E4F534A
+_CHUNK_BIN = 0x004E4942
+
+
+# ---------------------------------------------------------------------------------------
+# one binary buffer
+# ---------------------------------------------------------------------------------------
+class _Blob:
+    """Byte chunks appended 4-byte aligned, each becoming one bufferView."""
+
+    def __init__(self, gltf: G.GLTF2) -> None:
+        self.gltf = gltf
+        self.parts: List[bytes] = []
+        self.size = 0
+
+    def view(self, data: bytes, target: Optional[int] = None, name: Optional[str] = None) -> int:
+        pad = -self.size % 4
+        if pad:
+            self.parts.append(b"\0" * pad)
+            self.size += pad
+        self.gltf.bufferViews.append(G.BufferView(buffer=0, byteOffset=self.size, byteLength=len(data),
+                                                  target=target, name=name))
+        self.parts.append(data)
+        self.size += len(data)
+        return len(self.gltf.bufferViews) - 1
+
+    def bytes(self) -> bytes:
+        pad = -self.size % 4
+        return b"".join(self.parts) + b"\0" * pad
+
+
+def _accessor(gltf: G.GLTF2, view: int, array: np.ndarray, ctype: int, atype: str, *, offset: int = 0,
+              count: Optional[int] = None, minmax: bool = False, normalized: bool = False) -> int:
+    acc = G.Accessor(bufferView=view, byteOffset=offset, componentType=ctype,
+                     count=int(len(array) if count is None else count), type=atype)
+    if normalized:
+        acc.normalized = True
+    if minmax:
+        a = np.asarray(array, dtype=np.float64).reshape(len(array), -1)
+        acc.min = [float(x) for x in a.min(axis=0)]
+        acc.max = [float(x) for x in a.max(axis=0)]
+    gltf.accessors.append(acc)
+    return len(gltf.accessors) - 1
+
+
+# ---------------------------------------------------------------------------------------
+# textures
+# ---------------------------------------------------------------------------------------
+_TEX_CACHE: Dict[Tuple[str, int, int], Tuple[bytes, str]] = {}
+
+
+def texture_image(path: Path) -> Tuple[bytes, str]:
+    """(bytes, mime type) of a texture as glTF wants it: JPEG and PNG files as they are,
+    anything else Pillow reads (the game's TGA, BMP, DDS) converted to PNG.  Cached per file
+    so a folder export converts each shared texture once per process."""
+    st = path.stat()
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    hit = _TEX_CACHE.get(key)
+    if hit is not None:
+        return hit
+    data = path.read_bytes()
+    if data[:3] == b"\xff\xd8\xff":
+        out = (data, "image/jpeg")
+    elif data[:8] == b"\x89PNG\r\n\x1a\n":
+        out = (data, "image/png")
+    else:
+        from PIL import Image
+        try:
+            with Image.open(io.BytesIO(data)) as im:
+                im.load()
+                mode = "RGBA" if ("A" in im.getbands() or "transparency" in im.info) else "RGB"
+                buf = io.BytesIO()
+                im.convert(mode).save(buf, format="PNG", compress_level=6)
+        except Exception as e:  # Pillow raises many types for broken images
+            raise MeteorError(f"{path}: cannot read texture: {e}") from None
+        out = (buf.getvalue(), "image/png")
+    if len(_TEX_CACHE) > 64:
+        _TEX_CACHE.clear()
+    _TEX_CACHE[key] = out
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# math helpers (array plumbing only; conversions go through meteor_anim.spaces)
+# ---------------------------------------------------------------------------------------
+def _unit(q: np.ndarray) -> np.ndarray:
+    q = np.asarray(q, dtype=np.float64)
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    return q / np.where(n > 0, n, 1.0)
+
+
+def _continuous(q: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Flip quaternion signs along axis 0 so each key is in the hemisphere of the previous
+    one within each clip (clips begin at ``starts``): engines that lerp/slerp without the
+    shortest-arc test then turn the way the game does."""
+    if len(q) < 2:
+        return q
+    d = np.einsum("k...i,k...i->k...", q[1:], q[:-1])
+    s = np.concatenate([np.ones((1,) + d.shape[1:]), np.where(d < 0, -1.0, 1.0)])
+    s[starts] = 1.0
+    c = np.cumprod(s, axis=0)
+    c = c * np.repeat(c[starts], np.diff(np.append(starts, len(q))), axis=0)
+    return q * c[..., None]
+
+
+def _increasing(t: np.ndarray) -> np.ndarray:
+    """float32 key times strictly increasing (the validator rejects equal neighbours; a
+    very fast segment late in a long clip could round two keys to one float32)."""
+    t = t.astype(np.float32)
+    bad = np.nonzero(np.diff(t) <= 0)[0]
+    for i in bad:  # rare: only when rounding collides
+        if t[i + 1] <= t[i]:
+            t[i + 1] = np.nextafter(t[i], np.float32(np.inf))
+    return t
+
+
+def _skin_arrays(joints: np.ndarray, weights: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Influences as glTF wants them: one entry per joint (duplicates merged), sorted by
+    weight, padded to a multiple of 4, unused slots joint 0 / weight 0, rows summing to 1
+    in float32."""
+    v, k = joints.shape
+    j = joints.astype(np.int64)
+    w = np.where(weights > 0, weights.astype(np.float64), 0.0)
+    # merge duplicate joints of a vertex into the first slot naming it
+    for a in range(k):
+        for b in range(a + 1, k):
+            same = (j[:, b] == j[:, a]) & (w[:, b] > 0) & (w[:, a] > 0)
+            if same.any():
+                w[same, a] += w[same, b]
+                w[same, b] = 0.0
+    order = np.argsort(-w, axis=1, kind="stable")
+    j = np.take_along_axis(j, order, axis=1)
+    w = np.take_along_axis(w, order, axis=1)
+    used = int(max(1, (w > 0).sum(axis=1).max())) if v else 1
+    width = max(4, -(-used // 4) * 4)
+    jj = np.zeros((v, width), np.int64)
+    ww = np.zeros((v, width), np.float64)
+    jj[:, :min(k, width)] = j[:, :width]
+    ww[:, :min(k, width)] = w[:, :width]
+    tot = ww.sum(axis=1, keepdims=True)
+    none = tot[:, 0] <= 0
+    ww = np.where(tot > 0, ww / np.where(tot > 0, tot, 1.0), 0.0)
+    ww[none, 0] = 1.0
+    jj[ww <= 0] = 0
+    w32 = ww.astype(np.float32)
+    # put the float32 rounding error on the largest weight so each row sums to 1
+    w32[:, 0] += (np.float32(1.0) - w32.sum(axis=1, dtype=np.float32))
+    jj[w32 <= 0] = 0   # weights too small for float32 vanish with their joint
+    w32[w32 < 0] = 0
+    return jj, w32
+
+
+# ---------------------------------------------------------------------------------------
+# the document
+# ---------------------------------------------------------------------------------------
+class GltfBuild:
+    """A built document: the pygltflib object, its binary buffer and what was noticed."""
+
+    def __init__(self, gltf: G.GLTF2, blob: bytes, warnings: List[str], stats: Dict[str, Any]) -> None:
+        self.gltf = gltf
+        self.blob = blob
+        self.warnings = warnings
+        self.stats = stats
+
+
+def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, root_motion: str = "keep"
+               ) -> GltfBuild:
+    """The glTF document of ``character`` with one animation per clip (see module doc)."""
+    from ..runtime.jobs import local_to_model
+    from ..spaces import convert_positions, convert_rotations
+
+    sk = character.skeleton
+    n = sk.num_nodes
+    warnings: List[str] = []
+    gltf = G.GLTF2(asset=G.Asset(generator=GENERATOR, version="2.0"))
+    blob = _Blob(gltf)
+
+    # skeleton: node i = skeleton node i, local rest transforms converted -------------
+    rest_rot = _unit(convert_rotations(sk.rest_rotations.astype(np.float64), "native", "gltf"))
+    rest_pos = np.asarray(convert_positions(sk.rest_translations.astype(np.float64), "native", "gltf", scale),
+                          np.float64)
+    parents = np.asarray(sk.parents, dtype=np.int64)
+    children: List[List[int]] = [[] for _ in range(n)]
+    for i in range(n):
+        if parents[i] >= 0:
+            children[int(parents[i])].append(i)
+    for i in range(n):
+        x, y, z, w = rest_rot[i, 1], rest_rot[i, 2], rest_rot[i, 3], rest_rot[i, 0]
+        gltf.nodes.append(G.Node(name=sk.names[i], rotation=[float(x), float(y), float(z), float(w)],
+                                 translation=[float(v) for v in rest_pos[i]], children=children[i],
+                                 extras={"kind": sk.kinds[i]}))
+    roots = [i for i in range(n) if parents[i] < 0]
+    scene_nodes = list(roots)
+    skeleton_root: Optional[int] = roots[0] if len(roots) == 1 else None
+    if len(roots) > 1:  # joints need one common root
+        gltf.nodes.append(G.Node(name="root", children=list(roots)))
+        skeleton_root = len(gltf.nodes) - 1
+        scene_nodes = [skeleton_root]
+
+    # world bind matrices from the converted rest pose (the same FK the runtime uses)
+    _, _, mats = local_to_model(sk.parents, rest_rot.astype(np.float32)[None], rest_pos.astype(np.float32)[None],
+                                want_matrices=True)
+    bind = np.asarray(mats[0], dtype=np.float64)
+    height = float(np.ptp(bind[:, :3, 3], axis=0).max()) if n else 1.0
+
+    # mesh ----------------------------------------------------------------------------
+    mesh = character.mesh
+    n_prims = 0
+    if mesh is not None and mesh.num_vertices:
+        mesh_node = _add_mesh(gltf, blob, character, scale, warnings)
+        if mesh_node is not None:
+            ibm = np.linalg.inv(bind).astype(np.float32)
+            view = blob.view(np.ascontiguousarray(ibm.transpose(0, 2, 1)).tobytes(), name="inverse bind matrices")
+            gltf.skins.append(G.Skin(name=f"p{character.number}_skin", joints=list(range(n)),
+                                     inverseBindMatrices=_accessor(gltf, view, ibm, G.FLOAT, G.MAT4),
+                                     skeleton=skeleton_root))
+            gltf.nodes[mesh_node].skin = 0
+            scene_nodes.append(mesh_node)
+            n_prims = len(gltf.meshes[0].primitives)
+
+    # animations ----------------------------------------------------------------------
+    channels = _add_animations(gltf, blob, character, clips, height, scale)
+
+    disp = root_displacements(clips, sk, scale)
+    table = pose_table(character, {c.pose.id: i for i, c in enumerate(clips)}, fmt="gltf", scale=scale,
+                       root_motion=root_motion, displacements=disp)
+    by_id = {e["id"]: e for e in table["poses"]}
+    for i, c in enumerate(clips):
+        gltf.animations[i].extras = {"meteor_anim": by_id[c.pose.id]}
+    gltf.extras = {"meteor_anim": table}
+    gltf.scenes.append(G.Scene(name=f"p{character.number}", nodes=scene_nodes))
+    gltf.scene = 0
+    data = blob.bytes()
+    gltf.buffers.append(G.Buffer(byteLength=len(data)))
+    stats = {"nodes": n, "joints": n if gltf.skins else 0, "primitives": n_prims,
+             "materials": len(gltf.materials), "images": len(gltf.images), "animations": len(gltf.animations),
+             "channels": channels, "buffer_bytes": len(data)}
+    return GltfBuild(gltf, data, warnings, stats)
+
+
+def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: Any, scale: float, warnings: List[str]) -> Optional[int]:
+    """Vertex attributes, one primitive per material with triangles, materials and
+    textures.  Returns the mesh node's index (the caller adds the skin)."""
+    from ..spaces import convert_directions, convert_positions
+    mesh = character.mesh
+    v = mesh.num_vertices
+    pos = np.asarray(convert_positions(mesh.positions.astype(np.float64), "native", "gltf", scale), np.float32)
+    nrm = np.asarray(convert_directions(mesh.normals.astype(np.float64), "native", "gltf"), np.float64)
+    ln = np.linalg.norm(nrm, axis=1, keepdims=True)
+    nrm = np.where(ln > 1e-12, nrm / np.where(ln > 1e-12, ln, 1.0), np.array([0.0, 1.0, 0.0])).astype(np.float32)
+    uv = mesh.uvs.astype(np.float32).copy()
+    uv[:, 1] = 1.0 - uv[:, 1]   # the .skc keeps 3ds Max's bottom-left UV origin; glTF's is top-left
+    joints, weights = _skin_arrays(mesh.joints, mesh.weights)
+    n_nodes = character.skeleton.num_nodes
+    jtype, jdt = (G.UNSIGNED_BYTE, np.uint8) if n_nodes <= 256 else (G.UNSIGNED_SHORT, np.uint16)
+
+    attrs: Dict[str, int] = {}
+    vw = blob.view(np.ascontiguousarray(pos).tobytes(), G.ARRAY_BUFFER, "POSITION")
+    attrs["POSITION"] = _accessor(gltf, vw, pos, G.FLOAT, G.VEC3, minmax=True)
+    vw = blob.view(np.ascontiguousarray(nrm).tobytes(), G.ARRAY_BUFFER, "NORMAL")
+    attrs["NORMAL"] = _accessor(gltf, vw, nrm, G.FLOAT, G.VEC3)
+    vw = blob.view(np.ascontiguousarray(uv).tobytes(), G.ARRAY_BUFFER, "TEXCOORD_0")
+    attrs["TEXCOORD_0"] = _accessor(gltf, vw, uv, G.FLOAT, G.VEC2)
+    for s in range(joints.shape[1] // 4):
+        jd = np.ascontiguousarray(joints[:, 4 * s:4 * s + 4].astype(jdt))
+        vw = blob.view(jd.tobytes(), G.ARRAY_BUFFER, f"JOINTS_{s}")
+        attrs[f"JOINTS_{s}"] = _accessor(gltf, vw, jd, jtype, G.VEC4)
+        wd = np.ascontiguousarray(weights[:, 4 * s:4 * s + 4])
+        vw = blob.view(wd.tobytes(), G.ARRAY_BUFFER, f"WEIGHTS_{s}")
+        attrs[f"WEIGHTS_{s}"] = _accessor(gltf, vw, wd, G.FLOAT, G.VEC4)
+
+    tri = np.asarray(mesh.triangles, dtype=np.int64)
+    tmat = np.asarray(mesh.triangle_materials, dtype=np.int64)
+    itype, idt, isz = (G.UNSIGNED_SHORT, np.uint16, 2) if v < 65535 else (G.UNSIGNED_INT, np.uint32, 4)
+    order = np.argsort(tmat, kind="stable")
+    counts = np.bincount(tmat, minlength=len(mesh.materials)) if len(tmat) else np.zeros(len(mesh.materials), int)
+    idx_view = blob.view(np.ascontiguousarray(tri[order].astype(idt)).tobytes(), G.ELEMENT_ARRAY_BUFFER, "indices")
+    images: Dict[str, int] = {}
+    prims = []
+    first = 0
+    for m, mm in enumerate(mesh.materials):
+        cnt = int(counts[m]) if m < len(counts) else 0
+        if cnt == 0:
+            continue
+        acc = _accessor(gltf, idx_view, tri[order][first:first + cnt].reshape(-1), itype, G.SCALAR,
+                        offset=first * 3 * isz, count=cnt * 3)
+        first += cnt
+        mat = _material(gltf, blob, character, m, mm, images, warnings)
+        prims.append(G.Primitive(attributes=G.Attributes(**attrs), indices=acc, material=mat, mode=G.TRIANGLES))
+    if not prims:
+        warnings.append(f"character {character.number}: mesh has no triangles; no mesh written")
+        return None
+    gltf.meshes.append(G.Mesh(name=f"p{character.number}", primitives=prims))
+    gltf.nodes.append(G.Node(name=f"p{character.number}_mesh", mesh=0))
+    return len(gltf.nodes) - 1
+
+
+def _material(gltf: G.GLTF2, blob: _Blob, character: Any, index: int, mm: Any, images: Dict[str, int],
+              warnings: List[str]) -> int:
+    m = mm.material
+    d = [float(c) for c in m.diffuse]
+    pbr = G.PbrMetallicRoughness(baseColorFactor=[d[0], d[1], d[2], float(min(max(m.opacity, 0.0), 1.0))],
+                                 metallicFactor=0.0, roughnessFactor=1.0)
+    if m.has_texture:
+        if mm.texture_path is None:
+            warnings.append(f"character {character.number}: texture {m.texture} not found; material {index} "
+                            "written without it")
+        else:
+            key = str(mm.texture_path)
+            img = images.get(key)
+            if img is None:
+                try:
+                    data, mime = texture_image(Path(mm.texture_path))
+                except (OSError, MeteorError) as e:
+                    warnings.append(f"character {character.number}: texture {m.texture}: {e}; material {index} "
+                                    "written without it")
+                    data = None
+                if data is not None:
+                    vw = blob.view(data, name=Path(key).name)
+                    gltf.images.append(G.Image(name=Path(key).stem, mimeType=mime, bufferView=vw))
+                    if not gltf.samplers:
+                        gltf.samplers.append(G.Sampler(magFilter=G.LINEAR, minFilter=G.LINEAR_MIPMAP_LINEAR,
+                                                       wrapS=G.REPEAT, wrapT=G.REPEAT))
+                    gltf.textures.append(G.Texture(sampler=0, source=len(gltf.images) - 1, name=Path(key).stem))
+                    img = images[key] = len(gltf.textures) - 1
+            if img is not None:
+                pbr.baseColorTexture = G.TextureInfo(index=img)
+    blend = bool(mm.alpha_blend) or pbr.baseColorFactor[3] < 1.0
+    mat = G.Material(name=f"{index} {m.texture}", pbrMetallicRoughness=pbr,
+                     emissiveFactor=[float(min(max(c, 0.0), 1.0)) for c in m.emissive],
+                     alphaMode=G.BLEND if blend else G.OPAQUE, doubleSided=bool(mm.double_sided),
+                     extras={"meteor_anim": {"texture": m.texture, "option": m.option, "two_side": bool(m.two_side),
+                                             "color_key": list(m.color_key), "ambient": list(m.ambient),
+                                             "specular": list(m.specular), "opacity": float(m.opacity)}})
+    gltf.materials.append(mat)
+    return len(gltf.materials) - 1
+
+
+def _new(cls: type, fields: Dict[str, Any]) -> Any:
+    """A pygltflib object without its dataclass ``__init__`` (which allocates two empty
+    dicts per object): every field present, unset ones None.  Used for the tens of
+    thousands of animation objects, where construction time matters."""
+    o = object.__new__(cls)
+    o.__dict__ = {**_NONE[cls], **fields}
+    return o
+
+
+_NONE: Dict[type, Dict[str, Any]] = {}
+for _cls in (G.Accessor, G.AnimationSampler, G.AnimationChannel, G.AnimationChannelTarget):
+    _NONE[_cls] = {f.name: None for f in dataclasses.fields(_cls)}
+
+
+def _moving_nodes(rot: np.ndarray, trans: np.ndarray, rest_rot: np.ndarray, rest_trans: np.ndarray,
+                  height: float) -> Tuple[np.ndarray, np.ndarray]:
+    """Nodes whose local rotation / translation differs from rest in some key (native
+    space, float32 keys): only they get channels."""
+    rr = rest_rot.astype(np.float32)[None]
+    dq = np.minimum(np.abs(rot - rr).max(axis=(0, 2)), np.abs(rot + rr).max(axis=(0, 2)))
+    dp = np.abs(trans - rest_trans.astype(np.float32)[None]).max(axis=(0, 2))
+    return np.nonzero(dq > ROT_EPS)[0], np.nonzero(dp > POS_EPS * max(height, 1e-9))[0]
+
+
+def _add_animations(gltf: G.GLTF2, blob: _Blob, character: Any, clips: Sequence[ExportClip], height: float,
+                    scale: float) -> int:
+    """All clips' keys gathered into one array, converted in one call, laid out node-major
+    in two bufferViews so each (clip, node) channel is one contiguous accessor slice.
+    Returns the channel count."""
+    from ..spaces import convert_positions, convert_rotations
+    if not clips:
+        return 0
+    sk = character.skeleton
+    n = sk.num_nodes
+    counts = np.array([c.clip.timeline.num_keys + 1 for c in clips], dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    total = int(counts.sum())
+    rot = np.empty((total, n, 4), np.float32)
+    trans = np.empty((total, n, 3), np.float32)
+    times = np.empty(total, np.float64)
+    for s0, c in zip(starts.tolist(), clips):   # keys, then the end key at the duration
+        k = c.clip.timeline.num_keys
+        e = c.end_key()
+        rot[s0:s0 + k] = c.rotations
+        rot[s0 + k] = c.rotations[e]
+        trans[s0:s0 + k] = c.translations
+        trans[s0 + k] = c.translations[e]
+        times[s0:s0 + k] = c.clip.timeline.key_times
+        times[s0 + k] = c.duration
+    rot_nodes, trans_nodes = _moving_nodes(rot, trans, sk.rest_rotations, sk.rest_translations,
+                                           height / max(scale, 1e-30))
+
+    # inputs: one time accessor per clip
+    t32 = np.concatenate([_increasing(times[s:s + c]) for s, c in zip(starts, counts)])
+    tview = blob.view(t32.tobytes(), name="animation times")
+    # outputs, converted to glTF space, node-major (node, key, xyzw) so a channel is one slice
+    rv = tv = None
+    if len(rot_nodes):
+        q = np.asarray(convert_rotations(rot[:, rot_nodes], "native", "gltf"), np.float32)
+        q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+        q = _continuous(q, starts)
+        xyzw = q.transpose(1, 0, 2)[..., [1, 2, 3, 0]]
+        rv = blob.view(np.ascontiguousarray(xyzw, np.float32).tobytes(), name="animation rotations")
+    if len(trans_nodes):
+        tr = np.asarray(convert_positions(trans[:, trans_nodes], "native", "gltf", scale), np.float32)
+        tv = blob.view(np.ascontiguousarray(tr.transpose(1, 0, 2), np.float32).tobytes(),
+                       name="animation translations")
+
+    accessors = gltf.accessors
+    A, S, C, T = G.Accessor, G.AnimationSampler, G.AnimationChannel, G.AnimationChannelTarget
+    FLOAT, VEC4, VEC3, SCALAR = G.FLOAT, G.VEC4, G.VEC3, G.SCALAR
+    rot_list = [int(x) for x in rot_nodes]
+    trans_list = [int(x) for x in trans_nodes]
+    n_ch = 0
+    for ci, c in enumerate(clips):
+        s0, cnt = int(starts[ci]), int(counts[ci])
+        tin = len(accessors)
+        accessors.append(_new(A, {"bufferView": tview, "byteOffset": 4 * s0, "componentType": FLOAT, "count": cnt,
+                                  "type": SCALAR, "min": [float(t32[s0])], "max": [float(t32[s0 + cnt - 1])]}))
+        samplers: List[Any] = []
+        chans: List[Any] = []
+        for plist, view, size, atype, path in ((rot_list, rv, 16, VEC4, "rotation"),
+                                               (trans_list, tv, 12, VEC3, "translation")):
+            for ri, node in enumerate(plist):
+                out = len(accessors)
+                accessors.append(_new(A, {"bufferView": view, "byteOffset": size * (ri * total + s0),
+                                          "componentType": FLOAT, "count": cnt, "type": atype}))
+                chans.append(_new(C, {"sampler": len(samplers), "target": _new(T, {"node": node, "path": path})}))
+                samplers.append(_new(S, {"input": tin, "output": out, "interpolation": "LINEAR"}))
+        n_ch += len(chans)
+        name = f"{c.pose.id} {c.pose.name}" if c.pose.name else f"{c.pose.id}"
+        gltf.animations.append(G.Animation(name=name, samplers=samplers, channels=chans))
+    return n_ch
+
+
+# ---------------------------------------------------------------------------------------
+# serialisation
+# ---------------------------------------------------------------------------------------
+_KEEP_FALSY = (int, float, str)   # 0, 0.0 and "" are values; None, False, [] and {} are absent
+
+
+def _fields(o: Any) -> Dict[str, Any]:
+    """One pygltflib object as a dict, with pygltflib's own rule: fields that are None,
+    empty lists or empty dicts are left out (and ``false``, which is every boolean's
+    default in glTF except ``doubleSided``, written when true)."""
+    return {k: v for k, v in o.__dict__.items()
+            if (v or (v is not None and type(v) in _KEEP_FALSY)) and k[0] != "_"}
+
+
+def document_json(gltf: G.GLTF2) -> bytes:
+    """UTF-8 JSON of the document (names stay readable: 刀輕右揮, not \\u escapes).
+
+    The encoder walks the pygltflib objects itself and asks :func:`_fields` for each one,
+    which is ~20x faster than ``GLTF2.to_json`` (a ``deepcopy`` of every leaf) on a file
+    with 20,000 animation channels and gives the same document."""
+    return json.dumps(gltf, default=_fields, ensure_ascii=False, separators=(",", ":"),
+                      allow_nan=False).encode("utf-8")
+
+
+def gltf_bytes(build: GltfBuild, binary: bool = True) -> bytes:
+    """The file: GLB (JSON chunk + BIN chunk), or .gltf JSON with the buffer as a data URI."""
+    gltf = build.gltf
+    if binary:
+        gltf.buffers[0].uri = None
+        js = document_json(gltf)
+        js += b" " * (-len(js) % 4)
+        bin_ = build.blob + b"\0" * (-len(build.blob) % 4)
+        total = 12 + 8 + len(js) + (8 + len(bin_) if bin_ else 0)
+        out = [_GLB_MAGIC, struct.pack("<II", 2, total), struct.pack("<II", len(js), _CHUNK_JSON), js]
+        if bin_:
+            out += [struct.pack("<II", len(bin_), _CHUNK_BIN), bin_]
+        return b"".join(out)
+    gltf.buffers[0].uri = "data:application/octet-stream;base64," + base64.b64encode(build.blob).decode("ascii")
+    try:
+        return document_json(gltf)
+    finally:
+        gltf.buffers[0].uri = None
+
+
+def export_gltf(character: Any, clips: Sequence[ExportClip], path: os.PathLike, *, scale: float,
+                root_motion: str = "keep", binary: Optional[bool] = None, overwrite: bool = False
+                ) -> Dict[str, Any]:
+    """Build and write ``path`` atomically (GLB unless it ends in ``.gltf``); returns stats."""
+    from ..formats._atomic import atomic_write_bytes
+    path = Path(path)
+    if binary is None:
+        binary = path.suffix.lower() != ".gltf"
+    build = build_gltf(character, clips, scale=scale, root_motion=root_motion)
+    data = gltf_bytes(build, binary)
+    atomic_write_bytes(path, data, overwrite=overwrite)
+    return {**build.stats, "bytes": len(data), "warnings": build.warnings, "path": str(path)}

@@ -1,0 +1,296 @@
+"""Numba kernels behind :mod:`meteor_anim.runtime.jobs` (optional: jobs fall back to numpy).
+
+Importing this module raises ImportError when numba is missing or disabled
+(``NUMBA_DISABLE_JIT=1``), which is how :mod:`jobs` decides to use its numpy path.
+
+The kernels trust shapes and dtypes (the jobs check those) but check the *values*
+whose checking would cost a pass over the data in numpy (key indices, alphas, parents,
+weights): they return 0 when all is well, else ``1 + index`` of the first bad item,
+and the job turns that into a :class:`~meteor_anim.runtime.jobs.JobError`.
+
+Everything is single-threaded (no ``parallel=True``): the speed targets are for one
+core, and a caller that wants more cores can split the character axis itself.
+``error_model="numpy"`` drops the per-division zero checks so loops vectorise.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import njit
+
+if numba.config.DISABLE_JIT:  # pure-Python kernels would be slower than numpy
+    raise ImportError("numba JIT disabled (NUMBA_DISABLE_JIT=1)")
+
+_JIT = dict(cache=True, fastmath=False, error_model="numpy", nogil=True)
+
+#: terms of the slerp weight series (6 terms on a half arc: < 5e-8 rad, below float32 resolution)
+SLERP_TERMS = 6
+_SERIES_U = np.array([0.0] + [1.0 / (i * (2 * i + 1)) for i in range(1, SLERP_TERMS + 1)], np.float32)
+_SERIES_V = np.array([0.0] + [i / (2 * i + 1) for i in range(1, SLERP_TERMS + 1)], np.float32)
+
+
+# --------------------------------------------------------------------------------------
+# sample: shortest-arc slerp of rotations, lerp of translations
+# --------------------------------------------------------------------------------------
+@njit(inline="always", **_JIT)
+def _series(t, coef):
+    """Coefficients ``coef[i]`` of ``sin(t th)/sin(th) = sum_i coef[i] (cos th - 1)^i``.
+
+    The ratio is analytic in ``x = cos th`` (a Chebyshev-like function), and consecutive
+    terms satisfy ``b_i = b_{i-1} (t^2 - i^2) / (i (2i + 1))`` with ``b_0 = t``; on a
+    half arc ``|x - 1| <= 0.293`` so six terms reach float32 resolution.  This replaces
+    acos + two sines per quaternion by one short polynomial (D. Eberly's idea)."""
+    t2 = t * t
+    p = np.float32(1.0)
+    coef[0] = t
+    for i in range(1, SLERP_TERMS + 1):
+        p = p * (t2 * _SERIES_U[i] - _SERIES_V[i])
+        coef[i] = t * p
+
+
+@njit(**_JIT)
+def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, scratch, coef):
+    """Local poses from keys ``key_a``/``key_b`` of the bank at ``alpha``.
+
+    ``rot3`` (K,N,4), ``trans3`` (K,N,3), ``out_rot3`` (C,N,4), ``out_trans3`` (C,N,3) must
+    be C-contiguous (they are walked as flat rows); ``scratch`` is (5, N), ``coef``
+    (2, TERMS+1).
+
+    Slerp on the half arc: with ``m`` the normalised midpoint of ``a`` and ``b'`` (``b``
+    flipped into ``a``'s hemisphere; ``m`` is the exact slerp at 0.5), ``t <= 0.5``
+    interpolates ``a -> m`` at ``2t``, else ``m -> b'`` at ``2t - 1``.  Each half spans at
+    most 45 degrees in quaternion space, where the polynomial weights of :func:`_series`
+    are exact to float32.  Both cases reduce to ``out = wa * a + wb * b`` per node,
+    computed in three passes over the nodes (dot products; per-node weights on
+    structure-of-arrays scratch; the combination) so that LLVM vectorises each of them.
+    """
+    K = rot3.shape[0]
+    N = rot3.shape[1]
+    C = key_a.shape[0]
+    rot = rot3.reshape((K, 4 * N))
+    trans = trans3.reshape((K, 3 * N))
+    out_rot = out_rot3.reshape((C, 4 * N))
+    out_trans = out_trans3.reshape((C, 3 * N))
+    d_dot = scratch[0]
+    d_na = scratch[1]
+    d_nb = scratch[2]
+    d_wa = scratch[3]
+    d_wb = scratch[4]
+    one = np.float32(1.0)
+    two = np.float32(2.0)
+    zero = np.float32(0.0)
+    half = np.float32(0.5)
+    tiny = np.float32(1e-30)
+    for c in range(C):
+        a = key_a[c]
+        b = key_b[c]
+        t = alpha[c]
+        if a < 0 or a >= K or b < 0 or b >= K or not (t >= zero and t <= one):
+            return c + 1
+        lo = t <= half
+        tp = two * t if lo else two * t - one
+        _series(tp, coef[1])
+        _series(one - tp, coef[0])
+        p00 = coef[0, 0]; p01 = coef[0, 1]; p02 = coef[0, 2]; p03 = coef[0, 3]
+        p04 = coef[0, 4]; p05 = coef[0, 5]; p06 = coef[0, 6]
+        p10 = coef[1, 0]; p11 = coef[1, 1]; p12 = coef[1, 2]; p13 = coef[1, 3]
+        p14 = coef[1, 4]; p15 = coef[1, 5]; p16 = coef[1, 6]
+        sa = one if lo else zero   # selects the half: p = a or m, q = m or b'
+        sm = one - sa
+        ra = rot[a]
+        rb = rot[b]
+        for n in range(N):
+            i = 4 * n
+            aw = ra[i]; ax = ra[i + 1]; ay = ra[i + 2]; az = ra[i + 3]
+            bw = rb[i]; bx = rb[i + 1]; by = rb[i + 2]; bz = rb[i + 3]
+            d_dot[n] = aw * bw + ax * bx + ay * by + az * bz
+            d_na[n] = aw * aw + ax * ax + ay * ay + az * az
+            d_nb[n] = bw * bw + bx * bx + by * by + bz * bz
+        for n in range(N):
+            d = d_dot[n]
+            na = d_na[n]
+            nb = d_nb[n]
+            sg = math.copysign(one, d)            # shortest arc: b' = sg * b
+            d = d * sg
+            inv = one / math.sqrt(max(na + nb + two * d, tiny))   # 1 / |a + b'|
+            x = (one + d) * inv - one             # cos(half arc) - 1, in [-0.293, 0]
+            c1 = p10 + x * (p11 + x * (p12 + x * (p13 + x * (p14 + x * (p15 + x * p16)))))
+            c0 = p00 + x * (p01 + x * (p02 + x * (p03 + x * (p04 + x * (p05 + x * p06)))))
+            # first half: c0 a + c1 m; second half: c0 m + c1 b'; with m = (a + b') inv
+            wa = sa * (c0 + c1 * inv) + sm * (c0 * inv)
+            wb = sa * (c1 * inv) + sm * (c0 * inv + c1)
+            r = one / math.sqrt(max(wa * wa * na + wb * wb * nb + two * wa * wb * d, tiny))
+            d_wa[n] = wa * r
+            d_wb[n] = wb * r * sg
+        o = out_rot[c]
+        for n in range(N):
+            i = 4 * n
+            wa = d_wa[n]
+            wb = d_wb[n]
+            o[i] = wa * ra[i] + wb * rb[i]
+            o[i + 1] = wa * ra[i + 1] + wb * rb[i + 1]
+            o[i + 2] = wa * ra[i + 2] + wb * rb[i + 2]
+            o[i + 3] = wa * ra[i + 3] + wb * rb[i + 3]
+        ta = trans[a]
+        tb = trans[b]
+        ot = out_trans[c]
+        for i in range(ta.shape[0]):
+            va = ta[i]
+            ot[i] = va + t * (tb[i] - va)
+    return 0
+
+
+# --------------------------------------------------------------------------------------
+# local_to_model: forward kinematics
+# --------------------------------------------------------------------------------------
+@njit(**_JIT)
+def check_parents(parents):
+    """0 if ``-1 <= parents[i] < i`` for all i, else 1 + the first bad i."""
+    for i in range(parents.shape[0]):
+        p = parents[i]
+        if p < -1 or p >= i:
+            return i + 1
+    return 0
+
+
+@njit(**_JIT)
+def local_to_model_kernel(parents, lr, lt, root_rot, root_trans, has_root, wr, wp, wm, want_mat):
+    """World rotations/positions of every node; optional 4x4 matrices (column vectors)."""
+    bad = check_parents(parents)
+    if bad:
+        return bad
+    C = lr.shape[0]
+    N = lr.shape[1]
+    two = np.float32(2.0)
+    one = np.float32(1.0)
+    zero = np.float32(0.0)
+    for c in range(C):
+        for n in range(N):
+            p = parents[n]
+            bw = lr[c, n, 0]; bx = lr[c, n, 1]; by = lr[c, n, 2]; bz = lr[c, n, 3]
+            vx = lt[c, n, 0]; vy = lt[c, n, 1]; vz = lt[c, n, 2]
+            if p >= 0:
+                aw = wr[c, p, 0]; ax = wr[c, p, 1]; ay = wr[c, p, 2]; az = wr[c, p, 3]
+                ox = wp[c, p, 0]; oy = wp[c, p, 1]; oz = wp[c, p, 2]
+            elif has_root:
+                aw = root_rot[c, 0]; ax = root_rot[c, 1]; ay = root_rot[c, 2]; az = root_rot[c, 3]
+                ox = root_trans[c, 0]; oy = root_trans[c, 1]; oz = root_trans[c, 2]
+            else:
+                aw = one; ax = zero; ay = zero; az = zero
+                ox = zero; oy = zero; oz = zero
+            qw = aw * bw - ax * bx - ay * by - az * bz
+            qx = aw * bx + ax * bw + ay * bz - az * by
+            qy = aw * by - ax * bz + ay * bw + az * bx
+            qz = aw * bz + ax * by - ay * bx + az * bw
+            wr[c, n, 0] = qw; wr[c, n, 1] = qx; wr[c, n, 2] = qy; wr[c, n, 3] = qz
+            # rotate v by the parent: v + 2w (u x v) + u x (2 u x v)
+            tx = two * (ay * vz - az * vy)
+            ty = two * (az * vx - ax * vz)
+            tz = two * (ax * vy - ay * vx)
+            px = ox + vx + aw * tx + (ay * tz - az * ty)
+            py = oy + vy + aw * ty + (az * tx - ax * tz)
+            pz = oz + vz + aw * tz + (ax * ty - ay * tx)
+            wp[c, n, 0] = px; wp[c, n, 1] = py; wp[c, n, 2] = pz
+            if want_mat:
+                s = qw * qw + qx * qx + qy * qy + qz * qz
+                s = two / s if s > zero else zero
+                xx = s * qx * qx; yy = s * qy * qy; zz = s * qz * qz
+                xy = s * qx * qy; xz = s * qx * qz; yz = s * qy * qz
+                wx = s * qw * qx; wy = s * qw * qy; wz = s * qw * qz
+                m = wm[c, n]
+                m[0, 0] = one - (yy + zz); m[0, 1] = xy - wz; m[0, 2] = xz + wy; m[0, 3] = px
+                m[1, 0] = xy + wz; m[1, 1] = one - (xx + zz); m[1, 2] = yz - wx; m[1, 3] = py
+                m[2, 0] = xz - wy; m[2, 1] = yz + wx; m[2, 2] = one - (xx + yy); m[2, 3] = pz
+                m[3, 0] = zero; m[3, 1] = zero; m[3, 2] = zero; m[3, 3] = one
+    return 0
+
+
+# --------------------------------------------------------------------------------------
+# blend
+# --------------------------------------------------------------------------------------
+@njit(**_JIT)
+def blend_kernel(rot, trans, weights, out_rot, out_trans):
+    """Weighted blend of L layers, hemisphere-corrected against layer 0; weights (L,C,N)."""
+    L = rot.shape[0]
+    C = rot.shape[1]
+    N = rot.shape[2]
+    zero = np.float32(0.0)
+    for c in range(C):
+        for n in range(N):
+            total = 0.0
+            for l in range(L):
+                w = weights[l, c, n]
+                if not (w >= zero and w < np.inf):
+                    return c + 1
+                total += w
+            rw = rot[0, c, n, 0]; rx = rot[0, c, n, 1]; ry = rot[0, c, n, 2]; rz = rot[0, c, n, 3]
+            if total <= 0.0:
+                out_rot[c, n, 0] = rw; out_rot[c, n, 1] = rx; out_rot[c, n, 2] = ry; out_rot[c, n, 3] = rz
+                for j in range(3):
+                    out_trans[c, n, j] = trans[0, c, n, j]
+                continue
+            sw = 0.0; sx = 0.0; sy = 0.0; sz = 0.0
+            tx = 0.0; ty = 0.0; tz = 0.0
+            for l in range(L):
+                w = weights[l, c, n] / total
+                qw = rot[l, c, n, 0]; qx = rot[l, c, n, 1]; qy = rot[l, c, n, 2]; qz = rot[l, c, n, 3]
+                if qw * rw + qx * rx + qy * ry + qz * rz < 0:
+                    w = -w
+                sw += w * qw; sx += w * qx; sy += w * qy; sz += w * qz
+                w = abs(w)
+                tx += w * trans[l, c, n, 0]; ty += w * trans[l, c, n, 1]; tz += w * trans[l, c, n, 2]
+            s = sw * sw + sx * sx + sy * sy + sz * sz
+            if s > 1e-24:
+                inv = 1.0 / math.sqrt(s)
+                out_rot[c, n, 0] = sw * inv; out_rot[c, n, 1] = sx * inv
+                out_rot[c, n, 2] = sy * inv; out_rot[c, n, 3] = sz * inv
+            else:  # layers cancelled out (possible only with weight 0 on layer 0)
+                out_rot[c, n, 0] = rw; out_rot[c, n, 1] = rx; out_rot[c, n, 2] = ry; out_rot[c, n, 3] = rz
+            out_trans[c, n, 0] = tx; out_trans[c, n, 1] = ty; out_trans[c, n, 2] = tz
+    return 0
+
+
+# --------------------------------------------------------------------------------------
+# skinning
+# --------------------------------------------------------------------------------------
+@njit(**_JIT)
+def skin_kernel(pos, nrm, has_nrm, idx, wt, mats, out_pos, out_nrm):
+    """Linear blend skinning, one character after the other.
+
+    ``wt`` is already normalised (zero weights are skipped); ``mats`` (C,B,4,4) are
+    skinning matrices (rows 0..2 used).  Character-major order writes each (V,3) output
+    row sequentially while that character's B matrices sit in L1.  (A variant vectorised
+    over characters computed faster but lost it all transposing its results back into
+    the (C,V,3) layout; measured, this scalar loop was as fast and far simpler.)"""
+    C = mats.shape[0]
+    V = pos.shape[0]
+    K = idx.shape[1]
+    zero = np.float32(0.0)
+    one = np.float32(1.0)
+    for c in range(C):
+        M = mats[c]
+        for v in range(V):
+            m00 = zero; m01 = zero; m02 = zero; m03 = zero
+            m10 = zero; m11 = zero; m12 = zero; m13 = zero
+            m20 = zero; m21 = zero; m22 = zero; m23 = zero
+            for k in range(K):
+                w = wt[v, k]
+                if w != zero:
+                    b = idx[v, k]
+                    m00 += w * M[b, 0, 0]; m01 += w * M[b, 0, 1]; m02 += w * M[b, 0, 2]; m03 += w * M[b, 0, 3]
+                    m10 += w * M[b, 1, 0]; m11 += w * M[b, 1, 1]; m12 += w * M[b, 1, 2]; m13 += w * M[b, 1, 3]
+                    m20 += w * M[b, 2, 0]; m21 += w * M[b, 2, 1]; m22 += w * M[b, 2, 2]; m23 += w * M[b, 2, 3]
+            x = pos[v, 0]; y = pos[v, 1]; z = pos[v, 2]
+            out_pos[c, v, 0] = m00 * x + m01 * y + m02 * z + m03
+            out_pos[c, v, 1] = m10 * x + m11 * y + m12 * z + m13
+            out_pos[c, v, 2] = m20 * x + m21 * y + m22 * z + m23
+            if has_nrm:
+                x = nrm[v, 0]; y = nrm[v, 1]; z = nrm[v, 2]
+                nx = m00 * x + m01 * y + m02 * z
+                ny = m10 * x + m11 * y + m12 * z
+                nz = m20 * x + m21 * y + m22 * z
+                s = nx * nx + ny * ny + nz * nz
+                inv = one / math.sqrt(s) if s > zero else zero
+                out_nrm[c, v, 0] = nx * inv; out_nrm[c, v, 1] = ny * inv; out_nrm[c, v, 2] = nz * inv

@@ -1,0 +1,160 @@
+"""Bounded fuzzing of every reader (the CI slice) and the regression corpus.
+
+Each reader gets ``METEOR_FUZZ_SECONDS`` seconds (default 10; five targets make about a
+minute) of mutants of the real game files, from a fixed RNG seed.  The property is the
+one in :mod:`tests.fuzz.engine`: only FormatError escapes, at most 1 s of CPU per input,
+traced peak memory within 10x the input size plus 1 MiB, accepted files write back.
+
+Every failure the fuzzer ever found is kept under ``corpus/<target>/`` (small inputs as
+bytes, large ones as a recipe of edits over a named real file) and replayed here.  Known
+failures in readers owned elsewhere are listed in ``corpus/xfail.txt``; the fuzz slice
+tolerates (xfails on) failures with the same signature and fails on any new one.
+"""
+from __future__ import annotations
+
+import os
+import zlib
+from pathlib import Path
+from typing import Dict
+
+import pytest
+
+from tests.conftest import real_file
+from tests.fuzz import engine
+
+SECONDS = float(os.environ.get("METEOR_FUZZ_SECONDS", "10"))
+
+
+def _known_signatures() -> Dict[str, str]:
+    """signature -> reason for every xfail'ed corpus case (recomputed, not trusted)."""
+    out: Dict[str, str] = {}
+    reasons = engine.xfail_reasons()
+    for p in engine.corpus_cases():
+        key = f"{p.parent.name}/{p.name}"
+        if key not in reasons:
+            continue
+        try:
+            target, data, ext = engine.load_case(p)
+        except LookupError:
+            continue
+        o = engine.check(target, data, ext=ext, tmp=_tmp(), trace=True)
+        if o.status == "fail":
+            out[o.signature] = reasons[key]
+    return out
+
+
+_TMP: Dict[str, Path] = {}
+
+
+def _tmp() -> Path:
+    import tempfile
+    if "d" not in _TMP:
+        _TMP["d"] = Path(tempfile.mkdtemp(prefix="meteor-fuzz-test-"))
+    return _TMP["d"]
+
+
+@pytest.mark.parametrize("target", engine.TARGETS)
+def test_fuzz_reader(target: str) -> None:
+    for name in engine.SEED_FILES[target][:1]:
+        real_file(name)  # skip (or fail under METEOR_REQUIRE_DATA=1) without the data
+    seeds = engine.load_seeds(target)
+    st = engine.fuzz(target, SECONDS, rng_seed=zlib.crc32(target.encode()))
+    print("\n" + st.summary())
+    assert st.seeds == len(seeds) and st.mutants > len(seeds)
+    new = {sig: f for sig, f in st.failures.items()}
+    known = _known_signatures() if new else {}
+    unknown = {sig: f for sig, f in new.items() if sig not in known}
+    assert not unknown, "new fuzz failures (replay with fuzz/run_fuzz.py to keep them):\n" + "\n".join(
+        f"  {sig}: {f.outcome.detail} [seed {f.seed}, ops {f.ops}]"[:600] for sig, f in unknown.items())
+    if new:
+        pytest.xfail("known failures only: " + "; ".join(f"{s} ({known[s]})" for s in new))
+
+
+def _case_params():
+    reasons = engine.xfail_reasons()
+    out = []
+    for p in engine.corpus_cases():
+        if p.name == "xfail.txt" or p.parent == engine.CORPUS:
+            continue
+        key = f"{p.parent.name}/{p.name}"
+        marks = [pytest.mark.xfail(strict=False, reason=reasons[key])] if key in reasons else []
+        out.append(pytest.param(p, id=key, marks=marks))
+    return out
+
+
+@pytest.mark.parametrize("case", _case_params())
+def test_corpus_case(case: Path, tmp_path: Path) -> None:
+    try:
+        target, data, ext = engine.load_case(case)
+    except LookupError as e:
+        pytest.skip(str(e))
+    out = engine.check(target, data, ext=ext, tmp=tmp_path, trace=True)
+    assert out.status != "fail", f"{case.name}: {out.kind}: {out.detail}"
+    # and again untraced, for the time bound without tracemalloc's overhead
+    out = engine.check(target, data, ext=ext, tmp=tmp_path, trace=False)
+    assert out.status != "fail", f"{case.name}: {out.kind}: {out.detail}"
+
+
+def test_corpus_files_are_small_or_recipes() -> None:
+    """The corpus never holds game data: bytes cases are small, large cases are recipes."""
+    for p in engine.corpus_cases():
+        if p.name.endswith(".recipe.json") or p.parent == engine.CORPUS:
+            continue
+        assert p.stat().st_size <= 4096, f"{p} is {p.stat().st_size} bytes; store a recipe instead"
+
+
+# -------------------------------------------------------------------- the harness itself
+
+def test_harness_catches_planted_failures(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """The property check is not vacuous: a reader that leaks an IndexError, burns CPU or
+    over-allocates is reported, and FormatError is not."""
+    from meteor_anim.formats import bnc
+    from meteor_anim.formats.errors import FormatError
+    import time
+
+    def leaky(data, path=None):
+        if b"\xff" in data:
+            raise IndexError("planted")
+        if b"slow" in data:
+            t = time.process_time()
+            while time.process_time() - t < engine.TIME_LIMIT * 1.2:
+                pass
+        if b"big" in data:
+            return bytearray(engine.mem_bound(len(data)) + 1024)
+        raise FormatError("planted rejection", path, line=1)
+
+    monkeypatch.setattr(bnc, "parse", leaky)
+    assert engine.check("bnc", b"ok").status == "rejected"
+    o = engine.check("bnc", b"\xff")
+    assert (o.status, o.kind, o.signature) == ("fail", "exception", "IndexError@test_fuzz_readers.leaky")
+    assert engine.check("bnc", b"slow").kind == "slow"
+    assert engine.check("bnc", b"big", trace=True, roundtrip=False).kind == "memory"
+    # the dispatcher target reads through a real file
+    assert engine.check("read", b"\xff", ext=".bnc", tmp=tmp_path).kind == "exception"
+
+
+def test_ops_replay_exactly() -> None:
+    """A mutant is fully described by its ops, so recipes replay byte for byte."""
+    import random
+    seed = engine.Seed("x.bnc", b"Bones: 1 Dummey: 0\nbone a {\n parent NULL\n}\n" * 3)
+    rng = random.Random(5)
+    for _ in range(300):
+        ops, _names = engine.make_mutant(rng, seed, "bnc")
+        a, _ = engine.apply_ops(seed.data, ops)
+        b, _ = engine.apply_ops(seed.data, [list(o) for o in ops])
+        assert a == b and len(a) <= engine.MAX_MUTANT_BYTES
+
+
+def test_minimize_shrinks_to_the_trigger(monkeypatch: pytest.MonkeyPatch) -> None:
+    from meteor_anim.formats import bnc
+    from meteor_anim.formats.errors import FormatError
+
+    def picky(data, path=None):
+        if b"BOOM" in data:
+            raise KeyError("planted")
+        raise FormatError("no", path, line=1)
+
+    monkeypatch.setattr(bnc, "parse", picky)
+    data = b"line one\n" * 50 + b"xxBOOMxx\n" + b"tail\n" * 50
+    sig = engine.check("bnc", data).signature
+    assert engine.minimize("bnc", data, sig, seconds=20) == b"BOOM"
