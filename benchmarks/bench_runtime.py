@@ -92,14 +92,19 @@ def synthetic_inputs(rng: np.random.Generator, nodes: int = 36, keys: int = 650,
 # --------------------------------------------------------------------------------------
 # timing helpers
 # --------------------------------------------------------------------------------------
+# CPU time of this thread: the code under test is single-threaded, so on an idle machine
+# this equals wall time, and on a busy one other processes do not inflate it
+CLOCK = time.thread_time if hasattr(time, "thread_time") else time.perf_counter
+
+
 def best_of(fn: Callable[[], Any], repeat: int, min_time: float = 0.0) -> Tuple[float, float]:
-    """(best, median) wall time of ``fn`` in seconds over ``repeat`` runs (at least ``min_time`` total)."""
+    """(best, median) time of ``fn`` in seconds over ``repeat`` runs (at least ``min_time`` in total)."""
     times = []
-    start = time.perf_counter()
-    while len(times) < repeat or time.perf_counter() - start < min_time:
-        t0 = time.perf_counter()
+    start = CLOCK()
+    while len(times) < repeat or CLOCK() - start < min_time:
+        t0 = CLOCK()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(CLOCK() - t0)
     return min(times), float(np.median(times))
 
 
@@ -132,30 +137,30 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
 
     ka_l, kb_l, al_l = ka.tolist(), kb.tolist(), alpha.tolist()
 
-    def single_path() -> None:  # the same work, one character per call
-        for i in range(c):
+    def single_path(lo: int = 0, hi: int = c) -> None:  # the same work, one character per call
+        for i in range(lo, hi):
             r1, t1 = jobs.sample(rot, trans, ka_l[i], kb_l[i], al_l[i])
             jobs.local_to_model(parents, r1, t1)
 
-    out: Dict[str, Any] = {"data": inp["data"], "backend": jobs.get_backend(),
+    out: Dict[str, Any] = {"data": inp["data"], "backend": jobs.get_backend(), "clock": CLOCK.__name__,
                            "numba_threads": int(os.environ["NUMBA_NUM_THREADS"]),
                            "characters": c, "nodes": int(n), "bank_keys": int(k)}
     tick()
     single_path()                                     # warm-up: compile, fill scratch
-    t_sample = best_of(lambda: jobs.sample(rot, trans, ka, kb, alpha, out_rot=lr, out_trans=lt), repeat)[0]
-    t_fk = best_of(lambda: jobs.local_to_model(parents, lr, lt, out_rot=wr, out_pos=wp), repeat)[0]
-    # interleave the two contenders so machine load hits both alike
-    t_tick, t_single = [], []
-    for _ in range(3 if quick else 7):
-        t_tick.append(best_of(tick, max(10, repeat // 7))[0])
-        t_single.append(best_of(single_path, 1)[0])
-    out["sample_ms"] = t_sample * 1e3
-    out["fk_ms"] = t_fk * 1e3
-    out["sample_fk_ms"] = min(t_tick) * 1e3
-    out["sample_fk_median_ms"] = float(np.median(t_tick)) * 1e3
-    out["single_path_ms"] = min(t_single) * 1e3
-    out["single_path_us_per_character"] = min(t_single) / c * 1e6
-    out["sample_fk_speedup"] = min(t_single) / min(t_tick)
+    out["sample_ms"] = best_of(lambda: jobs.sample(rot, trans, ka, kb, alpha, out_rot=lr, out_trans=lt),
+                               repeat)[0] * 1e3
+    out["fk_ms"] = best_of(lambda: jobs.local_to_model(parents, lr, lt, out_rot=wr, out_pos=wp), repeat)[0] * 1e3
+    best, med = best_of(tick, repeat)
+    out["sample_fk_ms"] = best * 1e3
+    out["sample_fk_median_ms"] = med * 1e3
+    # the single path in 10 slices of 100 characters, each timed like the tick (best of
+    # several runs), so both sides of the ratio are measured the same way
+    step = c // 10
+    t_single = sum(best_of(lambda lo=lo: single_path(lo, min(c, lo + step)), 3 if quick else 15)[0]
+                   for lo in range(0, c, step))
+    out["single_path_ms"] = t_single * 1e3
+    out["single_path_us_per_character"] = t_single / c * 1e6
+    out["sample_fk_speedup"] = t_single / best
 
     # allocations of one warm tick (only small Python objects: no array is created)
     tracemalloc.start()

@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
-from itertools import accumulate
+from itertools import islice
 from typing import Callable, Dict, Iterator, List, Optional, Tuple
 
 from ._text import MAX_ABS_FLOAT, MAX_INT, MAX_LINE_BYTES
@@ -216,11 +216,19 @@ class Pose:
         if not isinstance(other, Pose):
             return NotImplemented
         return (self.id == other.id and self.name == other.name
-                and self.written_name() == other.written_name()
+                and _written_or_none(self) == _written_or_none(other)
                 and all(getattr(self, a) == getattr(other, a) for a in _POSE_ATTRS)
                 and self.segments == other.segments and self.attacks == other.attacks
                 and self.drags == other.drags and self.next_poses == other.next_poses
                 and self.extra == other.extra)
+
+
+def _written_or_none(p: "Pose") -> Optional[bytes]:
+    """written_name() for comparisons: a name no codec can hold compares by text only."""
+    try:
+        return p.written_name()
+    except ValueError:
+        return None
 
 
 @dataclass(eq=False)
@@ -568,11 +576,10 @@ def _parse(data: bytes, path: PathArg, record: bool) -> PosFile:
     if len(data) > MAX_FILE_BYTES:
         raise FormatError(f"file is {len(data)} bytes; a .pos file is at most {MAX_FILE_BYTES}", path)
     parser = _Parser(data, path, record)
-    lens = list(map(len, parser.lines))
-    if lens and max(lens) > MAX_LINE_BYTES:
+    if max(map(len, parser.lines)) > MAX_LINE_BYTES:
         raise FormatError(f"line is longer than {MAX_LINE_BYTES} bytes", path,
-                          line=next(i for i, n in enumerate(lens) if n > MAX_LINE_BYTES) + 1)
-    return parser.run(lens)
+                          line=next(i for i, ln in enumerate(parser.lines) if len(ln) > MAX_LINE_BYTES) + 1)
+    return parser.run()
 
 
 _K_INT, _K_FLOAT, _K_TEXT, _K_OTHER = range(4)
@@ -716,7 +723,7 @@ class _Parser:
         return self.err(f"{key.decode('latin-1')!r} given twice in {self.where()}", no)
 
     # -- main loop -----------------------------------------------------------------------
-    def run(self, lens: Optional[List[int]] = None) -> PosFile:
+    def run(self) -> PosFile:
         IN_POSE, IN_BLOCK, TOP, POSE_OPEN, BLOCK_OPEN = _IN_POSE, _IN_BLOCK, _TOP, _POSE_OPEN, _BLOCK_OPEN
         if not (_FAST and not self.record):
             for idx, line in enumerate(self.lines):
@@ -726,7 +733,7 @@ class _Parser:
                         self.pose_header(line, idx, toks)
                     else:
                         self.careful(line, idx)
-            return self.finish(lens)
+            return self.finish()
         block_words = _BLOCK_WORDS
         K_INT, K_FLOAT, K_TEXT = _K_INT, _K_FLOAT, _K_TEXT
         max_int, max_float = MAX_INT, MAX_ABS_FLOAT
@@ -847,7 +854,8 @@ class _Parser:
             bone_cont = self.bone_cont
         self.state = state
         self.ctx = ctx
-        return self.finish(lens)
+        lines = None                  # finish() releases the line list; keep no reference
+        return self.finish()
 
     def careful(self, line: bytes, idx: int) -> None:
         """Tokenize a line the fast path did not take (braces split off, quoted strings
@@ -1165,7 +1173,7 @@ class _Parser:
         self.pose_id = -1
         self.state = _TOP
 
-    def finish(self, lens: Optional[List[int]] = None) -> PosFile:
+    def finish(self) -> PosFile:
         st = self.state
         if st != _TOP:           # an EOF error names the last line that holds anything
             last = len(self.lines)
@@ -1192,20 +1200,29 @@ class _Parser:
         if self.ambiguous:
             _resolve_names(self.poses, self.ambiguous)
         data = self.data
-        cum = list(accumulate(lens if lens is not None else map(len, self.lines)))
-        nlines = len(self.lines)
+        lines = self.lines
+        nlines = len(lines)
+        # byte offsets of the lines where poses start and end, found by summing line
+        # lengths in C between them (no per-line list: memory stays ~8 bytes a line)
+        at = 0
+        off = 0
 
-        def off(i: int) -> int:  # byte offset where line i (0-based) starts
-            return 0 if i == 0 else (len(data) if i >= nlines else cum[i - 1] + i)
+        def offset(i: int) -> int:   # byte offset where line i (0-based) starts
+            nonlocal at, off
+            if i >= nlines:
+                return len(data)
+            off += sum(map(len, islice(lines, at, i))) + (i - at)
+            at = i
+            return off
 
         poses = self.poses
-        spans = self.spans
-        for k, (a, b) in enumerate(spans):
-            e = off(b + 1)
+        bounds = [(offset(a), offset(b + 1)) for a, b in self.spans]
+        for k, (start, end) in enumerate(bounds):
             p = poses[k]
-            p._raw = data[off(a):e]
-            p._trail = data[e:off(spans[k + 1][0]) if k + 1 < len(spans) else len(data)]
-        head = data[:off(spans[0][0])] if spans else data
+            p._raw = data[start:end]
+            p._trail = data[end:bounds[k + 1][0] if k + 1 < len(bounds) else len(data)]
+        head = data[:bounds[0][0]] if bounds else data
+        self.lines = lines = None     # released before the header list: keeps the peak low
         pf = PosFile(poses, _newline(data), _header_lines(head))
         pf._header_raw = head
         return pf
@@ -1217,7 +1234,9 @@ def _header_lines(head: bytes) -> List[bytes]:
     lines = head.split(b"\n")
     if lines[-1] == b"":
         lines.pop()
-    return [ln[:-1] if ln.endswith(b"\r") else ln for ln in lines]
+    if b"\r" in head:
+        lines = [ln[:-1] if ln.endswith(b"\r") else ln for ln in lines]
+    return lines
 
 
 def _newline(data: bytes) -> str:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import re
+from itertools import chain
 from dataclasses import dataclass, field
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
@@ -20,12 +21,14 @@ from ._text import MAX_ABS_FLOAT, Line, TextCursor, detect_newline, format_float
 from .errors import FormatError, PathArg
 
 __all__ = ["Material", "Skin", "SkcFile", "FILE_TYPE", "parse", "serialize", "check_bones",
-           "influence_histogram", "MAX_INFLUENCES"]
+           "influence_histogram", "MAX_INFLUENCES", "MAX_HEADER_LINES"]
 
 #: Most influences one vertex may list.  The game uses at most 5; the cap keeps the
 #: padded (n, K) influence arrays within a small multiple of the file's size.
 MAX_INFLUENCES = 32
 
+#: Header lines (comments, blanks) are kept verbatim; bound them like the .bnc reader does.
+MAX_HEADER_LINES = 10000
 _INT32_MAX = (1 << 31) - 1
 #: Vertex lines inspected to learn the exporter's decimals (bounded to keep parsing fast;
 #: every line of a real mesh has the same layout).
@@ -354,8 +357,6 @@ def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) ->
         t = ln.tokens
         toks.append(t)
         numbers.append(ln.number)
-        if b"_" in ln.raw and any("_" in x for x in t):   # float("1_0") == 10.0 in Python
-            raise _vertex_line_error(cur, ln)
         try:
             if t[0] != "v" or t[4] != "vt" or t[7] != "Bones":   # rare: other case
                 if t[0].lower() != "v":
@@ -380,6 +381,9 @@ def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) ->
         except (ValueError, IndexError):
             raise _vertex_line_error(cur, ln) from None
     cur.i += n
+    if "_" in "".join(chain.from_iterable(toks)):   # float("1_0") == 10.0 in Python
+        j = next(j for j, t in enumerate(toks) if any("_" in x for x in t))
+        raise _vertex_line_error(cur, block[j])
     lines = np.array(numbers, dtype=np.int32)
     sample = toks[:_LAYOUT_SAMPLE]
     layout.position_decimals = _decimals((x for t in sample for x in t[1:4]), 5)
@@ -437,9 +441,6 @@ def _parse_triangles(cur: TextCursor, t: int, head: Line, n_verts: int, n_mats: 
     rows: List[Tuple[int, int, int, int]] = []
     for j, ln in enumerate(block):
         tk = ln.tokens
-        if b"_" in ln.raw and any("_" in x for x in tk):    # int("1_0") == 10 in Python
-            for tok in tk[1:]:
-                cur.int_(tok, ln, "integer index")
         if tk[0] != "f" and tk[0].lower() != "f":
             raise cur.error(f"Triangles: {t} (line {head.number}) but only {j} 'f' lines follow; "
                             f"found {tk[0]!r}", ln)
@@ -449,6 +450,8 @@ def _parse_triangles(cur: TextCursor, t: int, head: Line, n_verts: int, n_mats: 
             raise cur.error(f"only triangles are supported ('f 3 ...'), found 'f {tk[1]}'", ln)
         try:
             rows.append((int(tk[2]), int(tk[3]), int(tk[4]), int(tk[5])))
+            if "_" in tk[2] or "_" in tk[3] or "_" in tk[4] or "_" in tk[5]:  # int("1_0") == 10
+                raise ValueError
         except ValueError:
             for tok in tk[2:]:
                 cur.int_(tok, ln, "integer index")
@@ -521,6 +524,9 @@ def parse(data: bytes, path: PathArg = None, *, num_bones: Optional[int] = None)
     first = cur.peek()
     if first is None:
         raise FormatError("empty file: expected 'Static Skins: N Dynamic Skins: M'", path, line=1)
+    if first.number - 1 > MAX_HEADER_LINES:
+        raise cur.error(f"{first.number - 1} lines before the counts line "
+                        f"(limit {MAX_HEADER_LINES})", first)
     header = [r[:-1] if r.endswith(b"\r") else r
               for r in data.split(b"\n", first.number - 1)[: first.number - 1]]
     ln = cur.next()

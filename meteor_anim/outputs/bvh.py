@@ -50,14 +50,20 @@ def sidecar_path(path: os.PathLike) -> Path:
 
 def euler_zxy(m: np.ndarray) -> np.ndarray:
     """Angles (z, x, y) in radians with ``m = Rz(z) @ Rx(x) @ Ry(y)`` for rotation matrices
-    (..., 3, 3).  At the pole (x = ±90°) y is set to 0 and z takes the whole turn."""
+    (..., 3, 3).
+
+    ``x`` comes from ``atan2`` (well conditioned at the poles, unlike ``asin``), ``y`` from
+    the third row, and ``z`` from what is left, ``m @ Ry(y)^T @ Rx(x)^T``: near the pole
+    (x = +-90 degrees) y is poorly determined, but any y is then matched by the z it
+    implies, so the angles always rebuild ``m``."""
     m = np.asarray(m, dtype=np.float64)
-    sx = np.clip(m[..., 2, 1], -1.0, 1.0)
-    x = np.arcsin(sx)
-    cx = np.sqrt(np.maximum(0.0, 1.0 - sx * sx))
-    ok = cx > 1e-9
-    z = np.where(ok, np.arctan2(-m[..., 0, 1], m[..., 1, 1]), np.arctan2(m[..., 1, 0], m[..., 0, 0]))
-    y = np.where(ok, np.arctan2(-m[..., 2, 0], m[..., 2, 2]), 0.0)
+    x = np.arctan2(m[..., 2, 1], np.hypot(m[..., 2, 0], m[..., 2, 2]))
+    y = np.arctan2(-m[..., 2, 0], m[..., 2, 2])
+    cx, sx, cy, sy = np.cos(x), np.sin(x), np.cos(y), np.sin(y)
+    # first column of Ry(y)^T Rx(x)^T is (cy, 0, sy); second is (sx sy, cx, -sx cy)
+    a00 = m[..., 0, 0] * cy + m[..., 0, 2] * sy
+    a10 = m[..., 1, 0] * cy + m[..., 1, 2] * sy
+    z = np.arctan2(a10, a00)
     return np.stack([z, x, y], axis=-1)
 
 

@@ -42,8 +42,9 @@ from . import ExportClip, pose_table, root_displacements
 __all__ = ["build_gltf", "export_gltf", "gltf_bytes", "document_json", "GltfBuild", "texture_image"]
 
 GENERATOR = f"meteor-anim {__version__} (pygltflib {G.__version__})"
-#: a node turns when 1 - |q . q_rest| exceeds this somewhere (~3e-5 rad, 0.002 degrees)
-ROT_EPS = 1e-10
+#: a node turns when a key differs from rest by more than this in some component, in the
+#: shortest-arc sense (~2e-6 rad; the files store 5 decimals)
+ROT_EPS = 1e-6
 #: translations closer than this fraction of the character's height count as equal
 POS_EPS = 1e-6
 
@@ -140,16 +141,17 @@ def _unit(q: np.ndarray) -> np.ndarray:
 
 
 def _continuous(q: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """Flip quaternion signs along axis 0 so each key is in the hemisphere of the previous
-    one within each clip (clips begin at ``starts``): engines that lerp/slerp without the
-    shortest-arc test then turn the way the game does."""
-    if len(q) < 2:
+    """Flip quaternion signs along the key axis (axis 1 of (R,K,4)) so each key is in the
+    hemisphere of the previous one within each clip (clips begin at ``starts``): engines
+    that interpolate without the shortest-arc test then turn the way the game does."""
+    if q.shape[1] < 2:
         return q
-    d = np.einsum("k...i,k...i->k...", q[1:], q[:-1])
-    s = np.concatenate([np.ones((1,) + d.shape[1:]), np.where(d < 0, -1.0, 1.0)])
-    s[starts] = 1.0
-    c = np.cumprod(s, axis=0)
-    c = c * np.repeat(c[starts], np.diff(np.append(starts, len(q))), axis=0)
+    d = np.einsum("rki,rki->rk", q[:, 1:], q[:, :-1])
+    s = np.ones(q.shape[:2], np.float32)
+    s[:, 1:] = np.where(d < 0, -1.0, 1.0)
+    s[:, starts] = 1.0
+    c = np.cumprod(s, axis=1)
+    c *= np.repeat(c[:, starts], np.diff(np.append(starts, q.shape[1])), axis=1)
     return q * c[..., None]
 
 
@@ -261,7 +263,7 @@ def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, roo
         if mesh_node is not None:
             ibm = np.linalg.inv(bind).astype(np.float32)
             view = blob.view(np.ascontiguousarray(ibm.transpose(0, 2, 1)).tobytes(), name="inverse bind matrices")
-            gltf.skins.append(G.Skin(name=f"p{character.number}_skin", joints=list(range(n)),
+            gltf.skins.append(G.Skin(name=f"p{character.number}", joints=list(range(n)),
                                      inverseBindMatrices=_accessor(gltf, view, ibm, G.FLOAT, G.MAT4),
                                      skeleton=skeleton_root))
             gltf.nodes[mesh_node].skin = 0
@@ -386,35 +388,46 @@ def _material(gltf: G.GLTF2, blob: _Blob, character: Any, index: int, mm: Any, i
     return len(gltf.materials) - 1
 
 
+def _lean(cls: type) -> type:
+    """A subclass of a pygltflib class whose unset fields read as None from the class, so
+    an instance holds only the fields it sets: creating it is one dict, and its
+    ``__dict__`` is already its JSON object.  Still an instance of ``cls`` for pygltflib
+    (``dataclasses.fields``/``getattr`` work).  Used for the tens of thousands of
+    animation objects, where per-object cost is the export's cost."""
+    return type(f"Lean{cls.__name__}", (cls,), {f.name: None for f in dataclasses.fields(cls)})
+
+
+_LeanAccessor = _lean(G.Accessor)
+_LeanSampler = _lean(G.AnimationSampler)
+_LeanChannel = _lean(G.AnimationChannel)
+_LeanTarget = _lean(G.AnimationChannelTarget)
+_LEAN = frozenset((_LeanAccessor, _LeanSampler, _LeanChannel, _LeanTarget))
+
+
 def _new(cls: type, fields: Dict[str, Any]) -> Any:
-    """A pygltflib object without its dataclass ``__init__`` (which allocates two empty
-    dicts per object): every field present, unset ones None.  Used for the tens of
-    thousands of animation objects, where construction time matters."""
+    """An instance of a :func:`_lean` class holding exactly ``fields`` (no None values)."""
     o = object.__new__(cls)
-    o.__dict__ = {**_NONE[cls], **fields}
+    o.__dict__ = fields
     return o
-
-
-_NONE: Dict[type, Dict[str, Any]] = {}
-for _cls in (G.Accessor, G.AnimationSampler, G.AnimationChannel, G.AnimationChannelTarget):
-    _NONE[_cls] = {f.name: None for f in dataclasses.fields(_cls)}
 
 
 def _moving_nodes(rot: np.ndarray, trans: np.ndarray, rest_rot: np.ndarray, rest_trans: np.ndarray,
                   height: float) -> Tuple[np.ndarray, np.ndarray]:
     """Nodes whose local rotation / translation differs from rest in some key (native
-    space, float32 keys): only they get channels."""
-    rr = rest_rot.astype(np.float32)[None]
-    dq = np.minimum(np.abs(rot - rr).max(axis=(0, 2)), np.abs(rot + rr).max(axis=(0, 2)))
-    dp = np.abs(trans - rest_trans.astype(np.float32)[None]).max(axis=(0, 2))
+    space, node-major float32 keys (N,K,.)): only they get channels."""
+    n = rot.shape[0]
+    rr = rest_rot.astype(np.float32)[:, None, :]
+    dq = np.minimum(np.abs(rot - rr).reshape(n, -1).max(axis=1, initial=0.0),
+                    np.abs(rot + rr).reshape(n, -1).max(axis=1, initial=0.0))
+    dp = np.abs(trans - rest_trans.astype(np.float32)[:, None, :]).reshape(n, -1).max(axis=1, initial=0.0)
     return np.nonzero(dq > ROT_EPS)[0], np.nonzero(dp > POS_EPS * max(height, 1e-9))[0]
 
 
 def _add_animations(gltf: G.GLTF2, blob: _Blob, character: Any, clips: Sequence[ExportClip], height: float,
                     scale: float) -> int:
-    """All clips' keys gathered into one array, converted in one call, laid out node-major
-    in two bufferViews so each (clip, node) channel is one contiguous accessor slice.
-    Returns the channel count."""
+    """All clips' keys gathered node-major into one array (node, key, .), converted in one
+    call, and written as two bufferViews in which each (clip, node) channel is one
+    contiguous accessor slice.  Returns the channel count."""
     from ..spaces import convert_positions, convert_rotations
     if not clips:
         return 0
@@ -423,16 +436,16 @@ def _add_animations(gltf: G.GLTF2, blob: _Blob, character: Any, clips: Sequence[
     counts = np.array([c.clip.timeline.num_keys + 1 for c in clips], dtype=np.int64)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
     total = int(counts.sum())
-    rot = np.empty((total, n, 4), np.float32)
-    trans = np.empty((total, n, 3), np.float32)
+    rot = np.empty((n, total, 4), np.float32)
+    trans = np.empty((n, total, 3), np.float32)
     times = np.empty(total, np.float64)
     for s0, c in zip(starts.tolist(), clips):   # keys, then the end key at the duration
         k = c.clip.timeline.num_keys
         e = c.end_key()
-        rot[s0:s0 + k] = c.rotations
-        rot[s0 + k] = c.rotations[e]
-        trans[s0:s0 + k] = c.translations
-        trans[s0 + k] = c.translations[e]
+        rot[:, s0:s0 + k] = c.rotations.transpose(1, 0, 2)
+        rot[:, s0 + k] = c.rotations[e]
+        trans[:, s0:s0 + k] = c.translations.transpose(1, 0, 2)
+        trans[:, s0 + k] = c.translations[e]
         times[s0:s0 + k] = c.clip.timeline.key_times
         times[s0 + k] = c.duration
     rot_nodes, trans_nodes = _moving_nodes(rot, trans, sk.rest_rotations, sk.rest_translations,
@@ -441,21 +454,19 @@ def _add_animations(gltf: G.GLTF2, blob: _Blob, character: Any, clips: Sequence[
     # inputs: one time accessor per clip
     t32 = np.concatenate([_increasing(times[s:s + c]) for s, c in zip(starts, counts)])
     tview = blob.view(t32.tobytes(), name="animation times")
-    # outputs, converted to glTF space, node-major (node, key, xyzw) so a channel is one slice
+    # outputs in glTF space, node-major: channel (clip c, node r) is rows starts[c].. of node r
     rv = tv = None
     if len(rot_nodes):
-        q = np.asarray(convert_rotations(rot[:, rot_nodes], "native", "gltf"), np.float32)
-        q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+        q = np.asarray(convert_rotations(rot[rot_nodes], "native", "gltf"), np.float32)
+        q /= np.linalg.norm(q, axis=-1, keepdims=True)
         q = _continuous(q, starts)
-        xyzw = q.transpose(1, 0, 2)[..., [1, 2, 3, 0]]
-        rv = blob.view(np.ascontiguousarray(xyzw, np.float32).tobytes(), name="animation rotations")
+        rv = blob.view(np.ascontiguousarray(q[..., [1, 2, 3, 0]], np.float32).tobytes(), name="animation rotations")
     if len(trans_nodes):
-        tr = np.asarray(convert_positions(trans[:, trans_nodes], "native", "gltf", scale), np.float32)
-        tv = blob.view(np.ascontiguousarray(tr.transpose(1, 0, 2), np.float32).tobytes(),
-                       name="animation translations")
+        tr = np.asarray(convert_positions(trans[trans_nodes], "native", "gltf", scale), np.float32)
+        tv = blob.view(np.ascontiguousarray(tr, np.float32).tobytes(), name="animation translations")
 
     accessors = gltf.accessors
-    A, S, C, T = G.Accessor, G.AnimationSampler, G.AnimationChannel, G.AnimationChannelTarget
+    A, S, C, T = _LeanAccessor, _LeanSampler, _LeanChannel, _LeanTarget
     FLOAT, VEC4, VEC3, SCALAR = G.FLOAT, G.VEC4, G.VEC3, G.SCALAR
     rot_list = [int(x) for x in rot_nodes]
     trans_list = [int(x) for x in trans_nodes]
@@ -490,7 +501,10 @@ _KEEP_FALSY = (int, float, str)   # 0, 0.0 and "" are values; None, False, [] an
 def _fields(o: Any) -> Dict[str, Any]:
     """One pygltflib object as a dict, with pygltflib's own rule: fields that are None,
     empty lists or empty dicts are left out (and ``false``, which is every boolean's
-    default in glTF except ``doubleSided``, written when true)."""
+    default in glTF except ``doubleSided``, written when true).  Lean animation objects
+    hold only set fields: their ``__dict__`` is the answer."""
+    if type(o) in _LEAN:
+        return o.__dict__
     return {k: v for k, v in o.__dict__.items()
             if (v or (v is not None and type(v) in _KEEP_FALSY)) and k[0] != "_"}
 

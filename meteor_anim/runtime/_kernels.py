@@ -25,46 +25,52 @@ if numba.config.DISABLE_JIT:  # pure-Python kernels would be slower than numpy
 
 _JIT = dict(cache=True, fastmath=False, error_model="numpy", nogil=True)
 
-#: terms of the slerp weight series (6 terms on a half arc: < 5e-8 rad, below float32 resolution)
-SLERP_TERMS = 6
-_SERIES_U = np.array([0.0] + [1.0 / (i * (2 * i + 1)) for i in range(1, SLERP_TERMS + 1)], np.float32)
-_SERIES_V = np.array([0.0] + [i / (2 * i + 1) for i in range(1, SLERP_TERMS + 1)], np.float32)
+#: characters per pass of the sample kernel (its scratch is 7 x SAMPLE_CHUNK x N floats)
+SAMPLE_CHUNK = 128
 
 
 # --------------------------------------------------------------------------------------
 # sample: shortest-arc slerp of rotations, lerp of translations
 # --------------------------------------------------------------------------------------
-@njit(inline="always", **_JIT)
-def _series(t, coef):
-    """Coefficients ``coef[i]`` of ``sin(t th)/sin(th) = sum_i coef[i] (cos th - 1)^i``.
+_U1, _U2, _U3, _U4, _U5, _U6 = (np.float32(1.0 / (i * (2 * i + 1))) for i in range(1, 7))
+_V1, _V2, _V3, _V4, _V5, _V6 = (np.float32(i / (2 * i + 1)) for i in range(1, 7))
 
-    The ratio is analytic in ``x = cos th`` (a Chebyshev-like function), and consecutive
-    terms satisfy ``b_i = b_{i-1} (t^2 - i^2) / (i (2i + 1))`` with ``b_0 = t``; on a
-    half arc ``|x - 1| <= 0.293`` so six terms reach float32 resolution.  This replaces
-    acos + two sines per quaternion by one short polynomial (D. Eberly's idea)."""
+
+@njit(inline="always", **_JIT)
+def _slerp_weight(t, x):
+    """``sin(t th) / sin(th)`` for ``x = cos(th) - 1``, as a series in x.
+
+    The ratio is analytic in ``cos th`` (a Chebyshev-like function of the second kind);
+    its Taylor coefficients at ``cos th = 1`` satisfy ``b_i = b_{i-1} (t^2 - i^2) / (i (2i+1))``
+    with ``b_0 = t`` (D. Eberly, "A fast and accurate algorithm for computing SLERP").  On
+    a half arc ``|x| <= 0.293``, where six terms are exact to float32 (< 5e-8 rad), so a
+    short polynomial replaces acos and two sines -- and vectorises."""
     t2 = t * t
-    p = np.float32(1.0)
-    coef[0] = t
-    for i in range(1, SLERP_TERMS + 1):
-        p = p * (t2 * _SERIES_U[i] - _SERIES_V[i])
-        coef[i] = t * p
+    one = np.float32(1.0)
+    acc = one + (t2 * _U6 - _V6) * x
+    acc = one + (t2 * _U5 - _V5) * x * acc
+    acc = one + (t2 * _U4 - _V4) * x * acc
+    acc = one + (t2 * _U3 - _V3) * x * acc
+    acc = one + (t2 * _U2 - _V2) * x * acc
+    acc = one + (t2 * _U1 - _V1) * x * acc
+    return t * acc
 
 
 @njit(**_JIT)
-def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, scratch, coef):
+def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, scratch):
     """Local poses from keys ``key_a``/``key_b`` of the bank at ``alpha``.
 
     ``rot3`` (K,N,4), ``trans3`` (K,N,3), ``out_rot3`` (C,N,4), ``out_trans3`` (C,N,3) must
-    be C-contiguous (they are walked as flat rows); ``scratch`` is (5, N), ``coef``
-    (2, TERMS+1).
+    be C-contiguous (they are walked as flat rows); ``scratch`` is (7, SAMPLE_CHUNK * N).
 
     Slerp on the half arc: with ``m`` the normalised midpoint of ``a`` and ``b'`` (``b``
     flipped into ``a``'s hemisphere; ``m`` is the exact slerp at 0.5), ``t <= 0.5``
     interpolates ``a -> m`` at ``2t``, else ``m -> b'`` at ``2t - 1``.  Each half spans at
-    most 45 degrees in quaternion space, where the polynomial weights of :func:`_series`
-    are exact to float32.  Both cases reduce to ``out = wa * a + wb * b`` per node,
-    computed in three passes over the nodes (dot products; per-node weights on
-    structure-of-arrays scratch; the combination) so that LLVM vectorises each of them.
+    most 45 degrees in quaternion space, where :func:`_slerp_weight` is exact to float32.
+    Both halves reduce to ``out = wa a + wb b`` per node.  Characters go in chunks, in
+    three passes: dot products and norms per node; the weights, as one long
+    structure-of-arrays loop over every node of the chunk (vectorised by LLVM); the
+    combination.
     """
     K = rot3.shape[0]
     N = rot3.shape[1]
@@ -76,8 +82,10 @@ def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, scrat
     d_dot = scratch[0]
     d_na = scratch[1]
     d_nb = scratch[2]
-    d_wa = scratch[3]
-    d_wb = scratch[4]
+    d_t = scratch[3]
+    d_sa = scratch[4]
+    d_wa = scratch[5]
+    d_wb = scratch[6]
     one = np.float32(1.0)
     two = np.float32(2.0)
     zero = np.float32(0.0)
@@ -89,56 +97,65 @@ def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, scrat
         t = alpha[c]
         if a < 0 or a >= K or b < 0 or b >= K or not (t >= zero and t <= one):
             return c + 1
-        lo = t <= half
-        tp = two * t if lo else two * t - one
-        _series(tp, coef[1])
-        _series(one - tp, coef[0])
-        p00 = coef[0, 0]; p01 = coef[0, 1]; p02 = coef[0, 2]; p03 = coef[0, 3]
-        p04 = coef[0, 4]; p05 = coef[0, 5]; p06 = coef[0, 6]
-        p10 = coef[1, 0]; p11 = coef[1, 1]; p12 = coef[1, 2]; p13 = coef[1, 3]
-        p14 = coef[1, 4]; p15 = coef[1, 5]; p16 = coef[1, 6]
-        sa = one if lo else zero   # selects the half: p = a or m, q = m or b'
-        sm = one - sa
-        ra = rot[a]
-        rb = rot[b]
-        for n in range(N):
-            i = 4 * n
-            aw = ra[i]; ax = ra[i + 1]; ay = ra[i + 2]; az = ra[i + 3]
-            bw = rb[i]; bx = rb[i + 1]; by = rb[i + 2]; bz = rb[i + 3]
-            d_dot[n] = aw * bw + ax * bx + ay * by + az * bz
-            d_na[n] = aw * aw + ax * ax + ay * ay + az * az
-            d_nb[n] = bw * bw + bx * bx + by * by + bz * bz
-        for n in range(N):
-            d = d_dot[n]
-            na = d_na[n]
-            nb = d_nb[n]
-            sg = math.copysign(one, d)            # shortest arc: b' = sg * b
+    chunk = scratch.shape[1] // N if N > 0 else C
+    for c0 in range(0, C, max(chunk, 1)):
+        c1 = min(C, c0 + chunk)
+        for c in range(c0, c1):
+            t = alpha[c]
+            lo = t <= half
+            tp = two * t if lo else two * t - one
+            sa = one if lo else zero           # which half: p = a or m, q = m or b'
+            ra = rot[key_a[c]]
+            rb = rot[key_b[c]]
+            base = (c - c0) * N
+            for n in range(N):
+                i = 4 * n
+                aw = ra[i]; ax = ra[i + 1]; ay = ra[i + 2]; az = ra[i + 3]
+                bw = rb[i]; bx = rb[i + 1]; by = rb[i + 2]; bz = rb[i + 3]
+                d_dot[base + n] = aw * bw + ax * bx + ay * by + az * bz
+                d_na[base + n] = aw * aw + ax * ax + ay * ay + az * az
+                d_nb[base + n] = bw * bw + bx * bx + by * by + bz * bz
+                d_t[base + n] = tp
+                d_sa[base + n] = sa
+        for e in range((c1 - c0) * N):
+            d = d_dot[e]
+            na = d_na[e]
+            nb = d_nb[e]
+            tp = d_t[e]
+            sa = d_sa[e]
+            sm = one - sa
+            sg = math.copysign(one, d + zero)          # shortest arc: b' = sg * b (-0 counts as +0)
             d = d * sg
             inv = one / math.sqrt(max(na + nb + two * d, tiny))   # 1 / |a + b'|
-            x = (one + d) * inv - one             # cos(half arc) - 1, in [-0.293, 0]
-            c1 = p10 + x * (p11 + x * (p12 + x * (p13 + x * (p14 + x * (p15 + x * p16)))))
-            c0 = p00 + x * (p01 + x * (p02 + x * (p03 + x * (p04 + x * (p05 + x * p06)))))
+            x = (one + d) * inv - one                  # cos(half arc) - 1, in [-0.293, 0]
+            c1w = _slerp_weight(tp, x)
+            c0w = _slerp_weight(one - tp, x)
             # first half: c0 a + c1 m; second half: c0 m + c1 b'; with m = (a + b') inv
-            wa = sa * (c0 + c1 * inv) + sm * (c0 * inv)
-            wb = sa * (c1 * inv) + sm * (c0 * inv + c1)
+            wa = sa * (c0w + c1w * inv) + sm * (c0w * inv)
+            wb = sa * (c1w * inv) + sm * (c0w * inv + c1w)
             r = one / math.sqrt(max(wa * wa * na + wb * wb * nb + two * wa * wb * d, tiny))
-            d_wa[n] = wa * r
-            d_wb[n] = wb * r * sg
-        o = out_rot[c]
-        for n in range(N):
-            i = 4 * n
-            wa = d_wa[n]
-            wb = d_wb[n]
-            o[i] = wa * ra[i] + wb * rb[i]
-            o[i + 1] = wa * ra[i + 1] + wb * rb[i + 1]
-            o[i + 2] = wa * ra[i + 2] + wb * rb[i + 2]
-            o[i + 3] = wa * ra[i + 3] + wb * rb[i + 3]
-        ta = trans[a]
-        tb = trans[b]
-        ot = out_trans[c]
-        for i in range(ta.shape[0]):
-            va = ta[i]
-            ot[i] = va + t * (tb[i] - va)
+            d_wa[e] = wa * r
+            d_wb[e] = wb * r * sg
+        for c in range(c0, c1):
+            ra = rot[key_a[c]]
+            rb = rot[key_b[c]]
+            o = out_rot[c]
+            base = (c - c0) * N
+            for n in range(N):
+                i = 4 * n
+                wa = d_wa[base + n]
+                wb = d_wb[base + n]
+                o[i] = wa * ra[i] + wb * rb[i]
+                o[i + 1] = wa * ra[i + 1] + wb * rb[i + 1]
+                o[i + 2] = wa * ra[i + 2] + wb * rb[i + 2]
+                o[i + 3] = wa * ra[i + 3] + wb * rb[i + 3]
+            t = alpha[c]
+            ta = trans[key_a[c]]
+            tb = trans[key_b[c]]
+            ot = out_trans[c]
+            for i in range(3 * N):
+                va = ta[i]
+                ot[i] = va + t * (tb[i] - va)
     return 0
 
 
@@ -157,7 +174,11 @@ def check_parents(parents):
 
 @njit(**_JIT)
 def local_to_model_kernel(parents, lr, lt, root_rot, root_trans, has_root, wr, wp, wm, want_mat):
-    """World rotations/positions of every node; optional 4x4 matrices (column vectors)."""
+    """World rotations/positions of every node; optional 4x4 matrices (column vectors).
+
+    Per character the node loop only composes with the parent (roots, rare, take the
+    branch); matrices, when wanted, are filled by a second loop over the rows just
+    written, so the common path stays short."""
     bad = check_parents(parents)
     if bad:
         return bad
@@ -167,42 +188,48 @@ def local_to_model_kernel(parents, lr, lt, root_rot, root_trans, has_root, wr, w
     one = np.float32(1.0)
     zero = np.float32(0.0)
     for c in range(C):
+        L = lr[c]
+        T = lt[c]
+        R = wr[c]
+        P = wp[c]
         for n in range(N):
             p = parents[n]
-            bw = lr[c, n, 0]; bx = lr[c, n, 1]; by = lr[c, n, 2]; bz = lr[c, n, 3]
-            vx = lt[c, n, 0]; vy = lt[c, n, 1]; vz = lt[c, n, 2]
+            bw = L[n, 0]; bx = L[n, 1]; by = L[n, 2]; bz = L[n, 3]
+            vx = T[n, 0]; vy = T[n, 1]; vz = T[n, 2]
             if p >= 0:
-                aw = wr[c, p, 0]; ax = wr[c, p, 1]; ay = wr[c, p, 2]; az = wr[c, p, 3]
-                ox = wp[c, p, 0]; oy = wp[c, p, 1]; oz = wp[c, p, 2]
+                aw = R[p, 0]; ax = R[p, 1]; ay = R[p, 2]; az = R[p, 3]
+                ox = P[p, 0]; oy = P[p, 1]; oz = P[p, 2]
             elif has_root:
                 aw = root_rot[c, 0]; ax = root_rot[c, 1]; ay = root_rot[c, 2]; az = root_rot[c, 3]
                 ox = root_trans[c, 0]; oy = root_trans[c, 1]; oz = root_trans[c, 2]
             else:
-                aw = one; ax = zero; ay = zero; az = zero
-                ox = zero; oy = zero; oz = zero
-            qw = aw * bw - ax * bx - ay * by - az * bz
-            qx = aw * bx + ax * bw + ay * bz - az * by
-            qy = aw * by - ax * bz + ay * bw + az * bx
-            qz = aw * bz + ax * by - ay * bx + az * bw
-            wr[c, n, 0] = qw; wr[c, n, 1] = qx; wr[c, n, 2] = qy; wr[c, n, 3] = qz
-            # rotate v by the parent: v + 2w (u x v) + u x (2 u x v)
+                R[n, 0] = bw; R[n, 1] = bx; R[n, 2] = by; R[n, 3] = bz
+                P[n, 0] = vx; P[n, 1] = vy; P[n, 2] = vz
+                continue
+            R[n, 0] = aw * bw - ax * bx - ay * by - az * bz
+            R[n, 1] = aw * bx + ax * bw + ay * bz - az * by
+            R[n, 2] = aw * by - ax * bz + ay * bw + az * bx
+            R[n, 3] = aw * bz + ax * by - ay * bx + az * bw
+            # rotate v by the parent: v + w t + u x t with t = 2 u x v
             tx = two * (ay * vz - az * vy)
             ty = two * (az * vx - ax * vz)
             tz = two * (ax * vy - ay * vx)
-            px = ox + vx + aw * tx + (ay * tz - az * ty)
-            py = oy + vy + aw * ty + (az * tx - ax * tz)
-            pz = oz + vz + aw * tz + (ax * ty - ay * tx)
-            wp[c, n, 0] = px; wp[c, n, 1] = py; wp[c, n, 2] = pz
-            if want_mat:
+            P[n, 0] = ox + vx + aw * tx + (ay * tz - az * ty)
+            P[n, 1] = oy + vy + aw * ty + (az * tx - ax * tz)
+            P[n, 2] = oz + vz + aw * tz + (ax * ty - ay * tx)
+        if want_mat:
+            Mc = wm[c]
+            for n in range(N):
+                qw = R[n, 0]; qx = R[n, 1]; qy = R[n, 2]; qz = R[n, 3]
                 s = qw * qw + qx * qx + qy * qy + qz * qz
                 s = two / s if s > zero else zero
                 xx = s * qx * qx; yy = s * qy * qy; zz = s * qz * qz
                 xy = s * qx * qy; xz = s * qx * qz; yz = s * qy * qz
                 wx = s * qw * qx; wy = s * qw * qy; wz = s * qw * qz
-                m = wm[c, n]
-                m[0, 0] = one - (yy + zz); m[0, 1] = xy - wz; m[0, 2] = xz + wy; m[0, 3] = px
-                m[1, 0] = xy + wz; m[1, 1] = one - (xx + zz); m[1, 2] = yz - wx; m[1, 3] = py
-                m[2, 0] = xz - wy; m[2, 1] = yz + wx; m[2, 2] = one - (xx + yy); m[2, 3] = pz
+                m = Mc[n]
+                m[0, 0] = one - (yy + zz); m[0, 1] = xy - wz; m[0, 2] = xz + wy; m[0, 3] = P[n, 0]
+                m[1, 0] = xy + wz; m[1, 1] = one - (xx + zz); m[1, 2] = yz - wx; m[1, 3] = P[n, 1]
+                m[2, 0] = xz - wy; m[2, 1] = yz + wx; m[2, 2] = one - (xx + yy); m[2, 3] = P[n, 2]
                 m[3, 0] = zero; m[3, 1] = zero; m[3, 2] = zero; m[3, 3] = one
     return 0
 

@@ -40,6 +40,7 @@ __all__ = ["JobError", "ModelPose", "sample", "locate", "blend", "local_to_model
            "available_backends"]
 
 F32 = np.float32
+_DT32 = np.dtype(np.float32)   # comparing against a dtype instance is cheaper than against the type
 
 
 class JobError(MeteorError, ValueError):
@@ -99,7 +100,7 @@ def _f32(a: object, name: str, shape_hint: str) -> np.ndarray:
     if type(a) is not np.ndarray:
         if not isinstance(a, np.ndarray):
             raise JobError(f"{name} must be a float32 numpy array {shape_hint}, got {type(a).__name__}")
-    if a.dtype != F32:
+    if a.dtype != _DT32:
         raise JobError(f"{name} must be float32 {shape_hint}, got {a.dtype} (convert with .astype(np.float32))")
     return a
 
@@ -107,7 +108,7 @@ def _f32(a: object, name: str, shape_hint: str) -> np.ndarray:
 def _as_f32(a: object, name: str) -> np.ndarray:
     """Small per-character parameters may be any real numbers; converted only if needed."""
     arr = a if type(a) is np.ndarray else np.asarray(a)
-    if arr.dtype == F32:
+    if arr.dtype == _DT32:
         return arr
     if arr.dtype.kind not in "fiub":
         raise JobError(f"{name} must be real numbers, got dtype {arr.dtype}")
@@ -129,7 +130,7 @@ def _out(out: Optional[np.ndarray], shape: Tuple[int, ...], name: str) -> np.nda
     """The caller's output array (checked) or a new one."""
     if out is None:
         return np.empty(shape, dtype=F32)
-    if not isinstance(out, np.ndarray) or out.dtype != F32:
+    if not isinstance(out, np.ndarray) or out.dtype != _DT32:
         raise JobError(f"{name} must be a float32 numpy array of shape {shape}")
     if out.shape != shape:
         raise _shape_error(name, str(shape), out.shape)
@@ -212,7 +213,7 @@ def sample(rotations: np.ndarray, translations: np.ndarray, key_a: Union[int, np
         t_t = None if o_t.flags.c_contiguous else np.empty(o_t.shape, F32)
         bad = _K.sample_kernel(_contig(rotations), _contig(translations), ka, kb, al,
                                o_r if t_r is None else t_r, o_t if t_t is None else t_t,
-                               _scratch("sample", (5, n)), _scratch("sample_coef", (2, _K.SLERP_TERMS + 1)))
+                               _scratch("sample", (7, _K.SAMPLE_CHUNK * max(n, 1))))
         if bad:
             _raise_sample(ka, kb, al, k, bad - 1)
         if t_r is not None:
@@ -325,9 +326,9 @@ def blend(poses_rot: np.ndarray, poses_trans: np.ndarray, weights: np.ndarray, *
     if w.shape == (l, c):
         w = np.broadcast_to(w[:, :, None], (l, c, n))
     elif w.shape != (l, c, n):
-        want = "(L,) or (L,N)" if single else "(L,C) or (L,C,N)"
+        want = f"(L,) = {(l,)} or (L,N) = {(l, n)}" if single else f"(L,C) = {(l, c)} or (L,C,N) = {(l, c, n)}"
         got = w.shape[:1] + w.shape[2:] if single and w.ndim >= 2 else w.shape
-        raise _shape_error("weights", f"{want} = {(l,) if single else (l, c)} ...", got)
+        raise _shape_error("weights", want, got)
     if single:
         o_r = _out(out_rot, (n, 4), "out_rot")[None]
         o_t = _out(out_trans, (n, 3), "out_trans")[None]

@@ -405,3 +405,49 @@ def test_amb_parse_keeps_nan_but_check_values_names_it() -> None:
             amb.check_values(a, "x.amb")
         assert ei.value.offset == amb.HEADER_SIZE + rec_i * rs + at, str(ei.value)
         assert ei.value.path == "x.amb"
+
+
+# ------------------------------------------------------------------------- line floods
+
+_FLOOD_XFAIL = {
+    "skc": "skc keeps every line before 'Static Skins:' as a header string (8+ bytes a "
+           "line even when blank): 17x for a flood of blank lines; owner of skc.py",
+    "pos": "pos holds the file as a list of lines plus per-line lengths and offsets "
+           "(~40 bytes a line): 43x for a flood of blank lines; owner of pos.py",
+}
+
+
+@pytest.mark.parametrize("fmt", [
+    pytest.param(f, marks=[pytest.mark.xfail(strict=False, reason=_FLOOD_XFAIL[f])] if f in _FLOOD_XFAIL else [])
+    for f in ("bnc", "skc", "pos")])
+@pytest.mark.parametrize("where", ["before", "after"])
+def test_a_flood_of_blank_lines_stays_within_bounds(fmt: str, where: str) -> None:
+    """Blank lines (1 byte each, the worst case per byte): whatever the reader decides, it
+    stays fast, and each extra blank line costs at most 10 bytes of peak memory (the
+    marginal cost, measured between 30 000 and 60 000 lines, so the constant cancels)."""
+    mod, base = TEXT[fmt]
+
+    def make(n: int) -> bytes:
+        return b"\n" * n + base if where == "before" else base + b"\n" * n
+
+    def peak_of(data: bytes) -> int:
+        tracemalloc.start()
+        try:
+            try:
+                mod.parse(data)
+            except FormatError:
+                pass
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    big = make(300_000)
+    t = time.process_time()
+    try:
+        mod.parse(big)
+    except FormatError:
+        pass
+    assert time.process_time() - t < 0.5
+    n = 30_000
+    per_line = (peak_of(make(2 * n)) - peak_of(make(n))) / n
+    assert per_line <= 10, f"{per_line:.1f} bytes of peak memory per 1-byte blank line"

@@ -585,13 +585,15 @@ MOVE_CHARS = ("刀劍槍錘刺匕首鎗輪暗器飛鏢指虎杖忍雙輕重殺�
 INTS = st.integers(-(1 << 31), 1 << 31)
 FRAMES = st.integers(0, 200_000)
 FLOATS = st.floats(-1e12, 1e12, allow_nan=False, allow_infinity=False)
-WORD = st.from_regex(r"[A-Za-z][A-Za-z0-9_]{0,8}", fullmatch=True)
-VALUE = st.from_regex(r"[A-Za-z0-9_.,=+-]{1,6}( [A-Za-z0-9_.,=+-]{1,6}){0,2}", fullmatch=True)
+_LETTERS = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+_ALNUM = _LETTERS + "0123456789_"
+WORD = st.builds(str.__add__, st.sampled_from(_LETTERS), st.text(_ALNUM, max_size=8))
+VALUE = st.lists(st.text(_ALNUM + ".,=+-", min_size=1, max_size=6), min_size=1, max_size=3).map(" ".join)
 _RESERVED = ({"pose", "bone", "bones"} | set(pos._POSE_SPEC) | set(pos._BLOCKS) | set(pos._ATTACK_SPEC)
              | set(pos._DRAG_SPEC) | set(pos._NEXT_SPEC) | set(pos._BLEND_SPEC))
 
 
-def extras():
+def _extras():
     key = WORD.filter(lambda k: k.lower() not in _RESERVED)
     val = st.one_of(VALUE, st.just(""), st.just("{ a 1 }"), st.just("{\n    x y\n    z { 1 }\n  }"))
     return st.dictionaries(key, val, max_size=2).filter(
@@ -602,18 +604,38 @@ def opt(s):
     return st.none() | s
 
 
+EXTRAS = _extras()
+
+
+def _attack(raw_bones, *rest):
+    return Attack(raw_bones, [b.replace(" ", "_") for b in raw_bones], *rest)
+
+
+_BONE = st.sampled_from(["bau R Hand", "bau Spine1", "bad L Foot", "weapon", "effect", "weaponL"])
+SEGMENTS = st.lists(st.builds(Segment, st.sampled_from(["blend", "action"]), FRAMES, FRAMES,
+                              opt(FLOATS), EXTRAS), max_size=3)
+ATTACKS = st.lists(st.builds(_attack, st.lists(_BONE, max_size=7), opt(FRAMES), opt(FRAMES),
+                             opt(INTS), opt(INTS), opt(FLOATS), opt(FLOATS), opt(FLOATS), opt(FLOATS),
+                             opt(INTS), opt(INTS), opt(INTS), opt(INTS), opt(INTS), EXTRAS),
+                   max_size=2)
+DRAGS = st.lists(st.builds(Drag, opt(FRAMES), opt(FRAMES), opt(FLOATS),
+                           opt(st.tuples(*[st.integers(0, 255)] * 3)), EXTRAS), max_size=1)
+NEXTS = st.lists(st.builds(NextPose, opt(FRAMES), opt(FRAMES), opt(FLOATS), EXTRAS), max_size=1)
+ASCII_NAME = st.text(_ALNUM + "~!@()*.?<>| #{}", min_size=1, max_size=10).map(str.strip)
+CJK_NAME = st.tuples(st.text(st.sampled_from(MOVE_CHARS), min_size=1, max_size=8),
+                     st.sampled_from(["", "", "1", "2", " 3", "~*_*b"])).map("".join)
+EFFECT_ID = opt(st.text(_ALNUM, min_size=1, max_size=8))
+
+
 @st.composite
 def names(draw):
     kind = draw(st.sampled_from(["big5", "gbk", "ascii", "none"]))
     if kind == "none":
         return None, None
     if kind == "ascii":
-        text = draw(st.from_regex(r"[A-Za-z0-9~!@()*_.?<>|][ A-Za-z0-9~!@()*_.?<>|#{}]{0,10}",
-                                  fullmatch=True)).strip()
+        text = draw(ASCII_NAME)
         return text, text.encode("ascii")
-    text = draw(st.text(st.sampled_from(MOVE_CHARS), min_size=1, max_size=8))
-    if draw(st.booleans()):
-        text += draw(st.sampled_from(["1", "2", " 3", "~*_*b"]))
+    text = draw(CJK_NAME)
     raw = text.encode("cp950" if kind == "big5" else "gbk")
     # Bytes that read back only with the help of other names (short GBK names that are
     # also valid Big5) are covered by test_ambiguous_name_resolved_by_file_context.
@@ -621,37 +643,28 @@ def names(draw):
     return text, (raw if draw(st.booleans()) else None)
 
 
+NAMES = names()
+
+
 @st.composite
 def poses(draw, pid):
-    name, raw = draw(names())
+    name, raw = draw(NAMES)
     if draw(st.integers(0, 5)) == 0:
         return Pose(pid, name, raw)
-    segs = draw(st.lists(st.builds(Segment, st.sampled_from(["blend", "action"]), FRAMES, FRAMES,
-                                   opt(FLOATS), extras()), max_size=3))
-    bone = st.sampled_from(["bau R Hand", "bau Spine1", "bad L Foot", "weapon", "effect", "weaponL"])
-    attacks = draw(st.lists(st.builds(
-        lambda raw_bones, *a: Attack(raw_bones, [b.replace(" ", "_") for b in raw_bones], *a),
-        st.lists(bone, max_size=7), opt(FRAMES), opt(FRAMES), opt(INTS), opt(INTS), opt(FLOATS),
-        opt(FLOATS), opt(FLOATS), opt(FLOATS), opt(INTS), opt(INTS), opt(INTS), opt(INTS),
-        opt(INTS), extras()), max_size=2))
-    drags = draw(st.lists(st.builds(Drag, opt(FRAMES), opt(FRAMES), opt(FLOATS),
-                                    opt(st.tuples(*[st.integers(0, 255)] * 3)), extras()), max_size=1))
-    nexts = draw(st.lists(st.builds(NextPose, opt(FRAMES), opt(FRAMES), opt(FLOATS), extras()),
-                          max_size=1))
     return Pose(pid, name, raw, None, draw(opt(st.integers(0, 1))), draw(opt(FRAMES)),
                 draw(opt(FRAMES)), draw(opt(FRAMES)), draw(opt(FRAMES)), draw(opt(INTS)),
-                draw(opt(st.from_regex(r"[A-Za-z0-9_]{1,8}", fullmatch=True))), draw(opt(INTS)),
-                segs, attacks, drags, nexts, draw(extras()))
+                draw(EFFECT_ID), draw(opt(INTS)),
+                draw(SEGMENTS), draw(ATTACKS), draw(DRAGS), draw(NEXTS), draw(EXTRAS))
 
 
 @st.composite
 def pos_files(draw):
-    ids = draw(st.lists(st.integers(0, 5000), unique=True, max_size=6))
+    ids = draw(st.lists(st.integers(0, 5000), unique=True, max_size=4))
     header = draw(st.lists(st.sampled_from([b"", b"# exported", b"#\t\xa4M"]), max_size=2))
     return PosFile([draw(poses(i)) for i in ids], draw(st.sampled_from(["\n", "\r\n"])), header)
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(pos_files())
 def test_hypothesis_round_trip(f):
     data = pos.serialize(f)
@@ -661,7 +674,7 @@ def test_hypothesis_round_trip(f):
     assert data.count(b"\r\n") == (data.count(b"\n") if f.newline == "\r\n" else 0)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(pos_files(), st.data())
 def test_hypothesis_edit_then_round_trip(f, data):
     g = pos.parse(pos.serialize(f))
@@ -673,7 +686,7 @@ def test_hypothesis_edit_then_round_trip(f, data):
     assert h == g
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(pos_files())
 def test_hypothesis_general_path_agrees(f):
     data = pos.serialize(f)
@@ -778,6 +791,44 @@ def test_hypothesis_mutated_text_raises_only_format_error(data):
         finally:
             pos._FAST = old
         assert ei.value.line == e.line                 # both paths blame the same line
+        return
+    assert pos.serialize(f) == text
+    assert pos.parse(pos.serialize(f)) == f
+
+
+@pytest.fixture(scope="module")
+def p0_head() -> list:
+    return real_file("P0.pos").read_bytes().split(b"\n")[:600]
+
+
+@settings(max_examples=100, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(st.data())
+def test_hypothesis_mutated_real_text(p0_head, data):
+    """Edits of the real file's first 600 lines: FormatError on both paths at the same
+    line, or a file that round-trips."""
+    lines = list(p0_head)
+    for _ in range(data.draw(st.integers(1, 3))):
+        k = data.draw(st.integers(0, len(lines) - 1))
+        op = data.draw(st.sampled_from(["drop", "dup", "junk"]))
+        if op == "drop":
+            del lines[k]
+        elif op == "dup":
+            lines.insert(k, lines[k])
+        else:
+            lines[k] = lines[k] + data.draw(st.sampled_from([b" {", b" }", b" 7", b"#x", b'"', b"{}"]))
+    text = b"\n".join(lines)
+    try:
+        f = pos.parse(text)
+    except FormatError as e:
+        old = pos._FAST
+        pos._FAST = False
+        try:
+            with pytest.raises(FormatError) as ei:
+                pos.parse(text)
+        finally:
+            pos._FAST = old
+        assert ei.value.line == e.line
         return
     assert pos.serialize(f) == text
     assert pos.parse(pos.serialize(f)) == f

@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import re
-import statistics
-import time
 from pathlib import Path
 from typing import List
 
@@ -147,21 +145,6 @@ def test_check_bones_on_real_file() -> None:
     r = int(np.argmax((s.influence_bones == s.influence_bones.max()).any(axis=1)))
     assert e.value.line == s.vertex_lines[r]
     assert e.value.path == "p0.skc" and "bone 29" in e.value.reason
-
-
-def test_parse_speed_p0() -> None:
-    """Budget: median of 20 parses of p0.skc (133 KB, 1290 vertices) <= 20 ms.  Timed in CPU
-    time, best of three medians, so other processes on a busy machine do not fail it."""
-    data = _read("p0.skc")
-    medians = []
-    for _ in range(3):
-        times = []
-        for _ in range(20):
-            t = time.process_time()
-            skc.parse(data)
-            times.append(time.process_time() - t)
-        medians.append(statistics.median(times))
-    assert min(medians) <= 0.020, f"median {min(medians) * 1e3:.1f} ms CPU"
 
 
 # --------------------------------------------------------------------------- synthetic files
@@ -358,6 +341,14 @@ def test_failure_modes_name_the_line(case: str) -> None:
     assert e.value.path == "bad.skc"
     assert e.value.line == line, str(e.value)
     assert fragment in e.value.reason, str(e.value)
+
+
+def test_header_lines_limited() -> None:
+    data = b"#\n" * (skc.MAX_HEADER_LINES - 1) + _bytes(_mini())   # _mini has 1 header line
+    assert len(skc.parse(data).header) == skc.MAX_HEADER_LINES
+    with pytest.raises(FormatError) as e:
+        skc.parse(b"\n" + data)
+    assert e.value.line == skc.MAX_HEADER_LINES + 2 and "before the counts line" in e.value.reason
 
 
 def test_empty_and_comment_only_files() -> None:

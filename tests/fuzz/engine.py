@@ -51,6 +51,9 @@ MAX_MUTANT_BYTES = 2 << 20
 #: The reported peak/size ratio only counts inputs at least this big (below it the
 #: constant part of the bound dominates and the ratio says nothing).
 RATIO_MIN_BYTES = 64 << 10
+#: Accepted inputs below this size are always written back and re-read; bigger ones
+#: (a whole .pos takes ~0.1 s to write) one time in four.
+ROUNDTRIP_ALWAYS_BYTES = 64 << 10
 
 TARGETS = ("bnc", "skc", "amb", "pos", "read")
 EXT = {"bnc": ".bnc", "skc": ".skc", "amb": ".amb", "pos": ".pos"}
@@ -362,7 +365,7 @@ def make_mutant(rng: random.Random, seed: Seed, target: str) -> Tuple[List[Op], 
     names: List[str] = []
     data = seed.data
     binary = seed.ext == ".amb"
-    if seed.ext == ".pos" and rng.random() < 0.5:
+    if seed.ext == ".pos" and rng.random() < 0.8:
         # a window of whole poses: a smaller, still valid seed, so more mutants per second
         starts = [m.start() for m in re.finditer(rb"(?m)^Pose ", data)]
         if len(starts) > 40:
@@ -588,7 +591,8 @@ def fuzz(target: str, seconds: float, *, rng_seed: int = 0, seeds: Optional[List
             # counts half the time), the unmutated seeds, and a sample of the rest
             heavy = any(n in HEAVY for n in names) or ("m_count" in names and rng.random() < 0.5)
             trace = heavy or not ops or rng.randrange(trace_every) == 0
-            out = check(target, data, ext=ext, tmp=tmp, trace=trace)
+            rt = len(data) < ROUNDTRIP_ALWAYS_BYTES or not ops or rng.random() < 0.25
+            out = check(target, data, ext=ext, tmp=tmp, trace=trace, roundtrip=rt)
             if not ops and out.status == "rejected":  # a real game file must read
                 out = Outcome("fail", "seed-rejected", f"seed-rejected@{seed.name}",
                               f"the unmutated game file {seed.name} does not read", out.cpu, out.peak)

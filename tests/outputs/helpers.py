@@ -34,16 +34,24 @@ class _Obj:
     """Attribute access over a glTF JSON object (absent fields read as None), the way
     pygltflib objects are used in the tests; ``extras`` stay plain dicts."""
 
-    __slots__ = ("_d",)
+    __slots__ = ("_d", "_cache")
 
     def __init__(self, d: dict) -> None:
         self._d = d
+        self._cache: dict = {}
 
     def __getattr__(self, name: str):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        try:
+            return self._cache[name]
+        except KeyError:
+            pass
         v = self._d.get(name)
-        if name in ("extras", "extensions"):
-            return v
-        return _wrap(v)
+        if name not in ("extras", "extensions"):
+            v = _wrap(v)
+        self._cache[name] = v
+        return v
 
 
 def _wrap(v):

@@ -314,7 +314,9 @@ def test_root_motion_modes(synth_folder, synth_character, tmp_path):
     rm = sk.root_motion_node
     assert sk.names[rm] == "d_base" and sk.parents[rm] == -1
     # poses where d_base travels (the synthetic character.amb walks it along +X)
-    ids = sorted(p.id for p in ch.playable_poses() if p.source == 0)[:12]
+    src0 = [p.id for p in ch.playable_poses() if p.source == 0]
+    one_shot = next(i for i in src0 if ch.clip(i).timeline.loop is None and ch.clip(i).timeline.num_keys >= 10)
+    ids = sorted(set(src0[:12]) | {one_shot})
     paths = {m: Path(export_character(synth_folder, 0, tmp_path / m, ExportOptions(poses=ids, root_motion=m))
                      .paths[0]) for m in ("keep", "bake", "drop")}
     files = {m: GltfFile(p, "json") for m, p in paths.items()}
@@ -344,13 +346,14 @@ def test_root_motion_modes(synth_folder, synth_character, tmp_path):
                 assert np.abs(got - want)[keep].max() < 1e-4 * h * _scale(), (mode, pid, t)
                 assert np.allclose(got[rm], convert_positions(sk.rest_translations[rm].astype(float), "native",
                                                               "gltf", _scale()), atol=1e-6)
-    # baked: the body travels; dropped: it stays in place
+    # baked: the body travels; dropped: it stays in place (a one-shot pose, first to last frame)
     f_b, f_d = files["bake"], files["drop"]
-    last = ids[0]
-    d = ch.clip(last).duration
+    i, pid = next((i, p) for i, p in enumerate(ids)
+                  if ch.clip(p).timeline.loop is None and ch.clip(p).timeline.num_keys >= 10)
+    t_end = float(ch.clip(pid).timeline.key_times[-1])
     hips = sk.index("b")
-    travel_b = animation_world(f_b, 0, d)[hips, :3, 3] - animation_world(f_b, 0, 0)[hips, :3, 3]
-    travel_d = animation_world(f_d, 0, d)[hips, :3, 3] - animation_world(f_d, 0, 0)[hips, :3, 3]
+    travel_b = animation_world(f_b, i, t_end)[hips, :3, 3] - animation_world(f_b, i, 0)[hips, :3, 3]
+    travel_d = animation_world(f_d, i, t_end)[hips, :3, 3] - animation_world(f_d, i, 0)[hips, :3, 3]
     assert abs(travel_b[0]) > 10 * abs(travel_d[0]) and abs(travel_b[0]) > 0.01
 
 
@@ -369,8 +372,9 @@ def test_pose_table_in_extras(synth_glb, synth_character):
         e = a.extras["meteor_anim"]
         assert e == by_id[e["id"]] and e["animation"] == i and e["playable"]
         assert abs(e["duration"] - ch.clip(e["id"]).duration) < 1e-5
-    empty = [e for e in table["poses"] if e["source"] is None]
-    assert len(empty) == 95 and all(e["animation"] is None for e in empty)
+    empty = [e for e in table["poses"] if not e["playable"]]
+    assert len(empty) == sum(1 for p in ch.poses if p.empty) > 90
+    assert all(e["animation"] is None for e in empty)
     # a pose with segments at speed 2 (pose 24): times on the game's clock
     e24 = by_id[24]
     assert [s["speed"] for s in e24["segments"]] and any(s["speed"] == 2 for s in e24["segments"])
@@ -414,11 +418,17 @@ def _drop_false_normalized(d):
 
 
 def test_fast_json_equals_pygltflib_json(real_character):
+    """Same document as pygltflib's own ``to_json``, except that extras are kept verbatim
+    (pygltflib also strips null and [] inside extras; ours keeps the schema's keys) and
+    ``normalized: false`` (the default) is left out."""
+    from pygltflib import delete_empty_keys
     poses, _ = select_poses(real_character)
     b = build_gltf(real_character, prepare_clips(real_character, poses), scale=_scale())
     ours = json.loads(document_json(b.gltf))
     theirs = _drop_false_normalized(json.loads(b.gltf.gltf_to_json()))
-    assert ours == theirs
+    entry = ours["animations"][0]["extras"]["meteor_anim"]
+    assert {"loop", "link", "segments", "attacks"} <= set(entry)   # null / [] values kept
+    assert delete_empty_keys(ours) == theirs
 
 
 def test_gltf_text_format_is_self_contained(real_character, data_dir, tmp_path):

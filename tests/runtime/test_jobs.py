@@ -570,3 +570,21 @@ def test_skin_real_p0_mesh(backend):
         p, n = jobs.skin(pos, pos / np.linalg.norm(pos, axis=1, keepdims=True), idx, w, mats)
     rp, rn = skin_reference(pos, pos / np.linalg.norm(pos, axis=1, keepdims=True), idx, w, mats)
     assert np.abs(p - rp).max() < 1e-3 and np.abs(n - rn).max() < 1e-4
+
+
+@pytest.mark.parametrize("env", [{"NUMBA_DISABLE_JIT": "1"}, {"METEOR_ANIM_BACKEND": "numpy"}])
+def test_numpy_fallback_is_automatic(env):
+    """Without numba (here: JIT disabled) the jobs run on numpy, with the same API."""
+    import os
+    import subprocess
+    import sys
+    code = ("import numpy as np; from meteor_anim.runtime import jobs, quat; "
+            "r, t = jobs.sample(quat.identity((2, 3)), np.zeros((2, 3, 3), np.float32), 0, 1, 0.5); "
+            "w = jobs.local_to_model(np.array([-1, 0, 1]), r, t); "
+            "print(jobs.get_backend(), jobs.available_backends(), w.rot.shape)")
+    out = subprocess.run([sys.executable, "-c", code], env={**os.environ, **env}, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[0] == "numpy"
+    if "NUMBA_DISABLE_JIT" in env:
+        assert "('numpy',)" in out.stdout

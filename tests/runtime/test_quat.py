@@ -94,7 +94,9 @@ def test_slerp_endpoints_and_midpoint(a, b):
 @given(unit_quats(5), unit_quats(5), times)
 def test_slerp_is_sign_blind_and_constant_speed(a, b, t):
     s1 = quat.slerp(a, b, t)
-    assert np.allclose(s1, quat.slerp(a, -b, t), atol=1e-12)
+    # (at dot(a, b) == 0 both ways round are equally short, and either may be taken)
+    clear = np.abs(np.sum(a * b, axis=-1)) > 1e-9
+    assert np.allclose(s1[clear], quat.slerp(a, -b, t)[clear], atol=1e-12)
     total = quat.angle_between(a, b)
     assert np.allclose(quat.angle_between(a, s1), t * total, atol=1e-7)
 
