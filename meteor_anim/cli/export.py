@@ -6,7 +6,6 @@ import sys
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
-from ..formats.errors import MeteorError
 from .commands import command
 
 
@@ -71,9 +70,12 @@ def add_export(sub: Any) -> None:
 
 
 def _bar(total: int, unit: str, quiet: bool, desc: str) -> Any:
+    """A tqdm bar on stderr, or None when quiet or stderr is not a terminal.  Its monitor
+    thread is off: the --all pool forks workers, and forking a threaded process is unsafe."""
     if quiet or not sys.stderr.isatty():
         return None
     from tqdm import tqdm
+    tqdm.monitor_interval = 0
     return tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, leave=False, dynamic_ncols=True)
 
 
@@ -89,18 +91,21 @@ def run_export(args: argparse.Namespace) -> int:
                          scale=args.scale, force=args.force)
     if args.all:
         from ..model.folder import GameFolder
-        gf = GameFolder(args.folder)
-        bar = _bar(len(gf.characters), "char", args.quiet, "export")
+        n_chars = len(GameFolder(args.folder).characters)
+        bars: List[Any] = []
 
         def tick(r: Any) -> None:
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix_str(f"p{r.number} {'ok' if r.ok else 'FAILED'}")
+            # made on the first result, after the pool has started its workers
+            if not bars:
+                bars.append(_bar(n_chars, "char", args.quiet, "export"))
+            if bars[0] is not None:
+                bars[0].update(1)
+                bars[0].set_postfix_str(f"p{r.number} {'ok' if r.ok else 'FAILED'}")
         try:
             batch = export_folder(args.folder, args.out, opts, jobs=args.jobs, progress=tick)
         finally:
-            if bar is not None:
-                bar.close()
+            if bars and bars[0] is not None:
+                bars[0].close()
         results = batch.results
         summary: Dict[str, Any] = batch.to_dict()
     else:

@@ -45,7 +45,7 @@ MAX_HEADER_LINES = 10000
 _INT32_MAX = (1 << 31) - 1
 
 _INDEX_REF = re.compile(r"^([bBdD])(\d+)$")
-_BRACES = re.compile(r"([{}])")
+_BRACE_PARTS = re.compile(r"[{}]|[^{}]+")
 _COUNTS = re.compile(
     r"^\s*(?P<bl>bones?(?:\s*:)?)\s*(?P<b>[^\s:]+)\s+(?P<dl>dumm(?:e?y|ies)(?:\s*:)?)\s*(?P<d>[^\s:]+)\s*$",
     re.IGNORECASE)
@@ -217,7 +217,11 @@ class _Tokens:
             toks: List[str] = []
             for t in ln.tokens:
                 if "{" in t or "}" in t:
-                    toks.extend(part for part in _BRACES.split(t) if part)
+                    parts = _BRACE_PARTS.findall(t)
+                    if toks:
+                        toks.extend(parts)
+                    else:
+                        toks = parts    # no second copy of a long run of braces
                 else:
                     toks.append(t)
             toks.reverse()

@@ -6,16 +6,21 @@ The full specification is in ``docs/formats/pos.md``.
 
 Design notes (why the code looks the way it does):
 
-* Speed: P0.pos has ~18k lines and must parse in a few milliseconds, so the main
-  loop works on ``bytes.split()`` tokens and handles the common ``Key value`` line
-  inline.  Any line that is not plain (braces glued to words, comments, quoted
+* Speed: P0.pos has ~18k lines and must parse in well under 20 ms, so the main loop
+  works on ``bytes.split()`` tokens and handles the common ``Key value`` line inline,
+  collecting values in a dict per block and building each dataclass once, at its
+  ``}``.  Any line that is not plain (braces glued to words, comments, quoted
   strings, unknown keys) goes through a careful tokenizer and the general token
-  processor.  Both paths share the same state, so the fast path is only a shortcut
-  (``_FAST = False`` switches it off; the tests compare the two).
-* Fidelity: every pose keeps the exact bytes it was read from.  The writer emits
-  those bytes again when the pose still equals what they parse to, and otherwise
-  regenerates the pose in the game's layout using the pose's own keyword spellings
-  and item order.  So an unedited file is written back byte for byte.
+  processor.  Both paths share one state, so the fast path is only a shortcut
+  (``_FAST = False`` switches it off; the tests compare the two).  Byte checks use
+  int needles (``95 in tok``): a bytes needle costs six times as much.
+* Fidelity: every pose keeps a handle on the exact bytes it was read from
+  (``Pose._raw``, sliced on demand).  The writer emits those bytes again when the
+  pose still equals what they parse to, and otherwise regenerates the pose in the
+  game's layout, re-reading the original bytes to recover the pose's own keyword
+  spellings and item order.  So an unedited file is written back byte for byte.
+* Memory: the only per-line structure is the list of lines (8 bytes a line); line
+  offsets are computed only when the writer needs them.
 * No recursion: nesting is tracked with states and a depth counter, so a hostile
   file cannot exhaust the stack.
 """
@@ -24,7 +29,8 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
-from itertools import islice
+from array import array
+from itertools import accumulate, islice
 from typing import Callable, Dict, Iterator, List, Optional, Tuple
 
 from ._text import MAX_ABS_FLOAT, MAX_INT, MAX_LINE_BYTES
@@ -189,9 +195,24 @@ class Pose:
     # layout kept from the file (not part of equality)
     _keys: Optional[dict] = field(default=None, init=False, repr=False)
     _order: Optional[list] = field(default=None, init=False, repr=False)
-    _raw: Optional[bytes] = field(default=None, init=False, repr=False)
-    _trail: bytes = field(default=b"", init=False, repr=False)
+    _src: Optional[tuple] = field(default=None, init=False, repr=False)  # (_Source, line span)
     _name_read: Optional[Tuple[bytes, str]] = field(default=None, init=False, repr=False)
+
+    @property
+    def _raw(self) -> Optional[bytes]:
+        """The exact bytes this pose was read from (header line to closing brace)."""
+        if self._src is None:
+            return None
+        src, a, b, _ = self._src
+        return src.data[src.offset(a):src.offset(b)]
+
+    @property
+    def _trail(self) -> bytes:
+        """The blank/comment lines that followed the pose in its file."""
+        if self._src is None:
+            return b""
+        src, _, b, c = self._src
+        return src.data[src.offset(b):src.offset(c)]
 
     @property
     def empty(self) -> bool:
@@ -673,6 +694,28 @@ class _Ctx:
         self.word = word
 
 
+class _Source:
+    """The bytes a PosFile was read from, with line offsets computed on first use
+    (only the writer needs them, so parsing does not pay for them)."""
+
+    __slots__ = ("data", "nlines", "starts")
+
+    def __init__(self, data: bytes, nlines: int) -> None:
+        self.data = data
+        self.nlines = nlines
+        self.starts: Optional[array] = None
+
+    def offset(self, i: int) -> int:
+        """Byte offset where line ``i`` (0-based) starts; the end of the data past the last."""
+        if i >= self.nlines:
+            return len(self.data)
+        if self.starts is None:
+            st = array("q", [0])
+            st.extend(accumulate(n + 1 for n in map(len, self.data.split(b"\n"))))
+            self.starts = st
+        return self.starts[i]
+
+
 class _Parser:
     """One parse.  ``run`` holds the hot loop; ``feed`` is the general token processor
     for every line the fast path does not take.  Values are collected in a dict per
@@ -736,7 +779,7 @@ class _Parser:
             return self.finish()
         block_words = _BLOCK_WORDS
         K_INT, K_FLOAT, K_TEXT = _K_INT, _K_FLOAT, _K_TEXT
-        max_int, max_float = MAX_INT, MAX_ABS_FLOAT
+        max_int, min_int, max_float = MAX_INT, -MAX_INT, MAX_ABS_FLOAT
         bad = _Bad
         Ctx = _Ctx
         build = self.build
@@ -766,7 +809,7 @@ class _Parser:
                             except ValueError:
                                 pass
                             else:
-                                if not -max_int <= v <= max_int or b"_" in tok:
+                                if v > max_int or v < min_int or 95 in tok:   # 95: "_"
                                     v = None
                         elif ck == K_FLOAT:
                             try:
@@ -774,10 +817,10 @@ class _Parser:
                             except ValueError:
                                 pass
                             else:
-                                if not abs(v) <= max_float or b"_" in tok:
+                                if not abs(v) <= max_float or 95 in tok:
                                     v = None
                         elif ck == K_TEXT:
-                            if not (b"#" in tok or b"{" in tok or b"}" in tok or b'"' in tok):
+                            if not (35 in tok or 123 in tok or 125 in tok or 34 in tok):   # # { } "
                                 v = tok.decode("latin-1")
                         else:
                             try:
@@ -813,9 +856,9 @@ class _Parser:
                             state = BLOCK_OPEN
                             continue
                 if state == IN_BLOCK and ctx.kind == "attack":
-                    first = t0[:1]
-                    if (first == b'"' and bone_cont) or (first in b"bB" and not ctx.bones):
-                        names = _bone_line(lines[idx], first != b'"')
+                    c0 = t0[0]
+                    if (c0 == 34 and bone_cont) or ((c0 == 98 or c0 == 66) and not ctx.bones):  # '"' 'b' 'B'
+                        names = _bone_line(lines[idx], c0 != 34)
                         if names is not None and len(ctx.bones) + len(names) <= MAX_BONES:
                             ctx.bones.extend(names)
                             bone_cont = True
@@ -879,7 +922,7 @@ class _Parser:
         """``Pose N [#name]`` at the top level.  The name is cut off first because its
         Big5/GBK bytes may contain '{' or '}'."""
         no = idx + 1
-        h = line.find(b"#")
+        h = line.find(35)   # "#"
         name_raw = None
         if h >= 0:
             head = line[:h]
@@ -1201,27 +1244,13 @@ class _Parser:
             _resolve_names(self.poses, self.ambiguous)
         data = self.data
         lines = self.lines
-        nlines = len(lines)
-        # byte offsets of the lines where poses start and end, found by summing line
-        # lengths in C between them (no per-line list: memory stays ~8 bytes a line)
-        at = 0
-        off = 0
-
-        def offset(i: int) -> int:   # byte offset where line i (0-based) starts
-            nonlocal at, off
-            if i >= nlines:
-                return len(data)
-            off += sum(map(len, islice(lines, at, i))) + (i - at)
-            at = i
-            return off
-
+        src = _Source(data, len(lines))
         poses = self.poses
-        bounds = [(offset(a), offset(b + 1)) for a, b in self.spans]
-        for k, (start, end) in enumerate(bounds):
-            p = poses[k]
-            p._raw = data[start:end]
-            p._trail = data[end:bounds[k + 1][0] if k + 1 < len(bounds) else len(data)]
-        head = data[:bounds[0][0]] if bounds else data
+        spans = self.spans
+        for k, (a, b) in enumerate(spans):
+            poses[k]._src = (src, a, b + 1, spans[k + 1][0] if k + 1 < len(spans) else len(lines))
+        first = spans[0][0] if spans else len(lines)
+        head = data[:sum(map(len, islice(lines, first))) + first] if spans else data
         self.lines = lines = None     # released before the header list: keeps the peak low
         pf = PosFile(poses, _newline(data), _header_lines(head))
         pf._header_raw = head

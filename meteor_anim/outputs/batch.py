@@ -108,7 +108,7 @@ def export_character(folder: Any, number: int, out_dir: PathLike, options: Optio
 
     Raises MeteorError (FormatError, MissingDataError, OutputError, ...) when it cannot;
     :func:`export_folder` turns those into failed results.  ``progress(done, total)`` is
-    called as poses are prepared.
+    called as poses are prepared, when the file is built and when it is written.
     """
     from ..model.character import load_character
     opts = options or ExportOptions()
@@ -122,10 +122,10 @@ def export_character(folder: Any, number: int, out_dir: PathLike, options: Optio
         raise MeteorError(f"character {number}: none of the requested poses can be exported"
                           + (f" ({'; '.join(warnings)})" if warnings else ""))
     warnings = list(ch.notes) + warnings
-    total = len(poses)
+    total = len(poses) + 2   # each pose, then building the file, then writing it
     done = [0]
 
-    def step(k: int) -> None:
+    def step(k: int = 1) -> None:
         done[0] += k
         if progress is not None:
             progress(done[0], total)
@@ -134,11 +134,13 @@ def export_character(folder: Any, number: int, out_dir: PathLike, options: Optio
     scale = opts.resolved_scale
     if opts.format == "bvh":
         from .bvh import export_bvh
-        stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion, overwrite=opts.force)
+        stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion, overwrite=opts.force,
+                           on_built=step)
     else:
         from .gltf import export_gltf
         stats = export_gltf(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
-                            binary=opts.format == "glb", overwrite=opts.force)
+                            binary=opts.format == "glb", overwrite=opts.force, on_built=step)
+    step()
     warnings = list(dict.fromkeys(warnings + list(stats.pop("warnings", []))))
     return ExportResult(number=number, ok=True, paths=[str(p) for p in paths], animations=len(clips),
                         bytes=int(stats.pop("bytes", 0)), seconds=time.perf_counter() - t0, warnings=warnings,
@@ -156,18 +158,41 @@ def _one_line(e: BaseException) -> str:
     return f"{type(e).__name__}: {msg}{where}"
 
 
+#: set in a worker once Ctrl-C reached it: the tasks still queued for it then return at once
+_STOPPING = False
+#: whether the worker is inside an export (only then does Ctrl-C raise)
+_IN_TASK = False
+
+
 def _safe_export(folder: Any, number: int, out_dir: str, options: ExportOptions) -> ExportResult:
+    global _IN_TASK
     t0 = time.perf_counter()
+    if _STOPPING:
+        return ExportResult(number=number, ok=False, error="interrupted")
+    _IN_TASK = True
     try:
         return export_character(folder, number, out_dir, options)
     except Exception as e:  # carry on past a broken character: report it in one line
         return ExportResult(number=number, ok=False, seconds=time.perf_counter() - t0, error=_one_line(e))
+    finally:
+        _IN_TASK = False
+
+
+def _on_sigint(signum: int, frame: Any) -> None:
+    """Worker Ctrl-C: the first one aborts the export in progress (its temporary file is
+    removed on the way out); any later one, or one between tasks, only sets the flag, so
+    neither a cleanup nor the pool's own loop is interrupted."""
+    global _STOPPING
+    first = not _STOPPING
+    _STOPPING = True
+    if first and _IN_TASK:
+        raise KeyboardInterrupt
 
 
 def _worker_init() -> None:
-    # Workers die on Ctrl-C like the parent (temporary files are removed on the way out);
-    # the parent decides what to report.
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    # The pool's worker loop survives a KeyboardInterrupt raised in a task and would go
+    # on with the next one; the flag makes every task still queued a no-op instead.
+    signal.signal(signal.SIGINT, _on_sigint)
 
 
 def _remove_temporaries(out_dir: Path, numbers: Sequence[int], fmt: str) -> None:
@@ -241,21 +266,17 @@ def export_folder(folder: PathLike, out_dir: PathLike, options: Optional[ExportO
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
-    """Cancel what has not started and interrupt the workers we started (by pid), then
-    make sure they are gone."""
-    procs = list(getattr(pool, "_processes", {}).values() or [])
-    for f in list(getattr(pool, "_pending_work_items", {}).values()):
-        try:
-            f.future.cancel()
-        except Exception:
-            pass
+    """Interrupt the workers we started (by pid): each aborts its current export and skips
+    what is queued for it; then shut the pool down and make sure they are gone."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
     for p in procs:
         if p.is_alive():
             try:
                 os.kill(p.pid, signal.SIGINT)
             except OSError:
                 pass
-    deadline = time.monotonic() + 5.0
+    pool.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + 10.0
     for p in procs:
         p.join(max(0.0, deadline - time.monotonic()))
         if p.is_alive():

@@ -25,7 +25,7 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -222,18 +222,22 @@ def _end_site(offset: np.ndarray, height: float) -> np.ndarray:
 
 
 def export_bvh(character: Any, clips: Sequence[ExportClip], path: os.PathLike, *, scale: float,
-               root_motion: str = "keep", overwrite: bool = False, fps: int = BVH_FPS) -> Dict[str, Any]:
+               root_motion: str = "keep", overwrite: bool = False, fps: int = BVH_FPS,
+               on_built: Optional[Callable[[], None]] = None) -> Dict[str, Any]:
     """Write ``path`` and its sidecar ``path + ".json"`` atomically; if the second write fails
-    the first is removed again, so a failed export leaves neither."""
-    from ..formats._atomic import atomic_write_bytes
+    the first is removed again, so a failed export leaves neither.  ``on_built()`` is
+    called between building and writing (progress bars)."""
+    from ..formats import _atomic
     path = Path(path)
     side_path = sidecar_path(path)
     build = build_bvh(character, clips, scale=scale, root_motion=root_motion, fps=fps, name=path.name)
     side = json.dumps(build.sidecar, ensure_ascii=False, indent=1).encode("utf-8")
+    if on_built is not None:
+        on_built()
     existed = side_path.exists()
-    atomic_write_bytes(side_path, side, overwrite=overwrite)
+    _atomic.atomic_write_bytes(side_path, side, overwrite=overwrite)
     try:
-        atomic_write_bytes(path, build.text, overwrite=overwrite)
+        _atomic.atomic_write_bytes(path, build.text, overwrite=overwrite)
     except BaseException:
         if not existed:
             try:

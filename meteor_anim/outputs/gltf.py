@@ -30,7 +30,7 @@ import json
 import os
 import struct
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import pygltflib as G
@@ -540,14 +540,17 @@ def gltf_bytes(build: GltfBuild, binary: bool = True) -> bytes:
 
 
 def export_gltf(character: Any, clips: Sequence[ExportClip], path: os.PathLike, *, scale: float,
-                root_motion: str = "keep", binary: Optional[bool] = None, overwrite: bool = False
-                ) -> Dict[str, Any]:
-    """Build and write ``path`` atomically (GLB unless it ends in ``.gltf``); returns stats."""
-    from ..formats._atomic import atomic_write_bytes
+                root_motion: str = "keep", binary: Optional[bool] = None, overwrite: bool = False,
+                on_built: Optional[Callable[[], None]] = None) -> Dict[str, Any]:
+    """Build and write ``path`` atomically (GLB unless it ends in ``.gltf``); returns stats.
+    ``on_built()`` is called between building and writing (progress bars)."""
+    from ..formats import _atomic
     path = Path(path)
     if binary is None:
         binary = path.suffix.lower() != ".gltf"
     build = build_gltf(character, clips, scale=scale, root_motion=root_motion)
     data = gltf_bytes(build, binary)
-    atomic_write_bytes(path, data, overwrite=overwrite)
+    if on_built is not None:
+        on_built()
+    _atomic.atomic_write_bytes(path, data, overwrite=overwrite)
     return {**build.stats, "bytes": len(data), "warnings": build.warnings, "path": str(path)}

@@ -23,10 +23,11 @@ from numba import njit
 if numba.config.DISABLE_JIT:  # pure-Python kernels would be slower than numpy
     raise ImportError("numba JIT disabled (NUMBA_DISABLE_JIT=1)")
 
-_JIT = dict(cache=True, fastmath=False, error_model="numpy", nogil=True)
+# "contract" lets LLVM fuse multiply-adds (FMA): same or better rounding, no reassociation.
+_JIT = dict(cache=True, fastmath={"contract"}, error_model="numpy", nogil=True)
 
 #: characters per pass of the sample kernel (its scratch is 7 x SAMPLE_CHUNK x N floats)
-SAMPLE_CHUNK = 128
+SAMPLE_CHUNK = 32
 
 
 # --------------------------------------------------------------------------------------
@@ -185,8 +186,6 @@ def local_to_model_kernel(parents, lr, lt, root_rot, root_trans, has_root, wr, w
     C = lr.shape[0]
     N = lr.shape[1]
     two = np.float32(2.0)
-    one = np.float32(1.0)
-    zero = np.float32(0.0)
     for c in range(C):
         L = lr[c]
         T = lt[c]
@@ -218,20 +217,120 @@ def local_to_model_kernel(parents, lr, lt, root_rot, root_trans, has_root, wr, w
             P[n, 1] = oy + vy + aw * ty + (az * tx - ax * tz)
             P[n, 2] = oz + vz + aw * tz + (ax * ty - ay * tx)
         if want_mat:
-            Mc = wm[c]
-            for n in range(N):
-                qw = R[n, 0]; qx = R[n, 1]; qy = R[n, 2]; qz = R[n, 3]
-                s = qw * qw + qx * qx + qy * qy + qz * qz
-                s = two / s if s > zero else zero
-                xx = s * qx * qx; yy = s * qy * qy; zz = s * qz * qz
-                xy = s * qx * qy; xz = s * qx * qz; yz = s * qy * qz
-                wx = s * qw * qx; wy = s * qw * qy; wz = s * qw * qz
-                m = Mc[n]
-                m[0, 0] = one - (yy + zz); m[0, 1] = xy - wz; m[0, 2] = xz + wy; m[0, 3] = P[n, 0]
-                m[1, 0] = xy + wz; m[1, 1] = one - (xx + zz); m[1, 2] = yz - wx; m[1, 3] = P[n, 1]
-                m[2, 0] = xz - wy; m[2, 1] = yz + wx; m[2, 2] = one - (xx + yy); m[2, 3] = P[n, 2]
-                m[3, 0] = zero; m[3, 1] = zero; m[3, 2] = zero; m[3, 3] = one
+            _fill_matrices(R, P, wm[c])
     return 0
+
+
+#: characters per block of the structure-of-arrays forward-kinematics kernel (one AVX-512 register)
+FK_BLOCK = 16
+
+
+@njit(**_JIT)
+def local_to_model_blocked(parents, lr, lt, root_rot, root_trans, has_root, wr, wp, wm, want_mat, S):
+    """:func:`local_to_model_kernel` for many characters, vectorised over characters.
+
+    Blocks of FK_BLOCK characters are transposed into ``S`` (N, 14, FK_BLOCK): rows 0..6
+    the local rotation/translation, 7..13 the world ones, characters innermost; the
+    node loop then composes whole blocks with their parents in SIMD lanes, and the
+    results are transposed back (with matrices computed on the way out)."""
+    bad = check_parents(parents)
+    if bad:
+        return bad
+    C = lr.shape[0]
+    N = lr.shape[1]
+    CB = FK_BLOCK
+    two = np.float32(2.0)
+    one = np.float32(1.0)
+    zero = np.float32(0.0)
+    for c0 in range(0, C, CB):
+        nb = min(CB, C - c0)
+        for n in range(N):                      # lanes past the last character: identity
+            Sn = S[n]
+            for cc in range(nb, CB):
+                Sn[0, cc] = one
+                for j in range(1, 7):
+                    Sn[j, cc] = zero
+        for cc in range(nb):
+            L = lr[c0 + cc]
+            T = lt[c0 + cc]
+            for n in range(N):
+                Sn = S[n]
+                Sn[0, cc] = L[n, 0]; Sn[1, cc] = L[n, 1]; Sn[2, cc] = L[n, 2]; Sn[3, cc] = L[n, 3]
+                Sn[4, cc] = T[n, 0]; Sn[5, cc] = T[n, 1]; Sn[6, cc] = T[n, 2]
+        for n in range(N):
+            p = parents[n]
+            Sn = S[n]
+            if p < 0:
+                if has_root:
+                    for cc in range(nb):     # rare: roots compose with the placement, lane by lane
+                        c = c0 + cc
+                        aw = root_rot[c, 0]; ax = root_rot[c, 1]; ay = root_rot[c, 2]; az = root_rot[c, 3]
+                        bw = Sn[0, cc]; bx = Sn[1, cc]; by = Sn[2, cc]; bz = Sn[3, cc]
+                        vx = Sn[4, cc]; vy = Sn[5, cc]; vz = Sn[6, cc]
+                        Sn[7, cc] = aw * bw - ax * bx - ay * by - az * bz
+                        Sn[8, cc] = aw * bx + ax * bw + ay * bz - az * by
+                        Sn[9, cc] = aw * by - ax * bz + ay * bw + az * bx
+                        Sn[10, cc] = aw * bz + ax * by - ay * bx + az * bw
+                        tx = two * (ay * vz - az * vy)
+                        ty = two * (az * vx - ax * vz)
+                        tz = two * (ax * vy - ay * vx)
+                        Sn[11, cc] = root_trans[c, 0] + vx + aw * tx + (ay * tz - az * ty)
+                        Sn[12, cc] = root_trans[c, 1] + vy + aw * ty + (az * tx - ax * tz)
+                        Sn[13, cc] = root_trans[c, 2] + vz + aw * tz + (ax * ty - ay * tx)
+                    for cc in range(nb, CB):
+                        for j in range(7):
+                            Sn[7 + j, cc] = Sn[j, cc]
+                else:
+                    for cc in range(CB):
+                        Sn[7, cc] = Sn[0, cc]; Sn[8, cc] = Sn[1, cc]; Sn[9, cc] = Sn[2, cc]
+                        Sn[10, cc] = Sn[3, cc]; Sn[11, cc] = Sn[4, cc]; Sn[12, cc] = Sn[5, cc]
+                        Sn[13, cc] = Sn[6, cc]
+                continue
+            Sp = S[p]
+            for cc in range(CB):
+                bw = Sn[0, cc]; bx = Sn[1, cc]; by = Sn[2, cc]; bz = Sn[3, cc]
+                vx = Sn[4, cc]; vy = Sn[5, cc]; vz = Sn[6, cc]
+                aw = Sp[7, cc]; ax = Sp[8, cc]; ay = Sp[9, cc]; az = Sp[10, cc]
+                Sn[7, cc] = aw * bw - ax * bx - ay * by - az * bz
+                Sn[8, cc] = aw * bx + ax * bw + ay * bz - az * by
+                Sn[9, cc] = aw * by - ax * bz + ay * bw + az * bx
+                Sn[10, cc] = aw * bz + ax * by - ay * bx + az * bw
+                tx = two * (ay * vz - az * vy)
+                ty = two * (az * vx - ax * vz)
+                tz = two * (ax * vy - ay * vx)
+                Sn[11, cc] = Sp[11, cc] + vx + aw * tx + (ay * tz - az * ty)
+                Sn[12, cc] = Sp[12, cc] + vy + aw * ty + (az * tx - ax * tz)
+                Sn[13, cc] = Sp[13, cc] + vz + aw * tz + (ax * ty - ay * tx)
+        for cc in range(nb):
+            R = wr[c0 + cc]
+            P = wp[c0 + cc]
+            for n in range(N):
+                Sn = S[n]
+                R[n, 0] = Sn[7, cc]; R[n, 1] = Sn[8, cc]; R[n, 2] = Sn[9, cc]; R[n, 3] = Sn[10, cc]
+                P[n, 0] = Sn[11, cc]; P[n, 1] = Sn[12, cc]; P[n, 2] = Sn[13, cc]
+            if want_mat:
+                _fill_matrices(R, P, wm[c0 + cc])
+    return 0
+
+
+@njit(inline="always", **_JIT)
+def _fill_matrices(R, P, Mc):
+    """(N,4,4) column-vector matrices from world rotations R (N,4) and positions P (N,3)."""
+    two = np.float32(2.0)
+    one = np.float32(1.0)
+    zero = np.float32(0.0)
+    for n in range(R.shape[0]):
+        qw = R[n, 0]; qx = R[n, 1]; qy = R[n, 2]; qz = R[n, 3]
+        s = qw * qw + qx * qx + qy * qy + qz * qz
+        s = two / s if s > zero else zero
+        xx = s * qx * qx; yy = s * qy * qy; zz = s * qz * qz
+        xy = s * qx * qy; xz = s * qx * qz; yz = s * qy * qz
+        wx = s * qw * qx; wy = s * qw * qy; wz = s * qw * qz
+        m = Mc[n]
+        m[0, 0] = one - (yy + zz); m[0, 1] = xy - wz; m[0, 2] = xz + wy; m[0, 3] = P[n, 0]
+        m[1, 0] = xy + wz; m[1, 1] = one - (xx + zz); m[1, 2] = yz - wx; m[1, 3] = P[n, 1]
+        m[2, 0] = xz - wy; m[2, 1] = yz + wx; m[2, 2] = one - (xx + yy); m[2, 3] = P[n, 2]
+        m[3, 0] = zero; m[3, 1] = zero; m[3, 2] = zero; m[3, 3] = one
 
 
 # --------------------------------------------------------------------------------------

@@ -419,7 +419,11 @@ def local_to_model(parents: np.ndarray, local_rot: np.ndarray, local_trans: np.n
             rr = quat.identity(c, F32)
         has_rr = has_rt = True
     if _backend == "numba":
-        bad = _K.local_to_model_kernel(par, local_rot, local_trans, rr, rt, has_rr, o_r, o_p, o_m, want)
+        if c >= _K.FK_BLOCK:
+            bad = _K.local_to_model_blocked(par, local_rot, local_trans, rr, rt, has_rr, o_r, o_p, o_m, want,
+                                            _scratch("fk", (n, 14, _K.FK_BLOCK)))
+        else:
+            bad = _K.local_to_model_kernel(par, local_rot, local_trans, rr, rt, has_rr, o_r, o_p, o_m, want)
         if bad:
             _raise_parents(par, bad - 1)
     else:

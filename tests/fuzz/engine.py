@@ -22,7 +22,6 @@ import hashlib
 import importlib
 import json
 import math
-import os
 import random
 import re
 import signal
@@ -41,7 +40,7 @@ from meteor_anim.formats.errors import FormatError
 #: CPU seconds one input may take.
 TIME_LIMIT = 1.0
 #: Wall seconds after which an input counts as hung and is interrupted.
-HANG_SECONDS = 15.0
+HANG_SECONDS = 5.0
 #: Peak traced memory may be MEM_FACTOR x the input size plus MEM_CONST bytes (one line
 #: may hold MAX_LINE_BYTES/2 tokens, ~60 bytes each as Python strings: about 2 MB).
 MEM_FACTOR = 10

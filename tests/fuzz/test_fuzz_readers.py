@@ -40,6 +40,8 @@ def _known_signatures() -> Dict[str, str]:
         o = engine.check(target, data, ext=ext, tmp=_tmp(), trace=True)
         if o.status == "fail":
             out[o.signature] = reasons[key]
+            if o.kind in ("slow", "hang"):   # a slow case is slow (and hangs) under either name
+                out.update({f"slow@{target}": reasons[key], f"hang@{target}": reasons[key]})
     return out
 
 
@@ -88,10 +90,8 @@ def test_corpus_case(case: Path, tmp_path: Path) -> None:
         target, data, ext = engine.load_case(case)
     except LookupError as e:
         pytest.skip(str(e))
+    # check() times an untraced run first, then measures memory on a traced one
     out = engine.check(target, data, ext=ext, tmp=tmp_path, trace=True)
-    assert out.status != "fail", f"{case.name}: {out.kind}: {out.detail}"
-    # and again untraced, for the time bound without tracemalloc's overhead
-    out = engine.check(target, data, ext=ext, tmp=tmp_path, trace=False)
     assert out.status != "fail", f"{case.name}: {out.kind}: {out.detail}"
 
 

@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from meteor_anim import formats
 from meteor_anim.model import load_character
 from meteor_anim.model.clip import ClipError, build_clip
 

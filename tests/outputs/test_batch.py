@@ -189,18 +189,26 @@ def test_export_folder_api(broken_folder, tmp_path):
     assert d["exported"] == [0, 1] and [f["number"] for f in d["failed"]] == [2, 3]
 
 
-def test_ctrl_c_leaves_only_complete_files(synth_folder, tmp_path):
-    """SIGINT to the command while workers write: exit 130, no temporary files, every
-    file present is complete."""
-    game = tmp_path / "game"
-    game.mkdir()
+@pytest.fixture(scope="module")
+def six_characters(synth_folder, tmp_path_factory):
+    game = tmp_path_factory.mktemp("six")
     for new in range(6):
         _copy_character(synth_folder, new % 2, game, new)
     os.link(next(synth_folder.rglob("[Cc]haracter.amb")), game / "character.amb")
+    return game
+
+
+@pytest.mark.parametrize("target", ["command", "process group"])
+def test_ctrl_c_leaves_only_complete_files(six_characters, tmp_path, target):
+    """SIGINT while workers write (to the command alone, or to its whole process group as
+    a terminal's Ctrl-C does): exit 130 soon, no temporary files, no worker left, every
+    file present is complete."""
+    game = six_characters
     out_dir = tmp_path / "out"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "meteor_anim", "export", str(game), "--all", "-o", str(out_dir),
-                             "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+                             "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                            start_new_session=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if out_dir.exists() and (list(out_dir.glob("*.glb")) or list(out_dir.glob(".*.tmp"))):
@@ -208,7 +216,11 @@ def test_ctrl_c_leaves_only_complete_files(synth_folder, tmp_path):
         time.sleep(0.05)
     time.sleep(0.2)
     if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
+        if target == "command":
+            proc.send_signal(signal.SIGINT)
+        else:
+            os.killpg(proc.pid, signal.SIGINT)
+    t_int = time.monotonic()
     try:
         out, err = proc.communicate(timeout=60)
     except subprocess.TimeoutExpired:
@@ -217,7 +229,13 @@ def test_ctrl_c_leaves_only_complete_files(synth_folder, tmp_path):
         pytest.fail("export did not stop after Ctrl-C")
     assert proc.returncode in (130, 0), err.decode()
     if proc.returncode == 130:
-        assert b"interrupted" in err
+        assert b"interrupted" in err and b"Traceback" not in err, err.decode()
+        assert time.monotonic() - t_int < 15
+    try:   # no worker of that session is left
+        os.killpg(proc.pid, 0)
+        pytest.fail("worker processes survived the interrupt")
+    except ProcessLookupError:
+        pass
     time.sleep(0.2)
     assert not list(out_dir.glob(".*.tmp"))
     for p in out_dir.glob("*.glb"):

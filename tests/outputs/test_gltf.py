@@ -5,7 +5,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pytest
 from hypothesis import given, settings, strategies as st
 
 from meteor_anim import formats
@@ -409,23 +408,24 @@ def test_root_displacement_in_extras(synth_glb, synth_character):
 # ---------------------------------------------------------------------------------------
 # serialisation, formats, options
 # ---------------------------------------------------------------------------------------
-def _drop_false_normalized(d):
+def _drop_false(d, top=True):
+    """Leave out ``false`` properties (glTF's default for every boolean), outside extras."""
     if isinstance(d, dict):
-        return {k: _drop_false_normalized(v) for k, v in d.items() if not (k == "normalized" and v is False)}
+        return {k: (v if k == "extras" else _drop_false(v, False)) for k, v in d.items() if v is not False}
     if isinstance(d, list):
-        return [_drop_false_normalized(v) for v in d]
+        return [_drop_false(v, False) for v in d]
     return d
 
 
 def test_fast_json_equals_pygltflib_json(real_character):
     """Same document as pygltflib's own ``to_json``, except that extras are kept verbatim
     (pygltflib also strips null and [] inside extras; ours keeps the schema's keys) and
-    ``normalized: false`` (the default) is left out."""
+    ``false`` properties (``normalized``, ``doubleSided``: the spec's default) are left out."""
     from pygltflib import delete_empty_keys
     poses, _ = select_poses(real_character)
     b = build_gltf(real_character, prepare_clips(real_character, poses), scale=_scale())
     ours = json.loads(document_json(b.gltf))
-    theirs = _drop_false_normalized(json.loads(b.gltf.gltf_to_json()))
+    theirs = _drop_false(json.loads(b.gltf.gltf_to_json()))
     entry = ours["animations"][0]["extras"]["meteor_anim"]
     assert {"loop", "link", "segments", "attacks"} <= set(entry)   # null / [] values kept
     assert delete_empty_keys(ours) == theirs

@@ -320,8 +320,31 @@ def test_local_to_model_numba_equals_numpy(seed):
     for b in ("numba", "numpy"):
         with jobs.use_backend(b):
             res.append(jobs.local_to_model(parents, lr, lt, root_rot=rr, want_matrices=True))
-    for x, y in zip(res[0], res[1]):
+    for x, y in zip(res[0], res[1], strict=True):
         assert np.abs(x - y).max() < 1e-5
+
+
+@needs_numba
+@pytest.mark.parametrize("with_root", [False, True])
+def test_local_to_model_blocked_kernel_equals_scalar_kernel(with_root):
+    """Many characters go through the kernel vectorised over characters (blocks of 16,
+    here with a partial last block); it must match the per-character kernel exactly."""
+    from meteor_anim.runtime import _kernels
+    rng = np.random.default_rng(12)
+    n, c = 36, 2 * _kernels.FK_BLOCK + 5
+    parents = rand_parents(rng, n, roots=2)
+    lr, lt = rand_quats(rng, (c, n)), rng.normal(size=(c, n, 3)).astype(np.float32)
+    rr = rand_quats(rng, (c,)) if with_root else None
+    rt = rng.normal(size=(c, 3)).astype(np.float32) if with_root else None
+    with jobs.use_backend("numba"):
+        batched = jobs.local_to_model(parents, lr, lt, root_rot=rr, root_trans=rt, want_matrices=True)
+        for i in (0, 17, c - 1):                  # one at a time: the scalar kernel
+            one = jobs.local_to_model(parents, lr[i], lt[i], root_rot=None if rr is None else rr[i],
+                                      root_trans=None if rt is None else rt[i], want_matrices=True)
+            assert np.array_equal(one.rot, batched.rot[i]) and np.array_equal(one.pos, batched.pos[i])
+            assert np.array_equal(one.mat, batched.mat[i])
+    wr, wp = fk_reference(parents, lr, lt, rr, rt)
+    assert np.abs(batched.rot - wr).max() < 2e-5 and np.abs(batched.pos - wp).max() < 1e-4
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
