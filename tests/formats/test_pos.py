@@ -213,6 +213,55 @@ def test_write_through_package(tmp_path, p0):
     assert formats.read(out) == p0
 
 
+# --------------------------------------------------------------------------------------
+# grammar and layout on small files
+# --------------------------------------------------------------------------------------
+
+SMALL = b"""# a comment before the first pose
+
+Pose 0      #abc
+{
+  source     1
+  Start      1
+  End        65
+  LoopStart  0
+  LoopEnd    65
+  EffectType 0
+  EffectID   Pos000
+  Link\t     003
+  Blend
+  {
+    Start 1
+    End   2
+    Speed 0
+  }
+  Attack
+  {
+    bone = "bau R Hand", "bad L Foot",
+           "weapon",
+    Start       5
+    End         9
+    TargetPose  096
+  }
+  Drag
+  {
+    Start  5
+    End    9
+    Time   0.05
+    Color  255,255,198
+  }
+NextPose
+  {
+    start 3
+    end   60
+    Time  0.1
+  }
+}
+Pose 1
+{}
+"""
+
+
 def test_small_file():
     f = pos.parse(SMALL)
     assert f.header == [b"# a comment before the first pose", b""]

@@ -156,6 +156,41 @@ def test_null_and_missing_textures(data_dir, tmp_path):
     assert rep["numErrors"] == 0 and rep["numWarnings"] == 0
 
 
+def test_five_influences_use_a_second_joint_set(data_dir, tmp_path):
+    """The game's meshes have up to 5 influences per vertex: JOINTS_1/WEIGHTS_1 carry the rest."""
+    from meteor_anim.synthetic import make_game_folder
+    game = make_game_folder(data_dir, tmp_path / "game", characters=(0,), shared_frames=None)
+    skc = formats.read(game / "p0.skc")
+    s = skc.skins[0]
+    v = s.num_vertices
+    k = s.influence_bones.shape[1]
+    bones = np.zeros((v, 5), np.int32)
+    weights = np.zeros((v, 5))
+    bones[:, :k] = s.influence_bones
+    weights[:, :k] = s.influence_weights
+    counts = s.influence_counts.copy()
+    few = np.nonzero(counts == 3)[0][:50]   # give 50 vertices five distinct influences
+    for i in few:
+        used = set(bones[i, :3].tolist())
+        extra = [b for b in range(30) if b not in used][:2]
+        bones[i, 3:5] = extra
+        weights[i, :5] = [0.4, 0.2, 0.2, 0.1, 0.1]
+        counts[i] = 5
+    s.influence_bones, s.influence_weights, s.influence_counts = bones, weights, counts
+    formats.write(skc, game / "p0.skc")
+    r = export_character(game, 0, tmp_path / "out", ExportOptions(poses=[0]))
+    f = GltfFile(Path(r.paths[0]))
+    a = f.gltf.meshes[0].primitives[0].attributes
+    assert a.JOINTS_1 is not None and a.WEIGHTS_1 is not None
+    w = np.concatenate([f.accessor(a.WEIGHTS_0), f.accessor(a.WEIGHTS_1)], axis=1).astype(float)
+    j = np.concatenate([f.accessor(a.JOINTS_0), f.accessor(a.JOINTS_1)], axis=1).astype(int)
+    assert np.abs(w.sum(1) - 1).max() < 1e-6 and ((w > 0).sum(1)[few] == 5).all()
+    assert (j[w == 0] == 0).all()
+    rep = validate([Path(r.paths[0])])[0]
+    assert rep["issues"]["numErrors"] == 0 and rep["issues"]["numWarnings"] == 0
+    assert rep["info"]["maxInfluences"] == 8   # the validator counts 4 per JOINTS_n set
+
+
 @settings(max_examples=80, deadline=None)
 @given(st.integers(1, 8).flatmap(lambda k: st.tuples(
     st.lists(st.lists(st.integers(0, 9), min_size=k, max_size=k), min_size=1, max_size=20),
