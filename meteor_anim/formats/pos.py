@@ -2,7 +2,7 @@
 
 A ``.pos`` file lists numbered poses (moves).  Each names a frame range in an
 ``.amb`` file plus timing segments, attack volumes, weapon trails and combo windows.
-The full specification is in ``docs/formats/pos.md``.
+The full specification is in ``docs/formats.md`` §4.
 
 Design notes (why the code looks the way it does):
 

@@ -5,7 +5,7 @@ list (position, uv and up to K bone influences per vertex) and a triangle list
 whose corners index the vertex list.  The reader keeps every value as written
 (no axis swap, no V flip) so that writing back reproduces the game's bytes, and
 checks every count and index so later stages (skinning, glTF export) can trust
-the arrays without re-checking them.  See ``docs/formats/skc.md``.
+the arrays without re-checking them.  See ``docs/formats.md`` §5.
 """
 from __future__ import annotations
 

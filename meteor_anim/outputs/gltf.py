@@ -17,9 +17,11 @@ Layout decisions (see docs/export.md for the whole contract):
   exported pose, translation for each node that moves in any, so switching actions in an
   engine never leaves a node posed by the previous one.
 
-pygltflib's own ``to_json`` walks every object with ``deepcopy``; for ~20,000 animation
-objects that alone takes seconds, so :func:`document_json` serialises the same objects
-with the same rules (drop ``None`` and empty values) in one fast pass.
+Speed (480 animations = ~70,000 accessor/sampler/channel objects): pygltflib's own
+``to_json`` walks every object with ``deepcopy`` and takes seconds, so
+:func:`document_json` serialises the same objects with the same rules (drop null, empty
+and false values) in one ``json.dumps``; the animation objects are "lean" subclasses of
+pygltflib's classes that hold only the fields they set (:func:`_lean`).
 """
 from __future__ import annotations
 

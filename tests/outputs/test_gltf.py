@@ -354,6 +354,8 @@ def test_root_motion_modes(synth_folder, synth_character, tmp_path):
     paths = {m: Path(export_character(synth_folder, 0, tmp_path / m, ExportOptions(poses=ids, root_motion=m))
                      .paths[0]) for m in ("keep", "bake", "drop")}
     files = {m: GltfFile(p, "json") for m, p in paths.items()}
+    for rep in validate(list(paths.values())):
+        assert rep["issues"]["numErrors"] == 0 and rep["issues"]["numWarnings"] == 0
     # d_base is animated only when kept
     for m, f in files.items():
         animated = {c.target.node for a in f.gltf.animations for c in a.channels}
