@@ -4,11 +4,15 @@
     python benchmarks/bench_runtime.py --json   # one JSON line (keys below)
 
 Keys: ``sample_fk_ms`` (1,000 characters x 36 nodes, sample + local_to_model with out=
-arrays, best tick), ``sample_fk_speedup`` (the same 1,000 characters through the
-single-character path, one call pair each, over the batched tick), ``skin_mverts_per_s``
+arrays, best tick), ``sample_fk_fused_ms`` (the same tick as one fused ``sample_to_model``
+call), ``sample_fk_speedup`` (the same 1,000 characters through the single-character path,
+one sample + local_to_model call pair each, over the *faster* of the two batched ticks;
+``sample_fk_speedup_separate`` / ``_fused`` are the two ratios, and ``sample_fk_speedup_of``
+names the one taken), ``skin_mverts_per_s``
 (the P0 mesh, positions + normals, 256 poses), ``skin_vs_einsum`` (over a plain
 ``np.einsum`` implementation of the same skinning), ``tick_alloc_bytes`` (tracemalloc peak
-of one warm batched tick), plus the raw timings behind them.
+of one warm batched tick of separate jobs; ``fused_tick_alloc_bytes`` the same for the
+fused job), plus the raw timings behind them.
 
 Everything runs on one core: numba and BLAS threads are pinned to 1 before import.
 Real data (``METEOR_DATA``, default ``../shared/meteor-data``) is used when it loads:
@@ -130,10 +134,14 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     alpha = rng.random(c).astype(np.float32)
     lr, lt = np.empty((c, n, 4), np.float32), np.empty((c, n, 3), np.float32)
     wr, wp = np.empty((c, n, 4), np.float32), np.empty((c, n, 3), np.float32)
+    fr, fp = np.empty((c, n, 4), np.float32), np.empty((c, n, 3), np.float32)
 
     def tick() -> None:
         jobs.sample(rot, trans, ka, kb, alpha, out_rot=lr, out_trans=lt)
         jobs.local_to_model(parents, lr, lt, out_rot=wr, out_pos=wp)
+
+    def fused_tick() -> None:  # the same tick as one job (local poses stay inside the kernel)
+        jobs.sample_to_model(parents, rot, trans, ka, kb, alpha, out_rot=fr, out_pos=fp)
 
     ka_l, kb_l, al_l = ka.tolist(), kb.tolist(), alpha.tolist()
 
@@ -146,13 +154,18 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
                            "numba_threads": int(os.environ["NUMBA_NUM_THREADS"]),
                            "characters": c, "nodes": int(n), "bank_keys": int(k)}
     tick()
+    fused_tick()
     single_path()                                     # warm-up: compile, fill scratch
+    out["fused_max_abs_diff"] = float(max(np.abs(fr - wr).max(), np.abs(fp - wp).max()))
     out["sample_ms"] = best_of(lambda: jobs.sample(rot, trans, ka, kb, alpha, out_rot=lr, out_trans=lt),
                                repeat)[0] * 1e3
     out["fk_ms"] = best_of(lambda: jobs.local_to_model(parents, lr, lt, out_rot=wr, out_pos=wp), repeat)[0] * 1e3
     best, med = best_of(tick, repeat)
     out["sample_fk_ms"] = best * 1e3
     out["sample_fk_median_ms"] = med * 1e3
+    best_fused, med_fused = best_of(fused_tick, repeat)
+    out["sample_fk_fused_ms"] = best_fused * 1e3
+    out["sample_fk_fused_median_ms"] = med_fused * 1e3
     # the single path in 10 slices of 100 characters, each timed like the tick (best of
     # several runs), so both sides of the ratio are measured the same way
     step = c // 10
@@ -160,7 +173,11 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
                    for lo in range(0, c, step))
     out["single_path_ms"] = t_single * 1e3
     out["single_path_us_per_character"] = t_single / c * 1e6
-    out["sample_fk_speedup"] = t_single / best
+    out["sample_fk_speedup_separate"] = t_single / best
+    out["sample_fk_speedup_fused"] = t_single / best_fused
+    # the batched tick a caller would use is the faster one; the single path is the same
+    out["sample_fk_speedup_of"] = "fused" if best_fused < best else "separate"
+    out["sample_fk_speedup"] = t_single / min(best, best_fused)
 
     # allocations of one warm tick (only small Python objects: no array is created)
     tracemalloc.start()
@@ -170,6 +187,11 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
         before = tracemalloc.get_traced_memory()[0]
         tick()
         out["tick_alloc_bytes"] = tracemalloc.get_traced_memory()[1] - before
+        fused_tick()
+        tracemalloc.reset_peak()
+        before = tracemalloc.get_traced_memory()[0]
+        fused_tick()
+        out["fused_tick_alloc_bytes"] = tracemalloc.get_traced_memory()[1] - before
     finally:
         tracemalloc.stop()
 
@@ -177,6 +199,8 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
         with jobs.use_backend("numpy"):
             tick()
             out["numpy_backend_sample_fk_ms"] = best_of(tick, 5)[0] * 1e3
+            fused_tick()
+            out["numpy_backend_sample_fk_fused_ms"] = best_of(fused_tick, 5)[0] * 1e3
 
     # skinning: 256 sampled poses of the real skeleton
     s = SKIN_POSES
@@ -220,10 +244,13 @@ def table(r: Dict[str, Any]) -> str:
         ("data", r["data"], ""), ("backend", f"{r['backend']} ({r['numba_threads']} thread)", ""),
         ("sample + local_to_model, 1000 x 36", f"{r['sample_fk_ms']:.3f} ms", "<= 3 ms"),
         ("  sample / local_to_model", f"{r['sample_ms']:.3f} / {r['fk_ms']:.3f} ms", ""),
+        ("  fused sample_to_model", f"{r['sample_fk_fused_ms']:.3f} ms", ""),
         ("  single-character path x 1000", f"{r['single_path_ms']:.2f} ms", ""),
-        ("  batched speedup", f"{r['sample_fk_speedup']:.1f}x", ">= 20x"),
+        ("  batched speedup (faster tick)", f"{r['sample_fk_speedup']:.1f}x ({r['sample_fk_speedup_of']})", ">= 20x"),
+        ("    separate / fused", f"{r['sample_fk_speedup_separate']:.1f}x / {r['sample_fk_speedup_fused']:.1f}x", ""),
         ("  numpy backend", f"{r.get('numpy_backend_sample_fk_ms', float('nan')):.2f} ms", ""),
-        ("  allocated per warm tick", f"{r['tick_alloc_bytes']} B", "no arrays"),
+        ("  allocated per warm tick", f"{r['tick_alloc_bytes']} B (fused {r['fused_tick_alloc_bytes']} B)",
+         "no arrays"),
         (f"skin {r['skin_vertices']} verts x {r['skin_poses']} poses (K={r['skin_influences']})",
          f"{r['skin_mverts_per_s']:.1f} M verts/s", ">= 60"),
         ("  positions only", f"{r['skin_positions_only_mverts_per_s']:.1f} M verts/s", ""),

@@ -34,7 +34,8 @@ def main(argv: list) -> int:
     side = json.loads(Path(r.paths[1]).read_text(encoding="utf-8"))
     print(f"{r.paths[0]}: {side['frames']} frames at {side['fps']} fps, {len(side['clips'])} poses")
     for c in side["clips"][:10]:
-        print(f"  pose {c['id']:>4} {c['name'] or '':<12} frames {c['first_frame']}..{c['first_frame'] + c['frames'] - 1}")
+        last = c["first_frame"] + c["frames"] - 1
+        print(f"  pose {c['id']:>4} {c['name'] or '':<12} frames {c['first_frame']}..{last}")
     if len(side["clips"]) > 10:
         print(f"  ... and {len(side['clips']) - 10} more (see {Path(r.paths[1]).name})")
     return 0

@@ -13,7 +13,7 @@ characters with atomic, non-clobbering writes.  They are imported lazily so that
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np

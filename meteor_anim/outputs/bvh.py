@@ -59,8 +59,8 @@ def euler_zxy(m: np.ndarray) -> np.ndarray:
     m = np.asarray(m, dtype=np.float64)
     x = np.arctan2(m[..., 2, 1], np.hypot(m[..., 2, 0], m[..., 2, 2]))
     y = np.arctan2(-m[..., 2, 0], m[..., 2, 2])
-    cx, sx, cy, sy = np.cos(x), np.sin(x), np.cos(y), np.sin(y)
-    # first column of Ry(y)^T Rx(x)^T is (cy, 0, sy); second is (sx sy, cx, -sx cy)
+    cy, sy = np.cos(y), np.sin(y)
+    # Rz(z) = m Ry(y)^T Rx(x)^T, whose first column is m @ (cy, 0, sy) (Rx leaves x alone)
     a00 = m[..., 0, 0] * cy + m[..., 0, 2] * sy
     a10 = m[..., 1, 0] * cy + m[..., 1, 2] * sy
     z = np.arctan2(a10, a00)

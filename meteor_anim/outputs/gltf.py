@@ -282,7 +282,9 @@ def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, roo
     for i, c in enumerate(clips):
         gltf.animations[i].extras = {"meteor_anim": by_id[c.pose.id]}
     gltf.extras = {"meteor_anim": table}
-    gltf.scenes.append(G.Scene(name=f"p{character.number}", nodes=scene_nodes))
+    # also on the scene: Blender's importer keeps scene extras (as scene custom properties)
+    # but drops root and animation extras
+    gltf.scenes.append(G.Scene(name=f"p{character.number}", nodes=scene_nodes, extras={"meteor_anim": table}))
     gltf.scene = 0
     data = blob.bytes()
     gltf.buffers.append(G.Buffer(byteLength=len(data)))

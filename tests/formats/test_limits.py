@@ -188,25 +188,15 @@ def test_bnc_header_lines_limited() -> None:
 BAD_FLOATS = [b"nan", b"NaN", b"inf", b"-inf", b"1e40", b"-1e40", b"1e309", b"99999999999999999999",
               b"1e", b"0x10", b"1_0"]
 BAD_INTS = [b"99999999999999999999", b"4294967296", b"-2147483649", b"nan", b"1e3", b"1.5", b"inf", b"1_0"]
-#: Readers that convert with float()/int() directly (not TextCursor.float_/int_) and so
-#: accept Python's digit separators; kept visible as expected failures.
-_UNDERSCORE_XFAIL = pytest.mark.xfail(strict=False, reason="reads '1_0' as 10 (Python literal "
-                                      "syntax); owner of skc.py/pos.py to reject '_'")
-
 
 _FLOAT_FIELDS = [
     ("bnc", b"pivot 1 2 3"), ("bnc", b"quaternion 1 0 0 0\n}"),
     ("skc", b"v 1 0 0"), ("skc", b"vt 1 0"), ("skc", b"0 1.0\n  v 0 1"), ("skc", b"Opacity   1"),
     ("skc", b"Ambient   1 1 1"), ("pos", b"Speed 1")]
-#: skc's vectorised vertex path converts with float() directly
-_SKC_VERTEX = {b"v 1 0 0", b"vt 1 0", b"0 1.0\n  v 0 1"}
-
-
 def _float_cases():
     for fmt, old in _FLOAT_FIELDS:
         for tok in BAD_FLOATS:
-            marks = [_UNDERSCORE_XFAIL] if tok == b"1_0" and old in _SKC_VERTEX else []
-            yield pytest.param(fmt, old, tok, marks=marks, id=f"{fmt}-{old.split()[0].decode()}-{tok.decode()}")
+            yield pytest.param(fmt, old, tok, id=f"{fmt}-{old.split()[0].decode()}-{tok.decode()}")
 
 
 @pytest.mark.parametrize("fmt,old,tok", list(_float_cases()))
@@ -409,17 +399,7 @@ def test_amb_parse_keeps_nan_but_check_values_names_it() -> None:
 
 # ------------------------------------------------------------------------- line floods
 
-_FLOOD_XFAIL = {
-    "skc": "skc keeps every line before 'Static Skins:' as a header string (8+ bytes a "
-           "line even when blank): 17x for a flood of blank lines; owner of skc.py",
-    "pos": "pos holds the file as a list of lines plus per-line lengths and offsets "
-           "(~40 bytes a line): 43x for a flood of blank lines; owner of pos.py",
-}
-
-
-@pytest.mark.parametrize("fmt", [
-    pytest.param(f, marks=[pytest.mark.xfail(strict=False, reason=_FLOOD_XFAIL[f])] if f in _FLOOD_XFAIL else [])
-    for f in ("bnc", "skc", "pos")])
+@pytest.mark.parametrize("fmt", ["bnc", "skc", "pos"])
 @pytest.mark.parametrize("where", ["before", "after"])
 def test_a_flood_of_blank_lines_stays_within_bounds(fmt: str, where: str) -> None:
     """Blank lines (1 byte each, the worst case per byte): whatever the reader decides, it
@@ -451,3 +431,59 @@ def test_a_flood_of_blank_lines_stays_within_bounds(fmt: str, where: str) -> Non
     n = 30_000
     per_line = (peak_of(make(2 * n)) - peak_of(make(n))) / n
     assert per_line <= 10, f"{per_line:.1f} bytes of peak memory per 1-byte blank line"
+
+
+# ------------------------------------------------------------------------- pos: per-item costs
+
+@pytest.mark.xfail(strict=False, reason="pos.py add_extra finds a free 'Key#n' name by probing "
+                   "Key#2, Key#3, ... for every repeat: O(n^2) (20 000 repeats: ~34 s); owner of pos.py")
+def test_pos_repeated_unknown_keys_are_linear() -> None:
+    """3 000 repeats of one unknown key in a pose (kept as extras) within 0.5 s (linear
+    handling takes ~10 ms)."""
+    data = POS.replace(b"  End 65\n", b"  End 65\n" + b"  Foo 1\n" * 3000, 1)
+    t = time.process_time()
+    try:
+        pos.parse(data)
+    except FormatError:
+        pass
+    assert time.process_time() - t < 0.5
+
+
+@pytest.mark.xfail(strict=False, reason="pos.py _decode_mixed keeps a whole prefix string in each "
+                   "DP cell: O(n^2) memory and time in the name length (a 6 KB name: 10 MB; the fuzzer's "
+                   "26 KB name from a CR-only file: 1 GB); owner of pos.py")
+def test_pos_long_mixed_encoding_name_is_bounded() -> None:
+    """A 6 KB pose name mixing Big5-only and GBK-only characters (forcing the per-character
+    decoding) stays within 10x the file plus MEM_CONST."""
+    data = POS.replace(b"# idle", b"# " + b"\xa4\x40\x81\x40\xa1\x40" * 1000)
+    tracemalloc.start()
+    try:
+        try:
+            pos.parse(data)
+        except FormatError:
+            pass
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak <= 10 * len(data) + MEM_CONST, f"peak {peak / 1e6:.1f} MB"
+
+
+@pytest.mark.xfail(strict=False, reason="meteor_anim.read() reads with Path.read_bytes() before any "
+                   "check: a symlink to /dev/zero reads until MemoryError; formats/__init__.py should "
+                   "refuse non-regular files and sizes over MAX_TEXT_BYTES first (owned elsewhere)")
+def test_read_refuses_an_endless_device(tmp_path) -> None:
+    """Run in a child with a 1 GB address-space limit, so the unfixed case fails fast."""
+    import subprocess
+    if not __import__("os").path.exists("/dev/zero"):
+        pytest.skip("no /dev/zero")
+    link = tmp_path / "zero.bnc"
+    link.symlink_to("/dev/zero")
+    code = ("import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))\n"
+            "import meteor_anim\n"
+            "from meteor_anim.formats.errors import FormatError\n"
+            "try:\n    meteor_anim.read(sys.argv[1])\n"
+            "except FormatError:\n    sys.exit(0)\n"
+            "except BaseException as e:\n    print(type(e).__name__); sys.exit(3)\n"
+            "sys.exit(4)\n")
+    r = subprocess.run([sys.executable, "-c", code, str(link)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr[-300:]

@@ -12,7 +12,7 @@ The property every input must keep (:func:`check`):
   other exception (IndexError, struct.error, UnicodeDecodeError, MemoryError,
   RecursionError, ...) is a failure;
 * it uses at most :data:`TIME_LIMIT` seconds of CPU (CPU rather than wall time so a busy
-  machine does not make the property flaky; a wall-clock alarm catches real hangs);
+  machine does not make the property flaky; a CPU-time alarm interrupts endless loops);
 * its traced peak allocation (tracemalloc) is at most ``MEM_FACTOR * size + MEM_CONST``;
 * a file it accepts can be written back, and the written bytes read again.
 """
@@ -39,8 +39,9 @@ from meteor_anim.formats.errors import FormatError
 
 #: CPU seconds one input may take.
 TIME_LIMIT = 1.0
-#: Wall seconds after which an input counts as hung and is interrupted.
-HANG_SECONDS = 5.0
+#: CPU seconds after which a run is interrupted (it has failed TIME_LIMIT long before;
+#: a CPU timer, not a wall clock, so a loaded machine cannot fake a hang).
+HANG_SECONDS = 3.0
 #: Peak traced memory may be MEM_FACTOR x the input size plus MEM_CONST bytes (one line
 #: may hold MAX_LINE_BYTES/2 tokens, ~60 bytes each as Python strings: about 2 MB).
 MEM_FACTOR = 10
@@ -392,8 +393,8 @@ def make_mutant(rng: random.Random, seed: Seed, target: str) -> Tuple[List[Op], 
 # ------------------------------------------------------------------------------ checking
 
 class Hang(BaseException):
-    """Raised by the alarm inside a reader that runs past HANG_SECONDS (BaseException, so a
-    reader's ``except Exception`` cannot swallow it)."""
+    """Raised by the alarm inside a reader that runs past HANG_SECONDS of CPU (BaseException,
+    so a reader's ``except Exception`` cannot swallow it)."""
 
 
 @dataclass
@@ -429,7 +430,7 @@ def _signature(e: BaseException) -> str:
 
 
 class _Alarm:
-    """Wall-clock guard against hangs (main thread only; elsewhere a no-op)."""
+    """CPU-time guard against endless loops (SIGPROF; main thread only, else a no-op)."""
 
     def __init__(self, seconds: float) -> None:
         self.seconds = seconds
@@ -438,15 +439,15 @@ class _Alarm:
     def __enter__(self):
         if self.active:
             def handler(signum, frame):
-                raise Hang(f"no result after {self.seconds:g} s")
-            self.old = signal.signal(signal.SIGALRM, handler)
-            signal.setitimer(signal.ITIMER_REAL, self.seconds)
+                raise Hang(f"interrupted after {self.seconds:g} s of CPU")
+            self.old = signal.signal(signal.SIGPROF, handler)
+            signal.setitimer(signal.ITIMER_PROF, self.seconds)
         return self
 
     def __exit__(self, *exc):
         if self.active:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, self.old)
+            signal.setitimer(signal.ITIMER_PROF, 0)
+            signal.signal(signal.SIGPROF, self.old)
         return False
 
 
@@ -485,8 +486,8 @@ def check(target: str, data: bytes, *, ext: Optional[str] = None, tmp: Optional[
     on an untraced run; with ``trace`` a second, traced run measures the peak memory."""
     read = _reader(target, ext, tmp)
     status, result, exc, cpu, _ = _run(read, data, False)
-    if status == "hang":
-        return Outcome("fail", "hang", f"hang@{target}", str(exc), cpu)
+    if status == "hang":  # far over the time limit: the same failure as "slow"
+        return Outcome("fail", "slow", f"slow@{target}", f"{exc} for {len(data)} bytes", cpu)
     if status == "exception":
         return Outcome("fail", "exception", _signature(exc),  # type: ignore[arg-type]
                        f"{type(exc).__name__}: {str(exc)[:300]}", cpu)

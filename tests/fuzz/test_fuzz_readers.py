@@ -40,8 +40,6 @@ def _known_signatures() -> Dict[str, str]:
         o = engine.check(target, data, ext=ext, tmp=_tmp(), trace=True)
         if o.status == "fail":
             out[o.signature] = reasons[key]
-            if o.kind in ("slow", "hang"):   # a slow case is slow (and hangs) under either name
-                out.update({f"slow@{target}": reasons[key], f"hang@{target}": reasons[key]})
     return out
 
 

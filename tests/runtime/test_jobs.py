@@ -427,6 +427,180 @@ def test_tick_allocates_nothing_after_warm_up():
 
 
 # --------------------------------------------------------------------------------------
+# sample_to_model (fused sample + local_to_model)
+# --------------------------------------------------------------------------------------
+def separate_jobs(parents, rot, trans, ka, kb, al, rr=None, rt=None):
+    lr, lt = jobs.sample(rot, trans, ka, kb, al)
+    return (lr, lt), jobs.local_to_model(parents, lr, lt, root_rot=rr, root_trans=rt)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("c", [1, 15, 16, 2 * 16 + 5, 200])
+@pytest.mark.parametrize("roots", ["none", "both", "rot", "trans", "shared"])
+def test_sample_to_model_equals_separate_jobs(backend, c, roots):
+    """Fused == sample then local_to_model, on each backend (numba: bit for bit)."""
+    rng = np.random.default_rng(40 + c)
+    n, k = 36, 30
+    rot, trans = bank(rng, k=k, n=n)
+    rot[rng.random((k, n)) < 0.3] *= -1                      # keys in both hemispheres
+    parents = rand_parents(rng, n, roots=2)
+    ka = rng.integers(0, k, c)
+    kb = rng.integers(0, k, c)
+    al = rng.random(c).astype(np.float32)
+    al[: c // 4] = rng.choice([0.0, 0.5, 1.0], c // 4)
+    rr = rand_quats(rng, (c,)) if roots in ("both", "rot") else None
+    rt = rng.normal(size=(c, 3)).astype(np.float32) if roots in ("both", "trans") else None
+    if roots == "shared":
+        rr, rt = rand_quats(rng, ()), np.array([1.0, -2.0, 3.0])
+    with jobs.use_backend(backend):
+        (lr, lt), sep = separate_jobs(parents, rot, trans, ka, kb, al, rr, rt)
+        fused = jobs.sample_to_model(parents, rot, trans, ka, kb, al, root_rot=rr, root_trans=rt)
+        o_lr, o_lt = np.full((c, n, 4), np.nan, np.float32), np.full((c, n, 3), np.nan, np.float32)
+        with_local = jobs.sample_to_model(parents, rot, trans, ka, kb, al, root_rot=rr, root_trans=rt,
+                                          out_local_rot=o_lr, out_local_trans=o_lt)
+    assert isinstance(fused, jobs.ModelPose) and fused.mat is None
+    assert fused.rot.shape == (c, n, 4) and fused.pos.shape == (c, n, 3) and fused.rot.dtype == np.float32
+    if backend == "numba" and c >= 16:
+        # the same operations in the same order as sample + the blocked FK kernel: identical
+        assert np.array_equal(fused.rot, sep.rot) and np.array_equal(fused.pos, sep.pos)
+    elif backend == "numba":
+        # below a block local_to_model takes its scalar kernel, whose multiply-adds LLVM may
+        # fuse differently from the vector lanes: a float32 rounding apart
+        assert np.abs(fused.rot - sep.rot).max() <= 3e-7 and np.allclose(fused.pos, sep.pos, rtol=1e-6, atol=1e-5)
+    else:
+        assert np.allclose(fused.rot, sep.rot, atol=1e-6) and np.allclose(fused.pos, sep.pos, atol=1e-5)
+    assert np.array_equal(with_local.rot, fused.rot) and np.array_equal(with_local.pos, fused.pos)
+    assert np.array_equal(o_lr, lr) and np.array_equal(o_lt, lt)
+
+
+@needs_numba
+@pytest.mark.parametrize("seed", range(3))
+def test_sample_to_model_numba_equals_numpy(seed):
+    rng = np.random.default_rng(seed)
+    n, k, c = 36, 25, 50
+    rot, trans = bank(rng, k=k, n=n)
+    parents = rand_parents(rng, n)
+    ka, kb = rng.integers(0, k, c), rng.integers(0, k, c)
+    al = rng.random(c).astype(np.float32)
+    rr, rt = rand_quats(rng, (c,)), rng.normal(size=(c, 3)).astype(np.float32)
+    res = {}
+    for b in ("numba", "numpy"):
+        with jobs.use_backend(b):
+            res[b] = jobs.sample_to_model(parents, rot, trans, ka, kb, al, root_rot=rr, root_trans=rt)
+    assert same_rotation(res["numba"].rot, res["numpy"].rot, 2e-6)
+    assert np.abs(res["numba"].pos - res["numpy"].pos).max() < 1e-4
+    wr, wp = fk_reference(parents, *jobs.sample(rot, trans, ka, kb, al), rr, rt)
+    assert same_rotation(res["numba"].rot, wr, 2e-5) and np.abs(res["numba"].pos - wp).max() < 1e-4
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_sample_to_model_single_character_and_out_arrays(backend):
+    rng = np.random.default_rng(8)
+    n, k, c = 9, 12, 20
+    rot, trans = bank(rng, k=k, n=n)
+    parents = rand_parents(rng, n)
+    ka, kb = rng.integers(0, k, c), rng.integers(0, k, c)
+    al = rng.random(c).astype(np.float32)
+    o_r, o_p = np.empty((c, n, 4), np.float32), np.empty((c, n, 3), np.float32)
+    o_lr = np.empty((c, n, 4), np.float32)
+    with jobs.use_backend(backend):
+        res = jobs.sample_to_model(parents, rot, trans, ka, kb, al, out_rot=o_r, out_pos=o_p, out_local_rot=o_lr)
+        assert res.rot is o_r and res.pos is o_p
+        (lr, _), sep = separate_jobs(parents, rot, trans, ka, kb, al)
+        assert np.allclose(o_lr, lr, atol=1e-7)          # only the local rotation asked for
+        for i in (0, 7, c - 1):
+            one = jobs.sample_to_model(parents, rot, trans, int(ka[i]), int(kb[i]), float(al[i]),
+                                       root_rot=quat.IDENTITY, root_trans=np.zeros(3))
+            assert one.rot.shape == (n, 4) and one.pos.shape == (n, 3) and one.mat is None
+            assert np.allclose(one.rot, sep.rot[i], atol=1e-6) and np.allclose(one.pos, sep.pos[i], atol=1e-5)
+        s_r, s_p, s_lt = np.empty((n, 4), np.float32), np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
+        one = jobs.sample_to_model(parents, rot, trans, 3, 4, 0.25, out_rot=s_r, out_pos=s_p, out_local_trans=s_lt)
+        assert one.rot is s_r and one.pos is s_p
+        assert np.allclose(s_lt, trans[3] + np.float32(0.25) * (trans[4] - trans[3]), atol=1e-6)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_sample_to_model_rejects_bad_input(backend):
+    rng = np.random.default_rng(3)
+    rot, trans = bank(rng, k=4, n=3)
+    par = np.array([-1, 0, 0])
+    one, a = np.array([0]), np.array([0.5], np.float32)
+    with jobs.use_backend(backend):
+        with pytest.raises(JobError, match="float32"):
+            jobs.sample_to_model(par, rot.astype(np.float64), trans, one, one, a)
+        with pytest.raises(JobError, match="translations"):
+            jobs.sample_to_model(par, rot, trans[:, :2], one, one, a)
+        with pytest.raises(JobError, match="parents"):
+            jobs.sample_to_model(np.array([-1, 0]), rot, trans, one, one, a)
+        with pytest.raises(JobError, match="integers"):
+            jobs.sample_to_model(par.astype(np.float32), rot, trans, one, one, a)
+        with pytest.raises(JobError, match=r"parents\[1\] = 1"):
+            jobs.sample_to_model(np.array([-1, 1, 0]), rot, trans, one, one, a)
+        with pytest.raises(JobError, match=r"parents\[2\] = -2"):
+            jobs.sample_to_model(np.array([-1, 0, -2]), rot, trans, one, one, a)
+        with pytest.raises(JobError, match=r"key_b\[1\] = 4"):
+            jobs.sample_to_model(par, rot, trans, np.array([0, 1]), np.array([1, 4]), np.array([0.5, 0.5]))
+        with pytest.raises(JobError, match=r"key_a\[0\] = -1"):
+            jobs.sample_to_model(par, rot, trans, np.array([-1]), one, a)
+        with pytest.raises(JobError, match="alpha"):
+            jobs.sample_to_model(par, rot, trans, one, one, np.array([np.nan], np.float32))
+        with pytest.raises(JobError, match="integers"):
+            jobs.sample_to_model(par, rot, trans, np.array([0.0]), one, a)
+        with pytest.raises(JobError, match="shape"):
+            jobs.sample_to_model(par, rot, trans, one, np.array([0, 1]), a)
+        with pytest.raises(JobError, match="scalars"):
+            jobs.sample_to_model(par, rot, trans, 0, one, a)
+        with pytest.raises(JobError, match="root_rot"):
+            jobs.sample_to_model(par, rot, trans, one, one, a, root_rot=np.zeros((2, 4)))
+        with pytest.raises(JobError, match="root_trans"):
+            jobs.sample_to_model(par, rot, trans, 0, 0, 0.5, root_trans=np.zeros((1, 3)))
+        with pytest.raises(JobError, match="out_pos"):
+            jobs.sample_to_model(par, rot, trans, one, one, a, out_pos=np.empty((1, 3, 4), np.float32))
+        with pytest.raises(JobError, match="out_local_trans"):
+            jobs.sample_to_model(par, rot, trans, one, one, a, out_local_trans=np.empty((1, 3, 3)))
+        with pytest.raises(JobError, match="read-only"):
+            ro = np.empty((1, 3, 4), np.float32)
+            ro.flags.writeable = False
+            jobs.sample_to_model(par, rot, trans, one, one, a, out_local_rot=ro)
+
+
+@needs_numba
+def test_fused_tick_allocates_nothing_after_warm_up():
+    """sample_to_model with out= arrays: no array is allocated per tick."""
+    rng = np.random.default_rng(9)
+    c, n = 1000, 36
+    rot, trans = bank(rng, k=50, n=n)
+    parents = rand_parents(rng, n)
+    ka = rng.integers(0, 49, c)
+    kb = ka + 1
+    al = rng.random(c).astype(np.float32)
+    rr = rand_quats(rng, (c,))
+    wr, wp = np.empty((c, n, 4), np.float32), np.empty((c, n, 3), np.float32)
+    lr, lt = np.empty((c, n, 4), np.float32), np.empty((c, n, 3), np.float32)
+
+    def tick():
+        jobs.sample_to_model(parents, rot, trans, ka, kb, al, out_rot=wr, out_pos=wp)
+        jobs.sample_to_model(parents, rot, trans, ka, kb, al, root_rot=rr, out_rot=wr, out_pos=wp,
+                             out_local_rot=lr, out_local_trans=lt)
+
+    with jobs.use_backend("numba"):
+        tick()
+        tick()
+        tracemalloc.start()
+        try:
+            tick()
+            tracemalloc.reset_peak()
+            before = tracemalloc.get_traced_memory()[0]
+            tick()
+            now, peak = tracemalloc.get_traced_memory()
+        finally:
+            tracemalloc.stop()
+    # only numba's small call objects (~0.7 KB a call); one (C,3) root array would be 12000 bytes
+    assert peak - before < 3000
+    assert now - before <= 0
+
+
+# --------------------------------------------------------------------------------------
 # skinning
 # --------------------------------------------------------------------------------------
 def rand_skin(rng: np.random.Generator, v: int, k: int, b: int):
