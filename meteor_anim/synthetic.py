@@ -17,20 +17,12 @@ import numpy as np
 from .formats import read, write
 from .formats.amb import AmbFile
 from .formats.bnc import BncFile
+from .runtime import quat
 
 #: Frames per second of every .amb the game ships.
 GAME_FPS = 30
 #: Frames in the real shared character.amb (the size the benchmarks use).
 SHARED_AMB_FRAMES = 17071
-
-
-def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
 
 
 def synthetic_amb(bnc: BncFile, frames: Union[int, Iterable[int]], *, fps: int = GAME_FPS, seed: int = 0,
@@ -53,7 +45,7 @@ def synthetic_amb(bnc: BncFile, frames: Union[int, Iterable[int]], *, fps: int =
     freq = rng.uniform(0.05, 0.2, size=B)
     ang = amplitude * np.sin(f * freq + phase)                     # (F,B)
     delta = np.concatenate([np.cos(ang / 2)[..., None], np.sin(ang / 2)[..., None] * axes], axis=-1)
-    rot = _qmul(rest[None, :B], delta)
+    rot = quat.mul(rest[None, :B], delta)
     root = np.repeat(bnc.translations[None, 0] if B else np.zeros((1, 3)), F, axis=0).astype(np.float64)
     if B:
         root[:, 2] += 0.3 * np.sin(f[:, 0] * 0.2)
