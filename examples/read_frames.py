@@ -6,7 +6,6 @@ Without a path it reads p0.amb from $METEOR_DATA (default ../shared/meteor-data)
 """
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -14,7 +13,7 @@ import numpy as np
 
 import meteor_anim
 
-DATA = Path(os.environ.get("METEOR_DATA", Path(__file__).resolve().parents[1] / ".." / "shared" / "meteor-data"))
+from _data import DATA  # noqa: E402
 
 
 def main(argv: list[str]) -> int:

@@ -6,13 +6,12 @@ Without a path it reads P0.bnc from $METEOR_DATA (default ../shared/meteor-data)
 """
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
 import meteor_anim
 
-DATA = Path(os.environ.get("METEOR_DATA", Path(__file__).resolve().parents[1] / ".." / "shared" / "meteor-data"))
+from _data import DATA  # noqa: E402
 
 
 def main(argv: list[str]) -> int:

@@ -10,7 +10,7 @@ import os
 from pathlib import Path
 from typing import Any, Union
 
-from .errors import FormatError, MeteorError, MissingDataError, OutputError
+from .errors import FormatError, MeteorError, MissingDataError, OutputError, read_error
 from ._atomic import atomic_write_bytes
 
 __all__ = ["read", "write", "FormatError", "MeteorError", "MissingDataError", "OutputError",
@@ -34,12 +34,8 @@ def read(path: Union[str, os.PathLike]) -> Any:
     mod = _module(p.suffix)
     try:
         data = p.read_bytes()
-    except FileNotFoundError:
-        raise FormatError("file not found", p) from None
-    except IsADirectoryError:
-        raise FormatError("is a folder, not a file", p) from None
     except OSError as e:
-        raise FormatError(f"cannot read: {e.strerror or e}", p) from None
+        raise read_error(p, e) from None
     return mod.parse(data, p)
 
 

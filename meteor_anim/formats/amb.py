@@ -31,7 +31,7 @@ from typing import Optional, Tuple, Union
 import numpy as np
 
 from ._text import MAX_ABS_FLOAT
-from .errors import FormatError, MeteorError, PathArg
+from .errors import FormatError, MeteorError, PathArg, read_error
 
 __all__ = ["AmbFile", "FILE_TYPE", "parse", "serialize", "open_mmap", "record_dtype",
            "record_size", "FrameNotFoundError", "MAGIC", "HEADER_SIZE",
@@ -342,12 +342,8 @@ def open_mmap(path: Union[str, "os.PathLike[str]"]) -> AmbFile:
         with open(p, "rb") as f:
             head = f.read(HEADER_SIZE)
             total = os.fstat(f.fileno()).st_size
-    except FileNotFoundError:
-        raise FormatError("file not found", p) from None
-    except IsADirectoryError:
-        raise FormatError("is a folder, not a file", p) from None
     except OSError as e:
-        raise FormatError(f"cannot read: {e.strerror or e}", p) from None
+        raise read_error(p, e) from None
     bones, dummies, frames, fps = _read_header(head, total, p)
     dt = record_dtype(bones, dummies)
     if frames:

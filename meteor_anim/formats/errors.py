@@ -56,3 +56,12 @@ class MissingDataError(MeteorError, FileNotFoundError):
 
 class OutputError(MeteorError, OSError):
     """An output could not be written (read-only folder, disk full, file exists)."""
+
+
+def read_error(path: PathArg, e: OSError) -> FormatError:
+    """The FormatError for a file that cannot be opened or read (one wording everywhere)."""
+    if isinstance(e, FileNotFoundError):
+        return FormatError("file not found", path)
+    if isinstance(e, IsADirectoryError):
+        return FormatError("is a folder, not a file", path)
+    return FormatError(f"cannot read: {e.strerror or e}", path)
