@@ -7,6 +7,7 @@ parsing lives here, and nothing here knows about the runtime.
 from __future__ import annotations
 
 import os
+import stat
 from pathlib import Path
 from typing import Any, Union
 
@@ -28,15 +29,34 @@ def _module(ext: str):
     return importlib.import_module(f"{__name__}.{name}")
 
 
+#: Largest file each reader accepts (the shared character.amb is ~12 MB, text files < 1 MB).
+MAX_FILE_BYTES = {"amb": 1 << 30, "bnc": 64 << 20, "skc": 256 << 20, "pos": 64 << 20}
+
+
+def read_bytes(path: Union[str, os.PathLike], limit: int) -> bytes:
+    """A regular file's bytes, refusing devices, FIFOs and files over ``limit`` before
+    reading them (a link to /dev/zero must not read until memory runs out)."""
+    p = Path(path)
+    try:
+        with open(p, "rb") as f:
+            st = os.fstat(f.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise FormatError("not a regular file", p)
+            if st.st_size > limit:
+                raise FormatError(f"file is {st.st_size} bytes; the limit for this format is {limit}", p)
+            data = f.read(limit + 1)
+    except OSError as e:
+        raise read_error(p, e) from None
+    if len(data) > limit:
+        raise FormatError(f"file grew past the limit of {limit} bytes while being read", p)
+    return data
+
+
 def read(path: Union[str, os.PathLike]) -> Any:
     """Read a .bnc, .skc, .amb or .pos file, choosing the reader by extension."""
     p = Path(path)
     mod = _module(p.suffix)
-    try:
-        data = p.read_bytes()
-    except OSError as e:
-        raise read_error(p, e) from None
-    return mod.parse(data, p)
+    return mod.parse(read_bytes(p, MAX_FILE_BYTES[EXTENSIONS[p.suffix.lower()]]), p)
 
 
 def write(obj: Any, path: Union[str, os.PathLike], *, overwrite: bool = True) -> Path:

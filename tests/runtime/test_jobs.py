@@ -341,8 +341,10 @@ def test_local_to_model_blocked_kernel_equals_scalar_kernel(with_root):
         for i in (0, 17, c - 1):                  # one at a time: the scalar kernel
             one = jobs.local_to_model(parents, lr[i], lt[i], root_rot=None if rr is None else rr[i],
                                       root_trans=None if rt is None else rt[i], want_matrices=True)
-            assert np.array_equal(one.rot, batched.rot[i]) and np.array_equal(one.pos, batched.pos[i])
-            assert np.array_equal(one.mat, batched.mat[i])
+            # Same arithmetic; with FMA contraction the two kernels may round a few float32 ulps apart.
+            assert np.allclose(one.rot, batched.rot[i], rtol=0, atol=4e-6)
+            assert np.allclose(one.pos, batched.pos[i], rtol=0, atol=4e-5)   # positions up to ~40 units
+            assert np.allclose(one.mat, batched.mat[i], rtol=0, atol=4e-5)
     wr, wp = fk_reference(parents, lr, lt, rr, rt)
     assert np.abs(batched.rot - wr).max() < 2e-5 and np.abs(batched.pos - wp).max() < 1e-4
 
