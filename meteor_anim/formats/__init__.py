@@ -44,7 +44,7 @@ def read_bytes(path: Union[str, os.PathLike], limit: int) -> bytes:
                 raise FormatError("not a regular file", p)
             if st.st_size > limit:
                 raise FormatError(f"file is {st.st_size} bytes; the limit for this format is {limit}", p)
-            data = f.read(limit + 1)
+            data = f.read(min(st.st_size, limit) + 1)   # sized by the file, not the limit
     except OSError as e:
         raise read_error(p, e) from None
     if len(data) > limit:

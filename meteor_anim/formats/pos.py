@@ -392,7 +392,7 @@ def _decode_uncached(raw: bytes, vocab: Optional[frozenset]) -> Tuple[str, Optio
         cands.append((_score(text, vocab), -pref, text, label))
     best = max(cands) if cands else None
     clean = best is not None and min(map(_char_score, best[2])) > _JUNK
-    if not clean:
+    if not clean and len(raw) <= _MIXED_MAX_BYTES:   # the DP is O(n^2) in the length
         # No clean whole-name reading: some names were partly re-typed in the other
         # encoding (P0.pos pose 209 is GBK "暗器重" followed by a Big5 "重").
         mixed = _decode_mixed(raw, vocab)
@@ -409,6 +409,7 @@ _SWITCH = 1.0         # cost of changing encoding inside one name
 _MIXED_MARGIN = 3.0   # a mixed reading must beat the best whole-name reading by this
 _VOCAB_BONUS = 2.0    # per character also seen in the file's unambiguous names
 _AMBIGUOUS = 3.0      # readings closer than this (one common character) need context
+_MIXED_MAX_BYTES = 256  # longer "names" (the game's are < 70 bytes) skip the mixed reading
 
 
 def _decode_mixed(raw: bytes, vocab: Optional[frozenset]) -> Optional[Tuple[float, str]]:
@@ -680,7 +681,7 @@ _IN_POSE, _IN_BLOCK, _TOP, _POSE_OPEN, _BLOCK_OPEN, _MAYBE_OPEN, _RAW = range(7)
 class _Ctx:
     """The pose or block whose keys are being read."""
 
-    __slots__ = ("kind", "vals", "extra", "fs", "keys", "order", "bones", "line", "word")
+    __slots__ = ("kind", "vals", "extra", "fs", "keys", "order", "bones", "line", "word", "xn")
 
     def __init__(self, kind: str, line: int, word: bytes, record: bool) -> None:
         self.kind = kind
@@ -692,6 +693,7 @@ class _Ctx:
         self.bones: List[str] = []
         self.line = line
         self.word = word
+        self.xn: Dict[str, int] = {}    # next "#n" to try per repeated unknown key
 
 
 class _Source:
@@ -1115,10 +1117,13 @@ class _Parser:
         ctx = self.ctx
         extra = ctx.extra
         k = key
-        n = 2
-        while k in extra:          # repeated unknown keys: "Key", "Key#2", ...
+        if k in extra:             # repeated unknown keys: "Key", "Key#2", ...
+            n = ctx.xn.get(key, 2)  # resume where the last repeat stopped: linear, not O(n^2)
             k = f"{key}#{n}"
-            n += 1
+            while k in extra:
+                n += 1
+                k = f"{key}#{n}"
+            ctx.xn[key] = n + 1
         extra[k] = value
         if self.record:
             ctx.order.append(("x", k))

@@ -435,11 +435,12 @@ def test_a_flood_of_blank_lines_stays_within_bounds(fmt: str, where: str) -> Non
 
 # ------------------------------------------------------------------------- pos: per-item costs
 
-@pytest.mark.xfail(strict=False, reason="pos.py add_extra finds a free 'Key#n' name by probing "
-                   "Key#2, Key#3, ... for every repeat: O(n^2) (20 000 repeats: ~34 s); owner of pos.py")
 def test_pos_repeated_unknown_keys_are_linear() -> None:
-    """3 000 repeats of one unknown key in a pose (kept as extras) within 0.5 s (linear
-    handling takes ~10 ms)."""
+    """3 000 repeats of one unknown key in a pose (kept as extras, "Foo", "Foo#2", ...)
+    within 0.5 s.  Found by the fuzzer: the free "#n" was searched from 2 on every repeat,
+    O(n^2) (20 000 repeats took ~34 s); now ~10 ms."""
+    data = POS.replace(b"  End 65\n", b"  End 65\n" + b"  Foo 1\n" * 3, 1)
+    assert pos.parse(data).poses[0].extra == {"Foo": "1", "Foo#2": "1", "Foo#3": "1"}
     data = POS.replace(b"  End 65\n", b"  End 65\n" + b"  Foo 1\n" * 3000, 1)
     t = time.process_time()
     try:
@@ -449,12 +450,11 @@ def test_pos_repeated_unknown_keys_are_linear() -> None:
     assert time.process_time() - t < 0.5
 
 
-@pytest.mark.xfail(strict=False, reason="pos.py _decode_mixed keeps a whole prefix string in each "
-                   "DP cell: O(n^2) memory and time in the name length (a 6 KB name: 10 MB; the fuzzer's "
-                   "26 KB name from a CR-only file: 1 GB); owner of pos.py")
 def test_pos_long_mixed_encoding_name_is_bounded() -> None:
     """A 6 KB pose name mixing Big5-only and GBK-only characters (forcing the per-character
-    decoding) stays within 10x the file plus MEM_CONST."""
+    decoding) stays within 10x the file plus MEM_CONST.  Found by the fuzzer: the mixed
+    decoding is O(n^2) in the name length (a 26 KB "name" from a CR-only file peaked at
+    1 GB); names over 256 bytes (the game's are < 70) now skip it."""
     data = POS.replace(b"# idle", b"# " + b"\xa4\x40\x81\x40\xa1\x40" * 1000)
     tracemalloc.start()
     try:
@@ -468,11 +468,9 @@ def test_pos_long_mixed_encoding_name_is_bounded() -> None:
     assert peak <= 10 * len(data) + MEM_CONST, f"peak {peak / 1e6:.1f} MB"
 
 
-@pytest.mark.xfail(strict=False, reason="meteor_anim.read() reads with Path.read_bytes() before any "
-                   "check: a symlink to /dev/zero reads until MemoryError; formats/__init__.py should "
-                   "refuse non-regular files and sizes over MAX_TEXT_BYTES first (owned elsewhere)")
 def test_read_refuses_an_endless_device(tmp_path) -> None:
-    """Run in a child with a 1 GB address-space limit, so the unfixed case fails fast."""
+    """A symlink to /dev/zero named .bnc: FormatError, not a read until memory runs out
+    (run in a child with a 1 GB address-space limit, so a regression fails fast)."""
     import subprocess
     if not __import__("os").path.exists("/dev/zero"):
         pytest.skip("no /dev/zero")
@@ -487,3 +485,17 @@ def test_read_refuses_an_endless_device(tmp_path) -> None:
             "sys.exit(4)\n")
     r = subprocess.run([sys.executable, "-c", code, str(link)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr[-300:]
+
+
+@pytest.mark.parametrize("name,data", [("s.bnc", BNC), ("s.skc", SKC), ("s.pos", POS),
+                                       ("s.amb", amb_bytes())])
+def test_read_buffer_is_sized_by_the_file(tmp_path, name: str, data: bytes) -> None:
+    p = tmp_path / name
+    p.write_bytes(data)
+    tracemalloc.start()
+    try:
+        meteor_anim.read(p)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak <= 10 * len(data) + MEM_CONST, f"peak {peak / 1e6:.0f} MB to read {len(data)} bytes"

@@ -106,9 +106,10 @@ def test_corpus_files_are_small_or_recipes() -> None:
 def test_harness_catches_planted_failures(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     """The property check is not vacuous: a reader that leaks an IndexError, burns CPU or
     over-allocates is reported, and FormatError is not."""
+    import time
+
     from meteor_anim.formats import bnc
     from meteor_anim.formats.errors import FormatError
-    import time
 
     def leaky(data, path=None):
         if b"\xff" in data:
