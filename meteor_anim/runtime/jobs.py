@@ -167,6 +167,33 @@ _NO_MAT = np.zeros((0, 0, 4, 4), F32)
 # --------------------------------------------------------------------------------------
 # sample
 # --------------------------------------------------------------------------------------
+def _bank_inputs(rotations: object, translations: object) -> Tuple[np.ndarray, np.ndarray, int, int]:
+    """Checked float32 (K,N,4)/(K,N,3) key bank, with K and N."""
+    rotations = _f32(rotations, "rotations", "(K,N,4)")
+    translations = _f32(translations, "translations", "(K,N,3)")
+    if rotations.ndim != 3 or rotations.shape[2] != 4:
+        raise _shape_error("rotations", "(K,N,4)", rotations.shape)
+    k, n = rotations.shape[0], rotations.shape[1]
+    if translations.shape != (k, n, 3):
+        raise _shape_error("translations", f"(K,N,3) = {(k, n, 3)} to match rotations", translations.shape)
+    return rotations, translations, k, n
+
+
+def _key_inputs(key_a: object, key_b: object, alpha: object) -> Tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    """Checked (C,) key indices and weights; scalars (one character) become (1,) and single=True."""
+    ka = _ints(key_a, "key_a")
+    kb = _ints(key_b, "key_b")
+    al = _as_f32(alpha, "alpha")
+    single = ka.ndim == 0
+    if single:
+        if kb.ndim != 0 or al.ndim != 0:
+            raise JobError("key_a, key_b and alpha must all be scalars (one character) or all (C,) arrays")
+        ka, kb, al = ka.reshape(1), kb.reshape(1), al.reshape(1)
+    elif ka.ndim != 1 or kb.shape != ka.shape or al.shape != ka.shape:
+        raise JobError(f"key_a, key_b and alpha must all have shape (C,), got {ka.shape}, {kb.shape}, {al.shape}")
+    return ka, kb, al, single
+
+
 def sample(rotations: np.ndarray, translations: np.ndarray, key_a: Union[int, np.ndarray],
            key_b: Union[int, np.ndarray], alpha: Union[float, np.ndarray], *,
            out_rot: Optional[np.ndarray] = None, out_trans: Optional[np.ndarray] = None
@@ -184,23 +211,8 @@ def sample(rotations: np.ndarray, translations: np.ndarray, key_a: Union[int, np
         (rot (C,N,4), trans (C,N,3)) float32: shortest-arc slerp of rotations (unit
         length), lerp of translations.
     """
-    rotations = _f32(rotations, "rotations", "(K,N,4)")
-    translations = _f32(translations, "translations", "(K,N,3)")
-    if rotations.ndim != 3 or rotations.shape[2] != 4:
-        raise _shape_error("rotations", "(K,N,4)", rotations.shape)
-    k, n = rotations.shape[0], rotations.shape[1]
-    if translations.shape != (k, n, 3):
-        raise _shape_error("translations", f"(K,N,3) = {(k, n, 3)} to match rotations", translations.shape)
-    ka = _ints(key_a, "key_a")
-    kb = _ints(key_b, "key_b")
-    al = _as_f32(alpha, "alpha")
-    single = ka.ndim == 0
-    if single:
-        if kb.ndim != 0 or al.ndim != 0:
-            raise JobError("key_a, key_b and alpha must all be scalars (one character) or all (C,) arrays")
-        ka, kb, al = ka.reshape(1), kb.reshape(1), al.reshape(1)
-    elif ka.ndim != 1 or kb.shape != ka.shape or al.shape != ka.shape:
-        raise JobError(f"key_a, key_b and alpha must all have shape (C,), got {ka.shape}, {kb.shape}, {al.shape}")
+    rotations, translations, k, n = _bank_inputs(rotations, translations)
+    ka, kb, al, single = _key_inputs(key_a, key_b, alpha)
     c = ka.shape[0]
     if single:
         o_r = _out(out_rot, (n, 4), "out_rot")[None]
@@ -508,26 +520,11 @@ def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np
     Returns:
         ModelPose(rot (C,N,4), pos (C,N,3), mat None); without the C axis for one character.
     """
-    rotations = _f32(rotations, "rotations", "(K,N,4)")
-    translations = _f32(translations, "translations", "(K,N,3)")
-    if rotations.ndim != 3 or rotations.shape[2] != 4:
-        raise _shape_error("rotations", "(K,N,4)", rotations.shape)
-    k, n = rotations.shape[0], rotations.shape[1]
-    if translations.shape != (k, n, 3):
-        raise _shape_error("translations", f"(K,N,3) = {(k, n, 3)} to match rotations", translations.shape)
+    rotations, translations, k, n = _bank_inputs(rotations, translations)
     par = _ints(parents, "parents")
     if par.shape != (n,):
         raise _shape_error("parents", f"(N,) = ({n},) to match the bank", par.shape)
-    ka = _ints(key_a, "key_a")
-    kb = _ints(key_b, "key_b")
-    al = _as_f32(alpha, "alpha")
-    single = ka.ndim == 0
-    if single:
-        if kb.ndim != 0 or al.ndim != 0:
-            raise JobError("key_a, key_b and alpha must all be scalars (one character) or all (C,) arrays")
-        ka, kb, al = ka.reshape(1), kb.reshape(1), al.reshape(1)
-    elif ka.ndim != 1 or kb.shape != ka.shape or al.shape != ka.shape:
-        raise JobError(f"key_a, key_b and alpha must all have shape (C,), got {ka.shape}, {kb.shape}, {al.shape}")
+    ka, kb, al, single = _key_inputs(key_a, key_b, alpha)
     c = ka.shape[0]
     rr, has_rr = _root(root_rot, c, 4, single, "root_rot")
     rt, has_rt = _root(root_trans, c, 3, single, "root_trans")
