@@ -57,6 +57,18 @@ def _slerp_weight(t, x):
     return t * acc
 
 
+@njit(inline="always", **_JIT)
+def _bad_key(key_a, key_b, alpha, K):  # pragma: no cover - compiled
+    """1 + the first character whose keys are outside the bank or alpha outside [0, 1]; 0 if none."""
+    for c in range(key_a.shape[0]):
+        a = key_a[c]
+        b = key_b[c]
+        t = alpha[c]
+        if a < 0 or a >= K or b < 0 or b >= K or not (t >= 0.0 and t <= 1.0):
+            return c + 1
+    return 0
+
+
 @njit(**_JIT)
 def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, scratch):
     """Local poses from keys ``key_a``/``key_b`` of the bank at ``alpha``.
@@ -92,12 +104,9 @@ def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, scrat
     zero = np.float32(0.0)
     half = np.float32(0.5)
     tiny = np.float32(1e-30)
-    for c in range(C):
-        a = key_a[c]
-        b = key_b[c]
-        t = alpha[c]
-        if a < 0 or a >= K or b < 0 or b >= K or not (t >= zero and t <= one):
-            return c + 1
+    bad = _bad_key(key_a, key_b, alpha, K)
+    if bad:
+        return bad
     chunk = scratch.shape[1] // N if N > 0 else C
     for c0 in range(0, C, max(chunk, 1)):
         c1 = min(C, c0 + chunk)
@@ -353,12 +362,9 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
     zero = np.float32(0.0)
     half = np.float32(0.5)
     tiny = np.float32(1e-30)
-    for c in range(C):
-        a = key_a[c]
-        b = key_b[c]
-        t = alpha[c]
-        if a < 0 or a >= K or b < 0 or b >= K or not (t >= zero and t <= one):
-            return c + 1
+    bad = _bad_key(key_a, key_b, alpha, K)
+    if bad:
+        return bad
     l_t = lanes[0]
     l_sa = lanes[1]
     for c0 in range(0, C, CB):
