@@ -16,8 +16,25 @@ def _cell(v: Any) -> str:
     return str(v)
 
 
-def render(rows: List[Dict[str, Any]], columns: Sequence[str]) -> str:
-    cells = [[_cell(r.get(c)) for c in columns] for r in rows]
+#: widest a cell may be in a table (JSON output is never cut)
+MAX_CELL = 32
+
+
+def _clip(s: str, width: int = MAX_CELL) -> str:
+    if _width(s) <= width:
+        return s
+    out, w = "", 0
+    for ch in s:
+        cw = _width(ch)
+        if w + cw > width - 1:
+            break
+        out, w = out + ch, w + cw
+    return out + "…"
+
+
+def render(rows: List[Dict[str, Any]], columns: Sequence[str], clip: Sequence[str] = ("name",)) -> str:
+    """Left-aligned columns, CJK-aware widths; over-long cells of ``clip`` columns cut with an ellipsis."""
+    cells = [[_clip(_cell(r.get(c))) if c in clip else _cell(r.get(c)) for c in columns] for r in rows]
     widths = [max([len(c)] + [_width(row[i]) for row in cells]) for i, c in enumerate(columns)]
     lines = ["  ".join(c.ljust(w) for c, w in zip(columns, widths)).rstrip()]
     lines.append("  ".join("-" * w for w in widths))
