@@ -167,6 +167,15 @@ _NO_MAT = np.zeros((0, 0, 4, 4), F32)
 # --------------------------------------------------------------------------------------
 # sample
 # --------------------------------------------------------------------------------------
+def _pose_out(out_rot: Optional[np.ndarray], out_trans: Optional[np.ndarray], c: int, n: int,
+              single: bool) -> Tuple[np.ndarray, np.ndarray]:
+    """Checked (or new) (C,N,4)/(C,N,3) outputs; for one character the caller's (N,4)/(N,3)
+    arrays are viewed with a leading axis of 1."""
+    if single:
+        return _out(out_rot, (n, 4), "out_rot")[None], _out(out_trans, (n, 3), "out_trans")[None]
+    return _out(out_rot, (c, n, 4), "out_rot"), _out(out_trans, (c, n, 3), "out_trans")
+
+
 def _bank_inputs(rotations: object, translations: object) -> Tuple[np.ndarray, np.ndarray, int, int]:
     """Checked float32 (K,N,4)/(K,N,3) key bank, with K and N."""
     rotations = _f32(rotations, "rotations", "(K,N,4)")
@@ -214,12 +223,7 @@ def sample(rotations: np.ndarray, translations: np.ndarray, key_a: Union[int, np
     rotations, translations, k, n = _bank_inputs(rotations, translations)
     ka, kb, al, single = _key_inputs(key_a, key_b, alpha)
     c = ka.shape[0]
-    if single:
-        o_r = _out(out_rot, (n, 4), "out_rot")[None]
-        o_t = _out(out_trans, (n, 3), "out_trans")[None]
-    else:
-        o_r = _out(out_rot, (c, n, 4), "out_rot")
-        o_t = _out(out_trans, (c, n, 3), "out_trans")
+    o_r, o_t = _pose_out(out_rot, out_trans, c, n, single)
     if _backend == "numba":
         # the kernel walks flat rows: strided arrays go through contiguous copies
         t_r = None if o_r.flags.c_contiguous else np.empty(o_r.shape, F32)
@@ -342,12 +346,7 @@ def blend(poses_rot: np.ndarray, poses_trans: np.ndarray, weights: np.ndarray, *
         want = f"(L,) = {(l,)} or (L,N) = {(l, n)}" if single else f"(L,C) = {(l, c)} or (L,C,N) = {(l, c, n)}"
         got = w.shape[:1] + w.shape[2:] if single and w.ndim >= 2 else w.shape
         raise _shape_error("weights", want, got)
-    if single:
-        o_r = _out(out_rot, (n, 4), "out_rot")[None]
-        o_t = _out(out_trans, (n, 3), "out_trans")[None]
-    else:
-        o_r = _out(out_rot, (c, n, 4), "out_rot")
-        o_t = _out(out_trans, (c, n, 3), "out_trans")
+    o_r, o_t = _pose_out(out_rot, out_trans, c, n, single)
     if _backend == "numba":
         if _K.blend_kernel(poses_rot, poses_trans, w, o_r, o_t):
             raise JobError("weights must be finite and >= 0")
