@@ -13,6 +13,8 @@ from typing import Any, Optional, Sequence
 from ..formats.errors import MeteorError
 from . import commands
 from . import export  # noqa: F401  (registers the export command)
+from . import view  # noqa: F401  (registers the view command)
+from . import render  # noqa: F401  (registers the render command)
 
 
 def _parser() -> argparse.ArgumentParser:
