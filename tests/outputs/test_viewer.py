@@ -417,9 +417,13 @@ def test_cli_serves_and_stops_cleanly_on_ctrl_c(data_dir: Path) -> None:
 
 
 @pytest.mark.skipif(not Path("/usr/bin/chromium").exists(), reason="/usr/bin/chromium not installed")
-def test_headless_chromium_shows_the_canvas(server: ViewerServer) -> None:
+def test_headless_chromium_shows_the_canvas(server: ViewerServer, tmp_path: Path) -> None:
     exe = shutil.which("chromium") or "/usr/bin/chromium"
+    # software WebGL (SwiftShader) must be allowed explicitly; no network beyond loopback
     r = subprocess.run([exe, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-                        "--virtual-time-budget=5000", "--dump-dom", server.url],
+                        "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
+                        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                        f"--user-data-dir={tmp_path / 'chromium'}",
+                        "--virtual-time-budget=8000", "--dump-dom", server.url],
                        check=False, capture_output=True, text=True, timeout=60)
     assert "<canvas" in r.stdout, r.stderr[-2000:]
