@@ -33,7 +33,7 @@ the same 0.1 is the identity); a ``(src_scale, dst_scale)`` pair sets both expli
 """
 from __future__ import annotations
 
-from typing import Dict, Optional, Sequence, Tuple, Union
+from typing import Dict, Optional, Sequence, Tuple, Union, cast
 
 import numpy as np
 
@@ -90,7 +90,7 @@ def _scales(src: str, dst: str, scale: ScaleArg) -> Tuple[float, float]:
             raise ValueError(f"scale must be a float or a (src_scale, dst_scale) pair, got {scale!r}")
         s_src, s_dst = float(scale[0]), float(scale[1])
     else:
-        f = float(scale)
+        f = float(cast(float, scale))    # pairs were handled above
         if src == "native" and dst != "native":
             s_src, s_dst = 1.0, f
         elif dst == "native" and src != "native":

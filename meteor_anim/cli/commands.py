@@ -119,7 +119,7 @@ def pose_rows(folder: Path, number: int) -> List[Dict[str, Any]]:
     for p in ch.poses:
         tl = ch.timeline(p) if p.source is not None else None
         loop = None
-        if tl is not None and tl.loop is not None:
+        if tl is not None and tl.loop is not None and p.start is not None:   # a timeline implies a start
             loop = [p.start + tl.loop[0], p.start + tl.loop[1]]
         rows.append({"id": p.id, "name": p.name, "source": p.source, "start": p.start, "end": p.end,
                      "duration": None if tl is None else round(tl.duration, 6), "loop": loop,
@@ -170,7 +170,7 @@ def run_sample(args: argparse.Namespace) -> int:
         mode = {"frame": args.frame, "source": args.source}
     rot, pos = sample_world(ch, space=args.space, scale=args.scale, **mode)
     sk = ch.skeleton
-    nodes = [{"name": sk.names[i], "kind": sk.kinds[i],
+    nodes: List[Dict[str, Any]] = [{"name": sk.names[i], "kind": sk.kinds[i],
               "parent": None if sk.parents[i] < 0 else sk.names[sk.parents[i]],
               "position": [float(x) for x in pos[i]], "rotation": [float(x) for x in rot[i]]}
              for i in range(sk.num_nodes)]

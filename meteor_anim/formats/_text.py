@@ -142,7 +142,7 @@ class _Lines(Sequence):
     def __len__(self) -> int:
         return len(self._no)
 
-    def __getitem__(self, i):  # type: ignore[override]
+    def __getitem__(self, i):
         if isinstance(i, slice):
             src, text, no, a, b, c = self._src, self._text, self._no, self._a, self._b, self._c
             view = Line._view

@@ -26,7 +26,7 @@ import struct
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Optional, Tuple, Union
+from typing import Optional, Tuple, Union, overload
 
 import numpy as np
 
@@ -155,6 +155,13 @@ class AmbFile:
         return record_size(self.num_bones, self.num_dummies)
 
     # lookup -------------------------------------------------------------------------
+    @overload
+    def frame_indices(self, frame_numbers: int) -> int: ...
+    @overload
+    def frame_indices(self, frame_numbers: np.ndarray) -> np.ndarray: ...
+    @overload
+    def frame_indices(self, frame_numbers: Union[np.ndarray, int]) -> Union[np.ndarray, int]: ...
+
     def frame_indices(self, frame_numbers: Union[np.ndarray, int]) -> Union[np.ndarray, int]:
         """Record index of each frame number (an int for an int, an int64 array for an array).
 
@@ -346,6 +353,7 @@ def open_mmap(path: Union[str, "os.PathLike[str]"]) -> AmbFile:
         raise read_error(p, e) from None
     bones, dummies, frames, fps = _read_header(head, total, p)
     dt = record_dtype(bones, dummies)
+    rec: np.ndarray
     if frames:
         rec = np.memmap(p, dtype=dt, mode="r", offset=HEADER_SIZE, shape=(frames,))
     else:
@@ -368,13 +376,21 @@ def check_values(obj: AmbFile, path: PathArg = None, limit: float = MAX_ABS_FLOA
         return
     dt = rec.dtype
     rs = dt.itemsize
-    ddt = dt.fields["dummies"][0].base
-    fields = [(rec["root_position"], dt.fields["root_position"][1], 3, 0),
-              (rec["rotations"], dt.fields["rotations"][1], 4, 0)]
+    dtf = dt.fields
+    if dtf is None:
+        raise ValueError(f"records must be a structured array of record_dtype({obj.num_bones}, "
+                         f"{obj.num_dummies}), got dtype {dt}")
+    ddt = dtf["dummies"][0].base
+    fields = [(rec["root_position"], dtf["root_position"][1], 3, 0),
+              (rec["rotations"], dtf["rotations"][1], 4, 0)]
     if obj.num_dummies:
-        base = dt.fields["dummies"][1]
-        fields += [(rec["dummies"]["position"], base + ddt.fields["position"][1], 3, ddt.itemsize),
-                   (rec["dummies"]["rotation"], base + ddt.fields["rotation"][1], 4, ddt.itemsize)]
+        base = dtf["dummies"][1]
+        ddf = ddt.fields
+        if ddf is None:
+            raise ValueError(f"records must be a structured array of record_dtype({obj.num_bones}, "
+                             f"{obj.num_dummies}), got dtype {dt}")
+        fields += [(rec["dummies"]["position"], base + ddf["position"][1], 3, ddt.itemsize),
+                   (rec["dummies"]["rotation"], base + ddf["rotation"][1], 4, ddt.itemsize)]
     first: Optional[Tuple[int, float]] = None     # (file offset, value)
     for arr, off, width, stride in fields:
         if arr.size == 0:

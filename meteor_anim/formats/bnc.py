@@ -275,7 +275,7 @@ def _parse_block(cur: TextCursor, tk: _Tokens, is_bone: bool, kw: str, kw_line: 
             fields[key] = (ref, rline)
         elif key in ("pivot", "quaternion"):
             n = 3 if key == "pivot" else 4
-            vals = []
+            vals: List[float] = []
             for _ in range(n):
                 v, vline = tk.next(f"{n} numbers after {tok!r}")
                 if v in ("{", "}") or v.lower() in needed:
@@ -356,7 +356,7 @@ def parse(data: bytes, path: PathArg = None) -> BncFile:
     refs: List[str] = []
     ref_lines: List[int] = []
     for i, (name, _line, f) in enumerate(nodes):
-        ref, rline = f["parent"]  # type: ignore[misc]
+        ref, rline = f["parent"]
         p = resolve_parent(ref, name_to_index, nb, nd)
         if p is None:
             m2 = _INDEX_REF.match(ref)

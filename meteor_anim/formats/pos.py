@@ -31,7 +31,7 @@ import re
 from dataclasses import dataclass, field
 from array import array
 from itertools import accumulate, islice
-from typing import Callable, Dict, Iterator, List, Optional, Tuple
+from typing import Any, Callable, Dict, Iterator, List, Literal, Optional, Sequence, Tuple, Union
 
 from ._text import MAX_ABS_FLOAT, MAX_INT, MAX_LINE_BYTES
 from .errors import FormatError, PathArg
@@ -453,9 +453,12 @@ def _resolve_names(poses: List["Pose"], ambiguous: List[int]) -> None:
         return
     for k in ambiguous:
         p = poses[k]
-        text, codec, _ = _decode(p.name_raw, vocab)
+        raw = p.name_raw
+        if raw is None:      # only named poses are listed as ambiguous
+            continue
+        text, codec, _ = _decode(raw, vocab)
         p.name, p.name_codec = text, codec
-        p._name_read = (p.name_raw, text)
+        p._name_read = (raw, text)
 
 
 def _encode_name(name: str, codec: Optional[str]) -> bytes:
@@ -610,22 +613,23 @@ _SPECS = {"pose": _POSE_SPEC, "blend": _BLEND_SPEC, "action": _ACTION_SPEC,
           "attack": _ATTACK_SPEC, "drag": _DRAG_SPEC, "nextpose": _NEXT_SPEC}
 # raw key token as spelled -> (attribute, converter kind, converter) or False, per block
 # kind.  Shared by all parses (bounded), so the hot loop does one lookup per line.
-_FAST_SPECS: Dict[str, Dict[bytes, object]] = {k: {} for k in _SPECS}
-_BLOCK_WORDS: Dict[bytes, object] = {}   # raw token -> canonical block keyword or False
+_FastEntry = Union[Tuple[str, int, Callable[[bytes], Any]], Literal[False]]
+_FAST_SPECS: Dict[str, Dict[bytes, _FastEntry]] = {k: {} for k in _SPECS}
+_BLOCK_WORDS: Dict[bytes, Union[str, Literal[False]]] = {}   # raw token -> canonical block keyword or False
 
 
-def _fast_entry(kind: str, tok: bytes):
+def _fast_entry(kind: str, tok: bytes) -> _FastEntry:
     ent = _SPECS[kind].get(tok.decode("latin-1").lower())
-    val = (ent[0], _CONV_KIND[ent[1]], ent[1]) if ent is not None else False
+    val: _FastEntry = (ent[0], _CONV_KIND[ent[1]], ent[1]) if ent is not None else False
     cache = _FAST_SPECS[kind]
     if len(cache) < 512:
         cache[tok] = val
     return val
 
 
-def _block_word(tok: bytes):
+def _block_word(tok: bytes) -> Union[str, Literal[False]]:
     c = tok.decode("latin-1").lower()
-    val = c if c in _BLOCKS else False
+    val: Union[str, Literal[False]] = c if c in _BLOCKS else False
     if len(_BLOCK_WORDS) < 512:
         _BLOCK_WORDS[tok] = val
     return val
@@ -718,6 +722,9 @@ class _Source:
         return self.starts[i]
 
 
+_NO_PENDING: Tuple[str, bytes, int] = ("", b"", 0)   # Parser.pending when nothing awaits '{'
+
+
 class _Parser:
     """One parse.  ``run`` holds the hot loop; ``feed`` is the general token processor
     for every line the fast path does not take.  Values are collected in a dict per
@@ -748,7 +755,7 @@ class _Parser:
         self.drags: list = []
         self.nexts: list = []
         self.ctx = self.pctx                    # the pose or block receiving keys
-        self.pending: Optional[Tuple[str, bytes, int]] = None  # (canon, spelled, line) awaiting '{'
+        self.pending: Tuple[str, bytes, int] = _NO_PENDING  # (canon, spelled, line) awaiting '{'
         self.ret = _IN_POSE                     # state to return to after _MAYBE_OPEN / _RAW
         self.raw_depth = 0
         self.raw_key = ""
@@ -804,7 +811,7 @@ class _Parser:
                     if ent:
                         attr, ck, conv = ent
                         tok = toks[1]
-                        v = None
+                        v: Union[int, float, str, None] = None
                         if ck == K_INT:
                             try:
                                 v = int(tok)   # also takes "+5", "-5"; "1_0" is refused below
@@ -899,7 +906,7 @@ class _Parser:
             bone_cont = self.bone_cont
         self.state = state
         self.ctx = ctx
-        lines = None                  # finish() releases the line list; keep no reference
+        del lines                     # finish() releases the line list; keep no reference
         return self.finish()
 
     def careful(self, line: bytes, idx: int) -> None:
@@ -1007,7 +1014,7 @@ class _Parser:
                     raise self.err(f"expected '{{' after {spelled.decode('latin-1')!r} (line {kline}), "
                                    f"found {_show(t)}", no)
                 self.ctx = _Ctx(canon, kline, spelled, record)
-                if record:
+                if self.pctx.order is not None:    # recording
                     self.pctx.order.append("seg" if canon in ("blend", "action") else canon)
                 self.bone_cont = False
                 self.state = _IN_BLOCK
@@ -1015,7 +1022,7 @@ class _Parser:
                 continue
             if st == _MAYBE_OPEN:
                 canon, spelled, kline = self.pending
-                self.pending = None
+                self.pending = _NO_PENDING
                 self.state = self.ret
                 if t == b"{":
                     if 1 + (2 if self.ret == _IN_BLOCK else 1) > MAX_DEPTH:
@@ -1065,7 +1072,7 @@ class _Parser:
             if st == _IN_BLOCK and ctx.kind == "attack" and c in ("bone", "bones"):
                 if ctx.bones:
                     raise self.err(f"bone list given twice in {self.where()}", no)
-                if record:
+                if ctx.keys is not None and ctx.order is not None:    # recording
                     ctx.keys[c] = t
                     ctx.order.append(c)
                 if vals and vals[0] == b"=":
@@ -1089,7 +1096,7 @@ class _Parser:
                 if attr in ctx.vals:
                     raise self.dup(t, no)
                 ctx.vals[attr] = v
-                if record:
+                if ctx.keys is not None and ctx.order is not None:    # recording
                     ctx.keys[c] = t
                     ctx.order.append(c)
                 i = j
@@ -1125,7 +1132,7 @@ class _Parser:
                 k = f"{key}#{n}"
             ctx.xn[key] = n + 1
         extra[k] = value
-        if self.record:
+        if ctx.order is not None:    # recording
             ctx.order.append(("x", k))
 
     def end_raw(self, no: int, col: int) -> None:
@@ -1174,6 +1181,7 @@ class _Parser:
         """A block closed: build its object and add it to the pose."""
         kind = ctx.kind
         v = ctx.vals
+        obj: Union[Segment, Attack, Drag, NextPose]
         if kind == "blend" or kind == "action":
             s = v.get("start")
             e = v.get("end")
@@ -1256,7 +1264,8 @@ class _Parser:
             poses[k]._src = (src, a, b + 1, spans[k + 1][0] if k + 1 < len(spans) else len(lines))
         first = spans[0][0] if spans else len(lines)
         head = data[:sum(map(len, islice(lines, first))) + first] if spans else data
-        self.lines = lines = None     # released before the header list: keeps the peak low
+        self.lines = []               # released before the header list: keeps the peak low
+        del lines
         pf = PosFile(poses, _newline(data), _header_lines(head))
         pf._header_raw = head
         return pf
@@ -1314,7 +1323,8 @@ def serialize(obj: PosFile) -> bytes:
         if out and out[-1] and not out[-1].endswith(b"\n"):
             out.append(nl)
         layout = _layout(p)
-        out.append(p._raw if layout is not None and layout == p else _emit_pose(p, nl, layout))
+        raw = p._raw if layout is not None and layout == p else None   # not None: _layout read it
+        out.append(raw if raw is not None else _emit_pose(p, nl, layout))
         if p._trail:                  # blank or comment lines that followed the pose
             out.append(p._trail)
     return b"".join(out)
@@ -1494,8 +1504,9 @@ def _emit_pose(p: Pose, nl: bytes, lay: Optional[Pose] = None) -> bytes:
     if not has_content:
         return head + nl + b"{}" + nl
     lines: List[str] = ["{"]
-    mine = {"seg": p.segments, "attack": p.attacks, "drag": p.drags, "nextpose": p.next_poses}
-    theirs = {"seg": lay.segments, "attack": lay.attacks, "drag": lay.drags,
+    mine: Dict[str, Sequence[object]] = {"seg": p.segments, "attack": p.attacks, "drag": p.drags,
+                                         "nextpose": p.next_poses}
+    theirs: Optional[Dict[str, Sequence[object]]] = {"seg": lay.segments, "attack": lay.attacks, "drag": lay.drags,
               "nextpose": lay.next_poses} if lay is not None else None
     pos = dict.fromkeys(mine, 0)
     want = {"attack": Attack, "drag": Drag, "nextpose": NextPose}

@@ -13,7 +13,7 @@ import math
 import re
 from itertools import chain
 from dataclasses import dataclass, field
-from typing import Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Dict, Iterable, List, Optional, Sequence, Tuple, cast
 
 import numpy as np
 
@@ -86,7 +86,7 @@ def _as(a: object, dtype: type, what: str, cols: Optional[int] = -1) -> np.ndarr
     An empty input of any shape becomes the empty array of the right rank, so empty skins
     need no special care; any other wrong shape is refused instead of silently reshaped.
     """
-    arr = np.asarray(a, dtype=dtype)
+    arr: np.ndarray = np.asarray(a, dtype=dtype)
     if arr.size == 0:
         return arr.reshape(0) if cols is None else arr.reshape(0, max(cols, 0))
     ok = arr.ndim == 1 if cols is None else (arr.ndim == 2 and cols in (-1, arr.shape[1]))
@@ -176,6 +176,8 @@ class SkcFile:
 
     def is_dynamic(self, index: int) -> bool:
         """Whether ``skins[index]`` is written as a ``Dynamic Skin``."""
+        if self.static_count is None:
+            raise ValueError("static_count is None; set it to the number of static skins")
         return index >= self.static_count
 
     def __eq__(self, other: object) -> bool:
@@ -188,7 +190,7 @@ class SkcFile:
                 and len(self.skins) == len(other.skins)
                 and all(_skin_equal(a, b) for a, b in zip(self.skins, other.skins)))
 
-    __hash__ = None  # mutable
+    __hash__ = None  # type: ignore[assignment]  # mutable
 
 
 FILE_TYPE = SkcFile
@@ -306,10 +308,13 @@ def _parse_material(cur: TextCursor, start: Line) -> Material:
     missing = [k for k in _KNOWN_KEYS if k not in vals]
     if missing:
         raise cur.error(f"Material lacks {', '.join(missing)}", start)
-    return Material(texture=vals["texture"], color_key=vals["colorkey"], ambient=vals["ambient"],
-                    diffuse=vals["diffuse"], specular=vals["specular"], emissive=vals["emissive"],
-                    opacity=vals["opacity"], option=vals["option"], two_side=vals["twoside"],
-                    extra=extra)
+    # the value types are the ones the branches above store (lengths checked there)
+    return Material(texture=cast(str, vals["texture"]),
+                    color_key=cast(Tuple[int, int, int, int], vals["colorkey"]),
+                    ambient=cast(Color3, vals["ambient"]), diffuse=cast(Color3, vals["diffuse"]),
+                    specular=cast(Color3, vals["specular"]), emissive=cast(Color3, vals["emissive"]),
+                    opacity=cast(float, vals["opacity"]), option=cast(str, vals["option"]),
+                    two_side=cast(bool, vals["twoside"]), extra=extra)
 
 
 def _vertex_line_error(cur: TextCursor, ln: Line) -> FormatError:

@@ -119,7 +119,10 @@ def pose_playable(pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> bool:
     amb = sources.get(pose.source)
     if amb is None or amb.num_frames == 0:
         return False
-    return amb.first_frame <= pose.start and pose.end <= amb.last_frame and \
+    first, last = amb.first_frame, amb.last_frame
+    if first is None or last is None:   # only without frames, excluded above
+        return False
+    return first <= pose.start and pose.end <= last and \
         _contiguous(amb, pose.start, pose.end)
 
 

@@ -76,7 +76,8 @@ def build_mesh(skc: SkcFile, skeleton: Skeleton, resolve_texture: Callable[[str]
     if not skins:
         raise FormatError("mesh file holds no skin", path)
     k = max(max(1, s.max_influences) for s in skins)
-    pos, uv, jn, wt, tri, tmat, mats = [], [], [], [], [], [], []
+    pos, uv, jn, wt, tri, tmat = [], [], [], [], [], []
+    mats: List[MeshMaterial] = []
     v0 = m0 = 0
     for s in skins:
         n = s.num_vertices

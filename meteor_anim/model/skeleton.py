@@ -119,6 +119,7 @@ class Skeleton:
             from ..runtime.jobs import local_to_model
             _, _, mats = local_to_model(self.parents, self.rest_rotations[None], self.rest_translations[None],
                                         want_matrices=True)
+            assert mats is not None    # want_matrices=True
             self._bind_world = np.ascontiguousarray(mats[0], dtype=np.float32)
         return self._bind_world
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -320,8 +320,8 @@ def pose_entry(character: Any, pose: Any, animation: Optional[int] = None,
     return entry   # plain values already (the .pos reader gives ints, floats, strings)
 
 
-def pose_table(character: Any, animations: Dict[int, int], *, fmt: str, scale: float, root_motion: str,
-               displacements: Optional[Dict[int, Sequence[float]]] = None) -> Dict[str, Any]:
+def pose_table(character: Any, animations: Mapping[int, int], *, fmt: str, scale: float, root_motion: str,
+               displacements: Optional[Mapping[int, Sequence[float]]] = None) -> Dict[str, Any]:
     """The file-level table: every pose of the ``.pos`` (exported or not), with the index
     of its animation (glTF) or clip (BVH) when it was exported."""
     sk = character.skeleton

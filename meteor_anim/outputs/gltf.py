@@ -254,6 +254,7 @@ def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, roo
     # world bind matrices from the converted rest pose (the same FK the runtime uses)
     _, _, mats = local_to_model(sk.parents, rest_rot.astype(np.float32)[None], rest_pos.astype(np.float32)[None],
                                 want_matrices=True)
+    assert mats is not None    # want_matrices=True
     bind = np.asarray(mats[0], dtype=np.float64)
     height = float(np.ptp(bind[:, :3, 3], axis=0).max()) if n else 1.0
 
@@ -410,7 +411,7 @@ _LEAN = frozenset((_LeanAccessor, _LeanSampler, _LeanChannel, _LeanTarget))
 
 def _new(cls: type, fields: Dict[str, Any]) -> Any:
     """An instance of a :func:`_lean` class holding exactly ``fields`` (no None values)."""
-    o = object.__new__(cls)
+    o: Any = object.__new__(cls)
     o.__dict__ = fields
     return o
 

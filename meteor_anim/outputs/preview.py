@@ -54,6 +54,7 @@ def _skinned(ch: Character, **pose) -> Tuple[np.ndarray, np.ndarray]:
         raise MissingDataError(f"character {ch.number}: no mesh to render")
     rot, trans = local_pose(ch, **pose)
     pos, nrm = skin_pose(ch, rot[None], trans[None], with_normals=True)
+    assert nrm is not None    # with_normals=True
     return pos[0].astype(np.float64), nrm[0].astype(np.float64)
 
 

@@ -15,16 +15,26 @@ core, and a caller that wants more cores can split the character axis itself.
 from __future__ import annotations
 
 import math
+from typing import Literal, Set, TypedDict
 
 import numba
 import numpy as np
 from numba import njit
 
-if numba.config.DISABLE_JIT:  # pure-Python kernels would be slower than numpy
+# numba.config fills its settings in from the environment at run time: not in its stubs
+if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # pure-Python kernels would be slower than numpy
     raise ImportError("numba JIT disabled (NUMBA_DISABLE_JIT=1)")
 
+
+class _JitOptions(TypedDict):
+    cache: bool
+    fastmath: Set[str]
+    error_model: Literal["python", "numpy"]
+    nogil: bool
+
+
 # "contract" lets LLVM fuse multiply-adds (FMA): same or better rounding, no reassociation.
-_JIT = dict(cache=True, fastmath={"contract"}, error_model="numpy", nogil=True)
+_JIT: _JitOptions = dict(cache=True, fastmath={"contract"}, error_model="numpy", nogil=True)
 
 #: characters per pass of the sample kernel (its scratch is 7 x SAMPLE_CHUNK x N floats)
 SAMPLE_CHUNK = 32

@@ -57,6 +57,7 @@ def skin_pose(ch: Character, local_rot: np.ndarray, local_trans: np.ndarray,
         raise MissingDataError(f"character {ch.number}: no mesh loaded")
     sk = ch.skeleton
     world = jobs.local_to_model(sk.parents, local_rot, local_trans, want_matrices=True)
+    assert world.mat is not None    # want_matrices=True
     mats = jobs.skinning_matrices(world.mat, sk.inverse_bind_matrices())
     m = ch.mesh
     return jobs.skin(m.positions, m.normals if with_normals else None, m.joints, m.weights, mats)

@@ -34,7 +34,7 @@ from . import quat
 try:
     from . import _kernels as _K
 except ImportError:  # numba missing or disabled: numpy path
-    _K = None
+    _K = None  # type: ignore[assignment]  # only used when _backend == "numba", which needs _K
 
 __all__ = ["JobError", "ModelPose", "sample", "locate", "blend", "local_to_model", "sample_to_model", "skin",
            "skinning_matrices", "inverse_bind_matrices", "get_backend", "set_backend", "use_backend",
@@ -718,7 +718,7 @@ def _skin_numpy(pos: np.ndarray, nrm: Optional[np.ndarray], idx: np.ndarray, w: 
     for j in range(idx.shape[1]):                                  # one influence column at a time
         blended += w[None, :, j, None, None] * m[:, idx[:, j]]
     o_p[...] = np.einsum("cvij,vj->cvi", blended[..., :3], pos) + blended[..., 3]
-    if o_n is not None:
+    if o_n is not None and nrm is not None:      # o_n is allocated only when nrm is given
         nn = np.einsum("cvij,vj->cvi", blended[..., :3], nrm)
         ln = np.linalg.norm(nn, axis=-1, keepdims=True)
         o_n[...] = np.where(ln > 0, nn / np.where(ln > 0, ln, 1), 0)
