@@ -8,14 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from .commands import command
-
-
-def _pose_list(text: str) -> Any:
-    from ..outputs import parse_pose_list
-    try:
-        return parse_pose_list(text)
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(str(e)) from None
+from .export import _pose_list
 
 
 def _port(text: str) -> int:

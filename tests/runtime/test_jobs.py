@@ -58,6 +58,23 @@ def fk_reference(parents, lr, lt, root_rot=None, root_trans=None):
     return wr, wp
 
 
+def _traced_tick(tick) -> tuple:
+    """(memory before, after, peak) of one warm numba tick, traced with tracemalloc."""
+    with jobs.use_backend("numba"):
+        tick()
+        tick()
+        tracemalloc.start()
+        try:
+            tick()
+            tracemalloc.reset_peak()
+            before = tracemalloc.get_traced_memory()[0]
+            tick()
+            now, peak = tracemalloc.get_traced_memory()
+        finally:
+            tracemalloc.stop()
+    return before, now, peak
+
+
 def test_job_error_is_a_value_error_and_meteor_error():
     assert issubclass(JobError, ValueError) and issubclass(JobError, MeteorError)
 
@@ -410,18 +427,7 @@ def test_tick_allocates_nothing_after_warm_up():
         jobs.sample(rot, trans, ka, kb, al, out_rot=lr, out_trans=lt)
         jobs.local_to_model(parents, lr, lt, out_rot=wr, out_pos=wp, out_mat=wm)
 
-    with jobs.use_backend("numba"):
-        tick()
-        tick()
-        tracemalloc.start()
-        try:
-            tick()
-            tracemalloc.reset_peak()
-            before = tracemalloc.get_traced_memory()[0]
-            tick()
-            now, peak = tracemalloc.get_traced_memory()
-        finally:
-            tracemalloc.stop()
+    before, now, peak = _traced_tick(tick)
     # numba's dispatch and the result tuples create ~1 KB of small Python objects, but
     # no array: the smallest per-tick array here, one (C,) float32, would be 4000 bytes
     assert peak - before < 3000
@@ -585,18 +591,7 @@ def test_fused_tick_allocates_nothing_after_warm_up():
         jobs.sample_to_model(parents, rot, trans, ka, kb, al, root_rot=rr, out_rot=wr, out_pos=wp,
                              out_local_rot=lr, out_local_trans=lt)
 
-    with jobs.use_backend("numba"):
-        tick()
-        tick()
-        tracemalloc.start()
-        try:
-            tick()
-            tracemalloc.reset_peak()
-            before = tracemalloc.get_traced_memory()[0]
-            tick()
-            now, peak = tracemalloc.get_traced_memory()
-        finally:
-            tracemalloc.stop()
+    before, now, peak = _traced_tick(tick)
     # only numba's small call objects (~0.7 KB a call); one (C,3) root array would be 12000 bytes
     assert peak - before < 3000
     assert now - before <= 0
