@@ -14,10 +14,10 @@ from typing import Iterable, Optional, Union
 
 import numpy as np
 
-from .formats import read, write
-from .formats.amb import AmbFile
-from .formats.bnc import BncFile
-from .runtime import quat
+from ..formats import read, write
+from ..formats.amb import AmbFile
+from ..formats.bnc import BncFile
+from ..runtime import quat
 
 #: Frames per second of every .amb the game ships.
 GAME_FPS = 30
