@@ -19,7 +19,7 @@ from .clip import SOURCE_OWN, SOURCE_SHARED, Clip, build_clip, pose_playable
 from .folder import SHARED_AMB, GameFolder
 from .mesh import Mesh, build_mesh
 from .skeleton import Skeleton
-from .timing import Timeline
+from .timing import MAX_POSE_FRAMES, Timeline
 
 _AMB_CACHE: Dict[tuple, AmbFile] = {}
 
@@ -83,6 +83,8 @@ class Character:
     def timeline(self, pose: Pose) -> Optional[Timeline]:
         """The pose's timing even when its frames are absent (fps from a found source, else 30)."""
         if pose.start is None or pose.end is None or pose.end < pose.start:
+            return None
+        if pose.end - pose.start + 1 > MAX_POSE_FRAMES:   # not playable; never allocate its keys
             return None
         amb = self.sources.get(pose.source) if pose.source is not None else None
         fps = amb.fps if amb is not None else 30

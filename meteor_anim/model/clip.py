@@ -17,7 +17,7 @@ from ..formats.amb import AmbFile
 from ..formats.errors import MeteorError, MissingDataError
 from ..formats.pos import Pose
 from .skeleton import Skeleton
-from .timing import Timeline
+from .timing import NotPlayableError, Timeline, check_frames
 
 #: `.pos` source numbers
 SOURCE_SHARED = 0   # character.amb, shared by all characters, frames numbered from 1
@@ -100,6 +100,12 @@ def build_clip(skeleton: Skeleton, pose: Pose, sources: Mapping[int, Optional[Am
                                " not found")
     if pose.end < pose.start:
         raise ClipError(f"pose {pose.id}: End {pose.end} is before Start {pose.start}")
+    try:   # before anything is allocated: End 2147483647 must cost nothing
+        first, last = amb.first_frame, amb.last_frame
+        check_frames(pose.id, pose.start, pose.end, None if first is None or last is None else (first, last),
+                     source=SOURCE_FILES.get(pose.source, f"source {pose.source}"))
+    except NotPlayableError as e:
+        raise ClipError(str(e)) from None
     frames = np.arange(pose.start, pose.end + 1, dtype=np.int64)
     try:
         idx = amb.frame_indices(frames)
@@ -122,8 +128,11 @@ def pose_playable(pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> bool:
     first, last = amb.first_frame, amb.last_frame
     if first is None or last is None:   # only without frames, excluded above
         return False
-    return first <= pose.start and pose.end <= last and \
-        _contiguous(amb, pose.start, pose.end)
+    try:
+        check_frames(pose.id, pose.start, pose.end, (first, last))
+    except NotPlayableError:
+        return False
+    return _contiguous(amb, pose.start, pose.end)
 
 
 def _contiguous(amb: AmbFile, start: int, end: int) -> bool:

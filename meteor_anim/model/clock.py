@@ -1,0 +1,259 @@
+"""Many poses' clocks as flat arrays: what a player calls each tick for thousands of characters.
+
+:class:`TimingTable` packs the :class:`~meteor_anim.model.timing.PoseTiming` of every pose a
+crowd may play (key times, loop, NextPose, Blend and Attack windows, entry frames) into arrays,
+so one call answers for every character at once, without a Python loop over characters:
+
+* :meth:`TimingTable.advance`: one game tick (sample time, current frame, new clock, loop snap
+  and exit, end of pose), PoseStatus.UpdateAnimation2 / PlayNextKeyFrame;
+* :meth:`TimingTable.locate`: the one key locator (keys and interpolation weight at a clock
+  time); Timeline-style and bank-wide sampling both go through it;
+* :meth:`TimingTable.frame_at`, :meth:`input_open`, :meth:`decide`, :meth:`attack_at`,
+  :meth:`start_time`: the game's current frame and the window rules.
+
+Pose indices are positions in the table (``table.poses[i]``), not ``.pos`` ids.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from ..formats.errors import MeteorError
+from .timing import AT_BLEND, AT_END, BLEND_EPSILON, NOW, PoseTiming
+
+ArrayLike = Union[float, int, bool, np.ndarray, Sequence[float]]
+
+#: :meth:`TimingTable.decide` codes -> names (timing.NOW, timing.AT_BLEND, timing.AT_END)
+DECISIONS = (NOW, AT_BLEND, AT_END)
+DECIDE_NOW, DECIDE_AT_BLEND, DECIDE_AT_END = 0, 1, 2
+
+#: slack when comparing an accumulated clock with a key time (the sum of n ticks of 1/30 s
+#: and the key time of frame n differ in the last bits; the game compares float32 values)
+_EPS = 1e-9
+
+
+class ClockError(MeteorError, ValueError):
+    """A bad argument to the clock (pose index out of range, NaN time, shapes that differ)."""
+
+
+class Tick(NamedTuple):
+    """What one :meth:`TimingTable.advance` call tells the player, per character."""
+
+    sample_time: np.ndarray   # clock time whose pose is shown this tick (before dt is added)
+    frame: np.ndarray         # the game's current frame at sample_time (windows, queued moves)
+    time: np.ndarray          # the clock after this tick (loop snap applied)
+    looping: np.ndarray       # still looping after this tick
+    finished: np.ndarray      # the pose reached its End: change pose now (OnActionFinished)
+    loop_end: np.ndarray      # reached LoopEnd this tick (snapped back, or left the loop)
+
+
+@dataclass(frozen=True, eq=False)
+class TimingTable:
+    """Timings of M poses as arrays; build with :meth:`build`."""
+
+    poses: Tuple[PoseTiming, ...]
+    offsets: np.ndarray        # (M,) int64 first key of each pose in key_times
+    counts: np.ndarray         # (M,) int64 keys per pose
+    key_times: np.ndarray      # (K,) float64 clock time of every key, pose by pose
+    axis: np.ndarray           # (K,) float64 key_times shifted onto one increasing axis
+    base: np.ndarray           # (M,) float64 shift of each pose on that axis
+    start: np.ndarray          # (M,) int64 Start frame
+    end: np.ndarray            # (M,) int64 End frame
+    duration: np.ndarray       # (M,) float64 key time of End
+    has_loop: np.ndarray       # (M,) bool
+    loop_frames: np.ndarray    # (M,2) int64 LoopStart/LoopEnd (0 when no loop)
+    loop_times: np.ndarray     # (M,2) float64 t(LoopStart)/t(LoopEnd) (0 when no loop)
+    has_next: np.ndarray       # (M,) bool: a NextPose block
+    next_frames: np.ndarray    # (M,2) int64 NextPose start/end
+    next_time: np.ndarray      # (M,) float64 NextPose Time (0 without)
+    is_attack: np.ndarray      # (M,) bool
+    entry_frames: np.ndarray   # (M,2) int64 entry frame [after a non-attack, after an attack]
+    blend_frames: np.ndarray   # (M,B,2) int64 Blend segments, file order, padded
+    blend_valid: np.ndarray    # (M,B) bool
+    attack_times: np.ndarray   # (M,A,2) float64 Attack windows t0/t1, file order, padded
+    attack_valid: np.ndarray   # (M,A) bool
+
+    @classmethod
+    def build(cls, timings: Sequence[PoseTiming]) -> "TimingTable":
+        poses = tuple(timings)
+        if not poses:
+            raise ClockError("a timing table needs at least one pose")
+        m = len(poses)
+        counts = np.array([p.num_keys for p in poses], dtype=np.int64)
+        offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        dur = np.array([p.duration for p in poses], dtype=np.float64)
+        base = np.concatenate([[0.0], np.cumsum(dur + 1.0)[:-1]])     # a 1 s gap keeps poses apart
+        kt = np.concatenate([p.key_times for p in poses]).astype(np.float64)
+        axis = kt + np.repeat(base, counts)
+        has_loop = np.array([p.loop is not None for p in poses], dtype=bool)
+        loop_frames = np.array([p.loop or (0, 0) for p in poses], dtype=np.int64).reshape(m, 2)
+        loop_times = np.array([p.loop_seconds or (0.0, 0.0) for p in poses], dtype=np.float64).reshape(m, 2)
+        has_next = np.array([p.next_pose is not None for p in poses], dtype=bool)
+        next_frames = np.array([(p.next_pose.start, p.next_pose.end) if p.next_pose else (0, 0) for p in poses],
+                               dtype=np.int64).reshape(m, 2)
+        next_time = np.array([p.next_pose.time if p.next_pose else 0.0 for p in poses], dtype=np.float64)
+        nb = max(1, max(len(p.blends) for p in poses))
+        blend_frames = np.zeros((m, nb, 2), dtype=np.int64)
+        blend_valid = np.zeros((m, nb), dtype=bool)
+        na = max(1, max(len(p.attacks) for p in poses))
+        attack_times = np.zeros((m, na, 2), dtype=np.float64)
+        attack_valid = np.zeros((m, na), dtype=bool)
+        for i, p in enumerate(poses):
+            if p.blends:
+                blend_frames[i, :len(p.blends)] = p.blends
+                blend_valid[i, :len(p.blends)] = True
+            if p.attacks:
+                attack_times[i, :len(p.attacks)] = [(a.t0, a.t1) for a in p.attacks]
+                attack_valid[i, :len(p.attacks)] = True
+        return cls(poses, offsets, counts, kt, axis, base,
+                   np.array([p.start for p in poses], dtype=np.int64),
+                   np.array([p.end for p in poses], dtype=np.int64), dur, has_loop, loop_frames, loop_times,
+                   has_next, next_frames, next_time, np.array([p.is_attack for p in poses], dtype=bool),
+                   np.array([(p.entry_frame, p.entry_frame_after_attack) for p in poses], dtype=np.int64),
+                   blend_frames, blend_valid, attack_times, attack_valid)
+
+    @property
+    def num_poses(self) -> int:
+        return len(self.poses)
+
+    # argument checks -----------------------------------------------------------------
+    def _pose(self, pose: ArrayLike) -> np.ndarray:
+        p = np.asarray(pose)
+        if p.dtype.kind not in "iu":
+            raise ClockError(f"pose indices must be integers, got {p.dtype}")
+        p = p.astype(np.int64, copy=False)
+        if p.size and (p.min() < 0 or p.max() >= self.num_poses):
+            raise ClockError(f"pose indices must be in [0, {self.num_poses})")
+        return p
+
+    @staticmethod
+    def _time(t: ArrayLike, shape: Tuple[int, ...], name: str = "t") -> np.ndarray:
+        a = np.asarray(t, dtype=np.float64)
+        if not np.all(np.isfinite(a)):
+            raise ClockError(f"{name} must be finite")
+        try:
+            return np.broadcast_to(a, shape)
+        except ValueError:
+            raise ClockError(f"{name} of shape {a.shape} does not match the poses' shape {shape}") from None
+
+    @staticmethod
+    def _flag(v: Optional[ArrayLike], shape: Tuple[int, ...], default: Union[bool, np.ndarray]) -> np.ndarray:
+        if v is None:
+            return np.broadcast_to(np.asarray(default, dtype=bool), shape)
+        try:
+            return np.broadcast_to(np.asarray(v, dtype=bool), shape)
+        except ValueError:
+            raise ClockError(f"a flag of shape {np.shape(v)} does not match the poses' shape {shape}") from None
+
+    # the clock -----------------------------------------------------------------------
+    def wrap(self, pose: ArrayLike, t: ArrayLike, looping: Optional[ArrayLike] = None) -> np.ndarray:
+        """Clock time to sample for play time ``t`` (PoseStatus.WrapperTime): a looping pose
+        past t(LoopEnd) wraps into t(LoopStart)..t(LoopEnd) (a hold when they are equal);
+        otherwise the time is clamped to 0..duration.  ``looping`` defaults to the pose's loop."""
+        p = self._pose(pose)
+        tt = self._time(t, p.shape)
+        lp = self._flag(looping, p.shape, self.has_loop[p]) & self.has_loop[p]
+        t0, t1 = self.loop_times[p, 0], self.loop_times[p, 1]
+        period = t1 - t0
+        safe = np.where(period > 0, period, 1.0)
+        wrapped = np.where(period > 0, t0 + np.mod(tt - t0, safe), t0)
+        return np.where(lp & (tt > t1), wrapped, np.clip(tt, 0.0, self.duration[p]))
+
+    def _keys_below(self, p: np.ndarray, tt: np.ndarray) -> np.ndarray:
+        """How many of pose p's keys lie strictly before clock time tt."""
+        pos = np.searchsorted(self.axis, tt + self.base[p], side="left") - self.offsets[p]
+        return np.clip(pos, 0, self.counts[p])
+
+    def frame_at(self, pose: ArrayLike, t: ArrayLike) -> np.ndarray:
+        """The game's current frame at clock time ``t`` (already wrapped): the upper frame of
+        the interval being interpolated, Start + 1 at t = 0, never past End
+        (PoseState.EvaluatePoseClamp and Pose.GetFrame)."""
+        p = self._pose(pose)
+        tt = np.clip(self._time(t, p.shape), 0.0, self.duration[p])
+        return np.minimum(self.start[p] + np.maximum(self._keys_below(p, tt), 1), self.end[p])
+
+    def locate(self, pose: ArrayLike, t: ArrayLike, looping: Optional[ArrayLike] = None
+               ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(key_a, key_b, alpha) for characters playing ``pose[i]`` at play time ``t[i]``:
+        the sample is interp(key_a, key_b, alpha) (positions lerp, rotations slerp).  Keys
+        index :attr:`key_times` (pose by pose).  Loops never interpolate from LoopEnd back to
+        LoopStart: the clock snaps there.  The one key locator of the project."""
+        p = self._pose(pose)
+        tt = self.wrap(p, t, looping)
+        first = self.offsets[p]
+        last = first + self.counts[p] - 1
+        k = np.clip(np.searchsorted(self.axis, tt + self.base[p], side="right") - 1, first, last)
+        kb = np.minimum(k + 1, last)
+        span = self.key_times[kb] - self.key_times[k]
+        alpha = np.where(kb > k, (tt - self.key_times[k]) / np.where(kb > k, span, 1.0), 0.0)
+        return k.astype(np.int64), kb.astype(np.int64), np.clip(alpha, 0.0, 1.0).astype(np.float32)
+
+    def advance(self, pose: ArrayLike, t: ArrayLike, dt: ArrayLike, looping: ArrayLike,
+                leave: Optional[ArrayLike] = None, exit_now: Optional[ArrayLike] = None) -> Tick:
+        """One game tick of the clock for characters not blending (PoseStatus.UpdateAnimation2,
+        PlayNextKeyFrame): the pose at ``t`` is shown, then ``t += dt``.  A looping character
+        reaching t(LoopEnd) snaps back to t(LoopStart) (the overshoot is dropped) unless
+        ``leave`` (the exit rule's answer, see timing.leaves_loop), which sets it to t(LoopEnd)
+        and lets it play on to End.  ``exit_now`` (a stun ran out) leaves the loop at once
+        from t(LoopEnd).  A non-looping character whose clock reaches t(End) is finished.
+        Start a pose with ``looping = table.has_loop[pose]``; during a blend do not advance."""
+        p = self._pose(pose)
+        t = self._time(t, p.shape)
+        d = self._time(dt, p.shape, "dt")
+        if np.any(d < 0):
+            raise ClockError("dt must be >= 0")
+        lp = self._flag(looping, p.shape, False) & self.has_loop[p]
+        lv = self._flag(leave, p.shape, False)
+        ex = self._flag(exit_now, p.shape, False) & lp
+        sample = self.wrap(p, t, lp)
+        frame = self.frame_at(p, sample)
+        t_ls, t_le = self.loop_times[p, 0], self.loop_times[p, 1]
+        t2 = t + d
+        reach = lp & ~ex & (t2 >= t_le - _EPS)
+        left = ex | (reach & lv)
+        t2 = np.where(left, t_le, np.where(reach, t_ls, t2))
+        finished = ~lp & (t2 >= self.duration[p] - _EPS)
+        return Tick(sample, frame, t2, lp & ~left, finished, reach)
+
+    # windows and pose changes ----------------------------------------------------------
+    def input_open(self, pose: ArrayLike, frame: ArrayLike) -> np.ndarray:
+        """NextPose accepts an input: ``start < frame < end`` (False without NextPose)."""
+        p = self._pose(pose)
+        f = np.broadcast_to(np.asarray(frame, dtype=np.int64), p.shape)
+        return self.has_next[p] & (self.next_frames[p, 0] < f) & (f < self.next_frames[p, 1])
+
+    def decide(self, pose: ArrayLike, frame: ArrayLike) -> np.ndarray:
+        """:data:`DECISIONS` code for a queued move at ``frame`` (see PoseTiming.decide)."""
+        p = self._pose(pose)
+        f = np.broadcast_to(np.asarray(frame, dtype=np.int64), p.shape)[..., None]
+        a, b, ok = self.blend_frames[p, :, 0], self.blend_frames[p, :, 1], self.blend_valid[p]
+        inside = ok & (a <= f) & (f <= b)
+        hit = inside | (ok & (f < a))
+        first = np.argmax(hit, axis=-1)
+        any_hit = hit.any(axis=-1)
+        in_first = np.take_along_axis(inside, first[..., None], axis=-1)[..., 0]
+        tail = np.where(self.is_attack[p] | self.has_next[p], DECIDE_AT_END, DECIDE_NOW)
+        return np.where(any_hit, np.where(in_first, DECIDE_NOW, DECIDE_AT_BLEND), tail).astype(np.int8)
+
+    def attack_at(self, pose: ArrayLike, t: ArrayLike) -> np.ndarray:
+        """Index of the active Attack block at clock time ``t`` (first in file order), or -1."""
+        p = self._pose(pose)
+        tt = self._time(t, p.shape)[..., None]
+        on = self.attack_valid[p] & (self.attack_times[p, :, 0] <= tt) & (tt <= self.attack_times[p, :, 1])
+        return np.where(on.any(axis=-1), np.argmax(on, axis=-1), -1).astype(np.int64)
+
+    def entry(self, pose: ArrayLike, after_attack: ArrayLike) -> np.ndarray:
+        """Entry frame of each pose given whether the previous pose was an attack."""
+        p = self._pose(pose)
+        aa = self._flag(after_attack, p.shape, False)
+        return self.entry_frames[p, aa.astype(np.int64)]
+
+    def start_time(self, pose: ArrayLike, after_attack: ArrayLike, blend: ArrayLike) -> np.ndarray:
+        """Clock value each new pose starts from: the entry frame's key time for a real blend
+        (> 0.01 s, the clock frozen there while it lasts), else 0 (ChangeActionCore)."""
+        p = self._pose(pose)
+        b = self._time(blend, p.shape, "blend")
+        k = self.offsets[p] + self.entry(p, after_attack) - self.start[p]
+        return np.where(b > BLEND_EPSILON, self.key_times[k], 0.0)
