@@ -10,7 +10,6 @@ Motion Capture (.bvh) with the default Forward -Z / Up Y.  The same as
 from __future__ import annotations
 
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from meteor_anim import MeteorError
 from meteor_anim.outputs import ExportOptions, parse_pose_list
 from meteor_anim.outputs.batch import export_character
 
-DATA = Path(os.environ.get("METEOR_DATA", Path(__file__).resolve().parents[1] / ".." / "shared" / "meteor-data"))
+from _data import DATA  # noqa: E402
 
 
 def main(argv: list) -> int:

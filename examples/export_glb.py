@@ -2,14 +2,13 @@
 
     python examples/export_glb.py [GAME_FOLDER] [N] [OUT_DIR]
 
-Defaults: the game data folder ($METEOR_DATA, else ../shared/meteor-data), character 0,
+Defaults: the game data folder ($METEOR_DATA, else the generated sample character), character 0,
 ./out.  Without the shared character.amb only the poses of the character's own .amb play;
 pass a folder that has it (e.g. one made by meteor_anim.synthetic.make_game_folder) for
 all of them.  The same as ``meteor-anim export GAME_FOLDER -c N -o OUT_DIR``.
 """
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -17,7 +16,7 @@ from meteor_anim import MeteorError
 from meteor_anim.outputs import ExportOptions
 from meteor_anim.outputs.batch import export_character
 
-DATA = Path(os.environ.get("METEOR_DATA", Path(__file__).resolve().parents[1] / ".." / "shared" / "meteor-data"))
+from _data import DATA  # noqa: E402
 
 
 def main(argv: list) -> int:

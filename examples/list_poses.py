@@ -2,19 +2,19 @@
 
     python examples/list_poses.py [path/to/P0.pos]
 
-Without a path it reads P0.pos from $METEOR_DATA (default ../shared/meteor-data).
+Without a path it reads P0.pos from $METEOR_DATA, else from the generated sample character.
 Placeholder poses (``{}``) are counted but not listed.
 """
 from __future__ import annotations
 
-import os
 import sys
 import unicodedata
 from pathlib import Path
 
 from meteor_anim.formats import FormatError, read
 
-DATA = Path(os.environ.get("METEOR_DATA", Path(__file__).resolve().parents[1] / ".." / "shared" / "meteor-data"))
+from _data import character_file  # noqa: E402
+
 SOURCES = {0: "character.amb", 1: "own .amb"}
 
 
@@ -25,7 +25,7 @@ def pad(text: str, width: int) -> str:
 
 
 def main(argv: list[str]) -> int:
-    path = Path(argv[1]) if len(argv) > 1 else DATA / "characters" / "P0.pos"
+    path = Path(argv[1]) if len(argv) > 1 else character_file("P0.pos")
     try:
         table = read(path)
     except FormatError as e:

@@ -2,7 +2,7 @@
 
     python examples/read_frames.py [path/to/p0.amb]
 
-Without a path it reads p0.amb from $METEOR_DATA (default ../shared/meteor-data).
+Without a path it reads p0.amb from $METEOR_DATA, else from the generated sample character.
 """
 from __future__ import annotations
 
@@ -13,11 +13,11 @@ import numpy as np
 
 import meteor_anim
 
-from _data import DATA  # noqa: E402
+from _data import character_file  # noqa: E402
 
 
 def main(argv: list[str]) -> int:
-    path = Path(argv[1]) if len(argv) > 1 else DATA / "characters" / "p0.amb"
+    path = Path(argv[1]) if len(argv) > 1 else character_file("p0.amb")
     try:
         frames = meteor_anim.read(path)
     except meteor_anim.FormatError as e:

@@ -2,25 +2,21 @@
 
     python examples/read_mesh.py [path/to/mesh.skc]
 
-Without a path it reads p0.skc from the game data folder ($METEOR_DATA, default
-../shared/meteor-data next to the project).
+Without a path it reads p0.skc from $METEOR_DATA, else from the generated sample
+character.
 """
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
 from meteor_anim.formats import FormatError, skc
 
-
-def _default_path() -> Path:
-    root = Path(__file__).resolve().parents[1] / ".." / "shared" / "meteor-data"
-    return (Path(os.environ.get("METEOR_DATA", root)) / "characters" / "p0.skc").resolve()
+from _data import character_file  # noqa: E402
 
 
 def main(argv: list[str]) -> int:
-    path = Path(argv[1]) if len(argv) > 1 else _default_path()
+    path = Path(argv[1]) if len(argv) > 1 else character_file("p0.skc")
     try:
         mesh = skc.parse(path.read_bytes(), path)
     except OSError as e:

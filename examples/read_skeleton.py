@@ -2,7 +2,7 @@
 
     python examples/read_skeleton.py [path/to/P0.bnc]
 
-Without a path it reads P0.bnc from $METEOR_DATA (default ../shared/meteor-data).
+Without a path it reads P0.bnc from $METEOR_DATA, else from the generated sample character.
 """
 from __future__ import annotations
 
@@ -11,11 +11,11 @@ from pathlib import Path
 
 import meteor_anim
 
-from _data import DATA  # noqa: E402
+from _data import character_file  # noqa: E402
 
 
 def main(argv: list[str]) -> int:
-    path = Path(argv[1]) if len(argv) > 1 else DATA / "characters" / "P0.bnc"
+    path = Path(argv[1]) if len(argv) > 1 else character_file("P0.bnc")
     try:
         sk = meteor_anim.read(path)
     except meteor_anim.FormatError as e:

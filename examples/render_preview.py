@@ -11,7 +11,7 @@ import meteor_anim as ma
 from meteor_anim.outputs.preview import PreviewOptions, contact_sheet, png_bytes, render
 
 folder = sys.argv[1] if len(sys.argv) > 1 and sys.argv[1] else DATA
-number = int(sys.argv[2]) if len(sys.argv) > 2 else 1
+number = int(sys.argv[2]) if len(sys.argv) > 2 else 0
 ch = ma.load_character(folder, number)
 out = Path("out")
 out.mkdir(exist_ok=True)

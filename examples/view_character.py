@@ -2,7 +2,7 @@
 
     python examples/view_character.py [GAME_FOLDER] [N] [PORT] [SECONDS]
 
-Defaults: the game data folder ($METEOR_DATA, else ../shared/meteor-data), character 0,
+Defaults: the game data folder ($METEOR_DATA, else the generated sample character), character 0,
 port 0 (any free port), serving until Ctrl-C (or for SECONDS, as the example test does).  The same as ``meteor-anim view GAME_FOLDER -c N --port PORT
 --no-browser``; Ctrl-C stops it.  three.js is served locally after ``npm ci`` in
 tools/viewer (or with METEOR_THREE_DIR), otherwise the page loads it from a pinned CDN.
