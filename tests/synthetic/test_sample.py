@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from meteor_anim import formats
 from meteor_anim.formats import amb as amb_fmt, bnc as bnc_fmt, pos as pos_fmt, skc as skc_fmt
@@ -218,3 +219,30 @@ def test_mesh_is_small_skinned_and_closed_outward(ch):
     assert out == len(v)
     # a standing figure about 37 units tall, facing -Y, feet at the ground
     assert 34 < float(v[:, 2].max() - v[:, 2].min()) < 41 and abs(float(v[:, 2].min())) < 1.5
+
+
+# --------------------------------------------------------------------------- any seed
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(min_value=0, max_value=2**32 - 1))
+def test_any_seed_round_trips_and_skins_to_its_mesh(seed: int):
+    s = build_sample(seed)
+    files = s.files()
+    assert build_sample(seed).files() == files
+    for name, data in files.items():
+        suffix = Path(name).suffix
+        if suffix in MODULES:
+            mod = MODULES[suffix]
+            assert mod.serialize(mod.parse(data)) == data, name
+    from meteor_anim.model import Skeleton
+    from meteor_anim.model.mesh import build_mesh
+    from meteor_anim.runtime import jobs
+    sk = Skeleton.from_bnc(s.bnc)
+    mesh = build_mesh(s.skc, sk, lambda name: None)
+    world = jobs.local_to_model(sk.parents, sk.rest_rotations[None], sk.rest_translations[None],
+                                want_matrices=True)
+    mats = jobs.skinning_matrices(world.mat, sk.inverse_bind_matrices())
+    pos, _ = jobs.skin(mesh.positions, None, mesh.joints, mesh.weights, mats)
+    assert np.allclose(pos[0], mesh.positions, atol=1e-4)
+    # the body stays a standing figure about 37 units tall (scale 0.95..1.05)
+    v = s.skc.skins[0].vertices
+    assert 33 < float(np.ptp(v[:, 2])) < 42
