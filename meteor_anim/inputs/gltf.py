@@ -1,0 +1,477 @@
+"""glTF 2.0 / GLB reader for animation import: the node tree, its rest pose and the
+animations' channels, sampled at any times.
+
+The GLB container (12-byte header, JSON chunk, BIN chunk) is checked here, byte offset by
+byte offset; the JSON document is read by :mod:`pygltflib` and every field the importer
+uses is then checked for type and range, so a hostile file is a :class:`FormatError`,
+never a stray ``KeyError``.  Buffers are the GLB's BIN chunk, ``data:`` URIs, or files
+beside a ``.gltf`` (relative names only, inside its folder).
+
+Sampling follows the spec: ``LINEAR`` (slerp on the shortest arc for rotations),
+``STEP`` and ``CUBICSPLINE`` (Hermite with the stored tangents, rotations renormalised);
+before the first key the first value holds, after the last the last.
+"""
+from __future__ import annotations
+
+import base64
+import binascii
+import json
+import struct
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ..formats.errors import FormatError, PathArg
+
+__all__ = ["GltfScene", "GltfAnimation", "GltfChannel", "parse", "MAX_GLTF_BYTES", "MAX_NODES", "MAX_KEYS",
+           "MARKER", "SCHEMA"]
+
+#: Largest glTF/GLB accepted (and largest external buffer).
+MAX_GLTF_BYTES = 1 << 30
+MAX_NODES = 65_536
+#: Most keys one animation sampler may hold.
+MAX_KEYS = 10_000_000
+#: the key of the project's own extras, and the schema name its exports write
+MARKER = "meteor_anim"
+SCHEMA = "meteor-anim pose table"
+
+_CTYPES: Dict[int, Any] = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
+_NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+_PATH_WIDTH = {"translation": 3, "rotation": 4, "scale": 3}
+_INTERP = ("LINEAR", "STEP", "CUBICSPLINE")
+
+
+@dataclass(eq=False)
+class GltfChannel:
+    """One animated property of one node: key times and values (rotations ``w x y z``)."""
+
+    node: int
+    path: str                 # "translation" | "rotation" | "scale"
+    interpolation: str
+    times: np.ndarray         # (K,) float64
+    values: np.ndarray        # (K, w) or (3K, w) for CUBICSPLINE, float64
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Values at times ``t`` (T,) -> (T, w)."""
+        return _sample(self, np.asarray(t, np.float64))
+
+
+@dataclass(eq=False)
+class GltfAnimation:
+    index: int
+    name: str
+    channels: List[GltfChannel]
+    extras: Dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def start(self) -> float:
+        return min((float(c.times[0]) for c in self.channels), default=0.0)
+
+    @property
+    def end(self) -> float:
+        return max((float(c.times[-1]) for c in self.channels), default=0.0)
+
+
+@dataclass(eq=False)
+class GltfScene:
+    """Nodes (file order), their rest TRS (rotation ``w x y z``) and the animations."""
+
+    names: List[str]
+    parents: np.ndarray          # (N,) int64, -1 for a root
+    translations: np.ndarray     # (N,3)
+    rotations: np.ndarray        # (N,4) w x y z
+    scales: np.ndarray           # (N,3)
+    joints: np.ndarray           # (N,) bool: a joint of some skin
+    animations: List[GltfAnimation]
+    extras: Dict[str, Any] = field(default_factory=dict)   # root extras, then the scene's
+    warnings: List[str] = field(default_factory=list)
+
+    @property
+    def num_nodes(self) -> int:
+        return len(self.names)
+
+    def marker(self) -> Optional[Dict[str, Any]]:
+        """The export's pose table (``extras.meteor_anim``) when the file carries one."""
+        m = self.extras.get(MARKER)
+        return m if isinstance(m, dict) and m.get("schema") == SCHEMA else None
+
+
+# ---------------------------------------------------------------------------------------
+# container and document
+# ---------------------------------------------------------------------------------------
+def _glb(data: bytes, path: PathArg) -> Tuple[bytes, Optional[bytes]]:
+    if len(data) < 20:
+        raise FormatError(f"GLB is {len(data)} bytes, shorter than its 12-byte header and a chunk header",
+                          path, offset=len(data))
+    _, version, length = struct.unpack_from("<4sII", data, 0)
+    if version != 2:
+        raise FormatError(f"GLB version {version}; only version 2 is read", path, offset=4)
+    if length != len(data):
+        raise FormatError(f"GLB header says {length} bytes, the file has {len(data)}", path, offset=8)
+    n, kind = struct.unpack_from("<II", data, 12)
+    if kind != 0x4E4F534A:
+        raise FormatError(f"first GLB chunk is 0x{kind:08x}, not JSON", path, offset=16)
+    if 20 + n > len(data):
+        raise FormatError(f"JSON chunk of {n} bytes runs past the end of the file", path, offset=12)
+    js = data[20:20 + n]
+    off = 20 + n + (-n % 4 if 20 + n + (-n % 4) <= len(data) else 0)
+    blob = None
+    if off + 8 <= len(data):
+        m, kind = struct.unpack_from("<II", data, off)
+        if kind == 0x004E4942:
+            if off + 8 + m > len(data):
+                raise FormatError(f"BIN chunk of {m} bytes runs past the end of the file", path, offset=off)
+            blob = data[off + 8:off + 8 + m]
+    return js, blob
+
+
+def _document(js: bytes, path: PathArg) -> Any:
+    try:
+        text = js.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise FormatError(f"JSON is not UTF-8 (byte {e.start})", path) from None
+    try:
+        raw = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise FormatError(f"JSON: {e.msg} (column {e.colno})", path, line=e.lineno) from None
+    except RecursionError:
+        raise FormatError("JSON nests too deeply", path) from None
+    if not isinstance(raw, dict):
+        raise FormatError("JSON document is not an object", path)
+    import pygltflib
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return pygltflib.GLTF2.from_json(text), raw
+    except RecursionError:
+        raise FormatError("JSON nests too deeply", path) from None
+    except Exception as e:  # pygltflib/dataclasses_json raise many types for odd documents
+        raise FormatError(f"not a glTF document: {type(e).__name__}: {str(e)[:200]}", path) from None
+
+
+def _int(v: Any, what: str, lo: int, hi: int, path: PathArg) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise FormatError(f"{what}: expected a whole number, found {str(v)[:40]!r}", path)
+    if not lo <= v <= hi:
+        raise FormatError(f"{what} {v} is outside {lo}..{hi}", path)
+    return v
+
+
+def _floats(v: Any, n: int, what: str, path: PathArg) -> np.ndarray:
+    if not isinstance(v, (list, tuple)) or len(v) != n or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+        raise FormatError(f"{what}: expected {n} numbers, found {str(v)[:60]!r}", path)
+    a = np.asarray(v, np.float64)
+    if not np.all(np.abs(a) <= 1e12):
+        raise FormatError(f"{what}: values must be finite, found {str(v)[:60]!r}", path)
+    return a
+
+
+def _dict(v: Any) -> Dict[str, Any]:
+    return v if isinstance(v, dict) else {}
+
+
+class _Buffers:
+    def __init__(self, gltf: Any, blob: Optional[bytes], path: PathArg, base_dir: Optional[Path]) -> None:
+        self.gltf, self.blob, self.path, self.base_dir = gltf, blob, path, base_dir
+        self.cache: Dict[int, bytes] = {}
+
+    def get(self, index: Any) -> bytes:
+        bufs = self.gltf.buffers or []
+        i = _int(index, "bufferView.buffer", 0, len(bufs) - 1, self.path)
+        hit = self.cache.get(i)
+        if hit is not None:
+            return hit
+        b = bufs[i]
+        uri = getattr(b, "uri", None)
+        if uri is None:
+            if i != 0 or self.blob is None:
+                raise FormatError(f"buffer {i} has no uri and the file has no BIN chunk", self.path)
+            data = self.blob
+        elif not isinstance(uri, str):
+            raise FormatError(f"buffer {i}: uri is not a string", self.path)
+        elif uri.startswith("data:"):
+            head, _, payload = uri.partition(",")
+            if not head.endswith(";base64"):
+                raise FormatError(f"buffer {i}: only base64 data URIs are read", self.path)
+            try:
+                data = base64.b64decode(payload, validate=True)
+            except (binascii.Error, ValueError):
+                raise FormatError(f"buffer {i}: data URI is not valid base64", self.path) from None
+        else:
+            data = self._external(i, uri)
+        length = getattr(b, "byteLength", None)
+        length = _int(length, f"buffer {i} byteLength", 0, MAX_GLTF_BYTES, self.path)
+        if len(data) < length:
+            raise FormatError(f"buffer {i} has {len(data)} bytes, byteLength says {length}", self.path)
+        self.cache[i] = data
+        return data
+
+    def _external(self, i: int, uri: str) -> bytes:
+        from urllib.parse import unquote
+        if self.base_dir is None:
+            raise FormatError(f"buffer {i} is an external file ({uri[:60]!r}); read the .gltf from disk", self.path)
+        name = unquote(uri)
+        rel = Path(name)
+        if ":" in name.split("/")[0] or rel.is_absolute() or ".." in rel.parts:
+            raise FormatError(f"buffer {i}: only files beside the .gltf are read, not {uri[:80]!r}", self.path)
+        from ..formats import read_bytes
+        return read_bytes(self.base_dir / rel, MAX_GLTF_BYTES)
+
+    def accessor(self, index: Any, what: str) -> Tuple[np.ndarray, bool]:
+        """(values (count, k) as float64 before normalisation, normalized flag)."""
+        accs = self.gltf.accessors or []
+        i = _int(index, f"{what} accessor", 0, len(accs) - 1, self.path)
+        a = accs[i]
+        where = f"accessor {i}"
+        if getattr(a, "sparse", None) is not None:
+            raise FormatError(f"{where}: sparse accessors are not read", self.path)
+        ctype = getattr(a, "componentType", None)
+        if ctype not in _CTYPES:
+            raise FormatError(f"{where}: componentType {str(ctype)[:20]} is not one of glTF's", self.path)
+        atype = getattr(a, "type", None)
+        if atype not in _NCOMP:
+            raise FormatError(f"{where}: type {str(atype)[:20]!r} is not one of glTF's", self.path)
+        k = _NCOMP[atype]
+        count = _int(getattr(a, "count", None), f"{where} count", 1, MAX_KEYS, self.path)
+        dt = np.dtype(_CTYPES[ctype]).newbyteorder("<")
+        view_i = getattr(a, "bufferView", None)
+        if view_i is None:
+            return np.zeros((count, k)), bool(getattr(a, "normalized", False))
+        views = self.gltf.bufferViews or []
+        v = views[_int(view_i, f"{where} bufferView", 0, len(views) - 1, self.path)]
+        data = self.get(getattr(v, "buffer", None))
+        voff = _int(getattr(v, "byteOffset", None) or 0, f"bufferView {view_i} byteOffset", 0, len(data), self.path)
+        vlen = _int(getattr(v, "byteLength", None), f"bufferView {view_i} byteLength", 0, len(data) - voff,
+                    self.path)
+        aoff = _int(getattr(a, "byteOffset", None) or 0, f"{where} byteOffset", 0, vlen, self.path)
+        elem = dt.itemsize * k
+        stride = getattr(v, "byteStride", None) or elem
+        stride = _int(stride, f"bufferView {view_i} byteStride", elem, 252 if stride != elem else elem, self.path)
+        need = aoff + stride * (count - 1) + elem
+        if need > vlen:
+            raise FormatError(f"{where}: {count} elements need {need} bytes, its bufferView has {vlen}", self.path)
+        start = voff + aoff
+        if stride == elem:
+            arr = np.frombuffer(data, dtype=dt, count=count * k, offset=start).reshape(count, k)
+        else:
+            rows = np.frombuffer(data, dtype=np.uint8, count=stride * (count - 1) + elem, offset=start)
+            idx = np.arange(count)[:, None] * stride + np.arange(elem)[None, :]
+            arr = rows[idx].copy().view(dt).reshape(count, k)
+        out = arr.astype(np.float64)
+        if not np.all(np.isfinite(out)):
+            bad = int(np.argmax(~np.isfinite(out).all(axis=1)))
+            raise FormatError(f"{where} ({what}): element {bad} is not a finite number", self.path)
+        return out, bool(getattr(a, "normalized", False))
+
+
+def _normalized(vals: np.ndarray, ctype_max: float) -> np.ndarray:
+    return np.maximum(vals / ctype_max, -1.0)
+
+
+def parse(data: bytes, path: PathArg = None, base_dir: Optional[Path] = None) -> GltfScene:
+    """Read a GLB or ``.gltf`` (by its first bytes).  ``base_dir``: where a ``.gltf``'s
+    external buffers are (None: external buffers are an error)."""
+    if len(data) > MAX_GLTF_BYTES:
+        raise FormatError(f"file is {len(data)} bytes; the limit for glTF is {MAX_GLTF_BYTES}", path)
+    if data[:4] == b"glTF":
+        js, blob = _glb(data, path)
+    else:
+        js, blob = (data[3:] if data[:3] == b"\xef\xbb\xbf" else data), None
+    gltf, raw = _document(js, path)
+    nodes = gltf.nodes or []
+    if not isinstance(nodes, list) or not nodes:
+        raise FormatError("the document has no nodes", path)
+    if len(nodes) > MAX_NODES:
+        raise FormatError(f"{len(nodes)} nodes; at most {MAX_NODES} are read", path)
+    n = len(nodes)
+    names: List[str] = []
+    parents = -np.ones(n, np.int64)
+    tr = np.zeros((n, 3))
+    rot = np.tile(np.array([1.0, 0, 0, 0]), (n, 1))
+    sc = np.ones((n, 3))
+    warn: List[str] = []
+    from ..runtime import quat
+    for i, nd in enumerate(nodes):
+        nm = getattr(nd, "name", None)
+        names.append(nm if isinstance(nm, str) and nm.strip() else f"node{i}")
+        for c in (getattr(nd, "children", None) or []):
+            c = _int(c, f"node {i} child", 0, n - 1, path)
+            if parents[c] >= 0 or c == i:
+                raise FormatError(f"node {c} has two parents (nodes {parents[c]} and {i})", path)
+            parents[c] = i
+        mat = getattr(nd, "matrix", None)
+        if mat is not None:
+            m = _floats(mat, 16, f"node {i} matrix", path).reshape(4, 4).T   # column-major
+            s = np.linalg.norm(m[:3, :3], axis=0)
+            if not np.all(s > 1e-12):
+                raise FormatError(f"node {i} matrix is singular", path)
+            r = m[:3, :3] / s
+            if np.linalg.det(r) < 0:
+                s[0], r[:, 0] = -s[0], -r[:, 0]
+            tr[i], sc[i] = m[:3, 3], s
+            rot[i] = quat.from_matrix(r)
+        else:
+            if getattr(nd, "translation", None) is not None:
+                tr[i] = _floats(nd.translation, 3, f"node {i} translation", path)
+            if getattr(nd, "rotation", None) is not None:
+                x, y, z, w = _floats(nd.rotation, 4, f"node {i} rotation", path)
+                q = np.array([w, x, y, z])
+                ln = float(np.linalg.norm(q))
+                if not ln > 1e-9:
+                    raise FormatError(f"node {i} rotation is not a rotation (zero quaternion)", path)
+                rot[i] = q / ln
+            if getattr(nd, "scale", None) is not None:
+                sc[i] = _floats(nd.scale, 3, f"node {i} scale", path)
+    _check_acyclic(parents, path)
+    joints = np.zeros(n, bool)
+    for s_i, skin in enumerate(gltf.skins or []):
+        for j in (getattr(skin, "joints", None) or []):
+            joints[_int(j, f"skin {s_i} joint", 0, n - 1, path)] = True
+    bufs = _Buffers(gltf, blob, path, base_dir)
+    anims: List[GltfAnimation] = []
+    for a_i, an in enumerate(gltf.animations or []):
+        anims.append(_animation(a_i, an, n, bufs, path))
+    extras: Dict[str, Any] = {}
+    for sc_obj in (gltf.scenes or []):
+        extras.update({k: v for k, v in _dict(getattr(sc_obj, "extras", None)).items() if k not in extras})
+    extras.update(_dict(raw.get("extras")))      # root extras win (pygltflib keeps them verbatim too)
+    return GltfScene(names, parents, tr, rot, sc, joints, anims, extras, warn)
+
+
+def _check_acyclic(parents: np.ndarray, path: PathArg) -> None:
+    n = len(parents)
+    state = np.zeros(n, np.int8)     # 0 unseen, 1 on the current walk, 2 done
+    for i in range(n):
+        walk = []
+        j = i
+        while j >= 0 and state[j] == 0:
+            state[j] = 1
+            walk.append(j)
+            j = int(parents[j])
+        if j >= 0 and state[j] == 1:
+            raise FormatError(f"node {j} is its own ancestor (the node tree has a cycle)", path)
+        for k in walk:
+            state[k] = 2
+
+
+def _animation(a_i: int, an: Any, n_nodes: int, bufs: _Buffers, path: PathArg) -> GltfAnimation:
+    name = getattr(an, "name", None)
+    name = name if isinstance(name, str) else f"animation {a_i}"
+    samplers = getattr(an, "samplers", None) or []
+    chans: List[GltfChannel] = []
+    times_cache: Dict[int, np.ndarray] = {}
+    for c_i, ch in enumerate(getattr(an, "channels", None) or []):
+        where = f"animation {a_i} channel {c_i}"
+        tgt = getattr(ch, "target", None)
+        p = getattr(tgt, "path", None)
+        if p == "weights" or p is None and tgt is not None:
+            continue                                   # morph weights: nothing to import
+        if p not in _PATH_WIDTH:
+            raise FormatError(f"{where}: target path {str(p)[:30]!r} is not translation, rotation, scale or weights",
+                              path)
+        node = getattr(tgt, "node", None)
+        if node is None:
+            continue                                   # spec: an extension targets something else
+        node = _int(node, f"{where} target node", 0, n_nodes - 1, path)
+        s = samplers[_int(getattr(ch, "sampler", None), f"{where} sampler", 0, len(samplers) - 1, path)]
+        interp = getattr(s, "interpolation", None) or "LINEAR"
+        if interp not in _INTERP:
+            raise FormatError(f"{where}: interpolation {str(interp)[:20]!r} is not LINEAR, STEP or CUBICSPLINE",
+                              path)
+        inp = getattr(s, "input", None)
+        if isinstance(inp, int) and inp in times_cache:
+            t = times_cache[inp]
+        else:
+            tv, _ = bufs.accessor(inp, f"{where} input")
+            if tv.shape[1] != 1:
+                raise FormatError(f"{where}: input accessor is not SCALAR", path)
+            t = tv[:, 0]
+            if np.any(np.diff(t) < 0):
+                k = int(np.argmax(np.diff(t) < 0)) + 1
+                raise FormatError(f"{where}: key time {k} ({t[k]:g}) is before the key before it", path)
+            if not np.all(np.abs(t) <= 1e7):
+                raise FormatError(f"{where}: key times beyond ±1e7 s", path)
+            if isinstance(inp, int):
+                times_cache[inp] = t
+        vals, normalized = bufs.accessor(getattr(s, "output", None), f"{where} output")
+        w = _PATH_WIDTH[p]
+        if vals.shape[1] != w:
+            raise FormatError(f"{where}: {p} output has {vals.shape[1]} components, expected {w}", path)
+        acc = bufs.gltf.accessors[getattr(s, "output")]
+        ctype = getattr(acc, "componentType", 5126)
+        if ctype != 5126:
+            if not (normalized and p == "rotation" and ctype in (5120, 5121, 5122, 5123)):
+                raise FormatError(f"{where}: {p} output must be FLOAT (or normalized integers for rotations)", path)
+            vals = _normalized(vals, float(np.iinfo(_CTYPES[ctype]).max))
+        want = len(t) * (3 if interp == "CUBICSPLINE" else 1)
+        if len(vals) != want:
+            raise FormatError(f"{where}: {len(t)} key times but {len(vals)} output values (expected {want})", path)
+        if p == "rotation":
+            vals = vals[:, [3, 0, 1, 2]]
+            if interp != "CUBICSPLINE":
+                ln = np.linalg.norm(vals, axis=1)
+                if not np.all(ln > 1e-9):
+                    k = int(np.argmax(~(ln > 1e-9)))
+                    raise FormatError(f"{where}: rotation key {k} is a zero quaternion", path)
+                vals = vals / ln[:, None]
+        chans.append(GltfChannel(node, p, interp, t, vals))
+    return GltfAnimation(a_i, name, chans, _dict(getattr(an, "extras", None)))
+
+
+# ---------------------------------------------------------------------------------------
+# sampling
+# ---------------------------------------------------------------------------------------
+def _sample(ch: GltfChannel, t: np.ndarray) -> np.ndarray:
+    from ..runtime import quat
+    times = ch.times
+    k = len(times)
+    cubic = ch.interpolation == "CUBICSPLINE"
+    vals = ch.values[1::3] if cubic else ch.values
+    if k == 1:
+        return np.repeat(vals[:1], len(t), axis=0)
+    tt = np.clip(t, times[0], times[-1])
+    i = np.clip(np.searchsorted(times, tt, side="right") - 1, 0, k - 2)
+    span = times[i + 1] - times[i]
+    u = np.where(span > 0, (tt - times[i]) / np.where(span > 0, span, 1.0), 0.0)
+    if ch.interpolation == "STEP":
+        j = np.where(tt >= times[i + 1], i + 1, i)
+        return vals[j].copy()
+    a, b = vals[i], vals[i + 1]
+    if cubic:
+        out_t = ch.values[2::3][i] * span[:, None]
+        in_t = ch.values[0::3][i + 1] * span[:, None]
+        u2, u3 = u * u, u * u * u
+        res = ((2 * u3 - 3 * u2 + 1)[:, None] * a + (u3 - 2 * u2 + u)[:, None] * out_t
+               + (-2 * u3 + 3 * u2)[:, None] * b + (u3 - u2)[:, None] * in_t)
+        if ch.path == "rotation":
+            res = np.asarray(quat.normalize(res), np.float64)
+        return res
+    if ch.path == "rotation":
+        return np.asarray(quat.slerp(a, b, u), np.float64)
+    return a + u[:, None] * (b - a)
+
+
+def sample_locals(scene: GltfScene, anim: GltfAnimation, times: Sequence[float]
+                  ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Local (rotations (T,N,4), translations (T,N,3), scales (T,N,3)) of every node at
+    ``times``, and which nodes' translation is animated (N,) bool."""
+    t = np.asarray(times, np.float64)
+    n = scene.num_nodes
+    rot = np.broadcast_to(scene.rotations, (len(t), n, 4)).copy()
+    tr = np.broadcast_to(scene.translations, (len(t), n, 3)).copy()
+    sc = np.broadcast_to(scene.scales, (len(t), n, 3)).copy()
+    moves = np.zeros(n, bool)
+    for ch in anim.channels:
+        v = ch.sample(t)
+        if ch.path == "rotation":
+            rot[:, ch.node] = v
+        elif ch.path == "translation":
+            tr[:, ch.node] = v
+            moves[ch.node] = True
+        else:
+            sc[:, ch.node] = v
+    return rot, tr, sc, moves

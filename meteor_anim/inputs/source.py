@@ -1,0 +1,293 @@
+"""One animation of a BVH or glTF file as plain arrays: the source rig and its local
+pose at every frame of the ``.amb`` clock (``j / fps``), still in the file's own space.
+
+This is where the file's own markers are read: the export's ``extras.meteor_anim``
+(glTF) or sidecar ``NAME.bvh.json`` (BVH) give the scale, the pose's duration and its
+loop; without them a glTF is glTF's metres and a BVH's unit is found from its rig.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Tuple, Union
+
+import numpy as np
+
+from ..formats.errors import FormatError, MeteorError
+
+__all__ = ["SourceMotion", "read_source", "MAX_SECONDS", "MAX_IMPORT_FRAMES", "ANIM_EXTENSIONS"]
+
+#: Longest animation imported (the game's longest move lasts a few seconds; a whole
+#: motion-capture session is not a move).
+MAX_SECONDS = 600.0
+#: Most frames one import may write (MAX_SECONDS at 60 fps).
+MAX_IMPORT_FRAMES = 36_000
+ANIM_EXTENSIONS = (".glb", ".gltf", ".bvh")
+#: key times closer than this to a frame time count as on it (float32 times in glTF)
+_TIME_EPS = 1e-4
+
+
+@dataclass(eq=False)
+class SourceMotion:
+    """The rig of one animation (joints parents first) and its local poses at ``times``.
+
+    Rotations ``w x y z`` and positions are in :attr:`space` (``"gltf"``: Y up) and in
+    the file's length unit; :attr:`unit_scale` says how many of those units make a game
+    unit when the file says so (None: not known from the file)."""
+
+    path: str
+    format: str                     # "bvh" | "gltf"
+    animation: str                  # name of the animation read
+    names: List[str]
+    parents: np.ndarray             # (J,) parents[j] < j
+    rest_rot: np.ndarray            # (J,4)
+    rest_pos: np.ndarray            # (J,3)
+    rest_scale: np.ndarray          # (J,) uniform scale of each joint's local transform
+    times: np.ndarray               # (F,) seconds from the animation's start
+    rot: np.ndarray                 # (F,J,4)
+    pos: np.ndarray                 # (F,J,3)
+    scale: np.ndarray               # (F,J)
+    moves: np.ndarray               # (J,) bool: translation animated
+    preferred: np.ndarray           # (J,) bool: joints of a skin (win name clashes)
+    rest_is_zero: bool              # BVH: the all-zero-channel pose is the rig's rest
+    unit_scale: Optional[float] = None
+    #: the rig's height at rest along the file's up axis (BVH: end sites included), file units
+    rest_height: Optional[float] = None
+    marker: Optional[Dict[str, Any]] = None     # the export's pose entry for this animation
+    space: str = "gltf"
+    warnings: List[str] = field(default_factory=list)
+
+    @property
+    def num_frames(self) -> int:
+        return int(len(self.times))
+
+
+def _frame_count(duration: float, fps: float, closed: bool, path: str) -> int:
+    """Frames on the ``1/fps`` grid.  ``closed``: the last key is a pose of its own (frames
+    up to and including it); else the animation lasts ``duration`` (frames before it)."""
+    if not (math.isfinite(duration) and duration >= 0):
+        raise FormatError(f"animation duration {duration!r} is not a number of seconds", path)
+    if duration > MAX_SECONDS:
+        raise MeteorError(f"{path}: the animation lasts {duration:.1f} s; at most {MAX_SECONDS:g} s are imported")
+    n = int(math.floor(duration * fps + _TIME_EPS)) + 1 if closed else max(1, int(math.ceil(duration * fps - _TIME_EPS)))
+    if n > MAX_IMPORT_FRAMES:
+        raise MeteorError(f"{path}: {n} frames at {fps:g} fps; at most {MAX_IMPORT_FRAMES} are imported")
+    return n
+
+
+def _topological(parents: np.ndarray) -> np.ndarray:
+    """Node order with every parent before its children (depth first, file order)."""
+    n = len(parents)
+    kids: List[List[int]] = [[] for _ in range(n)]
+    roots: List[int] = []
+    for i, p in enumerate(parents.tolist()):
+        (roots if p < 0 else kids[p]).append(i)
+    order: List[int] = []
+    stack = list(reversed(roots))
+    while stack:
+        i = stack.pop()
+        order.append(i)
+        stack.extend(reversed(kids[i]))
+    return np.asarray(order, np.int64)
+
+
+def _pick(items: List[Tuple[str, Any]], wanted: Union[None, int, str], path: str, kind: str) -> int:
+    """Index of the wanted animation: an exact name first, then a whole-number index."""
+    if wanted is None:
+        if not items:
+            raise MeteorError(f"{path}: has no animation")
+        return 0
+    listing = ", ".join(f"{i} {n!r}" for i, (n, _) in enumerate(items[:12])) + (" ..." if len(items) > 12 else "")
+    s = str(wanted)
+    for i, (n, _) in enumerate(items):
+        if n == s:
+            return i
+    if isinstance(wanted, int) or s.strip().isdigit():
+        k = int(s)
+        if 0 <= k < len(items):
+            return k
+        raise MeteorError(f"{path}: no {kind} {k} (it has {len(items)}: {listing})")
+    raise MeteorError(f"{path}: no {kind} named {s!r} (it has {len(items)}: {listing})")
+
+
+# ---------------------------------------------------------------------------------------
+# glTF
+# ---------------------------------------------------------------------------------------
+def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int, str]) -> SourceMotion:
+    from . import gltf as G
+    scene = G.parse(data, str(path), base_dir=path.parent)
+    items = [(a.name, a) for a in scene.animations]
+    if not items:
+        raise MeteorError(f"{path}: has no animation")
+    an = scene.animations[_pick(items, animation, str(path), "animation")]
+    if not an.channels:
+        raise MeteorError(f"{path}: animation {an.name!r} has no translation or rotation channels")
+    table = scene.marker()
+    entry = an.extras.get(G.MARKER) if isinstance(an.extras.get(G.MARKER), dict) else None
+    if entry is None and table is not None:
+        entry = next((e for e in table.get("poses", []) if isinstance(e, dict) and e.get("animation") == an.index),
+                     None)
+    unit = _marker_scale(table)
+    start = an.start
+    dur = _marker_duration(entry)
+    closed = dur is None
+    n = _frame_count(an.end - start if dur is None else dur, fps, closed, str(path))
+    times = np.arange(n, dtype=np.float64) / fps
+    rot, tr, sc, moves = G.sample_locals(scene, an, (start + times).tolist())
+    order = _topological(scene.parents)
+    inv = np.empty_like(order)
+    inv[order] = np.arange(len(order))
+    parents = np.where(scene.parents[order] < 0, -1, inv[np.maximum(scene.parents[order], 0)])
+    warns = list(scene.warnings)
+    uni, bad = _uniform(sc[:, order])
+    rest_uni, rest_bad = _uniform(scene.scales[order][None])
+    for j in sorted(set(np.nonzero(bad | rest_bad[0])[0].tolist()))[:5]:
+        warns.append(f"{path}: node {scene.names[order[j]]!r} is scaled unevenly; its mean scale is used")
+    return SourceMotion(str(path), "gltf", an.name, [scene.names[i] for i in order], parents,
+                        scene.rotations[order], scene.translations[order], rest_uni[0], times,
+                        rot[:, order], tr[:, order], uni, moves[order], scene.joints[order], False,
+                        unit_scale=unit, marker=entry, space="gltf", warnings=warns)
+
+
+def _uniform(s: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """(mean scale (..., J), uneven (J,) bool) of (..., J, 3) scales."""
+    m = s.mean(axis=-1)
+    uneven = (np.abs(s - m[..., None]).max(axis=-1) > 1e-4 * np.abs(m).clip(1e-12)).reshape(-1, s.shape[-2])
+    return m, uneven.any(axis=0)
+
+
+def _marker_scale(table: Optional[Dict[str, Any]]) -> Optional[float]:
+    if not isinstance(table, dict):
+        return None
+    s = table.get("scale")
+    if isinstance(s, (int, float)) and not isinstance(s, bool) and math.isfinite(s) and s > 0:
+        return float(s)
+    return None
+
+
+def _marker_duration(entry: Optional[Dict[str, Any]]) -> Optional[float]:
+    d = entry.get("duration") if isinstance(entry, dict) else None
+    if isinstance(d, (int, float)) and not isinstance(d, bool) and math.isfinite(d) and d > 0:
+        return float(d)
+    return None
+
+
+# ---------------------------------------------------------------------------------------
+# BVH
+# ---------------------------------------------------------------------------------------
+def sidecar_of(path: Path) -> Path:
+    """``move.bvh`` -> ``move.bvh.json`` (the export's sidecar)."""
+    return path.with_name(path.name + ".json")
+
+
+def _bvh_sidecar(path: Path, warns: List[str]) -> Optional[Dict[str, Any]]:
+    side = sidecar_of(path)
+    if not side.is_file():
+        return None
+    try:
+        if side.stat().st_size > 64 << 20:
+            raise ValueError("larger than 64 MB")
+        doc = json.loads(side.read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError) as e:
+        warns.append(f"{side}: not read ({str(e)[:80]}); importing the BVH without it")
+        return None
+    if not isinstance(doc, dict) or not isinstance(doc.get("pose_table"), dict) or \
+            doc["pose_table"].get("schema") != "meteor-anim pose table":
+        warns.append(f"{side}: not a meteor-anim sidecar; ignored")
+        return None
+    return doc
+
+
+def _bvh_source(data: bytes, path: Path, fps: float, animation: Union[None, int, str]) -> SourceMotion:
+    from . import bvh as B
+    bv = B.parse(data, str(path))
+    warns: List[str] = []
+    side = _bvh_sidecar(path, warns)
+    if bv.num_frames == 0:
+        raise MeteorError(f"{path}: the motion has no frames")
+    first, count, entry, unit = 0, bv.num_frames, None, None
+    clips = side.get("clips") if side else None
+    if side is not None and isinstance(clips, list) and clips:
+        items = [(str(c.get("name") or c.get("id")), c) for c in clips if isinstance(c, dict)]
+        names = [(n, c) for n, c in items]
+        c = names[_pick(names, animation, str(path), "clip")][1]
+        try:
+            first, count = int(c["first_frame"]), int(c["frames"])
+        except (KeyError, TypeError, ValueError):
+            raise FormatError("clip without first_frame/frames", str(sidecar_of(path))) from None
+        if not (0 <= first and count >= 1 and first + count <= bv.num_frames):
+            raise FormatError(f"clip frames {first}+{count} are outside the BVH's {bv.num_frames}",
+                              str(sidecar_of(path)))
+        table = side["pose_table"]
+        unit = _marker_scale(table)
+        entry = next((e for e in table.get("poses", []) if isinstance(e, dict) and e.get("id") == c.get("id")), None)
+        animation_name = items[[i for i, (_, cc) in enumerate(items) if cc is c][0]][0]
+    else:
+        if animation is not None and str(animation) not in ("0", path.stem):
+            raise MeteorError(f"{path}: a BVH holds one animation (0 {path.stem!r}); no animation {animation!r}")
+        animation_name = path.stem
+    ft = bv.frame_time
+    closed = entry is None
+    dur = count * ft if not closed else (count - 1) * ft
+    n = _frame_count(dur, fps, closed, str(path))
+    times = np.arange(n, dtype=np.float64) / fps
+    rot_f, pos_f = bv.local_transforms()
+    rot_f, pos_f = rot_f[first:first + count], pos_f[first:first + count]
+    # resample: frame k of the clip is shown at k * ft
+    x = np.clip(times / ft, 0, count - 1)
+    k = np.minimum(np.floor(x + _TIME_EPS).astype(np.int64), count - 1)
+    u = np.where(np.abs(x - k) <= _TIME_EPS, 0.0, x - k)
+    k2 = np.minimum(k + 1, count - 1)
+    from ..runtime import quat
+    rot = np.asarray(quat.slerp(rot_f[k], rot_f[k2], np.broadcast_to(u[:, None], (n, bv.num_joints))), np.float64)
+    pos = pos_f[k] + u[:, None, None] * (pos_f[k2] - pos_f[k])
+    moves = np.array([any(c.endswith("position") for c in ch) for ch in bv.channels])
+    j = bv.num_joints
+    rest_rot = np.tile(np.array([1.0, 0, 0, 0]), (j, 1))
+    rest_pos, height = _grounded_rest(bv, moves)
+    return SourceMotion(str(path), "bvh", animation_name, list(bv.names), bv.parents.copy(), rest_rot,
+                        rest_pos, np.ones(j), times, rot, pos, np.ones((n, j)), moves, np.ones(j, bool),
+                        True, unit_scale=unit, rest_height=height, marker=entry, space="gltf", warnings=warns)
+
+
+def _grounded_rest(bv: Any, moves: np.ndarray) -> Tuple[np.ndarray, float]:
+    """(rest translations, rest height along Y) of a BVH rig in its zero pose.  A root
+    whose position is a channel stands on the floor at rest: its height is how far the
+    rig's lowest point (joints and End Sites) hangs below it, so a frame that puts the
+    hips at that height is the rest height, lower is a crouch."""
+    rest = bv.offsets.copy()
+    world = np.zeros_like(rest)
+    for k, p in enumerate(bv.parents.tolist()):
+        world[k] = rest[k] if p < 0 else world[p] + rest[k]
+    pts = [world] + [(world[k] + e)[None] for k, e in enumerate(bv.end_sites) if e is not None]
+    allp = np.concatenate(pts)
+    for r in np.nonzero((bv.parents < 0) & moves)[0].tolist():
+        below = [world[k, 1] for k in range(len(world)) if _root_of(bv.parents, k) == r]
+        below += [world[k, 1] + e[1] for k, e in enumerate(bv.end_sites)
+                  if e is not None and _root_of(bv.parents, k) == r]
+        rest[r, 1] = world[r, 1] - min(below)
+    return rest, float(np.ptp(allp[:, 1]))
+
+
+def _root_of(parents: np.ndarray, k: int) -> int:
+    while parents[k] >= 0:
+        k = int(parents[k])
+    return k
+
+
+def read_source(path: Union[str, "os.PathLike[str]"], fps: float, animation: Union[None, int, str] = None) -> SourceMotion:
+    """The chosen animation of a ``.glb``/``.gltf``/``.bvh`` file sampled at ``j / fps``."""
+    from ..formats import read_bytes
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext not in ANIM_EXTENSIONS:
+        raise MeteorError(f"{p}: unknown animation format {ext or '(none)'!r}; expected one of "
+                          f"{', '.join(ANIM_EXTENSIONS)}")
+    if ext == ".bvh":
+        from .bvh import MAX_BVH_BYTES
+        return _bvh_source(read_bytes(p, MAX_BVH_BYTES), p, fps, animation)
+    from .gltf import MAX_GLTF_BYTES
+    return _gltf_source(read_bytes(p, MAX_GLTF_BYTES), p, fps, animation)
