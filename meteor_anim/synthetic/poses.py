@@ -54,6 +54,10 @@ class SamplePose:
     root_velocity: Optional[Tuple[float, float, float]] = None
     lunge: Optional[Tuple[int, int, Tuple[float, float, float]]] = None
     period: int = 0                             # frames per motion cycle (0: not cyclic)
+    #: The game's clock: seconds from Start to End (End not held), and one loop cycle
+    #: (t(LoopEnd) - t(LoopStart); 0 is a frame hold), at the segments' speeds.
+    duration: float = 0.0
+    cycle: Optional[float] = None
 
     @property
     def frames(self) -> range:
@@ -67,32 +71,40 @@ RUN_SPEED = 180.0
 
 POSES: Tuple[SamplePose, ...] = (
     # own .amb (source 1): frame 0 is the T-pose, then the idle
-    SamplePose(0, "待機", "idle", 1, 1, 61, loop=(1, 61), period=60),
+    SamplePose(0, "待機", "idle", 1, 1, 61, loop=(1, 61), period=60,
+               duration=60 / 30, cycle=60 / 30),
     # character.amb (source 0), numbered from 1
-    SamplePose(1, "待機二", "idle", 0, 1, 41, loop=(1, 41), period=40),
+    SamplePose(1, "待機二", "idle", 0, 1, 41, loop=(1, 41), period=40,
+               duration=40 / 30, cycle=40 / 30),
     SamplePose(140, "走路", "walk", 0, 42, 112, loop=(47, 107),
                segments=(("action", 42, 112, 1.0),),
-               root_velocity=(0.0, -WALK_SPEED, 0.0), period=30),
+               root_velocity=(0.0, -WALK_SPEED, 0.0), period=30, duration=70 / 30, cycle=60 / 30),
     SamplePose(144, "跑步", "run", 0, 113, 157, loop=(115, 155),
-               root_velocity=(0.0, -RUN_SPEED, 0.0), period=20),
-    SamplePose(151, "前跳", "jump", 0, 158, 172, link=152),
-    SamplePose(152, "前跳回落", "fall", 0, 173, 177, link=180, segments=(("action", 173, 177, 1.0),)),
-    SamplePose(180, "落地", "land", 0, 178, 193, loop=(178, 178), segments=(("action", 178, 188, 1.0),)),
-    SamplePose(161, "爬牆上", "climb_up", 0, 194, 209, loop=(194, 209), period=15),
-    SamplePose(162, "爬牆左", "climb_left", 0, 210, 225, loop=(210, 225), period=15),
-    SamplePose(163, "爬牆右", "climb_right", 0, 226, 241, loop=(226, 241), period=15),
+               root_velocity=(0.0, -RUN_SPEED, 0.0), period=20, duration=44 / 30, cycle=40 / 30),
+    SamplePose(151, "前跳", "jump", 0, 158, 172, link=152, duration=14 / 30),
+    SamplePose(152, "前跳回落", "fall", 0, 173, 177, link=180, segments=(("action", 173, 177, 1.0),),
+               duration=4 / 30),
+    SamplePose(180, "落地", "land", 0, 178, 193, loop=(178, 178), segments=(("action", 178, 188, 1.0),),
+               duration=15 / 30, cycle=0.0),
+    SamplePose(161, "爬牆上", "climb_up", 0, 194, 209, loop=(194, 209),
+               period=15, duration=15 / 30, cycle=15 / 30),
+    SamplePose(162, "爬牆左", "climb_left", 0, 210, 225, loop=(210, 225),
+               period=15, duration=15 / 30, cycle=15 / 30),
+    SamplePose(163, "爬牆右", "climb_right", 0, 226, 241, loop=(226, 241),
+               period=15, duration=15 / 30, cycle=15 / 30),
     SamplePose(295, "輕擊右揮", "swing_right", 0, 242, 276,
                segments=(("blend", 242, 246, 2.0), ("action", 247, 256, 1.0),
                          ("action", 257, 260, 0.5), ("blend", 261, 276, 1.5)),
                attack=Window(("bau R Hand", "bau R Forearm"), 252, 258),
                next_pose=(254, 270, 0.15), drag=(250, 258, 0.2, (255, 200, 80)),
-               lunge=(247, 256, (0.0, -24.0, 0.0))),
+               lunge=(247, 256, (0.0, -24.0, 0.0)), duration=4 / 60 + 10 / 30 + 4 / 15 + 16 / 45),
     SamplePose(296, "重擊左揮", "swing_left", 0, 277, 311, link=297,
                segments=(("blend", 277, 281, 2.0), ("action", 282, 295, 1.0), ("blend", 296, 311, 1.0)),
                attack=Window(("bau L Hand", "bau L Forearm", "bau L UpperArm"), 286, 292),
                next_pose=(288, 300, 0.1),
-               lunge=(282, 292, (0.0, -30.0, 0.0))),
-    SamplePose(297, "收招", "recover", 0, 312, 326, segments=(("blend", 312, 326, 1.0),)),
+               lunge=(282, 292, (0.0, -30.0, 0.0)), duration=4 / 60 + 14 / 30 + 16 / 30),
+    SamplePose(297, "收招", "recover", 0, 312, 326, segments=(("blend", 312, 326, 1.0),),
+               duration=14 / 30),
 )
 #: Last frame of each source.
 LAST_FRAME = {1: 61, 0: 326}

@@ -246,3 +246,15 @@ def test_any_seed_round_trips_and_skins_to_its_mesh(seed: int):
     # the body stays a standing figure about 37 units tall (scale 0.95..1.05)
     v = s.skc.skins[0].vertices
     assert 33 < float(np.ptp(v[:, 2])) < 42
+
+
+def test_durations_in_the_table_are_the_games_clock(ch):
+    from meteor_anim.model.timing import PoseTiming
+    for p in POSES:
+        t = PoseTiming.from_pose(ch.pose(p.id), 30)
+        assert t.duration == pytest.approx(p.duration, abs=1e-9), p.id
+        if p.loop:
+            a, b = t.loop_seconds
+            assert b - a == pytest.approx(p.cycle, abs=1e-9), p.id
+        else:
+            assert p.cycle is None
