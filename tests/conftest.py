@@ -42,3 +42,18 @@ def synth_folder(data_dir: Path, tmp_path_factory) -> Path:
     subfolders), plus a synthetic character.amb so source-0 poses can play."""
     from meteor_anim.synthetic import make_game_folder
     return make_game_folder(data_dir, tmp_path_factory.mktemp("game"), layout="game")
+
+
+@pytest.fixture(scope="session")
+def sample_folder(tmp_path_factory) -> Path:
+    """The generated sample character (seed 0) as a game folder; needs no game data, never
+    skips.  Its poses and their parameters: meteor_anim.synthetic.POSES, docs/synthetic.md."""
+    from meteor_anim.synthetic import make_sample_folder
+    return make_sample_folder(tmp_path_factory.mktemp("sample"))
+
+
+@pytest.fixture(scope="session")
+def sample_character(sample_folder: Path):
+    """Character 0 of :func:`sample_folder`, loaded (mesh, both frame sources, 13 poses)."""
+    from meteor_anim.model import load_character
+    return load_character(sample_folder, 0)

@@ -11,7 +11,6 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from meteor_anim import formats
 from meteor_anim.formats import amb as amb_fmt, bnc as bnc_fmt, pos as pos_fmt, skc as skc_fmt
 from meteor_anim.formats.errors import OutputError
-from meteor_anim.model import load_character
 from meteor_anim.model.clip import SOURCE_OWN, SOURCE_SHARED
 from meteor_anim.runtime import quat
 from meteor_anim.runtime.character import skin_pose
@@ -26,13 +25,13 @@ TABLE = {p.id: p for p in POSES}
 
 
 @pytest.fixture(scope="module")
-def sample_dir(tmp_path_factory) -> Path:
-    return make_sample_folder(tmp_path_factory.mktemp("sample"))
+def sample_dir(sample_folder: Path) -> Path:
+    return sample_folder
 
 
 @pytest.fixture(scope="module")
-def ch(sample_dir: Path):
-    return load_character(sample_dir, 0)
+def ch(sample_character):
+    return sample_character
 
 
 def test_folder_holds_the_four_formats_and_a_texture(sample_dir: Path):
