@@ -7,7 +7,7 @@ import sys
 from _data import DATA
 
 import meteor_anim as ma
-from meteor_anim.runtime.character import sample_world
+from meteor_anim.play.character import sample_world
 
 folder = sys.argv[1] if len(sys.argv) > 1 and sys.argv[1] else DATA
 number = int(sys.argv[2]) if len(sys.argv) > 2 else 0

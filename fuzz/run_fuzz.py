@@ -3,7 +3,7 @@
 
 Cycles through the readers (bnc, skc, amb, pos and the ``meteor_anim.read`` dispatch)
 in slices, each slice with a new RNG seed, mutating the real game files found through
-METEOR_DATA (see tests/fuzz/engine.py for the mutators and the property).  Every new
+METEOR_DATA (see fuzz/engine.py for the mutators and the property).  Every new
 failure is minimized and written to ``tests/fuzz/corpus/<target>/`` -- as bytes when it
 shrinks to at most 512 bytes, else as a JSON recipe of edits over the named game file,
 so no game data lands in the repository -- where ``pytest tests/fuzz`` replays it from
@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from tests.fuzz import engine  # noqa: E402
+from fuzz import engine  # noqa: E402
 
 
 def _existing_slugs() -> set:

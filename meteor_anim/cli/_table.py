@@ -1,7 +1,18 @@
-"""Plain-text tables for people (JSON is for scripts)."""
+"""What commands print: plain-text tables for people, JSON for scripts."""
 from __future__ import annotations
 
+import json
+import sys
 from typing import Any, Dict, List, Sequence
+
+
+def emit(obj: Any, as_json: bool, human: str) -> None:
+    """Print JSON (one document) or the human-readable text."""
+    if as_json:
+        json.dump(obj, sys.stdout, ensure_ascii=False)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(human.rstrip("\n") + "\n")
 
 
 def _cell(v: Any) -> str:

@@ -5,7 +5,8 @@ import argparse
 from pathlib import Path
 from typing import Any, Callable, Dict, List
 
-from ..formats.errors import MeteorError
+from ..errors import MeteorError
+from ._table import emit as _emit
 from ._table import render
 
 REGISTRY: List[Callable[[Any], None]] = []
@@ -14,11 +15,6 @@ REGISTRY: List[Callable[[Any], None]] = []
 def command(fn: Callable[[Any], None]) -> Callable[[Any], None]:
     REGISTRY.append(fn)
     return fn
-
-
-def _emit(obj: Any, as_json: bool, human: str) -> None:
-    from .main import emit
-    emit(obj, as_json, human)
 
 
 # info ----------------------------------------------------------------------------------
@@ -160,7 +156,7 @@ def add_sample(sub: Any) -> None:
 
 def run_sample(args: argparse.Namespace) -> int:
     from ..model.character import load_character
-    from ..runtime.character import sample_world
+    from ..play.character import sample_world
     ch = load_character(args.folder, args.character, with_mesh=False)
     if args.rest:
         mode: Dict[str, Any] = {"rest": True}

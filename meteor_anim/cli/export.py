@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
+from ._table import emit
 from .commands import command
 
 
@@ -86,7 +87,6 @@ def _size(n: int) -> str:
 def run_export(args: argparse.Namespace) -> int:
     from ..outputs import ExportOptions
     from ..outputs.batch import export_character, export_folder
-    from .main import emit
     opts = ExportOptions(format=args.format, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
                          scale=args.scale, force=args.force)
     if args.all:

@@ -6,12 +6,12 @@ project raises on purpose (bad file, missing data) are printed in one line, exit
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from typing import Any, Optional, Sequence
+from typing import Optional, Sequence
 
-from ..formats.errors import MeteorError
+from ..errors import MeteorError
 from . import commands
+from ._table import emit  # noqa: F401  (its old home)
 from . import export  # noqa: F401  (registers the export command)
 from . import view  # noqa: F401  (registers the view command)
 from . import render  # noqa: F401  (registers the render command)
@@ -29,15 +29,6 @@ def _parser() -> argparse.ArgumentParser:
     for reg in commands.REGISTRY:
         reg(sub)
     return p
-
-
-def emit(obj: Any, as_json: bool, human: str) -> None:
-    """Print JSON (one document) or the human-readable text."""
-    if as_json:
-        json.dump(obj, sys.stdout, ensure_ascii=False)
-        sys.stdout.write("\n")
-    else:
-        sys.stdout.write(human.rstrip("\n") + "\n")
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -35,8 +35,8 @@ def add_render(sub: Any) -> None:
 
 
 def run_render(args: argparse.Namespace) -> int:
-    from ..formats._atomic import atomic_write_bytes
-    from ..formats.errors import MeteorError
+    from .._atomic import atomic_write_bytes
+    from ..errors import MeteorError
     from ..model.character import load_character
     from ..outputs.preview import PreviewOptions, contact_sheet, png_bytes, render
     if not 16 <= args.size <= 8192:

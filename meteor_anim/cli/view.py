@@ -59,7 +59,7 @@ def _open_browser(url: str) -> None:
 
 
 def run_view(args: argparse.Namespace) -> int:
-    from ..formats.errors import MeteorError
+    from ..errors import MeteorError
     from ..outputs.viewer import build_site, make_server
     site = build_site(args.folder, args.character, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
                       use_local_three=not args.cdn)

@@ -13,7 +13,7 @@ from array import array
 from collections.abc import Sequence
 from typing import Iterator, List, Optional, Tuple
 
-from .errors import FormatError, PathArg
+from ..errors import FormatError, PathArg
 
 #: A line longer than this is not a game file (guards against a 1 GB single line).
 MAX_LINE_BYTES = 1 << 16

@@ -31,7 +31,7 @@ from typing import Optional, Tuple, Union, overload
 import numpy as np
 
 from ._text import MAX_ABS_FLOAT
-from .errors import FormatError, MeteorError, PathArg, read_error
+from ..errors import FormatError, MeteorError, PathArg, read_error
 
 __all__ = ["AmbFile", "FILE_TYPE", "parse", "serialize", "open_mmap", "record_dtype",
            "record_size", "FrameNotFoundError", "MAGIC", "HEADER_SIZE",

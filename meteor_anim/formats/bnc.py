@@ -29,7 +29,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from ._text import Line, TextCursor, detect_newline, format_float
-from .errors import FormatError, PathArg
+from ..errors import FormatError, PathArg
 
 __all__ = ["BncFile", "FILE_TYPE", "parse", "serialize", "resolve_parent",
            "MAX_NODES", "MAX_HEADER_LINES", "ROOT"]

@@ -1,67 +1,7 @@
-"""The project's own exception types.
-
-Every problem with an input file surfaces as a :class:`FormatError` that names the
-file and where in it (a 1-based line for text, a 0-based byte offset for binary), so a
-modder can open the file and look, instead of reading a traceback from deep inside.
-"""
+"""The project's exceptions, re-exported where the format readers have always found them
+(they live in :mod:`meteor_anim.errors`, below every layer)."""
 from __future__ import annotations
 
-from os import PathLike
-from typing import Optional, Union
+from ..errors import FormatError, MeteorError, MissingDataError, OutputError, PathArg, read_error
 
-PathArg = Union[str, "PathLike[str]", None]
-
-
-class MeteorError(Exception):
-    """Base class of every error meteor-anim raises on purpose."""
-
-
-class FormatError(MeteorError, ValueError):
-    """A file does not follow its format.
-
-    Attributes:
-        path: the file (or ``None`` when parsing bytes from memory).
-        line: 1-based line number for text formats, else ``None``.
-        offset: 0-based byte offset for binary formats, else ``None``.
-        reason: what was expected and what was found.
-    """
-
-    def __init__(self, reason: str, path: PathArg = None, *, line: Optional[int] = None,
-                 offset: Optional[int] = None) -> None:
-        self.reason = reason
-        self.path = None if path is None else str(path)
-        self.line = line
-        self.offset = offset
-        super().__init__(self._render())
-
-    def _render(self) -> str:
-        where = self.path or "<bytes>"
-        if self.line is not None:
-            where += f":{self.line}"
-        elif self.offset is not None:
-            where += f" @ byte {self.offset}"
-        return f"{where}: {self.reason}"
-
-    def __reduce__(self):  # picklable across process pools
-        return (_rebuild, (self.reason, self.path, self.line, self.offset))
-
-
-def _rebuild(reason: str, path: Optional[str], line: Optional[int], offset: Optional[int]) -> "FormatError":
-    return FormatError(reason, path, line=line, offset=offset)
-
-
-class MissingDataError(MeteorError, FileNotFoundError):
-    """Data a request needs is not in the game folder (e.g. the shared ``character.amb``)."""
-
-
-class OutputError(MeteorError, OSError):
-    """An output could not be written (read-only folder, disk full, file exists)."""
-
-
-def read_error(path: PathArg, e: OSError) -> FormatError:
-    """The FormatError for a file that cannot be opened or read (one wording everywhere)."""
-    if isinstance(e, FileNotFoundError):
-        return FormatError("file not found", path)
-    if isinstance(e, IsADirectoryError):
-        return FormatError("is a folder, not a file", path)
-    return FormatError(f"cannot read: {e.strerror or e}", path)
+__all__ = ["FormatError", "MeteorError", "MissingDataError", "OutputError", "PathArg", "read_error"]

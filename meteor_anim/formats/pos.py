@@ -34,7 +34,7 @@ from itertools import accumulate, islice
 from typing import Any, Callable, Dict, Iterator, List, Literal, Optional, Sequence, Tuple, Union
 
 from ._text import MAX_ABS_FLOAT, MAX_INT, MAX_LINE_BYTES
-from .errors import FormatError, PathArg
+from ..errors import FormatError, PathArg
 
 __all__ = ["Segment", "Attack", "Drag", "NextPose", "Pose", "PosFile", "FILE_TYPE",
            "parse", "serialize", "decode_name", "MAX_FILE_BYTES", "MAX_DEPTH", "MAX_BONES"]

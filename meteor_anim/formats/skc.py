@@ -18,7 +18,7 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple, cast
 import numpy as np
 
 from ._text import MAX_ABS_FLOAT, Line, TextCursor, detect_newline, format_float
-from .errors import FormatError, PathArg
+from ..errors import FormatError, PathArg
 
 __all__ = ["Material", "Skin", "SkcFile", "FILE_TYPE", "parse", "serialize", "check_bones",
            "influence_histogram", "MAX_INFLUENCES", "MAX_HEADER_LINES"]

@@ -13,7 +13,7 @@ from typing import Dict, Iterator, List, Optional, Union
 
 from .. import formats
 from ..formats.amb import AmbFile
-from ..formats.errors import MeteorError, MissingDataError
+from ..errors import MeteorError, MissingDataError
 from ..formats.pos import Pose, PosFile
 from .clip import SOURCE_OWN, SOURCE_SHARED, Clip, build_clip, pose_playable
 from .folder import SHARED_AMB, GameFolder

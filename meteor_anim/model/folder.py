@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Union
 
-from ..formats.errors import MeteorError
+from ..errors import MeteorError
 
 #: LOD names accepted by ``lod=`` arguments and the CLI
 LODS = ("full", "800", "300")

@@ -6,14 +6,15 @@ normalised, and materials with their texture resolved to a file on disk.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, List, Optional
 
 import numpy as np
 
-from ..formats.errors import FormatError
-from ..formats.skc import Material, SkcFile
+from ..errors import FormatError
+from ..formats.skc import Material, SkcFile, check_bones
+from ..runtime.skin import SkinWeights, prepare_weights
 from .skeleton import Skeleton
 
 
@@ -43,6 +44,15 @@ class Mesh:
     triangles: np.ndarray           # (T,3) int32
     triangle_materials: np.ndarray  # (T,) int32
     materials: List[MeshMaterial]
+    _influences: Optional[SkinWeights] = field(default=None, repr=False)
+
+    @property
+    def influences(self) -> SkinWeights:
+        """Joints and weights prepared once for the skin job (by :func:`build_mesh`, or here
+        on first use for a mesh made by hand)."""
+        if self._influences is None:
+            self._influences = prepare_weights(self.joints, self.weights)
+        return self._influences
 
     @property
     def num_vertices(self) -> int:
@@ -70,7 +80,6 @@ def vertex_normals(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 def build_mesh(skc: SkcFile, skeleton: Skeleton, resolve_texture: Callable[[str], Optional[Path]],
                path: Optional[Path] = None) -> Mesh:
     """Merge the file's skins into one mesh bound to ``skeleton``."""
-    from ..formats.skc import check_bones
     check_bones(skc, skeleton.num_bones, path)
     skins = skc.skins
     if not skins:
@@ -97,13 +106,9 @@ def build_mesh(skc: SkcFile, skeleton: Skeleton, resolve_texture: Callable[[str]
         m0 += len(s.materials)
     positions = np.concatenate(pos).astype(np.float32)
     joints_file = np.concatenate(jn)
-    weights = np.concatenate(wt)
-    total = weights.sum(axis=1, keepdims=True)
-    zero = ~(total > 0)
-    weights = np.where(zero, 0.0, weights / np.where(zero, 1, total))
-    weights[zero[:, 0], 0] = 1.0
     joints = skeleton.bone_nodes[joints_file] if skeleton.num_bones else joints_file
+    influences = prepare_weights(joints, np.concatenate(wt))    # normalised here, once
     triangles = np.concatenate(tri).astype(np.int32)
     return Mesh(positions, vertex_normals(positions, triangles), np.concatenate(uv).astype(np.float32),
-                joints.astype(np.int32), weights.astype(np.float32), triangles,
-                np.concatenate(tmat).astype(np.int32), mats)
+                joints.astype(np.int32), influences.weights, triangles,
+                np.concatenate(tmat).astype(np.int32), mats, influences)

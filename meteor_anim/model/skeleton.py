@@ -14,7 +14,9 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from ..formats.bnc import BncFile
-from ..formats.errors import FormatError
+from ..errors import FormatError
+from ..runtime.local_to_model import local_to_model
+from ..runtime.skin import inverse_bind_matrices
 
 BONE = "bone"
 DUMMY = "dummy"
@@ -116,7 +118,6 @@ class Skeleton:
     def bind_world_matrices(self) -> np.ndarray:
         """(N,4,4) float32 model-space matrices of the rest (T-) pose, computed once."""
         if self._bind_world is None:
-            from ..runtime.jobs import local_to_model
             _, _, mats = local_to_model(self.parents, self.rest_rotations[None], self.rest_translations[None],
                                         want_matrices=True)
             assert mats is not None    # want_matrices=True
@@ -127,7 +128,6 @@ class Skeleton:
         """(N,4,4) float32 inverses of :meth:`bind_world_matrices` (for skinning and glTF)."""
         inv = getattr(self, "_inv_bind", None)
         if inv is None:
-            from ..runtime.jobs import inverse_bind_matrices
             inv = inverse_bind_matrices(self.bind_world_matrices())
             object.__setattr__(self, "_inv_bind", inv)
         return inv

@@ -18,7 +18,8 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..formats.errors import MeteorError
+from ..errors import MeteorError
+from ..play.root_motion import ROOT_MOTION_MODES, apply_root_motion, root_displacements
 
 __all__ = ["FORMATS", "ROOT_MOTION_MODES", "ExportOptions", "ExportClip", "parse_pose_list",
            "select_poses", "prepare_clips", "pose_table", "pose_entry",
@@ -27,8 +28,6 @@ __all__ = ["FORMATS", "ROOT_MOTION_MODES", "ExportOptions", "ExportClip", "parse
 
 #: output formats and their file extension
 FORMATS = {"glb": ".glb", "gltf": ".gltf", "bvh": ".bvh"}
-#: what to do with the motion of the ``d_base`` dummy (see :func:`apply_root_motion`)
-ROOT_MOTION_MODES = ("keep", "bake", "drop")
 #: version of the ``extras["meteor_anim"]`` schema written into the files
 EXTRAS_VERSION = 1
 #: the most poses one --poses list may name (ids are small; this stops "0-999999999")
@@ -193,42 +192,6 @@ class ExportClip:
         return times, rot, trans
 
 
-def apply_root_motion(skeleton: Any, rotations: np.ndarray, translations: np.ndarray, mode: str
-                      ) -> Tuple[np.ndarray, np.ndarray]:
-    """Local keys (K,N,·) with the root-motion ``mode`` applied (new arrays; inputs untouched).
-
-    - ``keep``: ``d_base`` moves exactly as in the frames.
-    - ``drop``: ``d_base`` is held at its rest transform; the travel is discarded (in place).
-    - ``bake``: ``d_base`` is held at its rest transform and its motion relative to the
-      clip's first key is moved onto its children: ``C'(k) = D(0)^-1 D(k) C(k)``.  The
-      body travels as in the game, starting from where the rest pose stands, while the
-      armature's root stays put.
-    """
-    rm = skeleton.root_motion_node
-    if mode == "keep" or rm is None:
-        return rotations, translations
-    from ..runtime import quat
-    rot = np.array(rotations, dtype=np.float32, copy=True)
-    trans = np.array(translations, dtype=np.float32, copy=True)
-    if mode == "bake":
-        d_rot = rot[:, rm].astype(np.float64)
-        d_pos = trans[:, rm].astype(np.float64)
-        inv0 = quat.conj(d_rot[0])
-        e_rot = quat.mul(np.broadcast_to(inv0, d_rot.shape), d_rot)                 # D(0)^-1 D(k)
-        e_pos = quat.rotate(np.broadcast_to(inv0, d_rot.shape), d_pos - d_pos[0])
-        kids = np.nonzero(np.asarray(skeleton.parents) == rm)[0]
-        for c in kids:
-            c_rot = rot[:, c].astype(np.float64)
-            c_pos = trans[:, c].astype(np.float64)
-            rot[:, c] = quat.normalize(quat.mul(e_rot, c_rot))
-            trans[:, c] = e_pos + quat.rotate(e_rot, c_pos)
-    elif mode != "drop":
-        raise MeteorError(f"unknown root-motion mode {mode!r}")
-    rot[:, rm] = skeleton.rest_rotations[rm]
-    trans[:, rm] = skeleton.rest_translations[rm]
-    return rot, trans
-
-
 def prepare_clips(character: Any, poses: Sequence[Any], root_motion: str = "keep",
                   progress: Optional[Callable[[int], None]] = None) -> List[ExportClip]:
     """Build the clip of every pose and apply the root-motion mode to its keys."""
@@ -342,16 +305,3 @@ def pose_table(character: Any, animations: Mapping[int, int], *, fmt: str, scale
         "exported": len(animations)})
     head["poses"] = poses
     return head
-
-
-def root_displacements(clips: Sequence[ExportClip], skeleton: Any, scale: float) -> Dict[int, List[float]]:
-    """How far ``d_base`` travels over each pose in the game (glTF space, metres): its
-    translation at the last frame minus at the first.  Engines that drive the character
-    from root motion can use it whatever ``--root-motion`` mode the file was written with."""
-    rm = skeleton.root_motion_node
-    if rm is None or not clips:
-        return {}
-    from ..spaces import convert_positions
-    raw = np.stack([c.clip.translations[-1, rm] - c.clip.translations[0, rm] for c in clips])
-    conv = convert_positions(raw.astype(np.float64), "native", "gltf", scale)
-    return {c.pose.id: [float(v) for v in conv[i]] for i, c in enumerate(clips)}

@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 
-from ..formats.errors import MeteorError, OutputError
+from ..errors import MeteorError, OutputError
 from . import FORMATS, ExportOptions, prepare_clips, select_poses
 
 __all__ = ["ExportResult", "BatchResult", "output_paths", "export_character", "export_folder",

@@ -29,7 +29,8 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from . import ExportClip, pose_table, root_displacements
+from ..play.root_motion import root_displacements
+from . import ExportClip, pose_table
 
 __all__ = ["build_bvh", "export_bvh", "BvhBuild", "euler_zxy", "sidecar_path", "BVH_FPS"]
 
@@ -193,7 +194,7 @@ def build_bvh(character: Any, clips: Sequence[ExportClip], *, scale: float, root
     body = "\n".join([row_fmt % tuple(r) for r in data.tolist()])
     text = ("\n".join(lines) + "\n" + body + "\n").encode("ascii")
 
-    disp = root_displacements(clips, sk, scale)
+    disp = root_displacements([c.clip for c in clips], sk, scale)
     table = pose_table(character, {c.pose.id: i for i, c in enumerate(clips)}, fmt="bvh", scale=scale,
                        root_motion=root_motion, displacements=disp)
     side = {"bvh": name, "fps": fps, "frame_time": 1.0 / fps, "frames": frames,
@@ -227,7 +228,7 @@ def export_bvh(character: Any, clips: Sequence[ExportClip], path: os.PathLike, *
     """Write ``path`` and its sidecar ``path + ".json"`` atomically; if the second write fails
     the first is removed again, so a failed export leaves neither.  ``on_built()`` is
     called between building and writing (progress bars)."""
-    from ..formats import _atomic
+    from .. import _atomic
     path = Path(path)
     side_path = sidecar_path(path)
     build = build_bvh(character, clips, scale=scale, root_motion=root_motion, fps=fps, name=path.name)

@@ -38,8 +38,9 @@ import numpy as np
 import pygltflib as G
 
 from .. import __version__
-from ..formats.errors import MeteorError
-from . import ExportClip, pose_table, root_displacements
+from ..errors import MeteorError
+from ..play.root_motion import root_displacements
+from . import ExportClip, pose_table
 
 __all__ = ["build_gltf", "export_gltf", "gltf_bytes", "document_json", "GltfBuild", "texture_image"]
 
@@ -276,7 +277,7 @@ def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, roo
     # animations ----------------------------------------------------------------------
     channels = _add_animations(gltf, blob, character, clips, height, scale)
 
-    disp = root_displacements(clips, sk, scale)
+    disp = root_displacements([c.clip for c in clips], sk, scale)
     table = pose_table(character, {c.pose.id: i for i, c in enumerate(clips)}, fmt="gltf", scale=scale,
                        root_motion=root_motion, displacements=disp)
     by_id = {e["id"]: e for e in table["poses"]}
@@ -549,7 +550,7 @@ def export_gltf(character: Any, clips: Sequence[ExportClip], path: os.PathLike, 
                 on_built: Optional[Callable[[], None]] = None) -> Dict[str, Any]:
     """Build and write ``path`` atomically (GLB unless it ends in ``.gltf``); returns stats.
     ``on_built()`` is called between building and writing (progress bars)."""
-    from ..formats import _atomic
+    from .. import _atomic
     path = Path(path)
     if binary is None:
         binary = path.suffix.lower() != ".gltf"

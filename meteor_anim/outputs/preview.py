@@ -14,10 +14,10 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from ..formats._atomic import atomic_write_bytes
-from ..formats.errors import MissingDataError
+from .._atomic import atomic_write_bytes
+from ..errors import MissingDataError
 from ..model.character import Character
-from ..runtime.character import local_pose, skin_pose
+from ..play.character import local_pose, skin_pose
 
 #: background colour (RGBA)
 BACKGROUND = (40, 44, 52, 255)
@@ -67,7 +67,7 @@ def _bounds(p: np.ndarray, yaw: float) -> Tuple[np.ndarray, np.ndarray]:
 def render(ch: Character, *, options: Optional[PreviewOptions] = None,
            bounds: Optional[Tuple[np.ndarray, np.ndarray]] = None, **pose) -> np.ndarray:
     """(H,W,4) uint8 RGBA image of ``ch`` at ``pose`` (``rest=True``, ``pose=P, time=T``,
-    or ``frame=F, source=S`` as :func:`meteor_anim.runtime.character.local_pose`).
+    or ``frame=F, source=S`` as :func:`meteor_anim.play.character.local_pose`).
     ``bounds`` (screen-space lo, hi) fixes the framing, e.g. across a contact sheet."""
     opt = options or PreviewOptions()
     p, n = _skinned(ch, **pose)

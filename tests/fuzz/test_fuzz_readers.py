@@ -2,7 +2,7 @@
 
 Each reader gets ``METEOR_FUZZ_SECONDS`` seconds (default 10; five targets make about a
 minute) of mutants of the real game files, from a fixed RNG seed.  The property is the
-one in :mod:`tests.fuzz.engine`: only FormatError escapes, at most 1 s of CPU per input,
+one in ``fuzz/engine.py``: only FormatError escapes, at most 1 s of CPU per input,
 traced peak memory within 10x the input size plus 1 MiB, accepted files write back.
 
 Every failure the fuzzer ever found is kept under ``corpus/<target>/`` (small inputs as
@@ -20,7 +20,7 @@ from typing import Dict
 import pytest
 
 from tests.conftest import real_file
-from tests.fuzz import engine
+from fuzz import engine
 
 SECONDS = float(os.environ.get("METEOR_FUZZ_SECONDS", "10"))
 

@@ -126,7 +126,7 @@ def test_bvh_format_writes_two_files(capsys, data_dir, tmp_path):
 # ---------------------------------------------------------------------------------------
 @pytest.mark.parametrize("exc", [OSError(28, "No space left on device"), KeyboardInterrupt()])
 def test_failed_write_leaves_nothing(data_dir, tmp_path, monkeypatch, exc):
-    import meteor_anim.formats._atomic as atomic
+    import meteor_anim._atomic as atomic
 
     def boom(fd):
         raise exc
@@ -137,7 +137,7 @@ def test_failed_write_leaves_nothing(data_dir, tmp_path, monkeypatch, exc):
 
 
 def test_failed_bvh_write_removes_its_sidecar(data_dir, tmp_path, monkeypatch):
-    import meteor_anim.formats._atomic as atomic
+    import meteor_anim._atomic as atomic
     real = atomic.atomic_write_bytes
 
     def fail_bvh(path, data, **kw):

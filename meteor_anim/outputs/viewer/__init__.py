@@ -18,7 +18,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-from ...formats.errors import MeteorError
+from ...errors import MeteorError
 from .server import Resource, ViewerServer, is_loopback
 
 __all__ = ["THREE_VERSION", "CDN_ORIGIN", "CDN_BASE", "Site", "find_three_dir", "vendor_routes", "build_glb",

@@ -27,8 +27,9 @@ import numpy as np
 import pytest
 
 import meteor_anim
-from meteor_anim.formats import _atomic, amb, bnc
-from meteor_anim.formats._atomic import atomic_write_bytes
+from meteor_anim import _atomic
+from meteor_anim.formats import amb, bnc
+from meteor_anim._atomic import atomic_write_bytes
 from meteor_anim.formats.errors import OutputError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -214,7 +215,7 @@ def test_ctrl_c_mid_write_removes_the_temporary(tmp_path: Path, monkeypatch: pyt
 _KILL_CHILD = textwrap.dedent("""
     import os, sys, time
     sys.path.insert(0, sys.argv[3])
-    from meteor_anim.formats import _atomic
+    from meteor_anim import _atomic
     real_fdopen = os.fdopen
 
     def slow_fdopen(fd, *a, **k):

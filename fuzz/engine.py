@@ -22,6 +22,7 @@ import hashlib
 import importlib
 import json
 import math
+import os
 import random
 import re
 import signal
@@ -35,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
-from meteor_anim.formats.errors import FormatError
+from meteor_anim.errors import FormatError
 
 #: CPU seconds one input may take.
 TIME_LIMIT = 1.0
@@ -65,7 +66,9 @@ SEED_FILES: Dict[str, Tuple[str, ...]] = {
 }
 SEED_FILES["read"] = tuple(n for t in ("bnc", "skc", "amb", "pos") for n in SEED_FILES[t])
 
-CORPUS = Path(__file__).resolve().parent / "corpus"
+ROOT = Path(__file__).resolve().parents[1]
+#: regression inputs the test suite replays (tests/fuzz/test_fuzz_readers.py)
+CORPUS = ROOT / "tests" / "fuzz" / "corpus"
 XFAIL_FILE = CORPUS / "xfail.txt"
 
 Op = list  # ["splice", a, b, hex] | ["copy", sa, sb, da, db] | ["repeat", at, hex, n]
@@ -73,9 +76,9 @@ Op = list  # ["splice", a, b, hex] | ["copy", sa, sb, da, db] | ["repeat", at, h
 
 
 def data_dir() -> Path:
-    """The meteor-data folder, as tests/conftest.py finds it."""
-    from tests.conftest import DATA
-    return DATA
+    """The meteor-data folder, found as tests/conftest.py finds it (METEOR_DATA, else
+    ../shared/meteor-data beside the checkout)."""
+    return Path(os.environ.get("METEOR_DATA", ROOT / ".." / "shared" / "meteor-data")).resolve()
 
 
 # ------------------------------------------------------------------------------ seeds

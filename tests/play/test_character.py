@@ -8,7 +8,7 @@ import pytest
 
 from meteor_anim.model import load_character
 from meteor_anim.runtime import quat
-from meteor_anim.runtime.character import local_pose, sample_world, skin_pose
+from meteor_anim.play.character import local_pose, sample_world, skin_pose
 
 
 @pytest.mark.parametrize("number", [0, 1])

@@ -1,0 +1,132 @@
+"""Atomic, non-clobbering file writes: nothing is ever half-written under its final name.
+
+The bytes go to a temporary file in the destination folder (same file system, so the
+final step is a rename), are flushed to disk, and only then take the final name.  A
+crash, a kill -9 or a full disk at any point leaves either the old file or the new one,
+never a mixture; at worst a ``.NAME.*.tmp`` file stays behind after a hard kill (safe
+to delete).  ``overwrite=False`` is race-free: the final name is created with a hard
+link, which the kernel refuses if the name exists, so two writers cannot both win.
+"""
+from __future__ import annotations
+
+import errno
+import os
+import stat
+import tempfile
+from pathlib import Path
+from typing import Optional, Union
+
+from .errors import OutputError
+
+#: Temporary names are ``.<name>.<random>.tmp``; a long name is cut so the temporary
+#: name stays within the usual 255-byte limit.
+_TMP_NAME_CHARS = 100
+
+
+def _umask() -> int:
+    """The process umask, read without changing it where Linux allows (the os.umask
+    round trip briefly changes it for every thread)."""
+    try:
+        with open("/proc/self/status", "rb") as f:
+            for line in f:
+                if line.startswith(b"Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+def _new_mode(path: Path) -> int:
+    """Mode for the written file: an existing file's mode, else 0666 minus the umask (what
+    a plain open() would give; mkstemp's 0600 would hide exports from other users)."""
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except OSError:
+        return 0o666 & ~_umask()
+
+
+def _exists_error(path: Path) -> OutputError:
+    e = OutputError(f"{path}: exists (use --force to overwrite)")
+    e.errno = errno.EEXIST
+    return e
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make the rename itself durable (best effort: not every platform can open a folder)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _link_no_clobber(tmp: str, path: Path) -> bool:
+    """Give ``tmp`` the name ``path`` unless ``path`` exists (atomic).  False when the file
+    system has no hard links, so the caller must fall back to a checked rename."""
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        raise _exists_error(path) from None
+    except OSError as e:
+        if e.errno in (errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EXDEV, errno.EMLINK,
+                       errno.ENOSYS):
+            return False
+        raise
+    return True
+
+
+def atomic_write_bytes(path: Union[str, os.PathLike], data: bytes, *, overwrite: bool = True) -> Path:
+    """Write ``data`` to a temporary file beside ``path``, fsync it, then rename it into place.
+
+    With ``overwrite=False`` an existing file is left alone and :class:`OutputError` raised
+    (also when another writer creates the name meanwhile).  A failure (disk full,
+    read-only folder, Ctrl-C) removes the temporary file; an OSError becomes
+    :class:`OutputError` naming the path and the reason, with the original ``errno``.
+    """
+    path = Path(path)
+    if not overwrite and os.path.lexists(path):
+        raise _exists_error(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    tmp: Optional[str] = None
+    try:
+        mode = _new_mode(path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name[:_TMP_NAME_CHARS]}.", suffix=".tmp", dir=folder)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fchmod(f.fileno(), mode)
+            os.fsync(f.fileno())
+        if overwrite:
+            os.replace(tmp, path)
+        elif _link_no_clobber(tmp, path):
+            done, tmp = tmp, None
+            try:
+                os.unlink(done)     # the data now lives under the final name
+            except OSError:
+                pass
+        else:  # no hard links here: a checked rename (a narrow race remains)
+            if os.path.lexists(path):
+                raise _exists_error(path)
+            os.replace(tmp, path)
+        tmp = None
+        _fsync_dir(folder)
+    except OutputError:
+        raise
+    except OSError as e:
+        err = OutputError(f"{path}: cannot write: {e.strerror or e}")
+        err.errno = e.errno
+        raise err from e
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+    return path

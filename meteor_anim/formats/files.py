@@ -1,0 +1,66 @@
+"""Read or write any of the four formats, choosing the module by the file's extension.
+
+Every read first checks that the path is a regular file no larger than its format's
+limit, so a link to a device or a huge file is refused before a byte is read.
+"""
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+from typing import Any, Union
+
+from .._atomic import atomic_write_bytes
+from ..errors import FormatError, read_error
+
+__all__ = ["read", "write", "read_bytes", "EXTENSIONS", "MAX_FILE_BYTES"]
+
+#: extension -> module name
+EXTENSIONS = {".bnc": "bnc", ".skc": "skc", ".amb": "amb", ".pos": "pos"}
+
+
+def _module(ext: str):
+    import importlib
+    name = EXTENSIONS.get(ext.lower())
+    if name is None:
+        raise FormatError(f"unknown extension {ext!r}; expected one of {', '.join(EXTENSIONS)}")
+    return importlib.import_module(f"{__package__}.{name}")
+
+
+#: Largest file each reader accepts (the shared character.amb is ~12 MB, text files < 1 MB).
+MAX_FILE_BYTES = {"amb": 1 << 30, "bnc": 64 << 20, "skc": 256 << 20, "pos": 64 << 20}
+
+
+def read_bytes(path: Union[str, os.PathLike], limit: int) -> bytes:
+    """A regular file's bytes, refusing devices, FIFOs and files over ``limit`` before
+    reading them (a link to /dev/zero must not read until memory runs out)."""
+    p = Path(path)
+    try:
+        with open(p, "rb") as f:
+            st = os.fstat(f.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise FormatError("not a regular file", p)
+            if st.st_size > limit:
+                raise FormatError(f"file is {st.st_size} bytes; the limit for this format is {limit}", p)
+            data = f.read(min(st.st_size, limit) + 1)   # sized by the file, not the limit
+    except OSError as e:
+        raise read_error(p, e) from None
+    if len(data) > limit:
+        raise FormatError(f"file grew past the limit of {limit} bytes while being read", p)
+    return data
+
+
+def read(path: Union[str, os.PathLike]) -> Any:
+    """Read a .bnc, .skc, .amb or .pos file, choosing the reader by extension."""
+    p = Path(path)
+    mod = _module(p.suffix)
+    return mod.parse(read_bytes(p, MAX_FILE_BYTES[EXTENSIONS[p.suffix.lower()]]), p)
+
+
+def write(obj: Any, path: Union[str, os.PathLike], *, overwrite: bool = True) -> Path:
+    """Write a format object to ``path`` atomically (temporary file, then rename)."""
+    p = Path(path)
+    mod = _module(p.suffix)
+    if not isinstance(obj, mod.FILE_TYPE):
+        raise TypeError(f"{p.suffix} files hold {mod.FILE_TYPE.__name__}, not {type(obj).__name__}")
+    return atomic_write_bytes(p, mod.serialize(obj), overwrite=overwrite)

@@ -1,0 +1,99 @@
+"""The fused ``sample_to_model`` job: :func:`sample` then :func:`local_to_model` in one pass."""
+from __future__ import annotations
+
+from typing import Optional, Union
+
+import numpy as np
+
+from . import _backend as _bk
+from ._backend import K as _K
+from ._checks import (F32, _bank_inputs, _contig, _ints, _key_inputs, _out, _raise_parents, _root, _scratch,
+                      _shape_error)
+from .local_to_model import ModelPose, _ltm_numpy
+from .sample import _raise_sample, _sample_numpy
+
+__all__ = ["sample_to_model"]
+
+_IDENTITY = np.array([1, 0, 0, 0], F32)
+_NO_LOCAL_ROT = np.zeros((0, 0, 4), F32)
+_NO_LOCAL_TRANS = np.zeros((0, 0, 3), F32)
+
+
+def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
+                    key_a: Union[int, np.ndarray], key_b: Union[int, np.ndarray], alpha: Union[float, np.ndarray],
+                    *, root_rot: Optional[np.ndarray] = None, root_trans: Optional[np.ndarray] = None,
+                    out_rot: Optional[np.ndarray] = None, out_pos: Optional[np.ndarray] = None,
+                    out_local_rot: Optional[np.ndarray] = None, out_local_trans: Optional[np.ndarray] = None
+                    ) -> ModelPose:
+    """:func:`sample` followed by :func:`local_to_model`, fused: the same results, faster.
+
+    On the numba backend one kernel slerps each node of a block of characters and at once
+    composes it with its parent's world transform, so the local pose never goes through
+    memory (it is written out only into ``out_local_rot``/``out_local_trans`` when those
+    are given).  The numpy backend simply calls the two jobs.
+
+    Args:
+        parents: (N,) ints with ``-1 <= parents[i] < i``.
+        rotations, translations, key_a, key_b, alpha: as for :func:`sample` ((C,) keys and
+            alphas, or scalars for one character).
+        root_rot, root_trans: as for :func:`local_to_model`.
+        out_rot, out_pos: optional (C,N,4)/(C,N,3) float32 world outputs.
+        out_local_rot, out_local_trans: optional (C,N,4)/(C,N,3) float32 arrays that also
+            receive the sampled local pose.
+
+    Returns:
+        ModelPose(rot (C,N,4), pos (C,N,3), mat None); without the C axis for one character.
+    """
+    rotations, translations, k, n = _bank_inputs(rotations, translations)
+    par = _ints(parents, "parents")
+    if par.shape != (n,):
+        raise _shape_error("parents", f"(N,) = ({n},) to match the bank", par.shape)
+    ka, kb, al, single = _key_inputs(key_a, key_b, alpha)
+    c = ka.shape[0]
+    rr, has_rr = _root(root_rot, c, 4, single, "root_rot")
+    rt, has_rt = _root(root_trans, c, 3, single, "root_trans")
+    if single:
+        o_r = _out(out_rot, (n, 4), "out_rot")[None]
+        o_p = _out(out_pos, (n, 3), "out_pos")[None]
+        l_r = None if out_local_rot is None else _out(out_local_rot, (n, 4), "out_local_rot")[None]
+        l_t = None if out_local_trans is None else _out(out_local_trans, (n, 3), "out_local_trans")[None]
+    else:
+        o_r = _out(out_rot, (c, n, 4), "out_rot")
+        o_p = _out(out_pos, (c, n, 3), "out_pos")
+        l_r = None if out_local_rot is None else _out(out_local_rot, (c, n, 4), "out_local_rot")
+        l_t = None if out_local_trans is None else _out(out_local_trans, (c, n, 3), "out_local_trans")
+    if has_rr != has_rt:  # one given: the other is the identity / origin (reused, not allocated)
+        if has_rr:
+            rt = _scratch("s2m_origin", (c, 3))
+            rt.fill(0)
+        else:
+            rr = _scratch("s2m_identity", (c, 4))
+            rr[...] = _IDENTITY
+        has_rr = has_rt = True
+    if _bk.active == "numba":
+        want_local = l_r is not None or l_t is not None
+        if want_local:
+            if l_r is None:
+                l_r = _scratch("s2m_local_rot", (c, n, 4))
+            if l_t is None:
+                l_t = _scratch("s2m_local_trans", (c, n, 3))
+        bad = _K.sample_to_model_kernel(par, _contig(rotations), _contig(translations), ka, kb, al, rr, rt,
+                                        has_rr, o_r, o_p, l_r if want_local else _NO_LOCAL_ROT,
+                                        l_t if want_local else _NO_LOCAL_TRANS, want_local,
+                                        _scratch("s2m", (n, _K.FUSED_ROWS * _K.FK_BLOCK)),
+                                        _scratch("s2m_lanes", (2, _K.FK_BLOCK)))
+        if bad < 0:
+            _raise_parents(par, -bad - 1)
+        if bad:
+            _raise_sample(ka, kb, al, k, bad - 1)
+    else:
+        bad_par = (par < -1) | (par >= np.arange(n))    # parents first, as the kernel checks them
+        if bad_par.any():
+            _raise_parents(par, int(np.argmax(bad_par)))
+        l_r = np.empty((c, n, 4), F32) if l_r is None else l_r
+        l_t = np.empty((c, n, 3), F32) if l_t is None else l_t
+        _sample_numpy(rotations, translations, ka, kb, al, l_r, l_t)
+        _ltm_numpy(par, l_r, l_t, rr if has_rr else None, rt if has_rt else None, o_r, o_p, None)
+    if single:  # the caller's own arrays back, not views of them
+        return ModelPose(o_r[0] if out_rot is None else out_rot, o_p[0] if out_pos is None else out_pos, None)
+    return ModelPose(o_r, o_p, None)
