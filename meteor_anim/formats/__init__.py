@@ -7,8 +7,9 @@ parsing lives here, and nothing here knows about the runtime.  :func:`read` and
 """
 from __future__ import annotations
 
-from ..errors import FormatError, MeteorError, MissingDataError, OutputError
+from .._atomic import atomic_write_bytes
+from ..errors import FormatError, MeteorError, MissingDataError, OutputError, read_error
 from .files import EXTENSIONS, MAX_FILE_BYTES, read, read_bytes, write
 
 __all__ = ["read", "write", "FormatError", "MeteorError", "MissingDataError", "OutputError",
-           "EXTENSIONS", "MAX_FILE_BYTES", "read_bytes"]
+           "EXTENSIONS", "MAX_FILE_BYTES", "read_bytes", "atomic_write_bytes", "read_error"]
