@@ -34,6 +34,11 @@ SHIMS: Dict[str, str] = {
 MAX_LINES = 900
 #: modules allowed over MAX_LINES for now (each with the issue that splits it)
 TOO_LONG_FOR_NOW: Set[str] = {"meteor_anim.formats.pos"}
+#: known circles, each owned by an open issue (a new circle fails the test)
+CIRCLES_FOR_NOW: Set[str] = {
+    # issue 9 (clock): PoseTiming.table builds a one-pose TimingTable with a lazy import
+    "meteor_anim.model.timing -> meteor_anim.model.clock -> meteor_anim.model.timing",
+}
 #: package roots that still hold code (each with the issue that thins it)
 THICK_INITS_FOR_NOW: Set[str] = {"meteor_anim.outputs", "meteor_anim.outputs.viewer"}
 
@@ -150,7 +155,8 @@ def test_no_import_circles():
     for m in sorted(GRAPH):
         if m not in state:
             visit(m)
-    assert not cycles, "import circles:\n" + "\n".join(cycles)
+    new = [c for c in cycles if c not in CIRCLES_FOR_NOW]
+    assert not new, "import circles:\n" + "\n".join(new)
 
 
 def test_shims_only_re_export():
