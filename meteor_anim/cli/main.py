@@ -15,6 +15,7 @@ from ._table import emit  # noqa: F401  (its old home)
 from . import export  # noqa: F401  (registers the export command)
 from . import view  # noqa: F401  (registers the view command)
 from . import render  # noqa: F401  (registers the render command)
+from . import import_anim  # noqa: F401  (registers the import-anim command)
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -95,7 +95,8 @@ def _topological(parents: np.ndarray) -> np.ndarray:
 
 
 def _pick(items: List[Tuple[str, Any]], wanted: Union[None, int, str], path: str, kind: str) -> int:
-    """Index of the wanted animation: an exact name first, then a whole-number index."""
+    """Index of the wanted animation: an exact name first, then the first word of one name
+    (the export names animations ``"{pose id} {name}"``), then a whole-number index."""
     if wanted is None:
         if not items:
             raise MeteorError(f"{path}: has no animation")
@@ -105,6 +106,9 @@ def _pick(items: List[Tuple[str, Any]], wanted: Union[None, int, str], path: str
     for i, (n, _) in enumerate(items):
         if n == s:
             return i
+    first = [i for i, (n, _) in enumerate(items) if n.split(" ", 1)[0] == s]
+    if len(first) == 1:
+        return first[0]
     if isinstance(wanted, int) or s.strip().isdigit():
         k = int(s)
         if 0 <= k < len(items):
@@ -211,7 +215,8 @@ def _bvh_source(data: bytes, path: Path, fps: float, animation: Union[None, int,
     first, count, entry, unit = 0, bv.num_frames, None, None
     clips = side.get("clips") if side else None
     if side is not None and isinstance(clips, list) and clips:
-        items = [(str(c.get("name") or c.get("id")), c) for c in clips if isinstance(c, dict)]
+        items = [(" ".join(str(v) for v in (c.get("id"), c.get("name")) if v not in (None, "")), c)
+                 for c in clips if isinstance(c, dict)]
         names = [(n, c) for n, c in items]
         c = names[_pick(names, animation, str(path), "clip")][1]
         try:

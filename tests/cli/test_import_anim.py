@@ -1,0 +1,78 @@
+"""meteor-anim import-anim: the options of the issue, files written, errors in one line."""
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from meteor_anim import formats
+from meteor_anim.cli.main import main
+
+OPTIONS = ["-o", "--pos", "--pose-id", "--name", "--animation", "--append-to", "--bone-map", "--fps", "--force"]
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def p0_bvh(data_dir: Path, tmp_path_factory) -> Path:
+    from meteor_anim.outputs import ExportOptions
+    from meteor_anim.outputs.batch import export_character
+    out = tmp_path_factory.mktemp("cli_import")
+    return Path(export_character(data_dir, 0, out, ExportOptions(format="bvh", poses=[0, 140])).paths[0])
+
+
+def test_help_lists_exactly_the_issue_options() -> None:
+    r = subprocess.run([sys.executable, "-m", "meteor_anim", "import-anim", "--help"], capture_output=True,
+                       text=True)
+    assert r.returncode == 0
+    usage = r.stdout.split("\n\n")[0]
+    assert sorted(set(re.findall(r"\[(-[-\w]+)", usage)) | {"-o"}) == sorted(OPTIONS + ["-h"])
+    assert "SKELETON.bnc ANIM" in usage and "-o OUT.amb" in usage
+
+
+def test_import_writes_amb_and_pos(capsys, p0_bvh: Path, chars_dir: Path, tmp_path: Path) -> None:
+    out, pos = tmp_path / "p0.amb", tmp_path / "P0.pos"
+    code, stdout, err = run(capsys, "import-anim", chars_dir / "P0.bnc", p0_bvh, "-o", out, "--pos", pos,
+                            "--animation", "140", "--pose-id", "600", "--name", "新招式", "--append-to",
+                            chars_dir / "p0.amb")
+    assert code == 0, err
+    assert "frames 650..740" in stdout and "pose 600 #新招式" in stdout and "loop 671..714" in stdout
+    amb, table = formats.read(out), formats.read(pos)
+    assert amb.num_frames == 650 + 91
+    p = table.get(600)
+    assert p is not None and (p.source, p.start, p.end, p.loop_start, p.loop_end) == (1, 650, 740, 671, 714)
+    # again without --force: refused, nothing changed
+    before = out.read_bytes()
+    code, _, err = run(capsys, "import-anim", chars_dir / "P0.bnc", p0_bvh, "-o", out)
+    assert code == 2 and err.count("\n") == 1 and "exists" in err and out.read_bytes() == before
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--animation", "nope"], "no clip named 'nope'"),
+    (["--bone-map", "MISSING.json"], "MISSING.json: file not found"),
+    (["--fps", "25", "--append-to", "AMB"], "differs"),
+])
+def test_errors_one_line_exit_2_nothing_written(capsys, argv, words, p0_bvh, chars_dir, tmp_path) -> None:
+    argv = [str(chars_dir / "p0.amb") if a == "AMB" else str(tmp_path / a) if a.endswith(".json") else a
+            for a in argv]
+    code, out, err = run(capsys, "import-anim", chars_dir / "P0.bnc", p0_bvh, "-o", tmp_path / "x.amb",
+                         "--pos", tmp_path / "x.pos", *argv)
+    assert code == 2 and out == "" and err.count("\n") == 1 and words in err, err
+    assert "Traceback" not in err and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("opt, value", [("--fps", "0"), ("--fps", "1001"), ("--fps", "nan"), ("--pose-id", "-1"),
+                                        ("--pose-id", "2147483648")])
+def test_numbers_checked_at_parse_time(capsys, opt, value, tmp_path) -> None:
+    with pytest.raises(SystemExit) as e:
+        main(["import-anim", "a.bnc", "b.bvh", "-o", str(tmp_path / "x.amb"), opt, value])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert opt in err and ("1..1000" in err or "0..2147483647" in err or "whole number" in err)
