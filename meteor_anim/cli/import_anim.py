@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ._table import emit
 from .commands import command
 
 #: --pose-id range (a .pos id is a non-negative int32)
@@ -66,7 +67,6 @@ def add_import_anim(sub: Any) -> None:
 
 def run_import_anim(args: argparse.Namespace) -> int:
     from ..inputs import import_files
-    from .main import emit
     r = import_files(args.skeleton, args.animation_file, args.out, pos=args.pos, pose_id=args.pose_id,
                      name=args.name, animation=args.animation, append_to=args.append_to, bone_map=args.bone_map,
                      fps=args.fps, force=args.force)

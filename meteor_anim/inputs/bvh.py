@@ -22,7 +22,7 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
-from ..formats.errors import FormatError, PathArg
+from ..errors import FormatError, PathArg
 
 __all__ = ["BvhFile", "parse", "MAX_BVH_BYTES", "MAX_JOINTS", "MAX_FRAMES", "MAX_DEPTH", "CHANNEL_NAMES"]
 

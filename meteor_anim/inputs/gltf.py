@@ -24,7 +24,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..formats.errors import FormatError, PathArg
+from ..errors import FormatError, PathArg
 
 __all__ = ["GltfScene", "GltfAnimation", "GltfChannel", "parse", "MAX_GLTF_BYTES", "MAX_NODES", "MAX_KEYS",
            "MARKER", "SCHEMA"]

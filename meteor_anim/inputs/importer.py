@@ -24,7 +24,7 @@ import numpy as np
 from ..formats import amb as amb_mod
 from ..formats.amb import AmbFile
 from ..formats.bnc import BncFile
-from ..formats.errors import FormatError, MeteorError, OutputError
+from ..errors import FormatError, MeteorError, OutputError
 from ..formats.pos import Pose, PosFile
 from ..model.clip import SOURCE_OWN, SOURCE_SHARED
 from ..model.skeleton import Skeleton
@@ -296,7 +296,7 @@ def _rest_frame(sk: Skeleton, fps: int) -> AmbFile:
 def _write_both(amb_path: Path, amb_bytes: bytes, pos_path: Optional[Path], pos_bytes: Optional[bytes],
                 force: bool) -> None:
     """The .amb, then the .pos; when the second write fails a newly made .amb is removed."""
-    from ..formats import _atomic
+    from .. import _atomic
     existed = amb_path.exists()
     _atomic.atomic_write_bytes(amb_path, amb_bytes, overwrite=force)
     if pos_path is None or pos_bytes is None:

@@ -31,7 +31,7 @@ from typing import Dict, List, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
-from ..formats.errors import FormatError, MeteorError
+from ..errors import FormatError, MeteorError
 from ..model.skeleton import Skeleton
 from ..runtime import quat
 from .source import SourceMotion

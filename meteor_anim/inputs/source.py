@@ -16,7 +16,7 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
-from ..formats.errors import FormatError, MeteorError
+from ..errors import FormatError, MeteorError
 
 __all__ = ["SourceMotion", "read_source", "MAX_SECONDS", "MAX_IMPORT_FRAMES", "ANIM_EXTENSIONS"]
 
