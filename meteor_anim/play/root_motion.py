@@ -3,10 +3,16 @@
 The game moves a character by the motion of ``d_base``; an exporter or a player either
 keeps it in the keys, moves it onto the body with the root held (``bake``), or drops it.
 :func:`root_displacements` measures the travel itself, whatever the mode.
+
+The player shows the skeleton with ``d_base`` held at rest (``drop``) and drives the
+character by the track (:func:`track`: position and turn about Z per key), with the per-tick
+rules :func:`tick_delta` (the change between the previous and the current sample; across a
+loop wrap ``(end - previous) + (current - loop start)``, so looping motion never steps back)
+and :func:`to_world` (times a move scale, turned by the facing).
 """
 from __future__ import annotations
 
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -16,7 +22,8 @@ from ..model.skeleton import Skeleton
 from ..runtime import quat
 from ..spaces import convert_positions
 
-__all__ = ["ROOT_MOTION_MODES", "apply_root_motion", "root_displacements"]
+__all__ = ["ROOT_MOTION_MODES", "apply_root_motion", "root_displacements", "track", "twist_z", "sample_track",
+           "tick_delta", "to_world"]
 
 #: what to do with the motion of the ``d_base`` dummy (see :func:`apply_root_motion`)
 ROOT_MOTION_MODES = ("keep", "bake", "drop")
@@ -68,3 +75,54 @@ def root_displacements(clips: Sequence[Clip], skeleton: Skeleton, scale: float) 
     raw = np.stack([c.translations[-1, rm] - c.translations[0, rm] for c in clips])
     conv = convert_positions(raw.astype(np.float64), "native", "gltf", scale)
     return {c.pose_id: [float(v) for v in conv[i]] for i, c in enumerate(clips)}
+
+
+# ---------------------------------------------------------------------------------------
+# the player's per-tick rules
+# ---------------------------------------------------------------------------------------
+def twist_z(q: np.ndarray) -> np.ndarray:
+    """Angle (radians) of the turn about the vertical (Z) axis in rotations ``q (..., 4)``
+    (the twist of a swing-twist split: ``2 atan2(z, w)``)."""
+    q = np.asarray(q, dtype=np.float64)
+    return 2.0 * np.arctan2(q[..., 3], q[..., 0])
+
+
+def track(rotations: np.ndarray, translations: np.ndarray, node: Optional[int]) -> np.ndarray:
+    """(K,4) float64 root-motion track of one clip's keys: ``d_base`` x, y, z and its turn
+    about Z, unwrapped along the keys so a turn through 180 degrees does not jump.  Zero
+    when the skeleton has no ``d_base``."""
+    k = rotations.shape[0]
+    out = np.zeros((k, 4), dtype=np.float64)
+    if node is None:
+        return out
+    out[:, :3] = translations[:, node]
+    out[:, 3] = np.unwrap(twist_z(rotations[:, node]))
+    return out
+
+
+def sample_track(tr: np.ndarray, key_a: np.ndarray, key_b: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """(C,4) track values between two keys (lerp, as the game lerps d_base's position)."""
+    a = tr[key_a]
+    w = np.asarray(alpha, dtype=np.float64)[:, None]
+    return a + w * (tr[key_b] - a)
+
+
+def tick_delta(prev: np.ndarray, cur: np.ndarray, wrapped: np.ndarray, loop_end: np.ndarray,
+               loop_start: np.ndarray) -> np.ndarray:
+    """(C,4) change of the track over one tick: ``cur - prev``, or across a loop wrap
+    ``(loop_end - prev) + (cur - loop_start)``: the loop's last stretch and the new cycle's
+    first, never the jump back (the remake takes the naive difference)."""
+    w = np.asarray(wrapped, dtype=bool)[:, None]
+    return np.where(w, (loop_end - prev) + (cur - loop_start), cur - prev)
+
+
+def to_world(delta: np.ndarray, facing: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """(C,3) world displacement: the track's (x, y, z) change times the move scale, turned
+    about Z by the facing (radians, counter-clockwise seen from above)."""
+    c, s = np.cos(facing), np.sin(facing)
+    d = delta[:, :3] * np.asarray(scale, dtype=np.float64)[:, None]
+    out = np.empty_like(d)
+    out[:, 0] = c * d[:, 0] - s * d[:, 1]
+    out[:, 1] = s * d[:, 0] + c * d[:, 1]
+    out[:, 2] = d[:, 2]
+    return out

@@ -1,0 +1,578 @@
+"""The action player for a crowd: N characters of one skeleton, one batched tick.
+
+Every per-character quantity lives in an array with one row per character (the pose's table
+index, its clock, loop flag, blend, queued move, root-motion reference, position, facing,
+window states), and one :meth:`Crowd.update` advances them all with array operations and
+the runtime's jobs: no Python loop over characters.  The rules come from the game's clock
+(:mod:`meteor_anim.model.timing`, :mod:`meteor_anim.model.clock`); this module only strings
+them together and keeps the state.
+
+A tick, ``update(dt)``:
+
+1. blends progress; a freeze blend holds its pose's clock at the entry frame;
+2. the other clocks advance (``TimingTable.advance``: loop snap, loop exit, end of pose);
+3. every character's pose is sampled at its new clock (no lag: the pose shown at time ``t``
+   is the clock's value at ``t``) and blended (:mod:`.blend`);
+4. root motion: the change of ``d_base`` between the previous and this sample;
+5. queued moves cut in at a Blend segment, finished poses chain (queued, link, idle/fall):
+   the new poses start at once and are shown this tick;
+6. windows (attack, NextPose, trail) are compared with the last tick and emit events;
+7. forward kinematics to model-space matrices; the mover moves the characters.
+
+Everything is float64 on the clock and in positions, float32 in poses, and no step depends
+on how many characters share the tick, so the same inputs give bit-identical outputs.
+"""
+from __future__ import annotations
+
+from typing import Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from ..model import timing as T
+from ..model.character import Character
+from ..model.clock import DECIDE_AT_BLEND, DECIDE_NOW
+from ..runtime import jobs
+from . import root_motion as rm
+from .blend import Inertialization, pair_blend, ramp
+from .events import Event, EventLog, describe, rows_for
+from .mover import Mover, PlaneMover
+from .table import PlayerError, PoseTable
+
+__all__ = ["Crowd", "MODES", "LOOP_MODES", "PlayerError"]
+
+#: blend modes (codes 1..3 in the state arrays; 0 is "not blending")
+MODES = ("freeze", "crossfade", "inertialize")
+#: ``loop="game"`` applies the game's loop exits; ``"forever"`` keeps every loop looping (viewing)
+LOOP_MODES = ("game", "forever")
+_NONE, _FREEZE, _CROSSFADE, _INERTIALIZE = 0, 1, 2, 3
+_WAIT_NONE, _WAIT_BLEND, _WAIT_END = 0, 1, 2
+_EPS = 1e-9
+Rows = Union[None, int, Sequence[int], np.ndarray]
+
+
+def _mode_code(mode: str) -> int:
+    if mode not in MODES:
+        raise PlayerError(f"unknown blend mode {mode!r}; expected one of {', '.join(MODES)}")
+    return MODES.index(mode) + 1
+
+
+class Crowd:
+    """``count`` characters of one :class:`~meteor_anim.model.character.Character`.
+
+    Args:
+        character: the loaded character (skeleton, poses, frames).
+        count: number of characters.
+        poses: ``.pos`` ids the crowd may play (default: every playable pose).
+        idle: the pose a move ends into on the ground without a queued move or link.
+        fall: the pose a move ends into in the air (the game's 152); idle when not playable.
+        mode: default blend mode of :meth:`play` and :meth:`queue`.
+        loop: ``"game"`` (the game's loop exits) or ``"forever"``.
+        mover: where root motion takes the characters (default :class:`PlaneMover`).
+        turn_with_root: let ``d_base``'s turn about Z turn the facing (off, as in the game).
+        table: a prebuilt :class:`PoseTable` to share between crowds.
+    """
+
+    def __init__(self, character: Character, count: int = 1, *, poses: Optional[Sequence[int]] = None,
+                 idle: int = 0, fall: int = T.FALL_POSE, mode: str = "freeze", loop: str = "game",
+                 mover: Optional[Mover] = None, turn_with_root: bool = False,
+                 table: Optional[PoseTable] = None) -> None:
+        if not (isinstance(count, (int, np.integer)) and 1 <= int(count) <= 1_000_000):
+            raise PlayerError(f"count must be an integer in [1, 1000000], got {count!r}")
+        if loop not in LOOP_MODES:
+            raise PlayerError(f"unknown loop mode {loop!r}; expected one of {', '.join(LOOP_MODES)}")
+        self.default_mode = _mode_code(mode)
+        self.table = table if table is not None else PoseTable.build(character, poses)
+        self.character = self.table.character
+        tb, c, n = self.table, int(count), self.table.num_nodes
+        self.count, self.loop = c, loop
+        self.mover: Mover = mover if mover is not None else PlaneMover()
+        self.turn_with_root = bool(turn_with_root)
+        self.idle = tb.optional_index(idle)
+        if self.idle < 0:
+            self.idle = 0
+        fall_i = tb.optional_index(fall)
+        self.fall = fall_i if fall_i >= 0 else self.idle
+        self._fall_blend = T.blend_time(None, T.FALL)
+        self._parents = np.ascontiguousarray(self.character.skeleton.parents)
+        self._leaves = tb.exit_kind
+        self.time = 0.0
+        # pose and clock
+        self.pose = np.full(c, self.idle, np.int64)
+        self.clock = np.zeros(c)
+        self.looping = tb.clock.has_loop[self.pose].copy()
+        self.fresh = np.ones(c, bool)                    # first tick of a pose: no root motion
+        self.frame = np.zeros(c, np.int64)
+        # blends
+        self.blend_mode = np.zeros(c, np.int8)
+        self.blend_t = np.zeros(c)
+        self.blend_len = np.zeros(c)
+        self.old_pose = np.zeros(c, np.int64)            # crossfade: the pose faded out
+        self.old_clock = np.zeros(c)
+        self.old_looping = np.zeros(c, bool)
+        self.old_prev = np.zeros((c, 4))
+        self._inert = Inertialization(c, n)
+        # queued move
+        self.q_pose = np.full(c, -1, np.int64)
+        self.q_wait = np.zeros(c, np.int8)
+        self.q_blend = np.full(c, np.nan)
+        self.q_mode = np.zeros(c, np.int8)
+        # character placement and root motion
+        self.position = np.zeros((c, 3))
+        self.velocity = np.zeros((c, 3))
+        self.facing = np.zeros(c)                        # radians about +Z
+        self.on_ground = np.ones(c, bool)
+        self.touching_wall = np.zeros(c, bool)
+        self.move_scale = np.ones(c)
+        self.root_delta = np.zeros((c, 3))               # last tick's requested world move
+        self.d_prev = np.zeros((c, 4))
+        # windows
+        self.attack = np.full(c, -1, np.int64)
+        self.next_open = np.zeros(c, bool)
+        self.drag = np.zeros(c, bool)
+        # poses: rows [0, C) blend sources, rows [C, 2C) the shown local pose
+        self._pair_rot = np.zeros((2 * c, n, 4), np.float32)
+        self._pair_trans = np.zeros((2 * c, n, 3), np.float32)
+        self._prev_rot = np.zeros((c, n, 4), np.float32)
+        self._prev_trans = np.zeros((c, n, 3), np.float32)
+        self._track_prev = self.default_mode == _INERTIALIZE
+        self._prev_valid = False
+        self._last_dt = 1.0 / 30.0
+        self.world_rot = np.zeros((c, n, 4), np.float32)
+        self.world_pos = np.zeros((c, n, 3), np.float32)
+        self.world_mat = np.zeros((c, n, 4, 4), np.float32)
+        self._ka = np.zeros(c, np.int64)
+        self._kb = np.zeros(c, np.int64)
+        self._alpha = np.zeros(c, np.float32)
+        self._log = EventLog()
+        self.last_events = np.empty(0, self._log.take().dtype)
+        self._sample(None)
+        self.d_prev[:] = self._track_now(None)
+        self._windows(np.ones(c, bool), None, None)
+        self._kinematics()
+        self._log.take()
+
+    # views -------------------------------------------------------------------------------
+    @property
+    def local_rot(self) -> np.ndarray:
+        """(C,N,4) float32 shown local rotations (``d_base`` at rest)."""
+        return self._pair_rot[self.count:]
+
+    @property
+    def local_trans(self) -> np.ndarray:
+        return self._pair_trans[self.count:]
+
+    @property
+    def pose_ids(self) -> np.ndarray:
+        """(C,) ``.pos`` id of the pose each character plays."""
+        return self.table.pose_ids[self.pose]
+
+    @property
+    def blending(self) -> np.ndarray:
+        return self.blend_mode != _NONE
+
+    @property
+    def facing_deg(self) -> np.ndarray:
+        return np.degrees(self.facing)
+
+    def _rows(self, chars: Rows) -> np.ndarray:
+        if chars is None:
+            return np.arange(self.count)
+        r = np.atleast_1d(np.asarray(chars))
+        if r.dtype.kind not in "iu" or r.ndim != 1:
+            raise PlayerError("chars must be character indices (ints)")
+        if r.size and (r.min() < 0 or r.max() >= self.count):
+            raise PlayerError(f"character indices must be in [0, {self.count})")
+        return np.unique(r.astype(np.int64))
+
+    # commands -----------------------------------------------------------------------------
+    def play(self, pose: int, chars: Rows = None, blend: Optional[float] = None, mode: Optional[str] = None) -> None:
+        """Start ``pose`` now.  ``blend=None`` takes the game's time for an input that cuts in
+        (the playing pose's NextPose Time, else 0; 0 when replaying the pose that plays)."""
+        rows = self._rows(chars)
+        new = np.full(rows.size, self.table.index_of(pose), np.int64)
+        b = self._blend_arg(blend, rows, new, self.table.blend_cut)
+        self._start(rows, new, b, self._mode_arg(mode, rows.size), self.time)
+        self._refresh(rows)
+
+    def queue(self, pose: int, chars: Rows = None, blend: Optional[float] = None,
+              mode: Optional[str] = None) -> np.ndarray:
+        """Ask for ``pose`` next, the game's way; returns which characters took it.
+
+        Taken while the playing pose's NextPose window is open (a pose without NextPose
+        takes it at any time: the game's action table, not in the files, decides there).  It
+        then cuts in at once inside a Blend segment, waits before one, and after the last one
+        waits for the end of the pose."""
+        rows = self._rows(chars)
+        q = self.table.index_of(pose)
+        ck = self.table.clock
+        p = self.pose[rows]
+        ok = ck.input_open(p, self.frame[rows]) | ~ck.has_next[p]
+        self._log.add("queue_refused", rows[~ok], self.time, self.table.pose_ids[p[~ok]], int(self.table.pose_ids[q]))
+        rows = rows[ok]
+        if not rows.size:
+            return ok
+        decision = ck.decide(self.pose[rows], self.frame[rows])
+        now = decision == DECIDE_NOW
+        wait = rows[~now]
+        self.q_pose[wait] = q
+        self.q_wait[wait] = np.where(decision[~now] == DECIDE_AT_BLEND, _WAIT_BLEND, _WAIT_END)
+        self.q_blend[wait] = np.nan if blend is None else self._check_blend(blend)
+        self.q_mode[wait] = self._mode_arg(mode, 1)[0]
+        self._log.add("queued", wait, self.time, self.table.pose_ids[self.pose[wait]], int(self.table.pose_ids[q]))
+        cut = rows[now]
+        if cut.size:
+            new = np.full(cut.size, q, np.int64)
+            self._start(cut, new, self._blend_arg(blend, cut, new, self.table.blend_cut),
+                        self._mode_arg(mode, cut.size), self.time)
+            self._refresh(cut)
+        return ok
+
+    def set_facing(self, degrees: Union[float, np.ndarray], chars: Rows = None) -> None:
+        """Face ``degrees`` about +Z (0: the character's own axes; it walks towards -Y)."""
+        d = np.asarray(degrees, dtype=np.float64)
+        if not np.all(np.isfinite(d)):
+            raise PlayerError("facing must be finite degrees")
+        self.facing[self._rows(chars)] = np.radians(d)
+
+    def place(self, position: Sequence[float], chars: Rows = None) -> None:
+        """Put characters at ``position`` (x, y, z), native space."""
+        p = np.asarray(position, dtype=np.float64)
+        if p.shape[-1:] != (3,) or not np.all(np.isfinite(p)):
+            raise PlayerError("position must be finite (x, y, z)")
+        self.position[self._rows(chars)] = p
+
+    def _check_blend(self, blend: float) -> float:
+        b = float(blend)
+        if not (np.isfinite(b) and 0.0 <= b <= 60.0):
+            raise PlayerError(f"blend must be a number of seconds in [0, 60], got {blend!r}")
+        return b
+
+    def _blend_arg(self, blend: Optional[float], rows: np.ndarray, new: np.ndarray,
+                   rule: np.ndarray) -> np.ndarray:
+        if blend is not None:
+            return np.full(rows.size, self._check_blend(blend))
+        old = self.pose[rows]
+        return np.where(new == old, 0.0, rule[old])
+
+    def _mode_arg(self, mode: Optional[str], size: int) -> np.ndarray:
+        code = self.default_mode if mode is None else _mode_code(mode)
+        if code == _INERTIALIZE:
+            self._track_prev = True
+        return np.full(size, code, np.int8)
+
+    # starting a pose ------------------------------------------------------------------------
+    def _start(self, rows: np.ndarray, new: np.ndarray, blend: np.ndarray, mode: np.ndarray, t: float,
+               interrupted: bool = True) -> None:
+        """Switch ``rows`` to table poses ``new`` at time ``t`` (ChangeActionCore)."""
+        if not rows.size:
+            return
+        tb, ck = self.table, self.table.clock
+        old = self.pose[rows]
+        self._close_windows(rows, t)
+        if interrupted:
+            self._log.add("pose_finished", rows, t, tb.pose_ids[old], code=1)
+        prev_ok = self._prev_valid
+        after_attack = ck.is_attack[old]
+        start = ck.start_time(new, after_attack, blend)
+        real = blend > T.BLEND_EPSILON
+        code = np.where(real, mode, _NONE).astype(np.int8)
+        c = self.count
+        # blend sources before the state changes
+        fr = rows[code == _FREEZE]
+        if fr.size:
+            self._pair_rot[fr] = self._pair_rot[c + fr]
+            self._pair_trans[fr] = self._pair_trans[c + fr]
+        cf = code == _CROSSFADE
+        if cf.any():
+            r = rows[cf]
+            self.old_pose[r], self.old_clock[r], self.old_looping[r] = old[cf], self.clock[r], self.looping[r]
+            self.old_prev[r] = self.d_prev[r]
+        ii = code == _INERTIALIZE
+        if ii.any():
+            r = rows[ii]
+            ka, kb, al = ck.locate(new[ii], start[ii], ck.has_loop[new[ii]])
+            n_rot, n_trans = jobs.sample(tb.rotations, tb.translations, ka, kb, al)
+            cur_r, cur_t = self._pair_rot[c + r], self._pair_trans[c + r]
+            prev_r, prev_t = (self._prev_rot[r], self._prev_trans[r]) if prev_ok else (cur_r, cur_t)
+            self._inert.start(r, prev_r, prev_t, cur_r, cur_t, n_rot, n_trans, self._last_dt, blend[ii])
+        self.pose[rows] = new
+        self.clock[rows] = start
+        self.looping[rows] = ck.has_loop[new]
+        self.fresh[rows] = True
+        self.blend_mode[rows] = code
+        self.blend_t[rows] = 0.0
+        self.blend_len[rows] = np.where(real, blend, 0.0)
+        self.q_pose[rows] = -1
+        self.q_wait[rows] = _WAIT_NONE
+        # a cut (code 0) is reported with the mode that was asked for
+        self._log.add("pose_started", rows, t, tb.pose_ids[new], tb.pose_ids[old], np.where(real, blend, 0.0),
+                      code=np.where(code > 0, code, mode).astype(np.int64) - 1)
+
+    def _refresh(self, rows: np.ndarray) -> None:
+        """Show the poses started between ticks: sample, reference, windows, kinematics."""
+        self._sample(rows)
+        self.d_prev[rows] = self._track_now(rows)
+        mask = np.zeros(self.count, bool)
+        mask[rows] = True
+        self._windows(mask, None, None)
+        self._kinematics(rows)
+
+    # sampling ------------------------------------------------------------------------------
+    def _sample(self, rows: Optional[np.ndarray]) -> None:
+        """Shown local pose of ``rows`` (all when None) at their clocks, blends applied."""
+        tb, ck, c = self.table, self.table.clock, self.count
+        sel = slice(None) if rows is None else rows
+        p = self.pose[sel]
+        ka, kb, al = ck.locate(p, self.clock[sel], self.looping[sel])
+        self._ka[sel], self._kb[sel], self._alpha[sel] = ka, kb, al
+        self.frame[sel] = ck.frame_at(p, self.clock[sel])
+        if rows is None:
+            jobs.sample(tb.rotations, tb.translations, ka, kb, al,
+                        out_rot=self._pair_rot[c:], out_trans=self._pair_trans[c:])
+            mode = self.blend_mode
+            base = np.arange(c)
+        else:
+            r_, t_ = jobs.sample(tb.rotations, tb.translations, ka, kb, al)
+            self._pair_rot[c + rows], self._pair_trans[c + rows] = r_, t_
+            mode = self.blend_mode[rows]
+            base = rows
+        if not mode.any():
+            return
+        w = ramp(self.blend_t, self.blend_len)
+        fr = base[mode == _FREEZE]
+        cf = base[mode == _CROSSFADE]
+        if cf.size:
+            oka, okb, oal = ck.locate(self.old_pose[cf], self.old_clock[cf], self.old_looping[cf])
+            self._pair_rot[cf], self._pair_trans[cf] = jobs.sample(tb.rotations, tb.translations, oka, okb, oal)
+        both = np.concatenate([fr, cf])
+        if both.size:
+            self._pair_rot[c + both], self._pair_trans[c + both] = pair_blend(
+                self._pair_rot, self._pair_trans, both, w[both])
+        ii = base[mode == _INERTIALIZE]
+        if ii.size:
+            o_r = np.empty((ii.size,) + self._pair_rot.shape[1:], np.float32)
+            o_t = np.empty((ii.size,) + self._pair_trans.shape[1:], np.float32)
+            self._inert.apply(ii, self.blend_t[ii], self._pair_rot[c + ii], self._pair_trans[c + ii], o_r, o_t)
+            self._pair_rot[c + ii], self._pair_trans[c + ii] = o_r, o_t
+
+    def _track_now(self, rows: Optional[np.ndarray]) -> np.ndarray:
+        sel = slice(None) if rows is None else rows
+        return rm.sample_track(self.table.track, self._ka[sel], self._kb[sel], self._alpha[sel])
+
+    def _kinematics(self, rows: Optional[np.ndarray] = None) -> None:
+        c = self.count
+        if rows is None:
+            jobs.local_to_model(self._parents, self._pair_rot[c:], self._pair_trans[c:], want_matrices=True,
+                                out_rot=self.world_rot, out_pos=self.world_pos, out_mat=self.world_mat)
+        else:
+            w = jobs.local_to_model(self._parents, self._pair_rot[c + rows], self._pair_trans[c + rows],
+                                    want_matrices=True)
+            self.world_rot[rows], self.world_pos[rows] = w.rot, w.pos
+            assert w.mat is not None
+            self.world_mat[rows] = w.mat
+
+    # windows -------------------------------------------------------------------------------
+    def _window_state(self, sel: Union[slice, np.ndarray]) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ck, tb = self.table.clock, self.table
+        p, t = self.pose[sel], self.clock[sel]
+        attack = np.where(self.blend_mode[sel] == _FREEZE, -1, ck.attack_at(p, t))
+        nxt = ck.input_open(p, self.frame[sel])
+        drag = (tb.drag_times[p, 0] <= t) & (t <= tb.drag_times[p, 1])
+        return attack, nxt, drag
+
+    def _windows(self, mask: np.ndarray, t0: Optional[float], c0: Optional[np.ndarray]) -> None:
+        """Compare windows of ``mask`` rows with their last state and emit on/off events.
+        With ``t0``/``c0`` (tick start time and clocks; NaN where the clock did not run
+        smoothly), an edge is dated where the clock crossed it, else at ``self.time``."""
+        rows = np.nonzero(mask)[0]
+        if not rows.size:
+            return
+        attack, nxt, drag = self._window_state(rows)
+        tb, ck = self.table, self.table.clock
+        p = self.pose[rows]
+        ids = tb.pose_ids[p]
+        now = self.time
+
+        def when(bound: np.ndarray, r: np.ndarray) -> np.ndarray:
+            if t0 is None or c0 is None:
+                return np.full(r.size, now)
+            cc = c0[rows[r]]
+            t = t0 + (bound - cc)
+            return np.where(np.isfinite(cc), np.clip(t, t0, now), now)
+
+        old_a = self.attack[rows]
+        off = np.nonzero((old_a >= 0) & (old_a != attack))[0]
+        if off.size:
+            self._log.add("attack_off", rows[off], when(ck.attack_times[p[off], old_a[off], 1], off), ids[off],
+                          old_a[off])
+        on = np.nonzero((attack >= 0) & (old_a != attack))[0]
+        if on.size:
+            self._log.add("attack_on", rows[on], when(ck.attack_times[p[on], attack[on], 0], on), ids[on], attack[on])
+        for kind_on, kind_off, old, new, span in (
+                ("next_pose_open", "next_pose_close", self.next_open[rows], nxt, tb.next_times[p]),
+                ("drag_on", "drag_off", self.drag[rows], drag, tb.drag_times[p])):
+            o = np.nonzero(old & ~new)[0]
+            if o.size:
+                self._log.add(kind_off, rows[o], when(span[o, 1], o), ids[o])
+            i = np.nonzero(~old & new)[0]
+            if i.size:
+                self._log.add(kind_on, rows[i], when(span[i, 0], i), ids[i])
+        self.attack[rows], self.next_open[rows], self.drag[rows] = attack, nxt, drag
+
+    def _close_windows(self, rows: np.ndarray, t: Union[float, np.ndarray]) -> None:
+        """Windows of the pose being left close when it stops (at ``t``, per row or one time)."""
+        ids = self.table.pose_ids[self.pose[rows]]
+        tt = np.broadcast_to(np.asarray(t, dtype=np.float64), rows.shape)
+        for kind, m in (("attack_off", self.attack[rows] >= 0), ("next_pose_close", self.next_open[rows]),
+                        ("drag_off", self.drag[rows])):
+            self._log.add(kind, rows[m], tt[m], ids[m], self.attack[rows][m] if kind == "attack_off" else -1)
+        self.attack[rows] = -1
+        self.next_open[rows] = False
+        self.drag[rows] = False
+
+    # the tick ------------------------------------------------------------------------------
+    def update(self, dt: float) -> np.ndarray:
+        """Advance every character by ``dt`` seconds; returns this tick's event rows
+        (:data:`~meteor_anim.play.events.EVENT_DTYPE`, sorted by character, time, kind)."""
+        dt = float(dt)
+        if not (np.isfinite(dt) and 0.0 < dt <= 1.0):
+            raise PlayerError(f"dt must be a number of seconds in (0, 1], got {dt!r}")
+        tb, ck, c = self.table, self.table.clock, self.count
+        t0, t1 = self.time, self.time + dt
+        self._last_dt = dt
+        if self._track_prev:
+            self._prev_rot[...] = self._pair_rot[c:]
+            self._prev_trans[...] = self._pair_trans[c:]
+            self._prev_valid = True
+        self.fresh[:] = False
+        # 1. blends progress; a freeze blend holds the clock
+        blending = self.blend_mode != _NONE
+        self.blend_t += np.where(blending, dt, 0.0)
+        done = blending & (self.blend_t >= self.blend_len - _EPS)
+        running = self.blend_mode != _FREEZE
+        # 2. clocks
+        p = self.pose
+        c_prev = self.clock.copy()
+        if self.loop == "game":
+            leave = T.leaves_loop(self._leaves[p], self.on_ground)
+        else:
+            leave = np.zeros(c, bool)
+        tick = ck.advance(p, self.clock, np.where(running, dt, 0.0), self.looping, leave)
+        finished = running & tick.finished
+        reach = running & tick.loop_end
+        wrapped = reach & tick.looping
+        self.clock = np.where(running, np.where(finished, ck.duration[p], tick.time), self.clock)
+        self.looping = np.where(running, tick.looping, self.looping)
+        cf = np.nonzero(self.blend_mode == _CROSSFADE)[0]
+        d_old = None
+        if cf.size:
+            op = self.old_pose[cf]
+            ot = ck.advance(op, self.old_clock[cf], dt, self.old_looping[cf], np.zeros(cf.size, bool))
+            self.old_clock[cf] = np.where(ot.finished, ck.duration[op], ot.time)
+            self.old_looping[cf] = ot.looping
+            oka, okb, oal = ck.locate(op, self.old_clock[cf], self.old_looping[cf])
+            o_cur = rm.sample_track(tb.track, oka, okb, oal)
+            o_wrap = ot.loop_end & ot.looping
+            d_old = rm.tick_delta(self.old_prev[cf], o_cur, o_wrap, *self._loop_track(op))
+            self.old_prev[cf] = o_cur
+        # 3. the shown pose
+        self._sample(None)
+        # 4. root motion
+        d_cur = self._track_now(None)
+        delta = rm.tick_delta(self.d_prev, d_cur, wrapped, *self._loop_track(p))
+        if d_old is not None:
+            w = ramp(self.blend_t[cf], self.blend_len[cf])[:, None]
+            delta[cf] = w * delta[cf] + (1.0 - w) * d_old
+        delta = np.where(running[:, None], delta, 0.0)
+        self.d_prev = np.where(running[:, None], d_cur, self.d_prev)
+        world = rm.to_world(delta, self.facing, self.move_scale)
+        if self.turn_with_root:
+            self.facing = self.facing + delta[:, 3]
+        self.root_delta = world
+        # events of the clocks
+        ids = tb.pose_ids[p]
+        w_rows = np.nonzero(wrapped)[0]
+        if w_rows.size:
+            at = t0 + (ck.loop_times[p[w_rows], 1] - c_prev[w_rows])
+            self._log.add("loop_wrapped", w_rows, np.clip(at, t0, t1), ids[w_rows])
+        d_rows = np.nonzero(done)[0]
+        if d_rows.size:
+            self._log.add("blend_done", d_rows, np.clip(t1 - (self.blend_t[d_rows] - self.blend_len[d_rows]), t0, t1),
+                          ids[d_rows])
+            self.blend_mode[d_rows] = _NONE
+        self.time = t1
+        # 5. queued moves cut in at a Blend segment; finished poses chain
+        smooth = running & ~reach & ~finished & ~done
+        c0 = np.where(smooth, c_prev, np.nan)
+        waiting = np.nonzero((self.q_wait == _WAIT_BLEND) & running & ~finished)[0]
+        if waiting.size:
+            inside = self._in_blend(self.pose[waiting], self.frame[waiting])
+            cut = waiting[inside]
+            if cut.size:
+                new = self.q_pose[cut]
+                b = np.where(np.isnan(self.q_blend[cut]),
+                             np.where(new == self.pose[cut], 0.0, tb.blend_cut[self.pose[cut]]), self.q_blend[cut])
+                self._start(cut, new, b, self.q_mode[cut], t1)
+        fin = np.nonzero(finished)[0]
+        if fin.size:
+            at = np.clip(t0 + (ck.duration[p[fin]] - c_prev[fin]), t0, t1)
+            self._close_windows(fin, at)
+            self._log.add("pose_finished", fin, at, ids[fin])
+            fp = self.pose[fin]
+            queued = self.q_pose[fin]
+            link = tb.link[fp]
+            ground = self.on_ground[fin]
+            new = np.where(queued >= 0, queued, np.where(link >= 0, link, np.where(ground, self.idle, self.fall)))
+            rule = np.where((queued < 0) & (link < 0) & ~ground, self._fall_blend, tb.blend_end[fp])
+            b = np.where((queued >= 0) & ~np.isnan(self.q_blend[fin]), self.q_blend[fin],
+                         np.where(new == fp, 0.0, rule))
+            mode = np.where(queued >= 0, self.q_mode[fin], self.default_mode).astype(np.int8)
+            self._start(fin, new, b, mode, t1, interrupted=False)
+        changed = np.nonzero(self.fresh)[0]
+        if changed.size:
+            self._sample(changed)
+            self.d_prev[changed] = self._track_now(changed)
+            c0[changed] = np.nan
+        # 6. windows, 7. kinematics and the move
+        self._windows(np.ones(c, bool), t0, c0)
+        self._kinematics()
+        moved = self.mover.move(self.position, world, dt)
+        self.velocity = (moved.position - self.position) / dt
+        self.position = np.asarray(moved.position, dtype=np.float64)
+        self.on_ground = np.asarray(moved.on_ground, dtype=bool)
+        self.touching_wall = np.asarray(moved.touching_wall, dtype=bool)
+        self.last_events = self._log.take()
+        return self.last_events
+
+    def _loop_track(self, p: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """Track values at each pose's LoopEnd and LoopStart keys (C,4) each."""
+        ck = self.table.clock
+        lf = ck.loop_frames[p]
+        base = ck.offsets[p] - ck.start[p]
+        has = ck.has_loop[p]
+        le = np.where(has, base + lf[:, 1], ck.offsets[p])
+        ls = np.where(has, base + lf[:, 0], ck.offsets[p])
+        return self.table.track[le], self.table.track[ls]
+
+    def _in_blend(self, p: np.ndarray, frame: np.ndarray) -> np.ndarray:
+        """Whether the current frame is inside a Blend segment (the clock's decide says NOW
+        and the pose has a Blend segment holding the frame)."""
+        ck = self.table.clock
+        f = frame[:, None]
+        inside = (ck.blend_valid[p] & (ck.blend_frames[p, :, 0] <= f) & (f <= ck.blend_frames[p, :, 1])).any(axis=1)
+        return inside & (ck.decide(p, frame) == DECIDE_NOW)
+
+    # reading events ------------------------------------------------------------------------
+    def events(self, char: int, records: Optional[np.ndarray] = None) -> List[Event]:
+        """Readable events of character ``char`` from ``records`` (default: the last tick's)."""
+        rec = self.last_events if records is None else records
+        return describe(rows_for(rec, int(char)), self.table.window_info, MODES)
+
+    def state(self, char: int) -> Dict[str, object]:
+        """One character's state as plain values (native space)."""
+        i = int(char)
+        return {"t": self.time, "position": [float(v) for v in self.position[i]],
+                "velocity": [float(v) for v in self.velocity[i]], "facing_deg": float(np.degrees(self.facing[i])),
+                "on_ground": bool(self.on_ground[i]), "touching_wall": bool(self.touching_wall[i]),
+                "pose": int(self.table.pose_ids[self.pose[i]]), "frame": int(self.frame[i]),
+                "blending": bool(self.blend_mode[i] != _NONE)}
