@@ -16,6 +16,7 @@ from . import export  # noqa: F401  (registers the export command)
 from . import view  # noqa: F401  (registers the view command)
 from . import render  # noqa: F401  (registers the render command)
 from . import import_anim  # noqa: F401  (registers the import-anim command)
+from . import simulate  # noqa: F401  (registers the simulate command)
 
 
 def _parser() -> argparse.ArgumentParser:

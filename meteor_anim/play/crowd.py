@@ -563,6 +563,11 @@ class Crowd:
         return inside & (ck.decide(p, frame) == DECIDE_NOW)
 
     # reading events ------------------------------------------------------------------------
+    def take_events(self) -> np.ndarray:
+        """Events of commands given since the last tick (play, queue), sorted; they are not
+        repeated by the next :meth:`update`."""
+        return self._log.take()
+
     def events(self, char: int, records: Optional[np.ndarray] = None) -> List[Event]:
         """Readable events of character ``char`` from ``records`` (default: the last tick's)."""
         rec = self.last_events if records is None else records
