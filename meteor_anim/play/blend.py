@@ -71,12 +71,14 @@ def bollo_coefficients(x0: np.ndarray, v0: np.ndarray, t1: np.ndarray) -> np.nda
     ``x0 >= 0`` the offset's size and ``v0`` its rate of change.  A ``v0`` pointing away from
     zero is dropped (it would overshoot); one pointing towards zero may shorten ``t1`` so the
     curve does not cross zero; the initial acceleration is clamped at 0 (Bollo's rules)."""
-    x0 = np.asarray(x0, dtype=np.float64)
+    x0 = np.maximum(np.asarray(x0, dtype=np.float64), 0.0)
     v0 = np.minimum(np.asarray(v0, dtype=np.float64), 0.0)
+    v0 = np.where(x0 > 1e-12, v0, 0.0)               # no offset, nothing to decay
     t1 = np.broadcast_to(np.asarray(t1, dtype=np.float64), x0.shape).copy()
-    shorter = v0 < 0
-    t1 = np.where(shorter, np.minimum(t1, -5.0 * x0 / np.where(shorter, v0, -1.0)), t1)
-    t1 = np.maximum(t1, 1e-6)
+    shorter = v0 < -1e-12
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        t_cross = np.where(shorter, -5.0 * x0 / np.where(shorter, v0, -1.0), np.inf)
+    t1 = np.maximum(np.minimum(t1, t_cross), 1e-6)
     a0 = np.maximum((-8.0 * v0 * t1 - 20.0 * x0) / (t1 * t1), 0.0)
     t2, t3 = t1 * t1, t1 * t1 * t1
     a = -(a0 * t2 + 6.0 * v0 * t1 + 12.0 * x0) / (2.0 * t3 * t2)

@@ -24,7 +24,7 @@ on how many characters share the tick, so the same inputs give bit-identical out
 """
 from __future__ import annotations
 
-from typing import Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -573,7 +573,7 @@ class Crowd:
         rec = self.last_events if records is None else records
         return describe(rows_for(rec, int(char)), self.table.window_info, MODES)
 
-    def state(self, char: int) -> Dict[str, object]:
+    def state(self, char: int) -> Dict[str, Any]:
         """One character's state as plain values (native space)."""
         i = int(char)
         return {"t": self.time, "position": [float(v) for v in self.position[i]],

@@ -7,7 +7,7 @@ cheap; see benchmarks/bench_player.py).
 """
 from __future__ import annotations
 
-from typing import Any, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
@@ -112,5 +112,5 @@ class ActionPlayer:
         """The world move root motion asked for in the last tick."""
         return self.crowd.root_delta[0].copy()
 
-    def state(self) -> dict:
+    def state(self) -> Dict[str, Any]:
         return self.crowd.state(0)

@@ -45,7 +45,7 @@ HANDLERS: Dict[str, Callable[[Crowd, Command], None]] = {"play": _play, "queue":
 def tick_record(crowd: Crowd, t: float, records: np.ndarray) -> Dict[str, Any]:
     """One entry of ``ticks`` for character 0 of ``crowd``."""
     s = crowd.state(0)
-    s["t"] = t
+    s["t"] = round(t, 9)
     s["events"] = [e.to_dict() for e in crowd.events(0, records)]
     for k in ("position", "velocity"):
         if not all(math.isfinite(v) for v in s[k]):
