@@ -1,0 +1,319 @@
+"""CharacterController: a capsule that collides and slides through a static World.
+
+Same contract as the game's (Unity/PhysX) controller: ``move(delta)`` tries the whole
+displacement, returns what was actually made, the collision flags (below, sides, above) and
+the normals of what it touched.  The logic, written here over the world's sweep query:
+
+* **three passes**, as PhysX does: up (the rising part of the move), side (the horizontal part,
+  colliding and sliding), down (the falling part).  Flags come from the pass that met the
+  surface: up -> ``ABOVE``, side -> ``SIDES`` (or ``BELOW`` for a walkable slope), down -> ``BELOW``.
+* **slopes**: a surface is walkable when both its face normal and the contact normal are within
+  the slope limit of +Z.  The side pass slides along walkable surfaces (so it walks up them) and
+  only horizontally along the rest (so it cannot climb them); the down pass stops on walkable
+  surfaces and slides down the rest (so a character on a steep slope slides off).
+* **steps**: when a grounded move is blocked by a wall, it is tried again raised by the step
+  offset and lowered after; it is kept if it went further and came down on walkable ground.
+* **continuous**: every pass is a sweep (conservative advancement), so nothing is tunnelled at
+  any speed, and the capsule stops ``gap`` (skin width / 8 = 0.01) short of what it meets.
+
+Native space, Z up; ``position`` is the feet (the bottom of the capsule).
+"""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+from typing import List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import constants as K
+from .world import Vec, Contact, World, capsule_shape, sphere_shape
+
+#: slides per pass (each a sweep); three planes are a corner, a fourth changes nothing
+MAX_SLIDES = 4
+#: displacements shorter than this are not attempted
+_MIN_MOVE = 1e-7
+_UP = np.array([0.0, 0.0, 1.0])
+
+
+class CollisionFlags(enum.IntFlag):
+    """What the last move touched (Unity's values: Sides 1, Above 2, Below 4)."""
+    NONE = 0
+    SIDES = 1
+    ABOVE = 2
+    BELOW = 4
+
+
+@dataclass
+class MoveResult:
+    """What one ``move`` did."""
+    motion: np.ndarray                       # displacement actually made (3,)
+    flags: CollisionFlags
+    normals: List[np.ndarray] = field(default_factory=list)   # of every surface met, unit, pushing out
+    ground_normal: Optional[np.ndarray] = None                 # of the walkable surface landed on
+
+    @property
+    def below(self) -> bool:
+        return bool(self.flags & CollisionFlags.BELOW)
+
+    @property
+    def sides(self) -> bool:
+        return bool(self.flags & CollisionFlags.SIDES)
+
+    @property
+    def above(self) -> bool:
+        return bool(self.flags & CollisionFlags.ABOVE)
+
+
+@dataclass
+class _Pass:
+    center: np.ndarray
+    flags: CollisionFlags = CollisionFlags.NONE
+    normals: List[np.ndarray] = field(default_factory=list)
+    blocked: bool = False                    # met a surface it could not walk on
+    steppable: bool = False                  # ... low enough that a step could get over it
+    landed: Optional[np.ndarray] = None      # walkable ground normal (down pass)
+    steep: bool = False                      # came down on something too steep
+    contact_z: float = 0.0                   # height of the point it landed on
+
+
+class CharacterController:
+    """The game's character capsule (radius 8, height 32, step 6.8, slope 45 deg, skin 0.08)."""
+
+    def __init__(self, world: World, position: Vec = (0.0, 0.0, 0.0), *,
+                 radius: float = K.RADIUS, height: float = K.HEIGHT, step_offset: float = K.STEP_OFFSET,
+                 slope_limit: float = K.SLOPE_LIMIT_DEG, skin_width: float = K.SKIN_WIDTH) -> None:
+        for name, val, lo in (("radius", radius, 0.0), ("skin_width", skin_width, 0.0)):
+            if not (math.isfinite(val) and val > lo):
+                raise ValueError(f"{name} must be finite and > {lo:g}, got {val!r}")
+        if not (math.isfinite(height) and height >= 2 * radius):
+            raise ValueError(f"height must be at least 2 * radius ({2 * radius:g}), got {height!r}")
+        if not (math.isfinite(step_offset) and 0 <= step_offset < height):
+            raise ValueError(f"step_offset must be in [0, height), got {step_offset!r}")
+        if not (math.isfinite(slope_limit) and 0 <= slope_limit <= 90):
+            raise ValueError(f"slope_limit must be in [0, 90] degrees, got {slope_limit!r}")
+        self.world = world
+        self.radius, self.height = float(radius), float(height)
+        self.step_offset, self.slope_limit, self.skin_width = float(step_offset), float(slope_limit), float(skin_width)
+        #: distance kept from every surface (a touching capsule has a gap below this)
+        self.gap = self.skin_width / 8.0
+        self._cos_slope = math.cos(math.radians(self.slope_limit)) - 1e-9
+        self._shape = capsule_shape(self.radius, self.height)
+        self._probe = sphere_shape(K.PROBE_RADIUS)
+        self._half = np.array([0.0, 0.0, self.height / 2.0])
+        self._position = _vec3(position, "position")
+        self._placed = True            # set from outside: may overlap geometry until pushed out
+        self.grounded = False          # the last move came down on something
+
+    @property
+    def position(self) -> np.ndarray:
+        """The feet (bottom of the capsule), native space."""
+        return self._position
+
+    @position.setter
+    def position(self, p: Vec) -> None:
+        self._position = _vec3(p, "position")
+        self._placed = True
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def center(self) -> np.ndarray:
+        return self.position + self._half
+
+    def distance(self) -> float:
+        """Signed distance from the capsule to the world (negative: overlapping)."""
+        return self.world.distance(self._shape, self.center)
+
+    def probe_ground(self, length: float = K.PROBE_LENGTH) -> Optional[float]:
+        """The game's grounded probe: a sphere of radius 0.5 cast down from 2 units above the
+        feet; the distance it travels before touching, or None within ``length``."""
+        start = self.position + np.array([0.0, 0.0, K.PROBE_RISE])
+        hit = self.world.sweep(self._probe, start, -_UP, length)
+        return hit.travel if hit.contact is not None else None
+
+    def ray(self, direction: Vec, length: float, height: float = 0.0) -> Optional[float]:
+        """Distance to the world along ``direction`` from the feet raised by ``height``."""
+        d = np.asarray(direction, dtype=np.float64)
+        return self.world.ray(self.position + np.array([0.0, 0.0, height]), d / np.linalg.norm(d), length)
+
+    # ------------------------------------------------------------------ move
+    def move(self, delta: Vec) -> MoveResult:
+        """Move by ``delta`` (3,) as far as the world allows; see the module docstring."""
+        d = _vec3(delta, "delta")
+        start = self.center
+        # only a position set from outside can overlap: every move stops short of surfaces
+        c = self._depenetrate(start.copy()) if self._placed else start.copy()
+        self._placed = False
+        h = np.array([d[0], d[1], 0.0])
+        rise, fall = max(d[2], 0.0), max(-d[2], 0.0)
+        flat = float(np.hypot(h[0], h[1])) > _MIN_MOVE
+
+        up = self._up(c, rise)
+        side = self._side(up.center, h)
+        result = [up, side]
+        if side.steppable and self.grounded and rise == 0.0 and self.step_offset > 0 and flat:
+            stepped = self._try_step(c, h, fall, side)
+            if stepped is not None:
+                result = stepped
+        if len(result) == 2:
+            result.append(self._down(result[1].center, fall))
+        end = result[-1].center
+        flags = CollisionFlags.NONE
+        normals: List[np.ndarray] = []
+        for p in result:
+            flags |= p.flags
+            normals.extend(p.normals)
+        self.grounded = bool(flags & CollisionFlags.BELOW)
+        self._position = end - self._half
+        return MoveResult(end - start, flags, normals, result[-1].landed)
+
+    def _try_step(self, c: np.ndarray, h: np.ndarray, fall: float, plain: _Pass) -> Optional[List[_Pass]]:
+        """The blocked side move again, raised by the step offset and lowered after."""
+        up = self._sweep_pass(c, _UP, self.step_offset, CollisionFlags.ABOVE)
+        raised = float(up.center[2] - c[2])
+        if raised <= self.gap:
+            return None
+        side = self._side(up.center, h)
+        down = self._down(side.center, raised + fall)
+        hd = h / np.linalg.norm(h)
+        if down.landed is None or down.steep:
+            return None
+        # what it stands on must be no higher than the step offset (PhysX's rule): the rim of
+        # a 10-unit step can be reached raised by 6.8, but not stood on
+        feet = float(c[2] - self.height / 2)
+        if down.contact_z - feet > self.step_offset + 1e-6:
+            return None
+        if float(np.dot(side.center - c, hd)) <= float(np.dot(plain.center - c, hd)) + 1e-6:
+            return None
+        up.flags = CollisionFlags.NONE    # stepping up under a ceiling is not hitting it
+        up.normals = []
+        return [up, side, down]
+
+    def _up(self, c: np.ndarray, rise: float) -> _Pass:
+        if rise <= _MIN_MOVE:
+            return _Pass(c)
+        return self._sweep_pass(c, _UP, rise, CollisionFlags.ABOVE)
+
+    def _sweep_pass(self, c: np.ndarray, u: np.ndarray, length: float, flag: CollisionFlags) -> _Pass:
+        hit = self.world.sweep(self._shape, c, u, length, self.gap)
+        p = _Pass(c + u * hit.travel)
+        if hit.contact is not None:
+            p.flags = flag
+            p.normals.append(hit.contact.normal)
+        return p
+
+    def _walkable(self, ct: Contact) -> bool:
+        return ct.normal[2] >= self._cos_slope and ct.face_normal[2] >= self._cos_slope
+
+    def _side(self, c: np.ndarray, h: np.ndarray) -> _Pass:
+        """Collide and slide horizontally: along walkable slopes (up them), along the
+        horizontal part of everything else."""
+        p = _Pass(c.copy())
+        rest = h.copy()
+        planes: List[np.ndarray] = []
+        for _ in range(MAX_SLIDES):
+            length = float(np.linalg.norm(rest))
+            if length <= _MIN_MOVE:
+                break
+            u = rest / length
+            hit = self.world.sweep(self._shape, p.center, u, length, self.gap)
+            p.center = p.center + u * hit.travel
+            ct = hit.contact
+            if ct is None:
+                break
+            walk = [t for t in hit.ties if self._walkable(t)]
+            if walk and len(walk) == len(hit.ties):
+                n = walk[0].normal
+                p.flags |= CollisionFlags.BELOW
+            else:
+                ct = next(t for t in hit.ties if not self._walkable(t))
+                n = ct.normal.copy()
+                if n[2] > 0.0:        # a wall or a steep slope: no climbing it sideways
+                    n[2] = 0.0
+                    ln = float(np.linalg.norm(n))
+                    n = n / ln if ln > 1e-9 else ct.normal
+                p.flags |= CollisionFlags.SIDES if ct.normal[2] > -0.05 else CollisionFlags.ABOVE
+                p.blocked = True
+                # the lower cap touches at height r - r * n_z above the feet; a horizontal normal
+                # means the obstacle reaches the cap's equator (r = 8 > step offset): no step over it
+                if self.radius * (1.0 - ct.normal[2]) <= self.step_offset + 1e-6:
+                    p.steppable = True
+            p.normals.append(ct.normal)
+            clipped = _clip(u * (length - hit.travel), n, planes)
+            planes.append(n)
+            if clipped is None:
+                break
+            rest = clipped
+        return p
+
+    def _down(self, c: np.ndarray, fall: float) -> _Pass:
+        """Lower by ``fall``: stop on walkable ground, slide down anything steeper."""
+        p = _Pass(c.copy())
+        rest = np.array([0.0, 0.0, -fall])
+        planes: List[np.ndarray] = []
+        for _ in range(MAX_SLIDES):
+            length = float(np.linalg.norm(rest))
+            if length <= _MIN_MOVE:
+                break
+            u = rest / length
+            hit = self.world.sweep(self._shape, p.center, u, length, self.gap)
+            p.center = p.center + u * hit.travel
+            if hit.contact is None:
+                break
+            # standing on the rim of a walkable face (a step's edge) is standing, as in PhysX
+            walk = [t for t in hit.ties if t.face_normal[2] >= self._cos_slope and t.normal[2] > 0.0]
+            ct = walk[0] if walk else hit.contact
+            p.normals.append(ct.normal)
+            p.flags |= CollisionFlags.BELOW if ct.normal[2] > 0.0 else CollisionFlags.SIDES
+            if walk:
+                p.landed = ct.normal
+                # the point touched, on the lower cap: its centre minus the radius along the normal
+                p.contact_z = float(p.center[2] - self.height / 2 + self.radius
+                                    - (self.radius + self.gap) * ct.normal[2])
+                p.steep = False
+                break
+            p.steep = ct.normal[2] > 0.0
+            clipped = _clip(u * (length - hit.travel), ct.normal, planes)
+            planes.append(ct.normal)
+            if clipped is None:
+                break
+            rest = clipped
+        return p
+
+    def _depenetrate(self, c: np.ndarray) -> np.ndarray:
+        """Push the capsule out of anything it overlaps or is closer than the gap to (it never
+        gets in by moving; this is for a position set from outside, e.g. feet on the floor)."""
+        for _ in range(4):
+            found, _complete = self.world.contacts(self._shape, c, self.gap)
+            inside = [ct for ct in found if ct.distance < self.gap - 1e-9]
+            if not inside:
+                return c
+            worst = min(inside, key=lambda ct: ct.distance)
+            c = c + worst.normal * (self.gap - worst.distance)
+        return c
+
+
+def _clip(rest: np.ndarray, n: np.ndarray, planes: List[np.ndarray]) -> Optional[np.ndarray]:
+    """``rest`` with its part into the plane of ``n`` removed, kept out of earlier planes too
+    (along their crease); None when it is wedged in a corner."""
+    r = rest - n * float(np.dot(rest, n))
+    for q in planes:
+        if float(np.dot(r, q)) < -1e-9:
+            crease = np.cross(n, q)
+            ln = float(np.dot(crease, crease))
+            if ln < 1e-12:
+                return None
+            r = crease * (float(np.dot(rest, crease)) / ln)
+            for q2 in planes:
+                if q2 is not q and float(np.dot(r, q2)) < -1e-9:
+                    return None
+            break
+    return r
+
+
+def _vec3(x: Vec, name: str) -> np.ndarray:
+    a = np.asarray(x, dtype=np.float64).reshape(-1)
+    if a.shape != (3,) or not np.isfinite(a).all():
+        raise ValueError(f"{name} must be 3 finite numbers, got {x!r}")
+    return a.copy()

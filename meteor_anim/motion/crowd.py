@@ -1,0 +1,73 @@
+"""Many characters in one world, stepped together: arrays in, arrays out.
+
+The batched path for crowds (and the benchmark): one call per tick for N characters, inputs
+and outputs as ``(N, ...)`` arrays filled in place, no per-character Python objects on the
+caller's side.  The collision queries stay one per character and pass (the world is shared,
+the library answers one shape at a time); the rest of the tick is the same :class:`Body`
+logic as for one character, so a crowd of one moves exactly like a Body.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .body import Body
+from .controller import CharacterController
+from .world import Vec, World
+
+
+@dataclass
+class CrowdTick:
+    """One tick of N characters (arrays owned by the crowd, overwritten by the next tick)."""
+    position: np.ndarray        # (N, 3) feet
+    velocity: np.ndarray        # (N, 3)
+    on_ground: np.ndarray       # (N,) bool
+    touching_wall: np.ndarray   # (N,) bool
+    contact_normal: np.ndarray  # (N, 3); zeros where nothing was touched
+    climb_pose: np.ndarray      # (N,) int16; -1 when not on a wall
+
+
+class MotionCrowd:
+    """N :class:`Body` objects sharing one :class:`World`."""
+
+    def __init__(self, world: World, positions: Sequence[Vec], yaw: Optional[Vec] = None) -> None:
+        pos = np.asarray(positions, dtype=np.float64)
+        if pos.ndim != 2 or pos.shape[1] != 3 or not np.isfinite(pos).all():
+            raise ValueError(f"positions must be (N, 3) finite numbers, got shape {pos.shape}")
+        n = len(pos)
+        yaws = np.zeros(n) if yaw is None else np.asarray(yaw, dtype=np.float64).reshape(n)
+        self.world = world
+        self.bodies = [Body(CharacterController(world, p), yaw=float(a)) for p, a in zip(pos, yaws)]
+        self._out = CrowdTick(pos.copy(), np.zeros((n, 3)), np.zeros(n, bool), np.zeros(n, bool),
+                              np.zeros((n, 3)), np.full(n, -1, np.int16))
+
+    def __len__(self) -> int:
+        return len(self.bodies)
+
+    def step(self, dt: float, root_motion: Optional[np.ndarray] = None, jump: Optional[np.ndarray] = None,
+             stick: Optional[np.ndarray] = None) -> CrowdTick:
+        """Advance every character by ``dt``.  ``root_motion`` (N, 3) world-space displacement;
+        ``jump`` (N,) take-off speeds, NaN for no jump; ``stick`` (N,) bool (default held)."""
+        n = len(self.bodies)
+        if not (math.isfinite(dt) and 0.0 < dt <= 1.0):
+            raise ValueError(f"dt must be in (0, 1] seconds, got {dt!r}")
+        rm = np.zeros((n, 3)) if root_motion is None else np.asarray(root_motion, dtype=np.float64)
+        if rm.shape != (n, 3) or not np.isfinite(rm).all():
+            raise ValueError(f"root_motion must be ({n}, 3) finite numbers")
+        jumps = None if jump is None else np.asarray(jump, dtype=np.float64).reshape(n)
+        sticks = np.ones(n, bool) if stick is None else np.asarray(stick, dtype=bool).reshape(n)
+        o = self._out
+        for i, b in enumerate(self.bodies):
+            j = None if jumps is None or math.isnan(jumps[i]) else float(jumps[i])
+            r = b.step(dt, rm[i], jump=j, stick=bool(sticks[i]))
+            o.position[i] = r.position
+            o.velocity[i] = r.velocity
+            o.on_ground[i] = r.on_ground
+            o.touching_wall[i] = r.touching_wall
+            cn = r.contact_normal
+            o.contact_normal[i] = (0.0, 0.0, 0.0) if cn is None else cn
+            o.climb_pose[i] = -1 if r.climb_pose is None else r.climb_pose
+        return o

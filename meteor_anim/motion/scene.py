@@ -1,0 +1,327 @@
+"""Collision geometry in: mesh files through trimesh, or a small JSON scene of boxes and planes.
+
+Everything here ends as one triangle soup in native space (right-handed, Z up, game units),
+which :class:`~meteor_anim.motion.world.World` hands to the query library.
+
+JSON scene schema (``docs/motion.md`` has the full page)::
+
+    {
+      "up": "z",                                   # optional: "z" (default) or "y"
+      "boxes": [
+        {"min": [x, y, z], "max": [x, y, z]},      # axis-aligned, or
+        {"center": [x, y, z], "size": [sx, sy, sz],
+         "rotation": [rx, ry, rz]}                 # degrees about X, then Y, then Z (optional)
+      ],
+      "planes": [
+        {"point": [x, y, z], "normal": [nx, ny, nz], "size": 100000}   # a square of side size
+      ]
+    }
+
+Every number must be finite, coordinates within +-1e6, sizes in [0.001, 2e6]; a scene holds at
+most :data:`MAX_SHAPES` shapes.  Any other key is an error (a typo must not silently drop a
+wall).  Mistakes raise :class:`FormatError` naming the file, and the line for JSON syntax or
+the field (``boxes[3].size[1]``) for values.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from ..formats.errors import FormatError, read_error
+from .. import spaces
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: most shapes (boxes + planes) one JSON scene may hold
+MAX_SHAPES = 100_000
+#: largest JSON scene read, bytes
+MAX_SCENE_BYTES = 64 << 20
+#: largest |coordinate| accepted anywhere
+MAX_COORD = 1e6
+#: smallest box side or plane size, game units
+MIN_SIZE = 1e-3
+#: default side of a plane's square, game units
+PLANE_SIZE = 100_000.0
+#: mesh file extensions trimesh reads for us
+MESH_EXTENSIONS = (".obj", ".gltf", ".glb", ".stl")
+#: files that say they are Y up (glTF 2.0 is Y up by specification)
+_Y_UP_BY_FORMAT = (".gltf", ".glb")
+
+# unit box corners and its 12 triangles, outward counter-clockwise
+_BOX_CORNERS = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+_BOX_FACES = np.array([
+    [0, 1, 3], [0, 3, 2],   # -x
+    [4, 6, 7], [4, 7, 5],   # +x
+    [0, 4, 5], [0, 5, 1],   # -y
+    [2, 3, 7], [2, 7, 6],   # +y
+    [0, 2, 6], [0, 6, 4],   # -z
+    [1, 5, 7], [1, 7, 3],   # +z
+], dtype=np.int64)
+
+Triangles = Tuple[np.ndarray, np.ndarray]   # vertices (V, 3) float64, faces (F, 3) int64
+
+
+def _rotation(deg: Sequence[float]) -> np.ndarray:
+    """Rotation matrix for degrees about X, then Y, then Z (fixed axes)."""
+    rx, ry, rz = (math.radians(float(a)) for a in deg)
+    cx, sx, cy, sy, cz, sz = math.cos(rx), math.sin(rx), math.cos(ry), math.sin(ry), math.cos(rz), math.sin(rz)
+    mx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    my = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    mz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return mz @ my @ mx
+
+
+def box(center: Sequence[float], size: Sequence[float], rotation: Sequence[float] = (0.0, 0.0, 0.0)) -> Triangles:
+    """The 12 triangles of a box (outward facing)."""
+    v = _BOX_CORNERS * np.asarray(size, dtype=np.float64)
+    v = v @ _rotation(rotation).T + np.asarray(center, dtype=np.float64)
+    return v, _BOX_FACES.copy()
+
+
+def plane(point: Sequence[float], normal: Sequence[float], size: float = PLANE_SIZE) -> Triangles:
+    """A square of side ``size`` centred on ``point``, facing ``normal`` (2 triangles)."""
+    n = np.asarray(normal, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    h = 0.5 * float(size)
+    p = np.asarray(point, dtype=np.float64)
+    v = np.array([p - h * a - h * b, p + h * a - h * b, p + h * a + h * b, p - h * a + h * b])
+    faces = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64)
+    # counter-clockwise seen from the side the normal points to
+    if np.dot(np.cross(v[1] - v[0], v[2] - v[0]), n) < 0:
+        faces = faces[:, ::-1].copy()
+    return v, faces
+
+
+def concat(parts: Sequence[Triangles]) -> Triangles:
+    """One soup from many (indices shifted)."""
+    if not parts:
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+    verts, faces, base = [], [], 0
+    for v, f in parts:
+        verts.append(v)
+        faces.append(f + base)
+        base += len(v)
+    return np.concatenate(verts), np.concatenate(faces)
+
+
+# --------------------------------------------------------------------------- JSON scene
+
+class _Fields:
+    """Checks values of one parsed scene, raising FormatError that names the field."""
+
+    def __init__(self, path: Optional[str]) -> None:
+        self.path = path
+
+    def fail(self, field: str, msg: str) -> FormatError:
+        return FormatError(f"{field}: {msg}", self.path)
+
+    def number(self, x: Any, field: str, lo: float = -MAX_COORD, hi: float = MAX_COORD,
+               lo_open: bool = False) -> float:
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise self.fail(field, f"expected a number, found {type(x).__name__}")
+        f = float(x)
+        if not math.isfinite(f) or f > hi or f < lo or (lo_open and f <= lo):
+            low = f"({lo:g}" if lo_open else f"[{lo:g}"
+            raise self.fail(field, f"expected a finite number in {low}, {hi:g}], found {x!r}")
+        return f
+
+    def vec3(self, x: Any, field: str, lo: float = -MAX_COORD, hi: float = MAX_COORD,
+             lo_open: bool = False) -> List[float]:
+        if not isinstance(x, list) or len(x) != 3:
+            raise self.fail(field, "expected a list of 3 numbers")
+        return [self.number(v, f"{field}[{i}]", lo, hi, lo_open) for i, v in enumerate(x)]
+
+    def keys(self, obj: Any, field: str, allowed: Sequence[str]) -> Dict[str, Any]:
+        if not isinstance(obj, dict):
+            raise self.fail(field, f"expected an object, found {type(obj).__name__}")
+        for k in obj:
+            if k not in allowed:
+                raise self.fail(field, f"unknown key {k!r}; expected one of {', '.join(allowed)}")
+        return obj
+
+
+def _scene_box(c: _Fields, obj: Any, field: str) -> Triangles:
+    o = c.keys(obj, field, ("min", "max", "center", "size", "rotation"))
+    if "min" in o or "max" in o:
+        if "center" in o or "size" in o:
+            raise c.fail(field, "give either min/max or center/size, not both")
+        if "min" not in o or "max" not in o:
+            raise c.fail(field, "min and max go together")
+        lo, hi = c.vec3(o["min"], f"{field}.min"), c.vec3(o["max"], f"{field}.max")
+        for i in range(3):
+            if not hi[i] - lo[i] >= MIN_SIZE:
+                raise c.fail(f"{field}.max[{i}]", f"must exceed min[{i}] ({lo[i]:g}) by at least {MIN_SIZE:g}, "
+                                                  f"found {hi[i]:g}")
+        center = [(a + b) / 2 for a, b in zip(lo, hi)]
+        size = [b - a for a, b in zip(lo, hi)]
+    else:
+        if "center" not in o or "size" not in o:
+            raise c.fail(field, "a box needs min/max or center/size")
+        center = c.vec3(o["center"], f"{field}.center")
+        size = c.vec3(o["size"], f"{field}.size", MIN_SIZE, 2 * MAX_COORD)
+    rot = c.vec3(o.get("rotation", [0, 0, 0]), f"{field}.rotation", -360.0, 360.0)
+    return box(center, size, rot)
+
+
+def _scene_plane(c: _Fields, obj: Any, field: str) -> Triangles:
+    o = c.keys(obj, field, ("point", "normal", "size"))
+    if "point" not in o or "normal" not in o:
+        raise c.fail(field, "a plane needs point and normal")
+    p = c.vec3(o["point"], f"{field}.point")
+    n = c.vec3(o["normal"], f"{field}.normal", -1e3, 1e3)
+    if math.sqrt(sum(v * v for v in n)) < 1e-6:
+        raise c.fail(f"{field}.normal", "must not be zero")
+    size = c.number(o.get("size", PLANE_SIZE), f"{field}.size", MIN_SIZE, 2 * MAX_COORD)
+    return plane(p, n, size)
+
+
+def parse_scene(text: Union[str, bytes], path: Optional[str] = None) -> Triangles:
+    """Triangles (native space) of a JSON scene; FormatError on anything malformed."""
+    if isinstance(text, bytes):
+        try:
+            text = text.decode("utf-8")
+        except UnicodeDecodeError as e:
+            raise FormatError(f"not UTF-8 text (byte {e.start})", path, offset=e.start) from None
+    try:
+        # integers as floats: a 5,000-digit literal is then just out of range (inf), not a
+        # ValueError from Python's integer-digits limit (found by tests/fuzz/scene.py)
+        doc = json.loads(text, parse_int=float)
+    except json.JSONDecodeError as e:
+        raise FormatError(f"invalid JSON: {e.msg} (column {e.colno})", path, line=e.lineno) from None
+    except RecursionError:
+        raise FormatError("invalid JSON: nested too deeply", path) from None
+    c = _Fields(path)
+    c.keys(doc, "scene", ("up", "boxes", "planes"))
+    up = doc.get("up", "z")
+    if up not in ("z", "y"):
+        raise c.fail("up", f"expected \"z\" or \"y\", found {up!r}")
+    parts: List[Triangles] = []
+    count = 0
+    for key, make in (("boxes", _scene_box), ("planes", _scene_plane)):
+        items = doc.get(key, [])
+        if not isinstance(items, list):
+            raise c.fail(key, f"expected a list, found {type(items).__name__}")
+        count += len(items)
+        if count > MAX_SHAPES:
+            raise c.fail(key, f"at most {MAX_SHAPES} shapes per scene, found more")
+        parts.extend(make(c, item, f"{key}[{i}]") for i, item in enumerate(items))
+    if not parts:
+        raise c.fail("scene", "no boxes or planes: nothing to collide with")
+    v, f = concat(parts)
+    return _to_native(v, f, up)
+
+
+def _to_native(v: np.ndarray, f: np.ndarray, up: str, scale: float = 1.0) -> Triangles:
+    """Y-up input (x, y, z) with Y up becomes native Z up (the glTF axes, via spaces)."""
+    if up == "y":
+        v = spaces.convert_positions(v, "gltf", "native", scale)
+        f = spaces.convert_triangles(f, "gltf", "native")
+    elif scale != 1.0:
+        v = v / scale
+    return np.ascontiguousarray(v, dtype=np.float64), np.ascontiguousarray(f, dtype=np.int64)
+
+
+def read_scene(path: PathLike) -> Triangles:
+    """Triangles of the JSON scene file at ``path``."""
+    p = str(path)
+    try:
+        size = os.path.getsize(p)
+        if size > MAX_SCENE_BYTES:
+            raise FormatError(f"scene file is {size} bytes; at most {MAX_SCENE_BYTES} accepted", p)
+        with open(p, "rb") as fh:
+            data = fh.read()
+    except OSError as e:
+        raise read_error(p, e) from None
+    return parse_scene(data, p)
+
+
+# --------------------------------------------------------------------------- mesh files
+
+def read_mesh(path: PathLike, up: Optional[str] = None, scale: Optional[float] = None) -> Triangles:
+    """Triangles of an OBJ / glTF / GLB / STL file, in native space.
+
+    ``up``: ``"z"`` (native) or ``"y"``; by default glTF/GLB are Y up (their specification)
+    and the rest native.  ``scale``: file units per game unit; by default glTF/GLB are in
+    metres at the project's glTF scale (``spaces.DEFAULT_GLTF_SCALE``), the rest in game units.
+    """
+    import trimesh
+
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext not in MESH_EXTENSIONS:
+        raise FormatError(f"unknown world extension {p.suffix!r}; expected .json or one of "
+                          f"{', '.join(MESH_EXTENSIONS)}", str(p))
+    if up is None:
+        up = "y" if ext in _Y_UP_BY_FORMAT else "z"
+    if up not in ("z", "y"):
+        raise ValueError(f"up must be 'z' or 'y', got {up!r}")
+    if scale is None:
+        scale = spaces.DEFAULT_GLTF_SCALE if ext in _Y_UP_BY_FORMAT else 1.0
+    if not (math.isfinite(scale) and scale > 0):
+        raise ValueError(f"scale must be finite and > 0, got {scale!r}")
+    try:
+        if not p.is_file():
+            raise FileNotFoundError(str(p)) if not p.exists() else IsADirectoryError(str(p))
+        loaded = trimesh.load(str(p), force="mesh", process=False)
+    except OSError as e:
+        raise read_error(str(p), e) from None
+    except Exception as e:   # trimesh raises many kinds on bad files; one error family out
+        raise FormatError(f"cannot read mesh: {type(e).__name__}: {e}".splitlines()[0][:300], str(p)) from None
+    v = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64).reshape(-1, 3)
+    f = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
+    if len(f) == 0:
+        raise FormatError("mesh has no triangles", str(p))
+    if not np.isfinite(v).all():
+        raise FormatError("mesh has non-finite vertex coordinates", str(p))
+    if f.min() < 0 or f.max() >= len(v):
+        raise FormatError("mesh has a face index out of range", str(p))
+    v, f = _to_native(v, f, up, scale)
+    if np.abs(v).max() > MAX_COORD:
+        raise FormatError(f"mesh coordinates beyond +-{MAX_COORD:g} game units (wrong scale?)", str(p))
+    return v, f
+
+
+def read_world_file(path: PathLike, up: Optional[str] = None, scale: Optional[float] = None) -> Triangles:
+    """JSON scene or mesh file, by extension."""
+    if Path(path).suffix.lower() == ".json":
+        if scale is not None:
+            raise ValueError("scale applies to mesh files, not to JSON scenes (they are in game units)")
+        v, f = read_scene(path)
+        if up == "y":   # the file's own "up" key is the way; --up y on top of it would flip twice
+            raise ValueError("a JSON scene declares its axes with its own \"up\" key")
+        return v, f
+    return read_mesh(path, up, scale)
+
+
+# --------------------------------------------------------------------------- a sample room
+
+def closed_room(size: float = 600.0, height: float = 200.0, crates: int = 77, seed: int = 0,
+                wall: float = 20.0) -> Dict[str, Any]:
+    """A JSON scene: a closed box room (floor, ceiling, four walls, each ``wall`` thick) with
+    ``crates`` boxes of random size, height and yaw on the floor (12 triangles each; the
+    default makes 996 triangles, the benchmark's room).  Deterministic for a seed."""
+    rng = np.random.default_rng(seed)
+    h, t = size / 2.0, wall
+    boxes: List[Dict[str, Any]] = [
+        {"min": [-h - t, -h - t, -t], "max": [h + t, h + t, 0.0]},              # floor
+        {"min": [-h - t, -h - t, height], "max": [h + t, h + t, height + t]},   # ceiling
+        {"min": [-h - t, -h - t, 0.0], "max": [-h, h + t, height]},
+        {"min": [h, -h - t, 0.0], "max": [h + t, h + t, height]},
+        {"min": [-h, -h - t, 0.0], "max": [h, -h, height]},
+        {"min": [-h, h, 0.0], "max": [h, h + t, height]},
+    ]
+    for _ in range(crates):
+        sx, sy = rng.uniform(8, 40, 2)
+        sz = float(rng.choice([4.0, 6.0, 10.0, 30.0, 60.0]))
+        cx, cy = rng.uniform(-h * 0.9, h * 0.9, 2)
+        boxes.append({"center": [float(cx), float(cy), sz / 2], "size": [float(sx), float(sy), sz],
+                      "rotation": [0.0, 0.0, float(rng.uniform(0, 90))]})
+    return {"boxes": boxes}

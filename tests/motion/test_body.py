@@ -1,0 +1,169 @@
+"""Body: exact gravity and jumps, friction, wall runs, determinism, a random soak."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from meteor_anim.motion import Body, World
+from meteor_anim.motion import constants as K
+from meteor_anim.motion.body import friction_step, vertical_step
+from meteor_anim.motion.scene import closed_room
+
+from .helpers import world, walk
+
+finite = st.floats(-600, 600, allow_nan=False)
+
+
+def _fine(v0: float, dt: float, accel: float, lo: float, hi: float, n: int = 20000):
+    """Reference: many tiny clamped steps (midpoint displacement)."""
+    h = dt / n
+    v, z = min(max(v0, lo), hi), 0.0
+    for _ in range(n):
+        v1 = min(max(v + accel * h, lo), hi)
+        z += (v + v1) * 0.5 * h
+        v = v1
+    return z, v
+
+
+@settings(max_examples=60, deadline=None)
+@given(finite, st.floats(1e-3, 0.5), st.sampled_from([-K.GRAVITY, K.CLIMB_BOOST - K.GRAVITY, 300.0, 0.0]))
+def test_vertical_step_is_exact(v0: float, dt: float, accel: float) -> None:
+    z, v = vertical_step(v0, dt, accel, -K.SPEED_MAX, K.CLIMB_SPEED_MAX)
+    zr, vr = _fine(v0, dt, accel, -K.SPEED_MAX, K.CLIMB_SPEED_MAX)
+    assert v == pytest.approx(vr, abs=1e-6)
+    assert z == pytest.approx(zr, abs=1e-3 + 1e-4 * abs(zr))
+
+
+@settings(max_examples=60, deadline=None)
+@given(finite, st.floats(1e-3, 0.5))
+def test_vertical_step_composes(v0: float, dt: float) -> None:
+    """Two half ticks equal one tick: the result does not depend on the tick."""
+    z1, v1 = vertical_step(v0, dt, -K.GRAVITY, -K.SPEED_MAX, K.SPEED_MAX)
+    za, va = vertical_step(v0, dt / 2, -K.GRAVITY, -K.SPEED_MAX, K.SPEED_MAX)
+    zb, vb = vertical_step(va, dt / 2, -K.GRAVITY, -K.SPEED_MAX, K.SPEED_MAX)
+    assert za + zb == pytest.approx(z1, abs=1e-9)
+    assert vb == pytest.approx(v1, abs=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(finite, st.floats(1e-3, 0.5), st.floats(0, 3000))
+def test_friction_step_composes_and_never_reverses(v0: float, dt: float, decel: float) -> None:
+    d1, v1 = friction_step(v0, dt, decel)
+    da, va = friction_step(v0, dt / 2, decel)
+    db, vb = friction_step(va, dt / 2, decel)
+    assert da + db == pytest.approx(d1, abs=1e-9)
+    assert vb == pytest.approx(v1, abs=1e-9)
+    assert v1 * v0 >= 0 and abs(v1) <= abs(v0)
+
+
+@pytest.mark.parametrize("hz", [10, 20, 30, 60, 120])
+def test_jump_apex_is_68_at_every_frame_rate(hz: int) -> None:
+    b = Body.at(world())
+    b.step(1 / hz)
+    b.jump(368.8)
+    ticks = walk(b, (0, 0, 0), 1.5, hz)
+    top = max(t.position[2] for t in ticks)
+    assert top == pytest.approx(68.0, abs=0.5)
+    assert ticks[-1].on_ground and ticks[-1].position[2] < 0.05
+
+
+def test_game_step_would_overshoot_and_ours_does_not() -> None:
+    """The game's move-then-gravity at 30 ticks/s reaches ~74; the exact step stays at 68."""
+    v, z, top = K.JUMP_SPEED, 0.0, 0.0
+    for _ in range(30):
+        z += v / 30
+        v -= K.GRAVITY / 30
+        top = max(top, z)
+    assert top > 73.0
+    assert K.JUMP_SPEED == pytest.approx(368.8, abs=0.05)
+
+
+def test_friction_stops_a_slide_on_the_ground() -> None:
+    b = Body.at(world())
+    b.step(1 / 30)
+    b.velocity[0] = 300.0
+    ticks = walk(b, (0, 0, 0), 0.5, 30)
+    # 300 u/s at 3000 u/s^2: stops after 0.1 s and 15 units
+    assert ticks[-1].velocity[0] == 0.0
+    assert b.position[0] == pytest.approx(15.0, abs=1e-6)
+
+
+def _wall_run(hz: float = 30):
+    # a wall in front (the front is native -Y)
+    b = Body.at(world({"min": [-300, -80, 0], "max": [300, -40, 600]}))
+    b.step(1 / hz)
+    b.jump()
+    b.velocity[1] = -K.JUMP_FORWARD
+    return b, walk(b, (0, 0, 0), 3.0, hz)
+
+
+def test_wall_run_rises_then_falls_off() -> None:
+    b, ticks = _wall_run()
+    poses = [t.climb_pose for t in ticks]
+    first = next(i for i, p in enumerate(poses) if p is not None)
+    assert poses[first] == K.POSE_CLIMB_UP                     # facing the wall: the middle ray
+    last = max(i for i, p in enumerate(poses) if p is not None)
+    climb = ticks[first:last + 1]
+    assert all(t.touching_wall for t in climb)
+    assert all(t.velocity[2] <= K.CLIMB_SPEED_MAX + 1e-9 for t in climb[1:])
+    top = max(t.position[2] for t in climb)
+    assert top > 100.0                                          # higher than a plain jump's 68
+    assert ticks[last + 1].position[2] < top                    # it fell off, sinking
+    assert (last - first) / 30 < K.CLIMB_BOOST_TIME + K.CLIMB_FALL_TIME + 0.5
+    assert ticks[-1].on_ground and ticks[-1].climb_pose is None  # back on the floor, not on the wall
+
+
+def test_wall_run_pose_follows_the_rays() -> None:
+    w = world({"min": [-300, -80, 0], "max": [300, -40, 600]})
+    for yaw, pose in ((math.radians(40), K.POSE_CLIMB_LEFT), (math.radians(-40), K.POSE_CLIMB_RIGHT)):
+        b = Body.at(w, yaw=yaw)
+        b.step(1 / 30)
+        b.jump()
+        b.velocity[1] = -K.JUMP_FORWARD
+        poses = [t.climb_pose for t in walk(b, (0, 0, 0), 1.0, 30)]
+        assert pose in poses
+
+
+def test_no_wall_run_without_the_stick_or_too_slow() -> None:
+    b = Body.at(world({"min": [-300, -80, 0], "max": [300, -40, 600]}))
+    b.step(1 / 30)
+    b.jump()
+    b.velocity[1] = -K.JUMP_FORWARD
+    assert all(t.climb_pose is None for t in walk(b, (0, 0, 0), 1.5, 30, stick=False))
+
+
+def test_same_script_same_trajectory() -> None:
+    def run():
+        _, ticks = _wall_run(60)
+        return np.array([t.position for t in ticks])
+    assert np.array_equal(run(), run())
+
+
+def test_random_soak_in_closed_room() -> None:
+    """10,000 ticks of random commands and random dt in [1/120, 1/10]: never out of the room,
+    never inside geometry."""
+    room = closed_room(size=300, height=150, crates=20, seed=3)
+    w = World.from_scene(room)
+    rng = np.random.default_rng(7)
+    b = Body.at(w, (0, 0, 0))
+    inside = escaped = 0
+    for i in range(10_000):
+        dt = float(rng.uniform(1 / 120, 1 / 10))
+        speed = float(rng.choice([0.0, 145.0, 600.0, 3000.0]))
+        a = float(rng.uniform(0, 2 * math.pi))
+        rm = np.array([math.cos(a), math.sin(a), rng.uniform(-0.5, 0.5)]) * speed * dt
+        jump = 368.8 if rng.random() < 0.02 else None
+        if rng.random() < 0.05:
+            b.yaw = float(rng.uniform(-math.pi, math.pi))
+        if rng.random() < 0.01:
+            b.velocity[:2] = rng.uniform(-500, 500, 2)
+        r = b.step(dt, rm, jump=jump, stick=bool(rng.random() < 0.8))
+        p = r.position
+        if not (-150 < p[0] < 150 and -150 < p[1] < 150 and 0 <= p[2] and p[2] + K.HEIGHT <= 150):
+            escaped += 1
+        if b.controller.distance() < -1e-6:
+            inside += 1
+    assert (escaped, inside) == (0, 0)

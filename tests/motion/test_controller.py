@@ -1,0 +1,160 @@
+"""CharacterController: walls, falls, steps, slopes, no tunnelling (the issue's tests)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from meteor_anim.motion import Body, CharacterController, CollisionFlags, World
+from meteor_anim.motion import constants as K
+
+from .helpers import world, walk
+
+WALK = 145.0     # the game's forward walk/run speed, units/s
+
+
+def _wall_world(x: float = 58.0, thick: float = 10.0) -> World:
+    # the capsule (radius 8) starts at x=0: its surface is 50 units from the wall
+    return world({"min": [x, -5000, 0], "max": [x + thick, 5000, 200]})
+
+
+@pytest.mark.parametrize("angle", [0, 10, 20, 30, 40, 50, 60, 70, 80])
+@pytest.mark.parametrize("hz", [30, 60])
+def test_walk_into_wall_stops_touching_and_slides(angle: float, hz: float) -> None:
+    b = Body.at(_wall_world())
+    a = math.radians(angle)
+    v = WALK * np.array([math.cos(a), math.sin(a), 0.0])
+    ticks = walk(b, v, 3.0, hz)
+    gap = 58.0 - (b.position[0] + K.RADIUS)
+    assert 0.0 <= gap < 0.05
+    assert b.controller.distance() >= 0.0
+    assert ticks[-1].touching_wall
+    n = ticks[-1].contact_normal
+    assert n is not None and n[0] == pytest.approx(-1.0, abs=1e-6)
+    if angle > 0:      # sliding: the tangential part of the walk goes on, undiminished
+        y0 = ticks[-hz - 1].position[1]       # one second before the end
+        assert b.position[1] - y0 == pytest.approx(WALK * math.sin(a), rel=0.02)
+    else:
+        assert abs(b.position[1]) < 1e-6
+
+
+def test_fall_from_100_lands_and_stays() -> None:
+    w = world()
+    for hz in (10, 30, 120):
+        b = Body.at(w, (0, 0, 100))
+        ticks = walk(b, (0, 0, 0), 2.0, hz)
+        z = [t.position[2] for t in ticks]
+        assert 0.0 <= z[-1] < 0.05
+        assert ticks[-1].on_ground
+        landed = next(i for i, t in enumerate(ticks) if t.position[2] < 0.05)
+        assert max(z[landed:]) < 0.05       # stays
+        assert min(z) >= 0.0
+
+
+def test_fall_speed_is_capped() -> None:
+    b = Body.at(world(), (0, 0, 3000))
+    for _ in range(60):
+        b.step(1 / 30)
+    assert b.velocity[2] == pytest.approx(-K.SPEED_MAX)
+
+
+@pytest.mark.parametrize("hz", [30, 120])
+def test_step_of_6_is_climbed_10_is_not(hz: float) -> None:
+    for height, climbs in ((6.0, True), (10.0, False)):
+        b = Body.at(world({"min": [30, -100, 0], "max": [200, 100, height]}))
+        walk(b, (60, 0, 0), 1.5, hz)
+        if climbs:
+            assert b.position[2] == pytest.approx(height, abs=0.05)
+            assert b.position[0] == pytest.approx(90.0, abs=0.5)
+        else:
+            assert b.position[2] < 0.05
+            assert b.position[0] + K.RADIUS == pytest.approx(30.0, abs=0.05)
+
+
+def _slope(deg: float) -> World:
+    # a box rotated about Y: its top face rises along +x at `deg` from x = 20
+    a = math.radians(deg)
+    L, T = 400.0, 20.0
+    cx = 20 + (L / 2) * math.cos(a) + (T / 2) * math.sin(a)
+    cz = (L / 2) * math.sin(a) - (T / 2) * math.cos(a)
+    return world({"center": [cx, 0, cz], "size": [L, 400, T], "rotation": [0, -deg, 0]})
+
+
+def test_30_degree_slope_is_walked_up() -> None:
+    b = Body.at(_slope(30))
+    ticks = walk(b, (60, 0, 0), 3.0, 30)
+    assert b.position[2] > 50.0                       # climbed
+    assert ticks[-1].on_ground
+    x_on_slope = b.position[0] - 20
+    assert b.position[2] == pytest.approx(math.tan(math.radians(30)) * x_on_slope, abs=5.0)
+
+
+def test_60_degree_slope_is_not_climbed_and_slides_down() -> None:
+    w = _slope(60)
+    b = Body.at(w)
+    walk(b, (60, 0, 0), 3.0, 30)
+    assert b.position[2] < 8.0                        # pressed against it, not up it
+    # placed on the slope, it slides down to the floor
+    b = Body.at(w, (60.0, 0.0, 80.0))
+    z = [t.position[2] for t in walk(b, (0, 0, 0), 4.0, 30)]
+    assert z[-1] < 1.0
+    assert all(z[i + 1] <= z[i] + 1e-6 for i in range(len(z) - 1))
+    assert b.controller.distance() >= 0.0
+
+
+@pytest.mark.parametrize("speed,dt", [(600.0, 0.1), (5000.0, 0.1), (600.0, 1 / 120), (1e5, 0.5)])
+def test_lunge_does_not_pass_thin_wall(speed: float, dt: float) -> None:
+    w = world({"min": [40, -500, 0], "max": [41, 500, 100]})
+    b = Body.at(w)
+    walk(b, (speed, 0, 0), 1.0, 1 / dt)
+    assert b.position[0] + K.RADIUS <= 40.0
+    assert 40.0 - (b.position[0] + K.RADIUS) < 0.05
+    assert b.controller.distance() >= 0.0
+
+
+def test_single_huge_move_is_swept() -> None:
+    w = world({"min": [40, -500, 0], "max": [41, 500, 100]})
+    c = CharacterController(w, (0, 0, 0.01))
+    r = c.move((10_000.0, 0, 0))
+    assert r.sides and r.flags & CollisionFlags.SIDES
+    assert r.motion[0] == pytest.approx(40 - 8 - 0.01, abs=1e-6)
+
+
+def test_ceiling_stops_upward_speed() -> None:
+    w = world({"min": [-100, -100, 50], "max": [100, 100, 60]})
+    b = Body.at(w)
+    b.step(1 / 30)
+    b.jump()
+    ticks = walk(b, (0, 0, 0), 0.5, 60)
+    top = max(t.position[2] for t in ticks)
+    assert top + K.HEIGHT <= 50.0 and top + K.HEIGHT > 49.9
+    hit = next(t for t in ticks if t.flags & CollisionFlags.ABOVE)
+    assert hit.velocity[2] == 0.0
+
+
+def test_moves_report_flags_and_normals() -> None:
+    w = _wall_world()
+    c = CharacterController(w, (0, 0, 0.01))
+    r = c.move((0, 0, -1))
+    assert r.below and not r.sides and r.ground_normal is not None
+    assert r.normals[0] == pytest.approx([0, 0, 1])
+    r = c.move((100, 0, 0))
+    assert r.sides and r.motion[0] < 50
+
+
+def test_start_inside_geometry_is_pushed_out() -> None:
+    w = world({"min": [-10, -10, 0], "max": [10, 10, 20]})
+    c = CharacterController(w, (5, 0, 0.01))
+    c.move((0, 0, 0))
+    assert c.distance() >= -1e-9
+
+
+def test_bad_arguments() -> None:
+    w = world()
+    with pytest.raises(ValueError, match="delta"):
+        CharacterController(w).move((float("nan"), 0, 0))
+    with pytest.raises(ValueError, match="height"):
+        CharacterController(w, height=4)
+    with pytest.raises(ValueError, match="dt"):
+        Body.at(w).step(0.0)
