@@ -32,7 +32,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from ..formats.errors import FormatError, read_error
+from ..errors import FormatError, read_error
 from .. import spaces
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -192,7 +192,7 @@ def parse_scene(text: Union[str, bytes], path: Optional[str] = None) -> Triangle
             raise FormatError(f"not UTF-8 text (byte {e.start})", path, offset=e.start) from None
     try:
         # integers as floats: a 5,000-digit literal is then just out of range (inf), not a
-        # ValueError from Python's integer-digits limit (found by tests/fuzz/scene.py)
+        # ValueError from Python's integer-digits limit (found by fuzz/scene.py)
         doc = json.loads(text, parse_int=float)
     except json.JSONDecodeError as e:
         raise FormatError(f"invalid JSON: {e.msg} (column {e.colno})", path, line=e.lineno) from None

@@ -21,7 +21,7 @@ from typing import List, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from ..formats.errors import FormatError
+from ..errors import FormatError
 from . import scene as _scene
 
 PathLike = Union[str, "os.PathLike[str]"]

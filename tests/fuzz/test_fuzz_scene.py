@@ -1,9 +1,9 @@
-"""Bounded fuzzing of the JSON scene reader (see tests/fuzz/scene.py for the property)."""
+"""Bounded fuzzing of the JSON scene reader (see fuzz/scene.py for the property)."""
 from __future__ import annotations
 
 import os
 
-from tests.fuzz import engine, scene
+from fuzz import scene
 
 SECONDS = float(os.environ.get("METEOR_FUZZ_SECONDS", "10")) / 2
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from meteor_anim.formats.errors import FormatError
+from meteor_anim.errors import FormatError
 from meteor_anim.motion import CharacterController, World
 from meteor_anim.motion.scene import closed_room, parse_scene, read_mesh
 

@@ -1,5 +1,5 @@
 """Mutation fuzzing of the JSON scene reader (``meteor_anim.motion.scene.parse_scene``),
-in the style of :mod:`tests.fuzz.engine`, whose text mutators, CPU alarm and memory bound it
+in the style of :mod:`fuzz.engine`, whose text mutators, CPU alarm and memory bound it
 reuses.  Seeds are scenes the project makes itself (the benchmark room and small documents),
 so no game data is involved.
 
@@ -16,8 +16,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Dict, List
 
-from meteor_anim.formats.errors import FormatError
-from tests.fuzz import engine
+from meteor_anim.errors import FormatError
+from fuzz import engine
 
 SMALL = [
     {"boxes": [{"min": [0, 0, 0], "max": [1, 2, 3]}]},
