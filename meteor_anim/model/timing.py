@@ -303,10 +303,12 @@ class PoseTiming:
         return self.key_time(self.entry(after_attack)) if blend > BLEND_EPSILON else 0.0
 
     def windows(self) -> Dict[str, Any]:
-        """The ``windows`` object of ``poses --timeline`` (seconds, rounded to µs)."""
+        """The ``windows`` object of ``poses --timeline`` (seconds, rounded to µs): ``attack``
+        [t0, t1, bones] per Attack block, ``drag``/``next_pose`` [t0, t1] or None, ``blend``
+        [t0, t1] per Blend segment the current frame can be in."""
         def r(span: Optional[Tuple[float, float]]) -> Optional[List[float]]:
             return None if span is None else [round(span[0], 6), round(span[1], 6)]
-        return {"attack": [{"time": r((a.t0, a.t1)), "bones": list(a.bones)} for a in self.attacks],
+        return {"attack": [[round(a.t0, 6), round(a.t1, 6), list(a.bones)] for a in self.attacks],
                 "drag": r(self.drag_seconds), "next_pose": r(self.next_pose_seconds),
                 "blend": [r(s) for s in self.blend_seconds]}
 

@@ -319,7 +319,8 @@ def test_hand_worked_real_poses(real_poses, row):
 
 def test_worked_example_windows(real_poses):
     w = PoseTiming.from_pose(real_poses["P0"].get(271)).windows()
-    assert w["attack"][0]["time"] == pytest.approx([25 / 30, 27 / 30], abs=1e-6)
+    assert w["attack"][0][:2] == pytest.approx([25 / 30, 27 / 30], abs=1e-6)
+    assert w["attack"][0][2] == ["bau_R_Forearm", "bau_R_UpperArm", "bau_R_Hand", "bau_Spine1", "weapon"]
     assert w["next_pose"] == pytest.approx([12 / 30, 37 / 30], abs=1e-6)
     assert w["blend"] == [pytest.approx([0, 8 / 30], abs=1e-6), pytest.approx([32 / 30, 50.75 / 30], abs=1e-6)]
     assert w["drag"] is None
