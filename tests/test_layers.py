@@ -35,10 +35,7 @@ MAX_LINES = 900
 #: modules allowed over MAX_LINES for now (each with the issue that splits it)
 TOO_LONG_FOR_NOW: Set[str] = {"meteor_anim.formats.pos"}
 #: known circles, each owned by an open issue (a new circle fails the test)
-CIRCLES_FOR_NOW: Set[str] = {
-    # issue 9 (clock): PoseTiming.table builds a one-pose TimingTable with a lazy import
-    "meteor_anim.model.timing -> meteor_anim.model.clock -> meteor_anim.model.timing",
-}
+CIRCLES_FOR_NOW: Set[str] = set()
 #: package roots that still hold code (each with the issue that thins it)
 THICK_INITS_FOR_NOW: Set[str] = {"meteor_anim.outputs", "meteor_anim.outputs.viewer"}
 

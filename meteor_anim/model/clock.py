@@ -21,7 +21,7 @@ from typing import NamedTuple, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from ..formats.errors import MeteorError
-from .timing import AT_BLEND, AT_END, BLEND_EPSILON, NOW, PoseTiming
+from .timing import AT_BLEND, AT_END, BLEND_EPSILON, NOW, PoseTiming, current_frame, locate_keys, wrap_time
 
 ArrayLike = Union[float, int, bool, np.ndarray, Sequence[float]]
 
@@ -155,40 +155,24 @@ class TimingTable:
         p = self._pose(pose)
         tt = self._time(t, p.shape)
         lp = self._flag(looping, p.shape, self.has_loop[p]) & self.has_loop[p]
-        t0, t1 = self.loop_times[p, 0], self.loop_times[p, 1]
-        period = t1 - t0
-        safe = np.where(period > 0, period, 1.0)
-        wrapped = np.where(period > 0, t0 + np.mod(tt - t0, safe), t0)
-        return np.where(lp & (tt > t1), wrapped, np.clip(tt, 0.0, self.duration[p]))
-
-    def _keys_below(self, p: np.ndarray, tt: np.ndarray) -> np.ndarray:
-        """How many of pose p's keys lie strictly before clock time tt."""
-        pos = np.searchsorted(self.axis, tt + self.base[p], side="left") - self.offsets[p]
-        return np.clip(pos, 0, self.counts[p])
+        return wrap_time(tt, self.duration[p], lp, self.loop_times[p, 0], self.loop_times[p, 1])
 
     def frame_at(self, pose: ArrayLike, t: ArrayLike) -> np.ndarray:
-        """The game's current frame at clock time ``t`` (already wrapped): the upper frame of
-        the interval being interpolated, Start + 1 at t = 0, never past End
-        (PoseState.EvaluatePoseClamp and Pose.GetFrame)."""
+        """The game's current frame at clock time ``t`` (already wrapped; timing.current_frame)."""
         p = self._pose(pose)
         tt = np.clip(self._time(t, p.shape), 0.0, self.duration[p])
-        return np.minimum(self.start[p] + np.maximum(self._keys_below(p, tt), 1), self.end[p])
+        return current_frame(self.axis, self.offsets[p], self.counts[p], self.start[p], self.end[p], tt, self.base[p])
 
     def locate(self, pose: ArrayLike, t: ArrayLike, looping: Optional[ArrayLike] = None
                ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(key_a, key_b, alpha) for characters playing ``pose[i]`` at play time ``t[i]``:
         the sample is interp(key_a, key_b, alpha) (positions lerp, rotations slerp).  Keys
-        index :attr:`key_times` (pose by pose).  Loops never interpolate from LoopEnd back to
-        LoopStart: the clock snaps there.  The one key locator of the project."""
+        index :attr:`key_times` (pose by pose).  ``looping`` defaults to each pose's loop
+        (wrapped per :meth:`wrap`); the search is timing.locate_keys, shared with PoseTiming."""
         p = self._pose(pose)
-        tt = self.wrap(p, t, looping)
         first = self.offsets[p]
-        last = first + self.counts[p] - 1
-        k = np.clip(np.searchsorted(self.axis, tt + self.base[p], side="right") - 1, first, last)
-        kb = np.minimum(k + 1, last)
-        span = self.key_times[kb] - self.key_times[k]
-        alpha = np.where(kb > k, (tt - self.key_times[k]) / np.where(kb > k, span, 1.0), 0.0)
-        return k.astype(np.int64), kb.astype(np.int64), np.clip(alpha, 0.0, 1.0).astype(np.float32)
+        return locate_keys(self.key_times, self.axis, first, first + self.counts[p] - 1, self.wrap(p, t, looping),
+                           self.base[p])
 
     def advance(self, pose: ArrayLike, t: ArrayLike, dt: ArrayLike, looping: ArrayLike,
                 leave: Optional[ArrayLike] = None, exit_now: Optional[ArrayLike] = None) -> Tick:

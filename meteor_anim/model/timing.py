@@ -11,24 +11,23 @@ Two levels:
   O(frames) without touching ``.amb`` data; a pose longer than :data:`MAX_POSE_FRAMES` (or
   than its source's frames) is refused with :class:`NotPlayableError` before anything is
   allocated.
-* :class:`TimingTable` (``model/clock.py``): many poses' timings as flat arrays, and the
-  per-tick functions a player calls for thousands of characters at once (``advance``,
-  ``locate``, ``frame_at``, ``decide``).  ``Timeline``-style locating of keys goes through
-  :meth:`TimingTable.locate` only.
+* :class:`~meteor_anim.model.clock.TimingTable` (``model/clock.py``): many poses' timings
+  as flat arrays, and the per-tick functions a player calls for thousands of characters at
+  once (``advance``, ``locate``, ``frame_at``, ``decide``).
+
+The array cores :func:`wrap_time`, :func:`locate_keys` and :func:`current_frame` are the one
+implementation of sampling time, key location and the current frame; PoseTiming (one pose)
+and TimingTable / ClipBank (many) both call them.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
-from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from ..formats.errors import MeteorError
-
-if TYPE_CHECKING:   # pragma: no cover
-    from .clock import TimingTable
 
 #: Frames per second when the ``.amb`` is not at hand (every ``.amb`` seen declares 30).
 DEFAULT_FPS = 30.0
@@ -123,6 +122,42 @@ def _check_fps(fps: float) -> float:
     if not (math.isfinite(fps) and fps > 0):
         raise NotPlayableError(f"frame rate must be a finite number above 0, got {fps}")
     return fps
+
+
+# --- the array cores: one implementation for one pose and for many -------------------
+
+def wrap_time(t: np.ndarray, duration: Any, looping: Any, t_loop_start: Any, t_loop_end: Any) -> np.ndarray:
+    """Clock time to sample for play time ``t`` (PoseStatus.WrapperTime), element-wise: while
+    ``looping``, a time past t(LoopEnd) wraps into t(LoopStart)..t(LoopEnd) (a hold when they
+    are equal); otherwise it is clamped to 0..duration."""
+    t0, t1 = np.asarray(t_loop_start, np.float64), np.asarray(t_loop_end, np.float64)
+    period = t1 - t0
+    wrapped = np.where(period > 0, t0 + np.mod(t - t0, np.where(period > 0, period, 1.0)), t0)
+    return np.where(np.asarray(looping, bool) & (t > t1), wrapped, np.clip(t, 0.0, duration))
+
+
+def locate_keys(key_times: np.ndarray, axis: np.ndarray, first: Any, last: Any, tt: np.ndarray,
+                base: Any = 0.0) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(key_a, key_b, alpha) at clock times ``tt`` (already wrapped): the sample is
+    interp(key_a, key_b, alpha).  ``axis`` is ``key_times`` shifted by each pose's ``base`` onto
+    one increasing axis (the pose's own key times for a single pose); ``first``/``last`` are
+    each time's pose's first and last key.  Loops never interpolate from LoopEnd back to
+    LoopStart: the clock snaps there (wrap_time keeps tt inside the loop)."""
+    k = np.clip(np.searchsorted(axis, tt + base, side="right") - 1, first, last)
+    kb = np.minimum(k + 1, last)
+    span = key_times[kb] - key_times[k]
+    alpha = np.where(kb > k, (tt - key_times[k]) / np.where(kb > k, span, 1.0), 0.0)
+    return (np.asarray(k, np.int64), np.asarray(kb, np.int64),
+            np.clip(alpha, 0.0, 1.0).astype(np.float32))
+
+
+def current_frame(axis: np.ndarray, offset: Any, count: Any, start: Any, end: Any, tt: np.ndarray,
+                  base: Any = 0.0) -> np.ndarray:
+    """The game's "current frame" at clock time ``tt`` (in 0..duration): the upper frame of
+    the interval being interpolated, ``Start + max(1, keys before tt)``, never past End
+    (PoseState.EvaluatePoseClamp and Pose.GetFrame); ``Start + 1`` at t = 0."""
+    below = np.clip(np.searchsorted(axis, tt + base, side="left") - offset, 0, count)
+    return np.minimum(start + np.maximum(below, 1), end)
 
 
 @dataclass(frozen=True)
@@ -225,16 +260,21 @@ class PoseTiming:
             return None
         return self.key_time(self.loop[0]), self.key_time(self.loop[1])
 
+    def wrap(self, t: Union[float, np.ndarray], looping: bool = True) -> np.ndarray:
+        """Clock time to sample for play time ``t`` (see :func:`wrap_time`)."""
+        ls = self.loop_seconds
+        tt = np.asarray(t, dtype=np.float64)
+        return wrap_time(tt, self.duration, bool(looping and ls is not None), *(ls or (0.0, 0.0)))
+
     def frame_at(self, t: Union[float, np.ndarray]) -> np.ndarray:
-        """The game's "current frame" at clock time ``t``: the upper frame of the interval
-        being interpolated (PoseState.EvaluatePoseClamp); ``Start + 1`` at t = 0."""
-        return self.table.frame_at(np.zeros(np.shape(t), np.int64), t)
+        """The game's "current frame" at clock time ``t`` (see :func:`current_frame`)."""
+        tt = np.clip(np.asarray(t, dtype=np.float64), 0.0, self.duration)
+        return current_frame(self.key_times, 0, self.num_keys, self.start, self.end, tt)
 
     def locate(self, t: Union[float, np.ndarray], looping: bool = True
                ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(key_a, key_b, alpha) with key indices local to this pose (see TimingTable.locate)."""
-        tt = np.asarray(t, dtype=np.float64)
-        return self.table.locate(np.zeros(tt.shape, np.int64), tt, np.full(tt.shape, looping))
+        """(key_a, key_b, alpha) with key indices local to this pose (see :func:`locate_keys`)."""
+        return locate_keys(self.key_times, self.key_times, 0, self.num_keys - 1, self.wrap(t, looping))
 
     # windows -----------------------------------------------------------------------
     def attack_at(self, t: float) -> int:
@@ -311,12 +351,6 @@ class PoseTiming:
         return {"attack": [[round(a.t0, 6), round(a.t1, 6), list(a.bones)] for a in self.attacks],
                 "drag": r(self.drag_seconds), "next_pose": r(self.next_pose_seconds),
                 "blend": [r(s) for s in self.blend_seconds]}
-
-    @cached_property
-    def table(self) -> "TimingTable":
-        """This pose alone as a :class:`TimingTable` (the one key locator)."""
-        from .clock import TimingTable
-        return TimingTable.build([self])
 
 
 def _loop(start: int, end: int, loop_start: Optional[int], loop_end: Optional[int]) -> Optional[Tuple[int, int]]:
