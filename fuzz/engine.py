@@ -56,8 +56,8 @@ RATIO_MIN_BYTES = 64 << 10
 #: (a whole .pos takes ~0.1 s to write) one time in four.
 ROUNDTRIP_ALWAYS_BYTES = 64 << 10
 
-TARGETS = ("bnc", "skc", "amb", "pos", "read")
-EXT = {"bnc": ".bnc", "skc": ".skc", "amb": ".amb", "pos": ".pos"}
+TARGETS = ("bnc", "skc", "amb", "pos", "read", "bvh", "gltf")
+EXT = {"bnc": ".bnc", "skc": ".skc", "amb": ".amb", "pos": ".pos", "bvh": ".bvh", "gltf": ".glb"}
 SEED_FILES: Dict[str, Tuple[str, ...]] = {
     "bnc": ("P0.bnc", "P1.bnc"),
     "skc": ("p0_300.skc", "p1_300.skc", "p0_800.skc", "p1_800.skc", "p0.skc", "p1.skc"),
@@ -65,6 +65,15 @@ SEED_FILES: Dict[str, Tuple[str, ...]] = {
     "pos": ("P0.pos", "P1.pos"),
 }
 SEED_FILES["read"] = tuple(n for t in ("bnc", "skc", "amb", "pos") for n in SEED_FILES[t])
+#: the importers' readers (meteor_anim.inputs) are seeded with files the project's own
+#: exporters make at run time from the real characters (two short poses, no mesh): name ->
+#: character number.  SEED_SOURCE names the real file each one needs.
+GENERATED: Dict[str, int] = {"p0.bvh": 0, "p1.bvh": 1, "p0_anim.glb": 0, "p1_anim.gltf": 1}
+SEED_FILES["bvh"] = ("p0.bvh", "p1.bvh")
+SEED_FILES["gltf"] = ("p0_anim.glb", "p1_anim.gltf")
+SEED_SOURCE: Dict[str, str] = {name: f"P{n}.bnc" for name, n in GENERATED.items()}
+#: targets without a writer: an accepted input is not written back
+NO_WRITER = {"bvh", "gltf"}
 
 ROOT = Path(__file__).resolve().parents[1]
 #: regression inputs the test suite replays (tests/fuzz/test_fuzz_readers.py)
@@ -99,13 +108,46 @@ class Seed:
 
 def load_seeds(target: str, folder: Optional[Path] = None) -> List[Seed]:
     """The real files a target mutates (missing ones are skipped)."""
-    folder = (folder or data_dir()) / "characters"
+    base = folder or data_dir()
+    folder = base / "characters"
     out = []
     for name in SEED_FILES[target]:
+        if name in GENERATED:
+            if (folder / SEED_SOURCE[name]).is_file():
+                out.append(Seed(name, _generated(name, base)))
+            continue
         p = folder / name
         if p.is_file():
             out.append(Seed(name, p.read_bytes()))
     return out
+
+
+_GENERATED_CACHE: Dict[Tuple[str, str], bytes] = {}
+
+
+def _generated(name: str, folder: Path) -> bytes:
+    """A BVH or glTF seed exported from real character ``GENERATED[name]`` (its two
+    shortest playable poses, without the mesh): the same bytes every run for the same code."""
+    key = (name, str(folder))
+    hit = _GENERATED_CACHE.get(key)
+    if hit is not None:
+        return hit
+    from meteor_anim.model.character import load_character
+    from meteor_anim.outputs import prepare_clips
+    ch = load_character(folder, GENERATED[name], with_mesh=False)
+    shortest = sorted(ch.playable_poses(), key=lambda p: (p.end - p.start, p.id))[:2]   # small seeds: more mutants
+    clips = prepare_clips(ch, sorted(shortest, key=lambda p: p.id))
+    if name.endswith(".bvh"):
+        from meteor_anim.outputs.bvh import build_bvh
+        data = build_bvh(ch, clips, scale=0.05).text
+    else:
+        from meteor_anim.outputs.gltf import build_gltf, gltf_bytes
+        build = build_gltf(ch, clips, scale=0.05)
+        table = build.gltf.extras["meteor_anim"]           # shared by the root and the scene
+        table["poses"] = [e for e in table["poses"] if e["animation"] is not None]   # not all 574
+        data = gltf_bytes(build, binary=name.endswith(".glb"))
+    _GENERATED_CACHE[key] = data
+    return data
 
 
 # ------------------------------------------------------------------------------ ops
@@ -166,6 +208,9 @@ _COUNT_WORDS = {
             b"Bones", b"Material", b"f", b"ColorKey", b"Opacity"),
     "pos": (b"Pose", b"source", b"Start", b"End", b"LoopStart", b"LoopEnd", b"link", b"Speed",
             b"EffectID", b"TargetPose", b"Color", b"Time"),
+    "bvh": (b"Frames:", b"CHANNELS", b"OFFSET", b"Time:"),
+    "gltf": (b'"count":', b'"byteOffset":', b'"byteLength":', b'"node":', b'"sampler":', b'"input":',
+             b'"output":', b'"bufferView":', b'"byteStride":', b'"componentType":', b'"children":[', b'"buffer":'),
 }
 _KEYWORDS = {
     "bnc": (b"bone", b"Dummey", b"Dummy", b"parent", b"pivot", b"quaternion", b"children", b"NULL",
@@ -179,6 +224,11 @@ _KEYWORDS = {
             b"=", b"Speed", b"AttackType", b"CheckFriend", b"DefenseValue", b"DefenseMove",
             b"TargetValue", b"TargetMove", b"TargetPose", b"TargetPoseFront", b"TargetPoseBack",
             b"Time", b"Color", b"{", b"}", b'"a"', b'"b",'),
+    "bvh": (b"HIERARCHY", b"ROOT", b"JOINT", b"End", b"Site", b"OFFSET", b"CHANNELS", b"MOTION", b"Frames:",
+            b"Frame", b"Time:", b"Xposition", b"Yrotation", b"Zrotation", b"{", b"}", b"0", b"6", b"3"),
+    "gltf": (b'"LINEAR"', b'"STEP"', b'"CUBICSPLINE"', b'"rotation"', b'"translation"', b'"scale"',
+             b'"weights"', b'"SCALAR"', b'"VEC3"', b'"VEC4"', b'"MAT4"', b"null", b"[]", b"{}", b'"matrix"',
+             b'"children"', b'"uri"', b'"data:,"', b"5126", b"5120", b"true", b"-1"),
 }
 NEST_COUNTS = (63, 64, 65, 200, 1000, 20000)
 try:
@@ -421,8 +471,31 @@ def _reader(target: str, ext: Optional[str], tmp: Optional[Path]) -> Callable[[b
             p.write_bytes(data)
             return meteor_anim.read(p)
         return run
+    if target == "bvh":
+        return _read_bvh
+    if target == "gltf":
+        return _read_gltf
     mod = importlib.import_module(f"meteor_anim.formats.{target}")
     return lambda data: mod.parse(data, f"fuzz{EXT[target]}")
+
+
+def _read_bvh(data: bytes) -> object:
+    """The importer's BVH reader, and the local transforms of the first frames (the import
+    bounds frames x joints itself before it asks for all of them)."""
+    from meteor_anim.inputs import bvh
+    b = bvh.parse(data, "fuzz.bvh")
+    b.local_transforms(0, 8)
+    return b
+
+
+def _read_gltf(data: bytes) -> object:
+    """The importer's glTF reader and sampler (five times across each of the first animations)."""
+    import numpy as np
+    from meteor_anim.inputs import gltf
+    s = gltf.parse(data, "fuzz.glb")
+    for a in s.animations[:4]:
+        gltf.sample_locals(s, a, np.linspace(a.start, a.end, 5).tolist())
+    return s
 
 
 def _signature(e: BaseException) -> str:
@@ -504,7 +577,7 @@ def check(target: str, data: bytes, *, ext: Optional[str] = None, tmp: Optional[
             return Outcome("fail", "memory", f"memory@{target}",
                            f"peak {peak} bytes for {len(data)} bytes (bound {mem_bound(len(data))})",
                            cpu, peak)
-    if status == "ok" and roundtrip:
+    if status == "ok" and roundtrip and target not in NO_WRITER:
         fail = _roundtrip(target, result, ext)
         if fail:
             return Outcome("fail", "roundtrip", fail[0], fail[1], cpu, peak)

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Long fuzzing run on demand: ``python fuzz/run_fuzz.py --minutes 30``.
 
-Cycles through the readers (bnc, skc, amb, pos and the ``meteor_anim.read`` dispatch)
-in slices, each slice with a new RNG seed, mutating the real game files found through
+Cycles through the readers (bnc, skc, amb, pos, the ``meteor_anim.read`` dispatch, and the
+importers' bvh and gltf readers) in slices, each slice with a new RNG seed, mutating the
+real game files (or exports made from them) found through
 METEOR_DATA (see fuzz/engine.py for the mutators and the property).  Every new
 failure is minimized and written to ``tests/fuzz/corpus/<target>/`` -- as bytes when it
 shrinks to at most 512 bytes, else as a JSON recipe of edits over the named game file,

@@ -72,11 +72,12 @@ class BvhFile:
     def num_channels(self) -> int:
         return int(self.motion.shape[1])
 
-    def local_transforms(self) -> Tuple[np.ndarray, np.ndarray]:
-        """Local rotations (F,J,4) ``w x y z`` and translations (F,J,3) of every frame, in
-        the file's own axes and units: rotation channels composed in their listed order,
-        position channels replacing OFFSET."""
-        f, j = self.num_frames, self.num_joints
+    def local_transforms(self, first: int = 0, count: Optional[int] = None) -> Tuple[np.ndarray, np.ndarray]:
+        """Local rotations (F,J,4) ``w x y z`` and translations (F,J,3) of frames
+        ``first .. first + count - 1`` (default all), in the file's own axes and units:
+        rotation channels composed in their listed order, position channels replacing OFFSET."""
+        motion = self.motion[first:None if count is None else first + count]
+        f, j = len(motion), self.num_joints
         rot = np.zeros((f, j, 4))
         rot[..., 0] = 1.0
         pos = np.broadcast_to(self.offsets, (f, j, 3)).copy()
@@ -84,7 +85,7 @@ class BvhFile:
             col = int(self.columns[k])
             q = None
             for c in self.channels[k]:
-                v = self.motion[:, col]
+                v = motion[:, col]
                 col += 1
                 axis = "XYZ".index(c[0])
                 if c.endswith("position"):

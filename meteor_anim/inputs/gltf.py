@@ -137,6 +137,8 @@ def _document(js: bytes, path: PathArg) -> Any:
         raw = json.loads(text)
     except json.JSONDecodeError as e:
         raise FormatError(f"JSON: {e.msg} (column {e.colno})", path, line=e.lineno) from None
+    except ValueError as e:      # e.g. an integer of 5,000 digits
+        raise FormatError(f"JSON: {str(e)[:120]}", path) from None
     except RecursionError:
         raise FormatError("JSON nests too deeply", path) from None
     if not isinstance(raw, dict):
@@ -145,7 +147,8 @@ def _document(js: bytes, path: PathArg) -> Any:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return pygltflib.GLTF2.from_json(text), raw
+            # one JSON parse: pygltflib builds its objects from the dict json made
+            return pygltflib.GLTF2.from_dict(raw, infer_missing=True), raw
     except RecursionError:
         raise FormatError("JSON nests too deeply", path) from None
     except Exception as e:  # pygltflib/dataclasses_json raise many types for odd documents
@@ -178,6 +181,9 @@ class _Buffers:
     def __init__(self, gltf: Any, blob: Optional[bytes], path: PathArg, base_dir: Optional[Path]) -> None:
         self.gltf, self.blob, self.path, self.base_dir = gltf, blob, path, base_dir
         self.cache: Dict[int, bytes] = {}
+        #: accessors read once however many channels use them (a file may point 10,000
+        #: channels at one accessor; each must not get its own copy)
+        self.values: Dict[Any, Any] = {}
 
     def get(self, index: Any) -> bytes:
         bufs = self.gltf.buffers or []
@@ -225,6 +231,12 @@ class _Buffers:
         """(values (count, k) as float64 before normalisation, normalized flag)."""
         accs = self.gltf.accessors or []
         i = _int(index, f"{what} accessor", 0, len(accs) - 1, self.path)
+        hit = self.values.get(i)
+        if hit is None:
+            hit = self.values[i] = self._accessor(i, accs, what)
+        return hit
+
+    def _accessor(self, i: int, accs: List[Any], what: str) -> Tuple[np.ndarray, bool]:
         a = accs[i]
         where = f"accessor {i}"
         if getattr(a, "sparse", None) is not None:
@@ -397,7 +409,15 @@ def _animation(a_i: int, an: Any, n_nodes: int, bufs: _Buffers, path: PathArg) -
                 raise FormatError(f"{where}: key times beyond ±1e7 s", path)
             if isinstance(inp, int):
                 times_cache[inp] = t
-        vals, normalized = bufs.accessor(getattr(s, "output", None), f"{where} output")
+        out_i = getattr(s, "output", None)
+        key = ("out", out_i, p, interp)
+        done = bufs.values.get(key)
+        if done is not None:
+            if len(done) != len(t) * (3 if interp == "CUBICSPLINE" else 1):
+                raise FormatError(f"{where}: {len(t)} key times but {len(done)} output values", path)
+            chans.append(GltfChannel(node, p, interp, t, done))
+            continue
+        vals, normalized = bufs.accessor(out_i, f"{where} output")
         w = _PATH_WIDTH[p]
         if vals.shape[1] != w:
             raise FormatError(f"{where}: {p} output has {vals.shape[1]} components, expected {w}", path)
@@ -418,6 +438,7 @@ def _animation(a_i: int, an: Any, n_nodes: int, bufs: _Buffers, path: PathArg) -
                     k = int(np.argmax(~(ln > 1e-9)))
                     raise FormatError(f"{where}: rotation key {k} is a zero quaternion", path)
                 vals = vals / ln[:, None]
+        bufs.values[key] = vals
         chans.append(GltfChannel(node, p, interp, t, vals))
     return GltfAnimation(a_i, name, chans, _dict(getattr(an, "extras", None)))
 

@@ -70,6 +70,8 @@ def load_bone_map(arg: BoneMapArg) -> Tuple[Dict[str, Optional[str]], Optional[s
             raise FormatError(f"not UTF-8 (byte {e.start})", p) from None
         except json.JSONDecodeError as e:
             raise FormatError(f"JSON: {e.msg} (column {e.colno})", p, line=e.lineno) from None
+        except ValueError as e:  # e.g. an integer of 5,000 digits
+            raise FormatError(f"JSON: {str(e)[:120]}", p) from None
         except RecursionError:
             raise FormatError("JSON nests too deeply", p) from None
     if not isinstance(doc, dict):

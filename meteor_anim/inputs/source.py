@@ -25,6 +25,10 @@ __all__ = ["SourceMotion", "read_source", "MAX_SECONDS", "MAX_IMPORT_FRAMES", "A
 MAX_SECONDS = 600.0
 #: Most frames one import may write (MAX_SECONDS at 60 fps).
 MAX_IMPORT_FRAMES = 36_000
+#: Most joint-frames (frames x joints) sampled or read in one import: bounds the working
+#: memory (~200 bytes each) whatever the file says (a 4,096-joint rig at 36,000 frames
+#: would need 30 GB).  Real moves: 36 nodes x a few hundred frames.
+MAX_JOINT_FRAMES = 2_000_000
 ANIM_EXTENSIONS = (".glb", ".gltf", ".bvh")
 #: key times closer than this to a frame time count as on it (float32 times in glTF)
 _TIME_EPS = 1e-4
@@ -76,6 +80,12 @@ def _frame_count(duration: float, fps: float, closed: bool, path: str) -> int:
     if n > MAX_IMPORT_FRAMES:
         raise MeteorError(f"{path}: {n} frames at {fps:g} fps; at most {MAX_IMPORT_FRAMES} are imported")
     return n
+
+
+def _check_work(frames: int, joints: int, path: str) -> None:
+    if frames * joints > MAX_JOINT_FRAMES:
+        raise MeteorError(f"{path}: {frames} frames x {joints} joints is more than the {MAX_JOINT_FRAMES} "
+                          "joint-frames one import handles")
 
 
 def _topological(parents: np.ndarray) -> np.ndarray:
@@ -139,6 +149,7 @@ def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int
     dur = _marker_duration(entry)
     closed = dur is None
     n = _frame_count(an.end - start if dur is None else dur, fps, closed, str(path))
+    _check_work(n, scene.num_nodes, str(path))
     times = np.arange(n, dtype=np.float64) / fps
     rot, tr, sc, moves = G.sample_locals(scene, an, (start + times).tolist())
     order = _topological(scene.parents)
@@ -238,9 +249,9 @@ def _bvh_source(data: bytes, path: Path, fps: float, animation: Union[None, int,
     closed = entry is None
     dur = count * ft if not closed else (count - 1) * ft
     n = _frame_count(dur, fps, closed, str(path))
+    _check_work(max(n, count), bv.num_joints, str(path))
     times = np.arange(n, dtype=np.float64) / fps
-    rot_f, pos_f = bv.local_transforms()
-    rot_f, pos_f = rot_f[first:first + count], pos_f[first:first + count]
+    rot_f, pos_f = bv.local_transforms(first, count)
     # resample: frame k of the clip is shown at k * ft
     x = np.clip(times / ft, 0, count - 1)
     k = np.minimum(np.floor(x + _TIME_EPS).astype(np.int64), count - 1)

@@ -1,6 +1,6 @@
 """Bounded fuzzing of every reader (the CI slice) and the regression corpus.
 
-Each reader gets ``METEOR_FUZZ_SECONDS`` seconds (default 10; five targets make about a
+Each reader gets ``METEOR_FUZZ_SECONDS`` seconds (default 10; seven targets make about a
 minute) of mutants of the real game files, from a fixed RNG seed.  The property is the
 one in ``fuzz/engine.py``: only FormatError escapes, at most 1 s of CPU per input,
 traced peak memory within 10x the input size plus 1 MiB, accepted files write back.
@@ -56,7 +56,7 @@ def _tmp() -> Path:
 @pytest.mark.parametrize("target", engine.TARGETS)
 def test_fuzz_reader(target: str) -> None:
     for name in engine.SEED_FILES[target][:1]:
-        real_file(name)  # skip (or fail under METEOR_REQUIRE_DATA=1) without the data
+        real_file(engine.SEED_SOURCE.get(name, name))  # skip (or fail under METEOR_REQUIRE_DATA=1) without the data
     seeds = engine.load_seeds(target)
     st = engine.fuzz(target, SECONDS, rng_seed=zlib.crc32(target.encode()))
     print("\n" + st.summary())
