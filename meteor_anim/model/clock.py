@@ -21,7 +21,8 @@ from typing import NamedTuple, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from ..formats.errors import MeteorError
-from .timing import AT_BLEND, AT_END, BLEND_EPSILON, NOW, PoseTiming, current_frame, locate_keys, wrap_time
+from .timing import (AT_BLEND, AT_END, BLEND_EPSILON, NOW, PoseTiming, current_frame, locate_keys, search_keys,
+                     wrap_time)
 
 ArrayLike = Union[float, int, bool, np.ndarray, Sequence[float]]
 
@@ -47,6 +48,9 @@ class Tick(NamedTuple):
     looping: np.ndarray       # still looping after this tick
     finished: np.ndarray      # the pose reached its End: change pose now (OnActionFinished)
     loop_end: np.ndarray      # reached LoopEnd this tick (snapped back, or left the loop)
+    key_a: np.ndarray         # keys and weight of the pose at sample_time (TimingTable.locate)
+    key_b: np.ndarray
+    alpha: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,7 +181,8 @@ class TimingTable:
     def advance(self, pose: ArrayLike, t: ArrayLike, dt: ArrayLike, looping: ArrayLike,
                 leave: Optional[ArrayLike] = None, exit_now: Optional[ArrayLike] = None) -> Tick:
         """One game tick of the clock for characters not blending (PoseStatus.UpdateAnimation2,
-        PlayNextKeyFrame): the pose at ``t`` is shown, then ``t += dt``.  A looping character
+        PlayNextKeyFrame): the pose at ``t`` is shown (``sample_time``, ``frame`` and its keys
+        ``key_a``/``key_b``/``alpha``), then ``t += dt``.  A looping character
         reaching t(LoopEnd) snaps back to t(LoopStart) (the overshoot is dropped) unless
         ``leave`` (the exit rule's answer, see timing.leaves_loop), which sets it to t(LoopEnd)
         and lets it play on to End.  ``exit_now`` (a stun ran out) leaves the loop at once
@@ -191,15 +196,19 @@ class TimingTable:
         lp = self._flag(looping, p.shape, False) & self.has_loop[p]
         lv = self._flag(leave, p.shape, False)
         ex = self._flag(exit_now, p.shape, False) & lp
-        sample = self.wrap(p, t, lp)
-        frame = self.frame_at(p, sample)
+        sample = wrap_time(t, self.duration[p], lp, self.loop_times[p, 0], self.loop_times[p, 1])
+        left, right = search_keys(self.axis, sample + self.base[p])      # one search for both
+        first = self.offsets[p]
+        frame = current_frame(self.axis, first, self.counts[p], self.start[p], self.end[p], sample, left=left)
+        ka, kb, alpha = locate_keys(self.key_times, self.axis, first, first + self.counts[p] - 1, sample,
+                                    right=right)
         t_ls, t_le = self.loop_times[p, 0], self.loop_times[p, 1]
         t2 = t + d
         reach = lp & ~ex & (t2 >= t_le - _EPS)
-        left = ex | (reach & lv)
-        t2 = np.where(left, t_le, np.where(reach, t_ls, t2))
+        gone = ex | (reach & lv)
+        t2 = np.where(gone, t_le, np.where(reach, t_ls, t2))
         finished = ~lp & (t2 >= self.duration[p] - _EPS)
-        return Tick(sample, frame, t2, lp & ~left, finished, reach)
+        return Tick(sample, frame, t2, lp & ~gone, finished, reach, ka, kb, alpha)
 
     # windows and pose changes ----------------------------------------------------------
     def input_open(self, pose: ArrayLike, frame: ArrayLike) -> np.ndarray:

@@ -15,7 +15,8 @@ Two levels:
   as flat arrays, and the per-tick functions a player calls for thousands of characters at
   once (``advance``, ``locate``, ``frame_at``, ``decide``).
 
-The array cores :func:`wrap_time`, :func:`locate_keys` and :func:`current_frame` are the one
+The array cores :func:`wrap_time`, :func:`search_keys`, :func:`locate_keys` and
+:func:`current_frame` are the one
 implementation of sampling time, key location and the current frame; PoseTiming (one pose)
 and TimingTable / ClipBank (many) both call them.
 """
@@ -136,14 +137,25 @@ def wrap_time(t: np.ndarray, duration: Any, looping: Any, t_loop_start: Any, t_l
     return np.where(np.asarray(looping, bool) & (t > t1), wrapped, np.clip(t, 0.0, duration))
 
 
+def search_keys(axis: np.ndarray, g: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """(left, right) insertion points of ``g`` in ``axis`` from one binary search: how many
+    keys lie before / at-or-before each time (``right == left + 1`` on a key exactly)."""
+    left = np.searchsorted(axis, g, side="left")
+    at = np.minimum(left, len(axis) - 1)
+    return left, left + ((left < len(axis)) & (axis[at] == g))
+
+
 def locate_keys(key_times: np.ndarray, axis: np.ndarray, first: Any, last: Any, tt: np.ndarray,
-                base: Any = 0.0) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+                base: Any = 0.0, right: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(key_a, key_b, alpha) at clock times ``tt`` (already wrapped): the sample is
     interp(key_a, key_b, alpha).  ``axis`` is ``key_times`` shifted by each pose's ``base`` onto
     one increasing axis (the pose's own key times for a single pose); ``first``/``last`` are
-    each time's pose's first and last key.  Loops never interpolate from LoopEnd back to
-    LoopStart: the clock snaps there (wrap_time keeps tt inside the loop)."""
-    k = np.clip(np.searchsorted(axis, tt + base, side="right") - 1, first, last)
+    each time's pose's first and last key; ``right`` a ready :func:`search_keys` result.
+    Loops never interpolate from LoopEnd back to LoopStart: the clock snaps there
+    (wrap_time keeps tt inside the loop)."""
+    if right is None:
+        right = np.searchsorted(axis, tt + base, side="right")
+    k = np.clip(right - 1, first, last)
     kb = np.minimum(k + 1, last)
     span = key_times[kb] - key_times[k]
     alpha = np.where(kb > k, (tt - key_times[k]) / np.where(kb > k, span, 1.0), 0.0)
@@ -152,11 +164,13 @@ def locate_keys(key_times: np.ndarray, axis: np.ndarray, first: Any, last: Any, 
 
 
 def current_frame(axis: np.ndarray, offset: Any, count: Any, start: Any, end: Any, tt: np.ndarray,
-                  base: Any = 0.0) -> np.ndarray:
+                  base: Any = 0.0, left: Optional[np.ndarray] = None) -> np.ndarray:
     """The game's "current frame" at clock time ``tt`` (in 0..duration): the upper frame of
     the interval being interpolated, ``Start + max(1, keys before tt)``, never past End
     (PoseState.EvaluatePoseClamp and Pose.GetFrame); ``Start + 1`` at t = 0."""
-    below = np.clip(np.searchsorted(axis, tt + base, side="left") - offset, 0, count)
+    if left is None:
+        left = np.searchsorted(axis, tt + base, side="left")
+    below = np.clip(left - offset, 0, count)
     return np.minimum(start + np.maximum(below, 1), end)
 
 

@@ -217,6 +217,20 @@ def test_leaving_a_loop_plays_on_to_end():
     assert tick.time[0] == pytest.approx(19 / 30) and not tick.looping[0]
 
 
+def test_tick_keys_and_frame_are_those_of_the_sample_time(real_poses):
+    timings = [PoseTiming.from_pose(p) for p in real_poses["P0"] if not p.empty]
+    table = TimingTable.build(timings)
+    rng = np.random.default_rng(4)
+    who = rng.integers(0, table.num_poses, 3000)
+    t = rng.uniform(0, 1.1, 3000) * table.duration[who]
+    t[::7] = table.key_times[table.offsets[who[::7]] + 1]            # exactly on keys too
+    lp = table.has_loop[who] & (rng.random(3000) < 0.7)
+    tick = table.advance(who, t, 1 / 30, lp)
+    ka, kb, al = table.locate(who, tick.sample_time, lp)
+    assert np.array_equal(tick.key_a, ka) and np.array_equal(tick.key_b, kb) and np.array_equal(tick.alpha, al)
+    assert np.array_equal(tick.frame, table.frame_at(who, tick.sample_time))
+
+
 def test_advance_refuses_bad_input():
     table = TimingTable.build([PoseTiming.from_pose(pose(0, 9))])
     with pytest.raises(ClockError, match="finite"):
