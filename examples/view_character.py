@@ -1,11 +1,11 @@
-"""Play one character in the browser, served from memory on 127.0.0.1.
+"""Every character of a game folder in the browser, served from memory on 127.0.0.1.
 
     python examples/view_character.py [GAME_FOLDER] [N] [PORT] [SECONDS]
 
-Defaults: the game data folder ($METEOR_DATA, else the generated sample character), character 0,
-port 0 (any free port), serving until Ctrl-C (or for SECONDS, as the example test does).  The same as ``meteor-anim view GAME_FOLDER -c N --port PORT
---no-browser``; Ctrl-C stops it.  three.js is served locally after ``npm ci`` in
-tools/viewer (or with METEOR_THREE_DIR), otherwise the page loads it from a pinned CDN.
+Defaults: the game data folder ($METEOR_DATA, else the generated sample character), character 0
+shown first, port 0 (any free port), serving until Ctrl-C (or for SECONDS, as the example
+test does).  The same as ``meteor-anim view GAME_FOLDER -c N --port PORT --no-browser``.
+three.js ships with meteor-anim: no network is needed.
 """
 from __future__ import annotations
 
@@ -31,8 +31,9 @@ def main(argv: list) -> int:
     for w in site.warnings:
         print(f"warning: {w}", file=sys.stderr)
     server = make_server(site, "127.0.0.1", port)
-    print(f"p{number}: {len(site.routes)} routes, three.js {'from the CDN' if site.cdn else 'local'}; "
-          f"open {server.url}  (Ctrl-C to stop)", flush=True)
+    assert site.catalogue is not None
+    print(f"{len(site.catalogue.numbers)} character(s), p{number} first; open {server.url}  (Ctrl-C to stop)",
+          flush=True)
     if seconds is not None:
         import threading
         threading.Timer(seconds, server.shutdown).start()

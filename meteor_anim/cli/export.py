@@ -41,7 +41,7 @@ def _jobs(text: str) -> int:
 @command
 def add_export(sub: Any) -> None:
     from ..model.folder import LODS
-    from ..outputs import FORMATS, ROOT_MOTION_MODES
+    from ..outputs import ALPHA_MODES, FORMATS, ROOT_MOTION_MODES
     p = sub.add_parser(
         "export", help="write glTF/GLB or BVH files of one character or every character",
         description="Export character N (or --all) of a game folder: skinned mesh, skeleton with dummies and "
@@ -62,6 +62,9 @@ def add_export(sub: Any) -> None:
                         "at rest, drop = discard (default keep)")
     p.add_argument("--scale", type=_positive, default=None, metavar="S",
                    help="metres per game unit (default: meteor_anim.spaces.DEFAULT_GLTF_SCALE)")
+    p.add_argument("--alpha", choices=ALPHA_MODES, default="mask",
+                   help="\"ALPHA\" materials: mask = alpha test at 0.5 (default; their alpha is 0 or 255), "
+                        "blend = glTF BLEND")
     p.add_argument("--jobs", type=_jobs, default=None, metavar="J", help="worker processes for --all "
                    "(default min(cpu, 4))")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
@@ -88,7 +91,7 @@ def run_export(args: argparse.Namespace) -> int:
     from ..outputs import ExportOptions
     from ..outputs.batch import export_character, export_folder
     opts = ExportOptions(format=args.format, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
-                         scale=args.scale, force=args.force)
+                         scale=args.scale, force=args.force, alpha=args.alpha)
     if args.all:
         from ..model.folder import GameFolder
         n_chars = len(GameFolder(args.folder).characters)

@@ -1,5 +1,5 @@
-"""``meteor-anim view``: one character in the browser, served from memory by a hardened
-local HTTP server (see docs/viewer.md)."""
+"""``meteor-anim view``: every character of a game folder in the browser, served from
+memory by a hardened local HTTP server (see docs/viewer.md)."""
 from __future__ import annotations
 
 import argparse
@@ -21,13 +21,26 @@ def _port(text: str) -> int:
     return n
 
 
+def _character(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a character number: {text!r}") from None
+    if not 0 <= n <= 9999:
+        raise argparse.ArgumentTypeError(f"character {n} is outside 0-9999")
+    return n
+
+
 @command
 def add_view(sub: Any) -> None:
-    p = sub.add_parser("view", help="play a character in the browser (local web server)",
-                       description="Build character N's GLB in memory and serve it with a three.js page on a "
-                                   "local HTTP server that answers only its fixed routes. Ctrl-C stops it.")
+    p = sub.add_parser("view", help="play every character and pose in the browser (local web server)",
+                       description="Serve a three.js page for the whole game folder on a local HTTP server that "
+                                   "answers only its own routes: a character picker, every pose with a timeline, "
+                                   "blends, overlays. Each character's GLB is built in memory on first use. "
+                                   "Works offline (three.js ships with meteor-anim). Ctrl-C stops it.")
     p.add_argument("folder", type=Path, help="game folder")
-    p.add_argument("-c", "--character", type=int, required=True, metavar="N", help="character number")
+    p.add_argument("-c", "--character", type=_character, default=None, metavar="N",
+                   help="character shown first (default: the lowest number); its model is built at start-up")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1; anything else is reachable from outside "
                         "and prints a warning)")
@@ -38,7 +51,11 @@ def add_view(sub: Any) -> None:
                    help="pose ids to include, e.g. 0,3,10-20 (default: every playable pose)")
     p.add_argument("--root-motion", choices=("keep", "bake", "drop"), default="keep",
                    help="d_base motion, as for export (default keep)")
-    p.add_argument("--cdn", action="store_true", help="load three.js from the pinned CDN even if a local copy exists")
+    from ..outputs import ALPHA_MODES
+    p.add_argument("--alpha", choices=ALPHA_MODES, default="mask",
+                   help="\"ALPHA\" materials: mask = alpha test at 0.5 (default), blend = glTF BLEND")
+    p.add_argument("--cdn", action="store_true",
+                   help="load three.js from its pinned CDN instead of the copy shipped with meteor-anim")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
     p.add_argument("-v", "--verbose", action="store_true", help="log every request on stderr")
     p.set_defaults(func=run_view)
@@ -61,21 +78,22 @@ def _open_browser(url: str) -> None:
 def run_view(args: argparse.Namespace) -> int:
     from ..errors import MeteorError
     from ..outputs.viewer import build_site, make_server
+    if not args.folder.is_dir():
+        raise MeteorError(f"{args.folder}: not a folder")
     site = build_site(args.folder, args.character, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
-                      use_local_three=not args.cdn)
+                      alpha=args.alpha, cdn=args.cdn)
     for w in site.warnings:
         print(f"meteor-anim: warning: {w}", file=sys.stderr)
     if site.cdn:
-        print("meteor-anim: three.js comes from the pinned CDN (no local copy; 'npm ci' in tools/viewer "
-              "or METEOR_THREE_DIR serves it locally)", file=sys.stderr)
+        print("meteor-anim: three.js comes from its pinned CDN (--cdn)", file=sys.stderr)
     log = (lambda m: print(f"meteor-anim: {m}", file=sys.stderr)) if args.verbose else None
     try:
         server = make_server(site, args.host, args.port, log=log)
     except OSError as e:
         raise MeteorError(f"cannot listen on {args.host}:{args.port}: {e.strerror or e}") from None
-    n = len([r for r in site.routes if r.endswith(".glb")])
-    print(f"serving p{args.character} ({n} model, {len(site.routes)} routes) at {server.url}  (Ctrl-C to stop)",
-          flush=True)
+    assert site.catalogue is not None
+    n = len(site.catalogue.numbers)
+    print(f"serving {n} character(s) of {args.folder} at {server.url}  (Ctrl-C to stop)", flush=True)
     if not args.no_browser:
         _open_browser(server.url)
     try:

@@ -21,13 +21,15 @@ import numpy as np
 from ..errors import MeteorError
 from ..play.root_motion import ROOT_MOTION_MODES, apply_root_motion, root_displacements
 
-__all__ = ["FORMATS", "ROOT_MOTION_MODES", "ExportOptions", "ExportClip", "parse_pose_list",
+__all__ = ["FORMATS", "ROOT_MOTION_MODES", "ALPHA_MODES", "ExportOptions", "ExportClip", "parse_pose_list",
            "select_poses", "prepare_clips", "pose_table", "pose_entry",
            "build_gltf", "export_gltf", "build_bvh", "export_bvh",
            "export_character", "export_folder", "ExportResult", "BatchResult", "output_paths"]
 
 #: output formats and their file extension
 FORMATS = {"glb": ".glb", "gltf": ".gltf", "bvh": ".bvh"}
+#: how "ALPHA" materials are drawn: alpha test at 0.5 (their alpha is 0 or 255) or blended
+ALPHA_MODES = ("mask", "blend")
 #: version of the ``extras["meteor_anim"]`` schema written into the files
 EXTRAS_VERSION = 1
 #: the most poses one --poses list may name (ids are small; this stops "0-999999999")
@@ -56,6 +58,7 @@ class ExportOptions:
     root_motion: str = "keep"                # "keep" | "bake" | "drop"
     scale: Optional[float] = None            # metres per game unit; None = spaces.DEFAULT_GLTF_SCALE
     force: bool = False                      # overwrite existing files
+    alpha: str = "mask"                      # "mask" | "blend": glTF alphaMode of "ALPHA" materials
 
     def __post_init__(self) -> None:
         if self.format not in FORMATS:
@@ -63,6 +66,8 @@ class ExportOptions:
         if self.root_motion not in ROOT_MOTION_MODES:
             raise MeteorError(f"unknown root-motion mode {self.root_motion!r}; expected one of "
                               f"{', '.join(ROOT_MOTION_MODES)}")
+        if self.alpha not in ALPHA_MODES:
+            raise MeteorError(f"unknown alpha mode {self.alpha!r}; expected one of {', '.join(ALPHA_MODES)}")
         if self.scale is not None and not (np.isfinite(self.scale) and self.scale > 0):
             raise MeteorError(f"scale must be a positive number, not {self.scale!r}")
 

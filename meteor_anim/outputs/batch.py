@@ -139,7 +139,8 @@ def export_character(folder: Any, number: int, out_dir: PathLike, options: Optio
     else:
         from .gltf import export_gltf
         stats = export_gltf(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
-                            binary=opts.format == "glb", overwrite=opts.force, on_built=step)
+                            binary=opts.format == "glb", overwrite=opts.force, on_built=step,
+                            alpha=opts.alpha)
     step()
     warnings = list(dict.fromkeys(warnings + list(stats.pop("warnings", []))))
     return ExportResult(number=number, ok=True, paths=[str(p) for p in paths], animations=len(clips),

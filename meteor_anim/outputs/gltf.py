@@ -218,9 +218,12 @@ class GltfBuild:
         self.stats = stats
 
 
-def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, root_motion: str = "keep"
-               ) -> GltfBuild:
-    """The glTF document of ``character`` with one animation per clip (see module doc)."""
+def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, root_motion: str = "keep",
+               alpha: str = "mask") -> GltfBuild:
+    """The glTF document of ``character`` with one animation per clip (see module doc).
+    ``alpha``: "mask" writes "ALPHA" materials as ``MASK`` with cutoff 0.5 (their texture
+    alpha is 0 or 255, and ``BLEND`` would turn off depth writes, so back faces such as the
+    back of the hair would cover the face); "blend" keeps ``BLEND``."""
     from ..runtime.jobs import local_to_model
     from ..spaces import convert_positions, convert_rotations
 
@@ -263,7 +266,7 @@ def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, roo
     mesh = character.mesh
     n_prims = 0
     if mesh is not None and mesh.num_vertices:
-        mesh_node = _add_mesh(gltf, blob, character, scale, warnings)
+        mesh_node = _add_mesh(gltf, blob, character, scale, warnings, alpha)
         if mesh_node is not None:
             ibm = np.linalg.inv(bind).astype(np.float32)
             view = blob.view(np.ascontiguousarray(ibm.transpose(0, 2, 1)).tobytes(), name="inverse bind matrices")
@@ -296,7 +299,8 @@ def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, roo
     return GltfBuild(gltf, data, warnings, stats)
 
 
-def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: Any, scale: float, warnings: List[str]) -> Optional[int]:
+def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: Any, scale: float, warnings: List[str],
+              alpha: str = "mask") -> Optional[int]:
     """Vertex attributes, one primitive per material with triangles, materials and
     textures.  Returns the mesh node's index (the caller adds the skin)."""
     from ..spaces import convert_directions, convert_positions
@@ -343,7 +347,7 @@ def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: Any, scale: float, warnings
         acc = _accessor(gltf, idx_view, tri[order][first:first + cnt].reshape(-1), itype, G.SCALAR,
                         offset=first * 3 * isz, count=cnt * 3)
         first += cnt
-        mat = _material(gltf, blob, character, m, mm, images, warnings)
+        mat = _material(gltf, blob, character, m, mm, images, warnings, alpha)
         prims.append(G.Primitive(attributes=G.Attributes(**attrs), indices=acc, material=mat, mode=G.TRIANGLES))
     if not prims:
         warnings.append(f"character {character.number}: mesh has no triangles; no mesh written")
@@ -354,7 +358,7 @@ def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: Any, scale: float, warnings
 
 
 def _material(gltf: G.GLTF2, blob: _Blob, character: Any, index: int, mm: Any, images: Dict[str, int],
-              warnings: List[str]) -> int:
+              warnings: List[str], alpha: str = "mask") -> int:
     m = mm.material
     d = [float(c) for c in m.diffuse]
     pbr = G.PbrMetallicRoughness(baseColorFactor=[d[0], d[1], d[2], float(min(max(m.opacity, 0.0), 1.0))],
@@ -383,10 +387,15 @@ def _material(gltf: G.GLTF2, blob: _Blob, character: Any, index: int, mm: Any, i
                     img = images[key] = len(gltf.textures) - 1
             if img is not None:
                 pbr.baseColorTexture = G.TextureInfo(index=img)
-    blend = bool(mm.alpha_blend) or pbr.baseColorFactor[3] < 1.0
+    if pbr.baseColorFactor[3] < 1.0 or (mm.alpha_blend and alpha == "blend"):
+        mode, cutoff = G.BLEND, None        # see-through as a whole: blended
+    elif mm.alpha_blend:
+        mode, cutoff = G.MASK, 0.5          # cut-out texture (alpha 0 or 255): alpha test
+    else:
+        mode, cutoff = G.OPAQUE, None
     mat = G.Material(name=f"{index} {m.texture}", pbrMetallicRoughness=pbr,
                      emissiveFactor=[float(min(max(c, 0.0), 1.0)) for c in m.emissive],
-                     alphaMode=G.BLEND if blend else G.OPAQUE, doubleSided=bool(mm.double_sided),
+                     alphaMode=mode, alphaCutoff=cutoff, doubleSided=bool(mm.double_sided),
                      extras={"meteor_anim": {"texture": m.texture, "option": m.option, "two_side": bool(m.two_side),
                                              "color_key": list(m.color_key), "ambient": list(m.ambient),
                                              "specular": list(m.specular), "opacity": float(m.opacity)}})
@@ -547,14 +556,14 @@ def gltf_bytes(build: GltfBuild, binary: bool = True) -> bytes:
 
 def export_gltf(character: Any, clips: Sequence[ExportClip], path: os.PathLike, *, scale: float,
                 root_motion: str = "keep", binary: Optional[bool] = None, overwrite: bool = False,
-                on_built: Optional[Callable[[], None]] = None) -> Dict[str, Any]:
+                on_built: Optional[Callable[[], None]] = None, alpha: str = "mask") -> Dict[str, Any]:
     """Build and write ``path`` atomically (GLB unless it ends in ``.gltf``); returns stats.
     ``on_built()`` is called between building and writing (progress bars)."""
     from .. import _atomic
     path = Path(path)
     if binary is None:
         binary = path.suffix.lower() != ".gltf"
-    build = build_gltf(character, clips, scale=scale, root_motion=root_motion)
+    build = build_gltf(character, clips, scale=scale, root_motion=root_motion, alpha=alpha)
     data = gltf_bytes(build, binary)
     if on_built is not None:
         on_built()

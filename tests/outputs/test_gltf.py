@@ -121,7 +121,9 @@ def test_materials_and_textures(real_glb, real_character):
     used = [m for i, m in enumerate(mats) if (real_character.mesh.triangle_materials == i).any()]
     assert len(g.materials) == len(used)
     for gm, mm in zip(g.materials, used):
-        assert gm.alphaMode == ("BLEND" if mm.material.option.upper() == "ALPHA" else "OPAQUE")
+        # "ALPHA" textures are cut-outs (alpha 0 or 255): alpha test, depth writes kept
+        assert gm.alphaMode == ("MASK" if mm.material.option.upper() == "ALPHA" else "OPAQUE")
+        assert gm.alphaCutoff == (0.5 if gm.alphaMode == "MASK" else None)
         assert bool(gm.doubleSided) == bool(mm.material.two_side)
         tex = g.textures[gm.pbrMetallicRoughness.baseColorTexture.index]
         img = g.images[tex.source]
@@ -137,6 +139,24 @@ def test_materials_and_textures(real_glb, real_character):
         else:
             assert img.mimeType == "image/jpeg" and data == mm.texture_path.read_bytes()
     assert len(g.images) == 2   # each texture embedded once
+
+
+def test_alpha_blend_keeps_blend(data_dir, tmp_path, real_character):
+    assert any(m.alpha_blend for m in real_character.mesh.materials)     # P0 has "ALPHA" materials
+    r = export_character(data_dir, 0, tmp_path, ExportOptions(alpha="blend", poses=[0]))
+    g = GltfFile(Path(r.paths[0])).gltf
+    modes = {m.name: (m.alphaMode, m.alphaCutoff) for m in g.materials}
+    used = [m for i, m in enumerate(real_character.mesh.materials) if (real_character.mesh.triangle_materials == i).any()]
+    assert [v for v in modes.values()] == [("BLEND" if m.alpha_blend else "OPAQUE", None) for m in used]
+    issues = validate([Path(r.paths[0])])[0]["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0
+
+
+def test_alpha_mode_is_checked() -> None:
+    import pytest
+    from meteor_anim.formats.errors import MeteorError
+    with pytest.raises(MeteorError, match="alpha mode 'fade'"):
+        ExportOptions(alpha="fade")
 
 
 def test_null_and_missing_textures(data_dir, tmp_path):

@@ -1,4 +1,5 @@
-"""The browser viewer: its fixed routes on the real P0 and the hardening of its server.
+"""The browser viewer: its routes on the real data folder and the hardening of its server
+(the page itself runs in headless Chromium in test_viewer_browser.py).
 
 Every server here listens on 127.0.0.1 port 0 (the one 0.0.0.0 server is closed at once),
 every socket has a timeout, and every server is stopped in teardown.
@@ -17,7 +18,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Iterator, List, Tuple
+from typing import Iterator, List, Optional, Tuple
 
 import pytest
 from hypothesis import given, settings
@@ -26,9 +27,7 @@ from hypothesis import strategies as st
 from meteor_anim.outputs.viewer import (
     CDN_ORIGIN,
     Site,
-    build_routes,
     build_site,
-    find_three_dir,
     make_server,
 )
 from meteor_anim.outputs.viewer.server import (
@@ -88,9 +87,15 @@ def split(resp: bytes) -> Tuple[int, dict, bytes]:
     return code, headers, body
 
 
-def get(srv: ViewerServer, target: str, method: str = "GET", extra: str = "") -> Tuple[int, dict, bytes]:
-    req = f"{method} {target} HTTP/1.1\r\nHost: 127.0.0.1\r\n{extra}\r\n".encode("latin-1")
-    return split(raw(srv, req))
+def host(srv: ViewerServer) -> str:
+    return f"127.0.0.1:{srv.port}"
+
+
+def get(srv: ViewerServer, target: str, method: str = "GET", extra: str = "",
+        host_header: Optional[str] = None) -> Tuple[int, dict, bytes]:
+    h = host(srv) if host_header is None else host_header
+    req = f"{method} {target} HTTP/1.1\r\n{'Host: ' + h + chr(13) + chr(10) if h else ''}{extra}\r\n"
+    return split(raw(srv, req.encode("latin-1")))
 
 
 # ---------------------------------------------------------------------------------------
@@ -99,29 +104,43 @@ def get(srv: ViewerServer, target: str, method: str = "GET", extra: str = "") ->
 def test_routes_serve_the_right_content(server: ViewerServer, site: Site) -> None:
     code, h, body = get(server, "/")
     assert code == 200 and h["content-type"].startswith("text/html")
-    assert b'type="importmap"' in body and b'src="/viewer.js"' in body and b"p0" in body
+    assert b'type="importmap"' in body and b'src="/boot.js"' in body and b'href="/favicon.ico"' in body
     code, h, js = get(server, "/viewer.js")
     assert code == 200 and h["content-type"].startswith("text/javascript")
-    assert b"GLTFLoader" in js and b"AnimationMixer" in js and b"OrbitControls" in js
-    code, h, glb = get(server, "/p0.glb")
+    assert b"GLTFLoader" in js and b"window.meteorViewer" in js and b"OrbitControls" in js
+    for name in ("/boot.js", "/blend.js", "/timeline.js"):
+        assert get(server, name, method="HEAD")[0] == 200, name
+    code, h, ico = get(server, "/favicon.ico")
+    assert code == 200 and h["content-type"] == "image/x-icon" and ico[:4] == b"\0\0\1\0"
+    code, h, lj = get(server, "/api/characters.json")
+    listing = json.loads(lj)
+    assert code == 200 and [c["number"] for c in listing["characters"]] == [0, 1] and listing["default"] == 0
+    assert listing["three"] == {"version": "0.187.0", "cdn": False}
+    code, h, pj = get(server, "/api/p0.json")
+    assert code == 200 and h["content-type"].startswith("application/json")
+    table = json.loads(pj)
+    assert table["glb"] == "/models/p0.glb" and table["character"] == 0
+    code, h, glb = get(server, "/models/p0.glb")
     assert code == 200 and h["content-type"] == "model/gltf-binary"
     magic, version, total = struct.unpack("<4sII", glb[:12])
     assert magic == b"glTF" and version == 2 and total == len(glb) == int(h["content-length"])
     doc = json.loads(glb[20:20 + struct.unpack("<I", glb[12:16])[0]])
     assert doc["skins"] and doc["animations"] and doc["meshes"]
-    code, h, pj = get(server, "/poses.json")
-    assert code == 200 and h["content-type"].startswith("application/json")
-    table = json.loads(pj)
-    assert table["glb"] == "/p0.glb" and table["character"] == 0
-    assert len(table["poses"]) == len(doc["animations"]) > 0
-    for i, p in enumerate(table["poses"]):
-        assert set(p) >= {"id", "name", "duration", "loop"} and p["animation"] == i and p["duration"] > 0
+    shown = [p for p in table["poses"] if p["shown"]]
+    assert len(shown) == len(doc["animations"]) > 0
+    for p in shown:
+        assert doc["animations"][p["animation"]]["extras"]["meteor_anim"]["id"] == p["id"] and p["duration"] > 0
+        assert p["why"] is None and p["entry"]["time"] >= 0 and "blend_out" in p
+    hidden = [p for p in table["poses"] if not p["shown"]]
+    assert hidden and all(p["why"] for p in hidden)        # the real folder has no character.amb
+    assert any("character.amb" in p["why"] for p in hidden)
     # the query string is ignored, the path is not
-    assert get(server, "/poses.json?x=1")[0] == 200
+    assert get(server, "/api/p0.json?x=1")[0] == 200
+    assert get(server, "/models/p1_300.glb", method="HEAD")[0] == 200
 
 
 def test_every_response_has_the_security_headers(server: ViewerServer, site: Site) -> None:
-    for target in ("/", "/p0.glb", "/nope", "/../x"):
+    for target in ("/", "/models/p0.glb", "/nope", "/../x"):
         _, h, _ = get(server, target)
         assert h["x-content-type-options"] == "nosniff"
         assert h["cache-control"] == "no-store"
@@ -144,31 +163,29 @@ def test_csp_allows_exactly_the_inline_blocks_of_the_page(site: Site) -> None:
             assert f"'sha256-{digest}'" in site.csp.split(f"{kind}-src", 1)[1].split(";", 1)[0]
 
 
-def test_local_three_is_served_when_present(server: ViewerServer, site: Site) -> None:
-    if find_three_dir() is None:
-        pytest.skip("no local three.js (npm ci in tools/viewer); the CDN test covers the fallback")
+def test_shipped_three_is_served(server: ViewerServer, site: Site) -> None:
     assert not site.cdn and CDN_ORIGIN not in site.csp and "https:" not in site.csp
     code, h, body = get(server, "/vendor/three/build/three.module.js")
     assert code == 200 and h["content-type"].startswith("text/javascript") and b"three.core.js" in body
     for rel in ("build/three.core.js", "examples/jsm/loaders/GLTFLoader.js",
-                "examples/jsm/controls/OrbitControls.js", "examples/jsm/utils/BufferGeometryUtils.js"):
-        assert get(server, "/vendor/three/" + rel, method="HEAD")[0] == 200
+                "examples/jsm/controls/OrbitControls.js", "examples/jsm/utils/BufferGeometryUtils.js",
+                "examples/jsm/utils/SkeletonUtils.js", "LICENSE"):
+        assert get(server, "/vendor/three/" + rel, method="HEAD")[0] == 200, rel
     assert b"/vendor/three/build/three.module.js" in site.routes["/"].body
 
 
-def test_cdn_fallback_is_pinned_and_named_in_page_and_csp() -> None:
-    s = build_routes(b"glTF" + b"\0" * 8, 3, [], three_dir=None)
+def test_cdn_is_an_explicit_opt_in_pinned_and_named_in_page_and_csp(data_dir: Path) -> None:
+    s = build_site(data_dir, cdn=True)
     assert s.cdn and not any(r.startswith("/vendor/") for r in s.routes)
     html = s.routes["/"].body.decode()
     assert "https://cdn.jsdelivr.net/npm/three@0.187.0/build/three.module.js" in html
-    assert "loaded from https://cdn.jsdelivr.net" in html
+    assert "from https://cdn.jsdelivr.net" in html
     script_src = s.csp.split("script-src", 1)[1].split(";", 1)[0]
     assert CDN_ORIGIN in script_src and "*" not in s.csp
-    assert set(s.routes) == {"/", "/viewer.js", "/p3.glb", "/poses.json"}
 
 
 def test_head_has_headers_but_no_body(server: ViewerServer) -> None:
-    for target in ("/", "/p0.glb", "/poses.json", "/missing"):
+    for target in ("/", "/models/p0.glb", "/api/p0.json", "/missing"):
         g_code, g_h, g_body = get(server, target)
         code, h, body = get(server, target, method="HEAD")
         assert code == g_code and body == b""
@@ -181,12 +198,15 @@ def test_head_has_headers_but_no_body(server: ViewerServer) -> None:
 TRAVERSALS = [
     "/../etc/passwd", "/../../../../../../etc/passwd", "/%2e%2e/%2e%2e/etc/passwd", "/%2E%2E/etc/passwd",
     "/.%2e/etc/passwd", "/%252e%252e/%252e%252e/etc/passwd", "/..%5c..%5cetc%5cpasswd", "/..\\..\\etc\\passwd",
-    "/\\etc\\passwd", "/p0.glb%00", "/%00", "/viewer.js%00.html", "/%c0%ae%c0%ae/%c0%ae%c0%ae/etc/passwd",
+    "/\\etc\\passwd", "/models/p0.glb%00", "/p0.glb", "/poses.json", "/api/p00.json", "/api/p2.json",
+    "/api/p0.json/", "/api/p-1.json", "/api/p0.JSON", "/models/p00.glb", "/models/p0_999.glb", "/models/p0_.glb",
+    "/models/../api/p0.json", "/models/p0.glb/..", "/api/p99999.json", "/models/%70%30.glb", "/api/characters.json/",
+    "/%00", "/viewer.js%00.html", "/%c0%ae%c0%ae/%c0%ae%c0%ae/etc/passwd",
     "/%c0%af", "/%e0%80%ae%e0%80%ae/etc/passwd", "http://127.0.0.1/etc/passwd", "http://127.0.0.1:1/",
     "//etc/passwd", "//127.0.0.1/p0.glb", "/%2fetc%2fpasswd", "/%2F", "/./viewer.js", "/viewer.js/",
     "/viewer.js/.", "/VIEWER.JS", "/viewer.js%20", "/%76iewer.js", "/static/index.html", "/index.html",
     "/static/viewer.js", "/pyproject.toml", "/meteor_anim/outputs/viewer/server.py", "/P0.bnc",
-    "/characters/P0.bnc", "/p1.glb", "/p00.glb", "/vendor/three/package.json",
+    "/characters/P0.bnc", "/p1.glb", "/p00.glb", "/models/P0.glb", "/vendor/three/VERSION", "/vendor/three/package.json", "/vendor/three/SHA256SUMS",
     "/vendor/three/../../../../etc/passwd", "/vendor/three/build/../package.json",
     "/vendor/three/build/three.module.js/../../package.json", "/vendor/three/src/Three.js",
     "/vendor/three/examples/jsm/loaders/OBJLoader.js", "/vendor/three/examples/jsm/loaders/../../../package.json",
@@ -205,7 +225,7 @@ def test_traversal_attempts_are_404_and_leak_nothing(server: ViewerServer, targe
 def test_raw_non_ascii_and_nul_in_the_request_line_are_refused(server: ViewerServer) -> None:
     for line in (b"GET /\xc0\xae\xc0\xae/etc/passwd HTTP/1.1", b"GET /\x00 HTTP/1.1", b"GET /\xff HTTP/1.1",
                  b"GET  / HTTP/1.1", b"GET / HTTP/1.1 extra", b"GET /", b"get / HTTP/1.1", b"GET / FTP/1.0"):
-        code, _, body = split(raw(server, line + b"\r\nHost: x\r\n\r\n"))
+        code, _, body = split(raw(server, line + b"\r\nHost: " + host(server).encode() + b"\r\n\r\n"))
         assert code in (400, 404), line
         assert b"root:" not in body and len(body) < 100
 
@@ -232,7 +252,8 @@ def test_other_methods_are_405_with_allow(server: ViewerServer, method: str) -> 
 
 
 def test_post_with_a_small_body_is_405(server: ViewerServer) -> None:
-    code, h, _ = split(raw(server, b"POST /p0.glb HTTP/1.1\r\nHost: x\r\nContent-Length: 5\r\n\r\nhello"))
+    code, h, _ = split(raw(server, f"POST /models/p0.glb HTTP/1.1\r\nHost: {host(server)}\r\nContent-Length: 5\r\n"
+                                   f"\r\nhello".encode()))
     assert code == 405 and h["allow"] == "GET, HEAD"
 
 
@@ -255,8 +276,9 @@ def test_oversized_headers_are_431(server: ViewerServer) -> None:
 
 
 def test_body_on_get_is_ignored_or_refused(server: ViewerServer) -> None:
-    code, _, body = split(raw(server, b"GET /poses.json HTTP/1.1\r\nHost: x\r\nContent-Length: 11\r\n\r\nhello world"))
-    assert code == 200 and json.loads(body)["character"] == 0
+    code, _, body = split(raw(server, f"GET /api/characters.json HTTP/1.1\r\nHost: {host(server)}\r\n"
+                                      f"Content-Length: 11\r\n\r\nhello world".encode()))
+    assert code == 200 and json.loads(body)["default"] == 0
     t0 = time.monotonic()   # a huge declared body is refused without waiting for it
     assert get(server, "/", extra="Content-Length: 1000000000\r\n")[0] == 413
     assert time.monotonic() - t0 < 1.5
@@ -295,7 +317,7 @@ def test_slowloris_is_dropped_while_normal_requests_succeed(site: Site) -> None:
         try:
             t0 = time.monotonic()
             slow.sendall(b"GET / HTTP/1.1\r\nHost: x\r\n")          # partial head, then silence
-            assert get(srv, "/poses.json")[0] == 200                # others are served meanwhile
+            assert get(srv, "/api/characters.json")[0] == 200                # others are served meanwhile
             closed, got = _closed_within(slow, 3.0)
             assert closed and time.monotonic() - t0 < 3.0
             assert got == b"" or got.startswith(b"HTTP/1.1 408")
@@ -397,7 +419,7 @@ def test_cli_serves_and_stops_cleanly_on_ctrl_c(data_dir: Path) -> None:
         url = line.split("http://", 1)[1].split()[0].rstrip("/")
         host, port = url.split(":")
         with socket.create_connection((host, int(port)), timeout=IO_TIMEOUT) as s:
-            s.sendall(b"GET /poses.json HTTP/1.1\r\nHost: x\r\n\r\n")
+            s.sendall(f"GET /api/p0.json HTTP/1.1\r\nHost: {host}:{port}\r\n\r\n".encode())
             data = b""
             while True:
                 c = s.recv(65536)
@@ -405,7 +427,7 @@ def test_cli_serves_and_stops_cleanly_on_ctrl_c(data_dir: Path) -> None:
                     break
                 data += c
         code, _, body = split(data)
-        assert code == 200 and all(q["id"] <= 30 for q in json.loads(body)["poses"])
+        assert code == 200 and all(q["id"] <= 30 for q in json.loads(body)["poses"] if q["shown"])
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=10)
         assert p.returncode == 0, err
@@ -416,14 +438,69 @@ def test_cli_serves_and_stops_cleanly_on_ctrl_c(data_dir: Path) -> None:
             p.communicate(timeout=5)
 
 
-@pytest.mark.skipif(not Path("/usr/bin/chromium").exists(), reason="/usr/bin/chromium not installed")
-def test_headless_chromium_shows_the_canvas(server: ViewerServer, tmp_path: Path) -> None:
-    exe = shutil.which("chromium") or "/usr/bin/chromium"
-    # software WebGL (SwiftShader) must be allowed explicitly; no network beyond loopback
-    r = subprocess.run([exe, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-                        "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
-                        "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                        f"--user-data-dir={tmp_path / 'chromium'}",
-                        "--virtual-time-budget=8000", "--dump-dom", server.url],
-                       check=False, capture_output=True, text=True, timeout=60)
-    assert "<canvas" in r.stdout, r.stderr[-2000:]
+# ---------------------------------------------------------------------------------------
+# Host check (DNS rebinding), idle clients, the model cache
+# ---------------------------------------------------------------------------------------
+def test_foreign_host_gets_421(server: ViewerServer) -> None:
+    port = server.port
+    for h in ("evil.example", f"evil.example:{port}", f"127.0.0.1:{port + 1}", "127.0.0.1", f"127.0.0.2:{port}",
+              f"localhost.evil.example:{port}", f"127.0.0.1:{port}.evil.example", f"[::1]:{port}", "", " "):
+        code, hdrs, body = get(server, "/api/characters.json", host_header=h or None) if h else \
+            split(raw(server, b"GET /api/characters.json HTTP/1.1\r\n\r\n"))
+        assert code == 421, h
+        assert b"characters" not in body and hdrs["x-content-type-options"] == "nosniff"
+    for h in (f"127.0.0.1:{port}", f"localhost:{port}", f"LOCALHOST:{port}"):
+        assert get(server, "/api/characters.json", host_header=h)[0] == 200, h
+    # the 421 comes before anything else is looked at
+    assert get(server, "/nope", method="DELETE", host_header="evil.example")[0] == 421
+
+
+def test_the_host_given_is_answered(site: Site) -> None:
+    srv = make_server(site, "localhost", 0)
+    srv.start()
+    try:
+        assert f"localhost:{srv.port}" in srv.allowed_hosts
+        assert get(srv, "/", host_header=f"localhost:{srv.port}")[0] == 200
+        assert get(srv, "/", host_header=f"attacker.test:{srv.port}")[0] == 421
+    finally:
+        srv.stop()
+
+
+def test_32_slow_clients_do_not_lock_others_out(site: Site) -> None:
+    srv = make_server(site, "127.0.0.1", 0)       # the defaults, as `meteor-anim view` runs it
+    srv.start()
+    held: List[socket.socket] = []
+    try:
+        for i in range(32):
+            s = socket.create_connection((srv.host, srv.port), timeout=IO_TIMEOUT)
+            if i % 2:
+                s.sendall(b"GET / HTTP/1.1\r\nHost: ")     # half a head, then silence
+            held.append(s)
+        time.sleep(0.3)
+        for _ in range(5):                                  # others are served at once
+            assert get(srv, "/api/characters.json")[0] == 200
+        t0 = time.monotonic()                               # and the silent ones are let go
+        for s in held[::2]:
+            closed, got = _closed_within(s, 10.0)
+            assert closed and got == b""
+        assert time.monotonic() - t0 < srv.idle_timeout + 2.0
+    finally:
+        for s in held:
+            s.close()
+        srv.stop()
+
+
+def test_models_are_built_once_and_rebuilt_when_a_file_changes(synth_folder: Path, tmp_path: Path) -> None:
+    from meteor_anim.outputs.viewer import Catalogue
+    folder = tmp_path / "game"
+    shutil.copytree(synth_folder, folder)
+    cat = Catalogue(folder, poses=[0, 1, 2])
+    a = cat.resolve("/models/p1.glb")
+    assert a is not None and cat.builds == 1
+    assert cat.resolve("/api/p1.json") is not None and cat.resolve("/models/p1.glb") is a and cat.builds == 1
+    assert cat.resolve("/models/p1_300.glb") is not None and cat.builds == 2      # another LOD, another model
+    pos = next((folder / "Model").glob("P1.POS"))
+    pos.write_bytes(pos.read_bytes() + b"\n")               # same poses, different bytes
+    b = cat.resolve("/models/p1.glb")
+    assert b is not None and b is not a and cat.builds == 3
+    assert cat.resolve("/models/p7.glb") is None and cat.resolve("/api/p7.json") is None

@@ -1,15 +1,20 @@
 """A small, hardened HTTP server for the browser viewer (stdlib only).
 
-The viewer serves a handful of fixed byte strings (the page, its script, one GLB, the
-pose table, optionally a vendored three.js).  So the server never maps a URL onto the
-filesystem: a request target is looked up *verbatim* in an in-memory table, and
-anything that is not a key of that table is a 404.  Traversal (``/../``, ``%2e%2e``,
-backslashes, NUL, overlong UTF-8, absolute URLs) is impossible by construction.
+The viewer serves a handful of fixed byte strings (the page, its scripts, three.js) and
+models built on first use.  So the server never maps a URL onto the filesystem: a request
+target is looked up *verbatim* in an in-memory table, or handed whole to a resolver that
+matches it against exact patterns; anything else is a 404.  Traversal (``/../``,
+``%2e%2e``, backslashes, NUL, overlong UTF-8, absolute URLs) is impossible by construction.
+
+DNS rebinding (a page on another site whose host name is made to resolve to 127.0.0.1)
+is refused by the ``Host`` check: only ``127.0.0.1:PORT``, ``localhost:PORT`` and the
+``--host`` given are answered; any other ``Host`` (or none) gets 421.
 
 The rest of the hardening is about not letting one client hurt the others:
 
 * the request head is read straight from the socket under one *total* deadline (a
-  slowloris client trickling a byte at a time is dropped when it expires), with the
+  slowloris client trickling a byte at a time is dropped when it expires) and a shorter
+  one for its first byte (an idle socket is closed after ``idle_timeout``), with the
   request line capped (414) and the header block capped (431);
 * only GET and HEAD (405 + ``Allow``); a request body is never read beyond a small bound
   (413 above it);
@@ -33,7 +38,7 @@ from http.server import ThreadingHTTPServer
 from typing import Any, Callable, Dict, Mapping, Optional, Tuple
 
 __all__ = ["Resource", "ViewerServer", "is_loopback", "MAX_REQUEST_LINE", "MAX_HEADER_BYTES", "MAX_BODY_BYTES",
-           "DEFAULT_TIMEOUT", "DEFAULT_MAX_CONNECTIONS"]
+           "DEFAULT_TIMEOUT", "DEFAULT_IDLE_TIMEOUT", "DEFAULT_MAX_CONNECTIONS", "Resolver"]
 
 #: longest request line accepted (bytes, CRLF included) -> 414 beyond
 MAX_REQUEST_LINE = 8192
@@ -42,10 +47,14 @@ MAX_HEADER_BYTES = 8192
 #: a GET/HEAD body up to this size is drained and ignored; larger -> 413
 MAX_BODY_BYTES = 4096
 #: seconds a client has to send its whole request head
-DEFAULT_TIMEOUT = 10.0
+DEFAULT_TIMEOUT = 5.0
+#: seconds a connection may stay silent before its first byte
+DEFAULT_IDLE_TIMEOUT = 2.0
 #: seconds a client has to take the whole response
 DEFAULT_WRITE_TIMEOUT = 60.0
-DEFAULT_MAX_CONNECTIONS = 32
+#: connections handled at once: well above what slow clients can pin in the time they are
+#: given (32 silent sockets hold 32 slots for at most DEFAULT_IDLE_TIMEOUT)
+DEFAULT_MAX_CONNECTIONS = 128
 ALLOWED_METHODS = ("GET", "HEAD")
 
 
@@ -55,6 +64,10 @@ class Resource:
 
     body: bytes
     content_type: str
+
+
+#: a callable answering request paths that are not in the fixed table (None = 404)
+Resolver = Callable[[str], Optional["Resource"]]
 
 
 def is_loopback(host: str) -> bool:
@@ -99,7 +112,8 @@ class _Handler(socketserver.BaseRequestHandler):
         method = "-"
         target = "-"
         try:
-            head, rest = self._read_head(sock, time.monotonic() + srv.request_timeout)
+            now = time.monotonic()
+            head, rest = self._read_head(sock, now + srv.request_timeout, now + srv.idle_timeout)
             method, target, headers = self._parse_head(head)
         except _HeadError as e:
             if e.code:
@@ -108,6 +122,10 @@ class _Handler(socketserver.BaseRequestHandler):
                 srv.log(f"{self.client_address[0]} dropped: {e.reason}")
             return
         except OSError:
+            return
+        if not srv.host_allowed(headers.get("Host")):
+            self._respond(sock, 421, method, target, text="misdirected request: this server answers only "
+                          f"Host {srv.allowed_hosts[0]}\n")
             return
         if method not in ALLOWED_METHODS:
             self._respond(sock, 405, method, target, text="method not allowed\n",
@@ -132,7 +150,12 @@ class _Handler(socketserver.BaseRequestHandler):
                 self._drain(sock, n - len(rest), time.monotonic() + srv.request_timeout)
             except (OSError, _HeadError):
                 return
-        res = srv.lookup(target)
+        try:
+            res = srv.lookup(target)
+        except Exception as e:  # noqa: BLE001  (a model that cannot be built: say why, keep serving)
+            srv.log(f"{target[:200]!r}: {e}")
+            self._respond(sock, 500, method, target, text=f"{' '.join(str(e).split())[:500]}\n")
+            return
         if res is None:
             self._respond(sock, 404, method, target, text="not found\n")
             return
@@ -140,11 +163,12 @@ class _Handler(socketserver.BaseRequestHandler):
 
     # reading -------------------------------------------------------------------------
     @staticmethod
-    def _read_head(sock: socket.socket, deadline: float) -> Tuple[bytes, bytes]:
+    def _read_head(sock: socket.socket, deadline: float, first_byte: Optional[float] = None) -> Tuple[bytes, bytes]:
         """Bytes up to the blank line ending the head, and whatever followed it.
 
-        Every recv is given only the time left until ``deadline``, so trickling bytes does
-        not extend it; the buffer never grows past the two caps plus one recv."""
+        Every recv is given only the time left until ``deadline`` (``first_byte`` while
+        nothing has arrived), so trickling bytes does not extend it; the buffer never grows
+        past the two caps plus one recv."""
         buf = b""
         while True:
             end = buf.find(b"\r\n\r\n")
@@ -162,14 +186,14 @@ class _Handler(socketserver.BaseRequestHandler):
                 return buf[:end + sep], buf[end + sep:]
             if nl != -1 and len(buf) - line_len > MAX_HEADER_BYTES:
                 raise _HeadError(431, "request header fields too large")
-            left = deadline - time.monotonic()
+            left = (deadline if buf or first_byte is None else min(deadline, first_byte)) - time.monotonic()
             if left <= 0:
-                raise _HeadError(408 if buf else 0, "request timeout")
+                raise _HeadError(408 if buf else 0, "request timeout" if buf else "idle connection")
             sock.settimeout(left)
             try:
                 chunk = sock.recv(4096)
             except (socket.timeout, TimeoutError):
-                raise _HeadError(408 if buf else 0, "request timeout") from None
+                raise _HeadError(408 if buf else 0, "request timeout" if buf else "idle connection") from None
             if not chunk:
                 raise _HeadError(0, "client closed the connection")
             buf += chunk
@@ -231,11 +255,15 @@ class _Handler(socketserver.BaseRequestHandler):
 
 
 class ViewerServer(ThreadingHTTPServer):
-    """Serves ``routes`` (exact path -> :class:`Resource`) and nothing else.
+    """Serves ``routes`` (exact path -> :class:`Resource`), what ``resolve`` answers for
+    other paths, and nothing else.
 
-    ``timeout`` bounds the time a client has to send its request head (slow clients are
-    dropped), ``max_connections`` the connections handled at once (excess get a 503).
-    A warning goes to ``stderr`` when the bound address is not loopback.
+    ``timeout`` bounds the time a client has to send its request head, ``idle_timeout``
+    the time before its first byte (slow and silent clients are dropped),
+    ``max_connections`` the connections handled at once (excess get a 503).  Only requests
+    whose ``Host`` names this server (``127.0.0.1:PORT``, ``localhost:PORT``, the ``host``
+    given) are answered, others get 421.  A warning goes to ``stderr`` when the bound
+    address is not loopback.
     """
 
     daemon_threads = True
@@ -245,12 +273,17 @@ class ViewerServer(ThreadingHTTPServer):
 
     def __init__(self, routes: Mapping[str, Resource], host: str = "127.0.0.1", port: int = 8000, *,
                  timeout: float = DEFAULT_TIMEOUT, write_timeout: float = DEFAULT_WRITE_TIMEOUT,
+                 idle_timeout: Optional[float] = None,
                  max_connections: int = DEFAULT_MAX_CONNECTIONS, csp: Optional[str] = None,
+                 resolve: Optional[Resolver] = None,
                  log: Optional[Callable[[str], None]] = None, stderr: Any = None) -> None:
-        if timeout <= 0 or write_timeout <= 0 or max_connections < 1:
+        idle = min(DEFAULT_IDLE_TIMEOUT, timeout) if idle_timeout is None else idle_timeout
+        if timeout <= 0 or write_timeout <= 0 or idle <= 0 or max_connections < 1:
             raise ValueError("timeouts must be positive and max_connections at least 1")
         self.routes: Dict[str, Resource] = dict(routes)
+        self.resolve = resolve
         self.request_timeout = float(timeout)
+        self.idle_timeout = float(idle)
         self.write_timeout = float(write_timeout)
         self.max_connections = int(max_connections)
         self._slots = threading.BoundedSemaphore(self.max_connections)
@@ -270,6 +303,7 @@ class ViewerServer(ThreadingHTTPServer):
         super().__init__((str(infos[0][4][0]), port), _Handler)
         self.host = str(self.server_address[0])
         self.port = int(self.server_address[1])
+        self.allowed_hosts = self._allowed_hosts(host)
         if not is_loopback(str(self.host)):
             print(f"meteor-anim: WARNING: the viewer is listening on {self.host}:{self.port}, which is not a "
                   f"loopback address: anyone who can reach this machine on that port can load the character. "
@@ -280,6 +314,23 @@ class ViewerServer(ThreadingHTTPServer):
         # HTTPServer.server_bind also does a reverse DNS lookup (getfqdn) we do not need
         socketserver.TCPServer.server_bind(self)
         self.server_name, self.server_port = str(self.server_address[0]), int(self.server_address[1])
+
+    def _allowed_hosts(self, given: str) -> Tuple[str, ...]:
+        """``Host`` values answered (lower case): the loopback names and the address given,
+        with the port (and without it when the port is 80, as browsers send it)."""
+        names = ["127.0.0.1", "localhost"]
+        for h in (given.strip().lower(), self.host.lower()):
+            h = h.strip("[]")
+            if h:
+                names.append(f"[{h}]" if ":" in h else h)
+        out = [f"{n}:{self.port}" for n in dict.fromkeys(names)]
+        if self.port == 80:
+            out += list(dict.fromkeys(names))
+        return tuple(out)
+
+    def host_allowed(self, value: Optional[str]) -> bool:
+        """Whether a request's ``Host`` header names this server (DNS-rebinding guard)."""
+        return value is not None and value.strip().lower() in self.allowed_hosts
 
     @property
     def url(self) -> str:
@@ -296,7 +347,10 @@ class ViewerServer(ThreadingHTTPServer):
         if not target.startswith("/") or target.startswith("//"):
             return None
         path = target.split("?", 1)[0].split("#", 1)[0]
-        return self.routes.get(path)
+        res = self.routes.get(path)
+        if res is None and self.resolve is not None:
+            res = self.resolve(path)
+        return res
 
     def log(self, msg: str) -> None:
         if self._log is not None:

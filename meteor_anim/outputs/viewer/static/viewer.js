@@ -1,84 +1,542 @@
-// meteor-anim viewer: loads /poses.json and the GLB it names, plays the chosen pose.
+// meteor-anim viewer: every character of a folder, every pose, on the game's clock.
+// The server sends the character list (/api/characters.json), each character's pose table
+// (/api/pN.json: seconds of every window, loop, entry frames, blend times, all computed in
+// Python) and its GLB (/models/pN.glb).  This script plays them; window.meteorViewer is the
+// contract for tests and scripts (docs/viewer.md).
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { Rig, mix, addOffset, decay, MODES } from '/blend.js';
+import { Timeline } from '/timeline.js';
 
-const status = document.getElementById('status');
-const select = document.getElementById('pose');
-const loopBox = document.getElementById('loop');
+const $ = (id) => document.getElementById(id);
+const ui = {
+  status: $('status'), character: $('character'), search: $('search'), poses: $('poses'), stage: $('stage'),
+  mode: $('mode'), blendtime: $('blendtime'), rootmotion: $('rootmotion'), skeleton: $('skeleton'),
+  wireframe: $('wireframe'), lod: $('lod'), shot: $('shot'), tip: $('tip'), play: $('play'), back: $('back'),
+  fwd: $('fwd'), speed: $('speed'), loop: $('loop'), scrub: $('scrub'), clock: $('clock'),
+};
+const BACKGROUND = 0x282c34;
 
+// scene ------------------------------------------------------------------------------------
 const renderer = new THREE.WebGLRenderer({ antialias: true });
-renderer.setPixelRatio(window.devicePixelRatio);
-renderer.setSize(window.innerWidth, window.innerHeight);
-document.body.appendChild(renderer.domElement);
-
+renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+renderer.shadowMap.enabled = true;
+renderer.shadowMap.type = THREE.PCFShadowMap;
+ui.stage.prepend(renderer.domElement);
 const scene = new THREE.Scene();
-scene.background = new THREE.Color(0x202428);
+scene.background = new THREE.Color(BACKGROUND);
 scene.add(new THREE.HemisphereLight(0xffffff, 0x444444, 2.0));
-const sun = new THREE.DirectionalLight(0xffffff, 1.5);
-sun.position.set(3, 5, 4);
-scene.add(sun);
-scene.add(new THREE.GridHelper(10, 20, 0x555555, 0x333333));
-
-const camera = new THREE.PerspectiveCamera(45, window.innerWidth / window.innerHeight, 0.01, 1000);
-camera.position.set(0, 1.2, 4);
+const sun = new THREE.DirectionalLight(0xffffff, 1.6);
+sun.castShadow = true;
+sun.shadow.mapSize.set(1024, 1024);
+sun.shadow.radius = 4;
+scene.add(sun, sun.target);
+const grid = new THREE.GridHelper(20, 40, 0x5a5f66, 0x3a3f46);
+scene.add(grid);
+const ground = new THREE.Mesh(new THREE.PlaneGeometry(40, 40), new THREE.ShadowMaterial({ opacity: 0.3 }));
+ground.rotation.x = -Math.PI / 2;
+ground.receiveShadow = true;
+scene.add(ground);
+const camera = new THREE.PerspectiveCamera(40, 1, 0.01, 1000);
 const controls = new OrbitControls(camera, renderer.domElement);
-controls.target.set(0, 0.9, 0);
-controls.update();
+const holder = new THREE.Group();     // carries root motion; the model sits inside
+scene.add(holder);
+const timeline = new Timeline($('tracks'));
 
-const clock = new THREE.Clock();
-let mixer = null;
-let clips = [];
-let action = null;
-
-function play() {
-  if (!mixer) return;
-  const entry = JSON.parse(select.value || 'null');
-  if (action) action.stop();
-  if (!entry) return;
-  const clip = clips[entry.animation];
-  if (!clip) return;
-  action = mixer.clipAction(clip);
-  action.setLoop(loopBox.checked ? THREE.LoopRepeat : THREE.LoopOnce, Infinity);
-  action.clampWhenFinished = true;
-  action.reset().play();
-  status.textContent = `${entry.name || 'pose ' + entry.id}: ${entry.duration.toFixed(2)} s`
-    + (entry.loop ? `, game loop ${entry.loop[0].toFixed(2)}-${entry.loop[1].toFixed(2)} s` : '');
-}
-
-async function main() {
-  const table = await (await fetch('/poses.json')).json();
-  for (const p of table.poses) {
-    const opt = document.createElement('option');
-    opt.value = JSON.stringify(p);
-    opt.textContent = `${p.id} ${p.name || ''} (${p.duration.toFixed(2)} s)`;
-    select.appendChild(opt);
-  }
-  const gltf = await new GLTFLoader().loadAsync(table.glb);
-  scene.add(gltf.scene);
-  const box = new THREE.Box3().setFromObject(gltf.scene);
-  const size = box.getSize(new THREE.Vector3()).length() || 2;
-  const centre = box.getCenter(new THREE.Vector3());
-  controls.target.copy(centre);
-  camera.position.copy(centre).add(new THREE.Vector3(0, size * 0.2, size * 1.2));
-  controls.update();
-  mixer = new THREE.AnimationMixer(gltf.scene);
-  clips = gltf.animations;
-  status.textContent = `p${table.character}: ${clips.length} animations`;
-  select.addEventListener('change', play);
-  loopBox.addEventListener('change', play);
-  if (table.poses.length) play();
-}
-
-window.addEventListener('resize', () => {
-  camera.aspect = window.innerWidth / window.innerHeight;
+function resize() {
+  const w = ui.stage.clientWidth || 1, h = ui.stage.clientHeight || 1;
+  renderer.setSize(w, h, false);
+  camera.aspect = w / h;
   camera.updateProjectionMatrix();
-  renderer.setSize(window.innerWidth, window.innerHeight);
-});
+}
+new ResizeObserver(resize).observe(ui.stage);
 
-renderer.setAnimationLoop(() => {
-  if (mixer) mixer.update(clock.getDelta());
+// state --------------------------------------------------------------------------------------
+const S = {
+  listing: null, character: null, table: null, rows: new Map(), lod: null,
+  model: null, rig: null, clips: [], skeletonHelper: null, markers: [], height: 1,
+  row: null, clip: -1, t: 0, speed: 1, playing: true, blend: null, last: performance.now(),
+  offset: new THREE.Vector3(), rootH: new THREE.Vector2(), rootNode: -1, rootRest: new THREE.Vector3(),
+  pose: null, tmpA: null, tmpB: null, loading: null, errors: [],
+};
+
+function setStatus(text, error = false) {
+  ui.status.textContent = text;
+  ui.status.classList.toggle('error', error);
+}
+
+// the clock ----------------------------------------------------------------------------------
+function loopOf(row) { return row && row.loop && ui.loop.checked ? [row.loop.start_time, row.loop.end_time] : null; }
+
+function rootAt(c, t) {
+  // horizontal (x, z) position of d_base in clip c at time t
+  const out = new THREE.Vector2(S.rootRest.x, S.rootRest.z);
+  if (S.rootNode < 0) return out;
+  for (const s of S.rig.samplers[c] || []) {
+    if (s.node === S.rootNode && s.path === 'position') { const v = s.interp.evaluate(t); out.set(v[0], v[2]); }
+  }
+  return out;
+}
+
+// one pose clock step: the game's loop (wrap to LoopStart, overshoot dropped) or the end
+function step(row, c, t, dt, moveRoot) {
+  if (!row) return t;
+  let nt = t + dt;
+  const lp = loopOf(row);
+  if (lp && lp[1] > lp[0] && nt >= lp[1]) {
+    if (moveRoot) S.offset.add(v3(rootAt(c, lp[1]).sub(rootAt(c, lp[0]))));
+    nt = lp[0];
+  } else if (lp && lp[1] <= lp[0] && nt >= lp[0]) {
+    nt = lp[0];                                           // LoopStart == LoopEnd: a hold
+  } else if (nt >= row.duration) {
+    if (ui.loop.checked && !row.loop) {                   // repeat a pose that does not loop
+      if (moveRoot) S.offset.add(v3(rootAt(c, row.duration).sub(rootAt(c, 0))));
+      nt = 0;
+    } else {
+      nt = row.duration;
+      if (moveRoot) S.playing = false;
+    }
+  }
+  return nt;
+}
+const v3 = (v2) => new THREE.Vector3(v2.x, 0, v2.y);
+
+function advance(now) {
+  const dt = S.playing ? ((now - S.last) / 1000) * S.speed : 0;
+  S.last = now;
+  if (!S.row || dt <= 0) return;
+  const b = S.blend;
+  if (b) {
+    b.elapsed += dt;
+    if (b.mode === 'crossfade') b.fromT = step(b.fromRow, b.fromClip, b.fromT, dt, false);
+    if (b.mode !== 'freeze') S.t = step(S.row, S.clip, S.t, dt, true);
+    if (b.elapsed >= b.time) {
+      const rest = b.elapsed - b.time;
+      S.blend = null;
+      if (b.mode === 'freeze') S.t = step(S.row, S.clip, S.t, rest, true);
+    }
+  } else {
+    S.t = step(S.row, S.clip, S.t, dt, true);
+  }
+}
+
+function blendWeight() { return S.blend ? Math.min(Math.max(S.blend.elapsed / S.blend.time, 0), 1) : 0; }
+
+function pose() {
+  const rig = S.rig;
+  rig.sample(S.clip, S.t, S.tmpB);
+  const target = S.tmpB;
+  const b = S.blend;
+  if (!b) rig.copy(S.pose, target);
+  else if (b.mode === 'freeze') mix(b.snapshot, target, blendWeight(), S.pose);
+  else if (b.mode === 'crossfade') mix(rig.sample(b.fromClip, b.fromT, S.tmpA), target, blendWeight(), S.pose);
+  else addOffset(target, b.snapshot, b.start, decay(blendWeight()), S.pose);
+  // root motion: d_base's travel moves the holder (from the target pose only, so nothing
+  // moves the character during a freeze), the skeleton keeps d_base over the origin
+  if (S.rootNode >= 0) {
+    const i = 3 * S.rootNode;
+    S.rootH.set(target.p[i], target.p[i + 2]);
+    S.pose.p[i] = S.rootRest.x;
+    S.pose.p[i + 2] = S.rootRest.z;
+  }
+  rig.apply(S.pose);
+  const before = holder.position.clone();
+  if (ui.rootmotion.checked) holder.position.set(S.offset.x + S.rootH.x - S.rootRest.x, 0, S.offset.z + S.rootH.y - S.rootRest.z);
+  else holder.position.set(0, 0, 0);
+  const moved = holder.position.clone().sub(before);
+  if (moved.lengthSq() > 0) { camera.position.add(moved); controls.target.add(moved); }
+}
+
+// playing poses ------------------------------------------------------------------------------
+function playable(row) { return row && row.shown && row.animation != null; }
+
+function play(id, opts = {}) {
+  const row = S.rows.get(Number(id));
+  if (!row) throw new Error(`character ${S.character} has no pose ${id}`);
+  if (!playable(row)) throw new Error(`pose ${id} cannot play: ${row.why || 'not exported'}`);
+  advance(performance.now());
+  const mode = opts.mode || ui.mode.value || 'freeze';
+  if (!MODES.includes(mode)) throw new Error(`unknown blend mode ${mode}; expected one of ${MODES.join(', ')}`);
+  const prev = S.row;
+  const afterAttack = !!(prev && prev.is_attack);
+  const entry = (afterAttack ? row.entry_after_attack : row.entry) || { time: 0 };
+  let time = opts.blend;
+  if (time == null && ui.blendtime.value !== '') time = Number(ui.blendtime.value);
+  if (time == null) {          // the game's rule: the outgoing pose's NextPose time, else a natural end's
+    time = !prev ? 0 : prev.id === row.id ? 0 : (prev.blend_out ?? S.table.natural_end_blend);
+  }
+  if (!(Number.isFinite(time) && time >= 0)) throw new Error(`blend time must be a number >= 0, not ${time}`);
+  const c = row.animation;
+  const start = time > 0.01 ? entry.time : 0;     // blend 0: the pose starts at Start
+  // keep the character where it stands: the new pose's d_base travel starts from here
+  if (S.rig && S.rootNode >= 0) S.offset.add(v3(S.rootH.clone().sub(rootAt(c, start))));
+  if (time > 0.01 && S.rig && prev) {
+    const b = { mode, time, elapsed: 0, snapshot: S.rig.copy(S.rig.newPose(), S.pose) };
+    if (mode === 'crossfade') Object.assign(b, { fromRow: prev, fromClip: S.clip, fromT: S.t });
+    if (mode === 'inertialize') b.start = S.rig.sample(c, start, S.rig.newPose());
+    S.blend = b;
+  } else {
+    S.blend = null;
+  }
+  S.row = row;
+  S.clip = c;
+  S.t = start;
+  S.playing = true;
+  S.last = performance.now();
+  timeline.show(row);
+  ui.scrub.max = String(row.duration || 0);
+  markCurrent();
+  setStatus(`p${S.character} pose ${row.id} ${row.name || ''}: ${row.duration.toFixed(3)} s`
+    + (row.loop ? `, game loop ${row.loop.start_time.toFixed(3)}-${row.loop.end_time.toFixed(3)} s` : '')
+    + (S.blend ? `, ${mode} over ${time.toFixed(2)} s from ${entry.frame != null ? 'entry frame ' + entry.frame : 'the start'}` : ''));
+  return state();
+}
+
+function state() {
+  advance(performance.now());
+  return {
+    character: S.character, pose: S.row ? S.row.id : null, time: S.t, speed: S.speed, playing: S.playing,
+    blending: !!S.blend, blend_weight: blendWeight(),
+  };
+}
+
+function seek(seconds) {
+  if (!S.row) return state();
+  const x = Number(seconds);
+  if (!Number.isFinite(x)) throw new Error(`seek: not a number: ${seconds}`);
+  advance(performance.now());
+  S.blend = null;
+  S.t = Math.min(Math.max(x, 0), S.row.duration);
+  S.last = performance.now();
+  return state();
+}
+
+function stepFrame(dir) {
+  if (!S.row || !S.rig) return;
+  pause();
+  const times = S.rig.keyTimes[S.clip];
+  const eps = 1e-6;
+  let t = S.t;
+  if (dir > 0) t = times.find((k) => k > S.t + eps) ?? S.row.duration;
+  else t = [...times].reverse().find((k) => k < S.t - eps) ?? 0;
+  seek(t);
+}
+
+function pause() { advance(performance.now()); S.playing = false; updateButtons(); return state(); }
+function resume() {
+  advance(performance.now());
+  if (S.row && !S.row.loop && S.t >= S.row.duration) S.t = 0;
+  S.playing = true; S.last = performance.now(); updateButtons(); return state();
+}
+function setSpeed(x) {
+  const v = Number(x);
+  if (!(Number.isFinite(v) && v >= 0 && v <= 16)) throw new Error(`speed must be between 0 and 16, not ${x}`);
+  advance(performance.now());
+  S.speed = v;
+  return state();
+}
+function updateButtons() { ui.play.textContent = S.playing ? 'pause' : 'play'; }
+
+// characters, models -------------------------------------------------------------------------
+async function getJSON(url) {
+  const r = await fetch(url);
+  if (!r.ok) throw new Error(`${url}: ${r.status} ${(await r.text()).trim()}`);
+  return r.json();
+}
+
+function disposeModel() {
+  if (!S.model) return;
+  holder.remove(S.model);
+  if (S.skeletonHelper) { scene.remove(S.skeletonHelper); S.skeletonHelper.dispose(); S.skeletonHelper = null; }
+  S.model.traverse((o) => {
+    if (o.geometry) o.geometry.dispose();
+    for (const m of [].concat(o.material || [])) { for (const k in m) if (m[k] && m[k].isTexture) m[k].dispose(); m.dispose(); }
+  });
+  S.model = null;
+}
+
+async function loadModel(url) {
+  const gltf = await new GLTFLoader().loadAsync(url);
+  disposeModel();
+  const model = gltf.scene;
+  model.traverse((o) => { if (o.isMesh) { o.castShadow = true; o.frustumCulled = false; } });
+  holder.add(model);
+  S.model = model;
+  S.clips = gltf.animations;
+  S.rig = new Rig(model, S.clips);
+  S.pose = S.rig.newPose(); S.tmpA = S.rig.newPose(); S.tmpB = S.rig.newPose();
+  S.rootNode = S.rig.nodes.findIndex((o) => o.name === 'd_base');
+  if (S.rootNode >= 0) S.rootRest.copy(S.rig.nodes[S.rootNode].position);
+  buildOverlays();
+  applyWireframe();
+}
+
+function frameCamera() {
+  const box = meshBox(false);
+  const size = box.getSize(new THREE.Vector3());
+  const centre = box.getCenter(new THREE.Vector3());
+  S.height = Math.max(size.y, 0.1);
+  controls.target.copy(centre);
+  camera.position.copy(centre).add(new THREE.Vector3(S.height * 0.35, S.height * 0.15, S.height * 2.6));
+  camera.near = S.height / 100; camera.far = S.height * 200; camera.updateProjectionMatrix();
+  controls.update();
+  sun.position.copy(centre).add(new THREE.Vector3(S.height * 1.5, S.height * 3, S.height * 2));
+  sun.target.position.copy(centre);
+  const cam = sun.shadow.camera;
+  cam.left = cam.bottom = -S.height * 3; cam.right = cam.top = S.height * 3; cam.far = S.height * 12;
+  cam.updateProjectionMatrix();
+  grid.scale.setScalar(Math.max(S.height / 1.8, 0.05));
+  ground.scale.setScalar(Math.max(S.height / 1.8, 0.05));
+}
+
+async function select(number) {
+  const n = Number(number);
+  if (!S.listing.characters.some((c) => c.number === n)) throw new Error(`no character ${number} in this folder`);
+  const job = (async () => {
+    setStatus(`p${n}: exporting and loading (first time only)...`);
+    const table = await getJSON(`/api/p${n}.json`);
+    const entry = S.listing.characters.find((c) => c.number === n);
+    S.lod = S.listing.options.lod || (entry.lods[0] ?? null);
+    fillLods(entry.lods);
+    await loadModel(S.lod && S.lod !== table.lod ? `/models/p${n}_${S.lod}.glb` : table.glb);
+    S.character = n; S.table = table;
+    S.rows = new Map(table.poses.map((r) => [r.id, r]));
+    S.row = null; S.blend = null; S.offset.set(0, 0, 0); S.rootH.set(S.rootRest.x, S.rootRest.z);
+    ui.character.value = String(n);
+    fillPoseList();
+    const first = table.poses.find((r) => r.id === 0 && playable(r)) || table.poses.find(playable);
+    S.rig.apply(S.pose);
+    if (first) play(first.id, { blend: 0 });
+    else { timeline.show(null); setStatus(`p${n}: no pose can play (${table.warnings.join('; ') || 'no pose table'})`); }
+    pose();
+    frameCamera();
+    for (const w of table.warnings) console.info(`p${n}: ${w}`);
+    return state();
+  })();
+  S.loading = job;
+  return job;
+}
+
+async function switchLod(lod) {
+  if (!S.table) return;
+  const keep = { id: S.row && S.row.id, t: S.t, playing: S.playing };
+  S.lod = lod;
+  await loadModel(`/models/p${S.character}_${lod}.glb`);
+  S.blend = null;
+  if (keep.id != null) { play(keep.id, { blend: 0 }); seek(keep.t); if (!keep.playing) pause(); }
+}
+
+function fillLods(lods) {
+  ui.lod.innerHTML = '';
+  for (const l of lods) { const o = document.createElement('option'); o.value = l; o.textContent = l; ui.lod.appendChild(o); }
+  ui.lod.disabled = lods.length < 2;
+}
+
+// the pose list ------------------------------------------------------------------------------
+function fillPoseList() {
+  ui.poses.innerHTML = '';
+  for (const r of S.table.poses) {
+    const el = document.createElement('div');
+    el.className = 'pose' + (playable(r) ? '' : ' off');
+    el.dataset.id = String(r.id);
+    el.setAttribute('role', 'option');
+    const loop = r.loop ? `loop ${r.loop.start_time.toFixed(2)}-${r.loop.end_time.toFixed(2)} s` : 'no loop';
+    const why = playable(r) ? 'playable' : `<span class="why">not playable: ${esc(r.why || '')}</span>`;
+    el.innerHTML = `<b>${r.id}</b><span>${esc(r.name || '')}</span><span>${r.duration != null ? r.duration.toFixed(2) + ' s' : '-'}</span>`
+      + `<span class="meta">${loop} &middot; ${why}</span>`;
+    el.title = playable(r) ? `play pose ${r.id}` : `pose ${r.id} cannot play: ${r.why}`;
+    el.dataset.search = `${r.id} ${r.name || ''}`.toLowerCase();
+    ui.poses.appendChild(el);
+  }
+  filterPoses();
+}
+function esc(s) { return String(s).replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' })[c]); }
+function filterPoses() {
+  const q = ui.search.value.trim().toLowerCase();
+  for (const el of ui.poses.children) el.hidden = q !== '' && !el.dataset.search.includes(q);
+}
+function markCurrent() {
+  for (const el of ui.poses.querySelectorAll('.current')) el.classList.remove('current');
+  const el = S.row && ui.poses.querySelector(`[data-id="${S.row.id}"]`);
+  if (el) el.classList.add('current');
+}
+
+// overlays -----------------------------------------------------------------------------------
+function buildOverlays() {
+  S.markers = [];
+  S.skeletonHelper = new THREE.SkeletonHelper(S.model);
+  S.skeletonHelper.material.depthTest = false;
+  S.skeletonHelper.renderOrder = 10;
+  scene.add(S.skeletonHelper);
+  const box = meshBox(false);
+  const r = Math.max(box.getSize(new THREE.Vector3()).y, 0.1) * 0.012;
+  const boneGeo = new THREE.SphereGeometry(r, 8, 6);
+  const dummyGeo = new THREE.OctahedronGeometry(r * 2);
+  const boneMat = new THREE.MeshBasicMaterial({ color: 0x6cf, depthTest: false });
+  const dummyMat = new THREE.MeshBasicMaterial({ color: 0xfc4, depthTest: false });
+  S.model.traverse((o) => {
+    const kind = o.userData && o.userData.kind;
+    if (kind !== 'bone' && kind !== 'dummy') return;
+    const m = new THREE.Mesh(kind === 'dummy' ? dummyGeo : boneGeo, kind === 'dummy' ? dummyMat : boneMat);
+    m.renderOrder = 11;
+    m.userData.label = `${o.name} (${kind})`;
+    o.add(m);
+    S.markers.push(m);
+  });
+  applySkeleton();
+}
+function applySkeleton() {
+  const on = ui.skeleton.checked;
+  if (S.skeletonHelper) S.skeletonHelper.visible = on;
+  for (const m of S.markers) m.visible = on;
+  if (!on) ui.tip.style.display = 'none';
+}
+function applyWireframe() {
+  if (!S.model) return;
+  S.model.traverse((o) => { if (o.isMesh && !S.markers.includes(o)) for (const m of [].concat(o.material)) m.wireframe = ui.wireframe.checked; });
+}
+const ray = new THREE.Raycaster();
+function hover(ev) {
+  if (!ui.skeleton.checked || !S.markers.length) return;
+  const rect = renderer.domElement.getBoundingClientRect();
+  const p = new THREE.Vector2(((ev.clientX - rect.left) / rect.width) * 2 - 1, -((ev.clientY - rect.top) / rect.height) * 2 + 1);
+  ray.setFromCamera(p, camera);
+  const hit = ray.intersectObjects(S.markers, false)[0];
+  if (!hit) { ui.tip.style.display = 'none'; return; }
+  ui.tip.textContent = hit.object.userData.label;
+  ui.tip.style.left = `${ev.clientX - ui.stage.getBoundingClientRect().left + 12}px`;
+  ui.tip.style.top = `${ev.clientY - ui.stage.getBoundingClientRect().top + 12}px`;
+  ui.tip.style.display = 'block';
+}
+
+// bounds of the character's meshes only (not the overlay markers); precise = skinned vertices
+function meshBox(precise) {
+  const box = new THREE.Box3();
+  S.model.traverse((o) => { if (o.isMesh && !S.markers.includes(o)) box.expandByObject(o, precise); });
+  return box;
+}
+
+// stills: the on-screen view, or a front orthographic view framed like the CPU preview
+function snapshot(opts = {}) {
+  const size = Math.max(16, Math.min(4096, Number(opts.size) || 512));
+  state(); pose();
+  let cam = camera;
+  const hidden = [];
+  const hide = (o) => { if (o && o.visible) { o.visible = false; hidden.push(o); } };
+  if (opts.view === 'front') {
+    S.model.updateMatrixWorld(true);
+    const box = meshBox(true);
+    const margin = opts.margin ?? 0.06;
+    const span = Math.max(box.max.x - box.min.x, box.max.y - box.min.y) * (1 + 2 * margin) || 1;
+    const c = box.getCenter(new THREE.Vector3());
+    cam = new THREE.OrthographicCamera(-span / 2, span / 2, span / 2, -span / 2, 0.001, 1000);
+    cam.position.set(c.x, c.y, box.max.z + 10);
+    cam.lookAt(c.x, c.y, box.max.z);
+    hide(grid); hide(ground); hide(S.skeletonHelper); S.markers.forEach(hide);
+  }
+  const target = new THREE.WebGLRenderTarget(size, size, { samples: 4, colorSpace: THREE.SRGBColorSpace });
+  const bg = scene.background;
+  if (opts.view === 'front') scene.background = new THREE.Color().setRGB(40 / 255, 44 / 255, 52 / 255, THREE.SRGBColorSpace);
+  const aspect = camera.aspect;
+  if (cam === camera) { camera.aspect = 1; camera.updateProjectionMatrix(); }
+  renderer.setRenderTarget(target);
+  renderer.render(scene, cam);
+  const px = new Uint8Array(size * size * 4);
+  renderer.readRenderTargetPixels(target, 0, 0, size, size, px);
+  renderer.setRenderTarget(null);
+  target.dispose();
+  scene.background = bg;
+  if (cam === camera) { camera.aspect = aspect; camera.updateProjectionMatrix(); }
+  hidden.forEach((o) => { o.visible = true; });
+  const canvas = document.createElement('canvas');
+  canvas.width = canvas.height = size;
+  const ctx = canvas.getContext('2d');
+  const img = ctx.createImageData(size, size);
+  for (let y = 0; y < size; y++) img.data.set(px.subarray((size - 1 - y) * size * 4, (size - y) * size * 4), y * size * 4);
+  ctx.putImageData(img, 0, 0);
+  return canvas.toDataURL('image/png');
+}
+
+function screenshot() {
   renderer.render(scene, camera);
-});
+  renderer.domElement.toBlob((blob) => {
+    if (!blob) return;
+    const a = document.createElement('a');
+    a.href = URL.createObjectURL(blob);
+    a.download = `p${S.character}_pose${S.row ? S.row.id : 'rest'}_${S.t.toFixed(3)}s.png`;
+    a.click();
+    setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+  }, 'image/png');
+}
 
-main().catch((e) => { status.textContent = 'error: ' + e; console.error(e); });
+// wiring -------------------------------------------------------------------------------------
+function wire() {
+  ui.character.addEventListener('change', () => select(ui.character.value).catch(report));
+  ui.search.addEventListener('input', filterPoses);
+  ui.poses.addEventListener('click', (ev) => {
+    const el = ev.target.closest('.pose');
+    if (el && !el.classList.contains('off')) { try { play(Number(el.dataset.id)); } catch (e) { report(e); } }
+  });
+  ui.play.addEventListener('click', () => (S.playing ? pause() : resume()));
+  ui.back.addEventListener('click', () => stepFrame(-1));
+  ui.fwd.addEventListener('click', () => stepFrame(1));
+  ui.speed.addEventListener('change', () => setSpeed(ui.speed.value));
+  ui.scrub.addEventListener('input', () => { pause(); seek(Number(ui.scrub.value)); });
+  ui.skeleton.addEventListener('change', applySkeleton);
+  ui.wireframe.addEventListener('change', applyWireframe);
+  ui.rootmotion.addEventListener('change', () => { S.offset.set(0, 0, 0); frameCamera(); });
+  ui.lod.addEventListener('change', () => switchLod(ui.lod.value).catch(report));
+  ui.shot.addEventListener('click', screenshot);
+  renderer.domElement.addEventListener('pointermove', hover);
+  window.addEventListener('keydown', (ev) => {
+    if (ev.target && ['INPUT', 'SELECT'].includes(ev.target.tagName)) return;
+    if (ev.key === ' ') { ev.preventDefault(); if (S.playing) pause(); else resume(); }
+    if (ev.key === ',') stepFrame(-1);
+    if (ev.key === '.') stepFrame(1);
+  });
+}
+
+function report(e) {
+  console.warn(e);
+  setStatus(String(e && e.message ? e.message : e), true);
+}
+
+function frame() {
+  if (S.rig && S.row) {
+    advance(performance.now());
+    pose();
+    ui.scrub.value = String(S.t);
+    ui.clock.textContent = `${S.t.toFixed(3)} / ${S.row.duration.toFixed(3)} s` + (S.blend ? ` (${S.blend.mode} ${Math.round(100 * blendWeight())}%)` : '');
+    timeline.update(S.t);
+  }
+  updateButtons();
+  controls.update();
+  renderer.render(scene, camera);
+}
+
+export async function start() {
+  resize();
+  S.listing = await getJSON('/api/characters.json');
+  for (const c of S.listing.characters) {
+    const o = document.createElement('option');
+    o.value = String(c.number);
+    o.textContent = `p${c.number}` + (c.missing.length ? ` (missing ${c.missing.join(', ')})` : '');
+    ui.character.appendChild(o);
+  }
+  ui.rootmotion.checked = S.listing.options.root_motion !== 'drop';
+  wire();
+  window.meteorViewer = {
+    characters: () => S.listing.characters.map((c) => c.number),
+    select,
+    poses: () => (S.table ? S.table.poses.map((r) => ({
+      id: r.id, name: r.name, duration: r.duration,
+      loop: r.loop ? [r.loop.start_time, r.loop.end_time] : null, playable: playable(r),
+    })) : []),
+    play: (p, opts) => play(p, opts || {}),
+    pause, resume, seek, setSpeed, state,
+    snapshot, screenshot,
+  };
+  renderer.setAnimationLoop(frame);
+  await select(S.listing.default);
+}

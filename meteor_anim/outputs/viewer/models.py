@@ -1,0 +1,222 @@
+"""What the viewer page asks the server for: the folder's characters, one character's pose
+table, one character's GLB -- each built on first use and cached by the content of the
+files it is made from (a file edited while the server runs gives a new model on the next
+request; an unchanged folder is never exported twice).
+
+The pose rows carry everything the page's timeline and transitions need, computed here
+from the game's clock (:mod:`meteor_anim.model.timing`, via :func:`..pose_entry`) so the
+page never re-derives a rule: seconds of every segment and window, the loop range, the
+entry frame (plain and after an attack) and the outgoing blend time.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+from ...errors import MeteorError
+from .server import Resource
+
+__all__ = ["Catalogue", "entry_frame", "why_not_playable", "GLB_TYPE", "JSON_TYPE", "NATURAL_END_BLEND"]
+
+GLB_TYPE = "model/gltf-binary"
+JSON_TYPE = "application/json; charset=utf-8"
+#: blend time at a natural end (``link``, idle) when the outgoing pose has no NextPose block
+NATURAL_END_BLEND = 0.1
+_NUM = r"(0|[1-9][0-9]{0,3})"     # no leading zeros: one spelling per character
+_CHAR_JSON = re.compile(rf"/api/p{_NUM}\.json")
+_MODEL = re.compile(rf"/models/p{_NUM}(?:_(full|800|300))?\.glb")
+
+
+def why_not_playable(pose: Any, sources: Any) -> Optional[str]:
+    """None when ``pose`` can play, else a short reason for the pose list."""
+    if pose.source is None:
+        return "no frame source"
+    if pose.start is None or pose.end is None:
+        return "no start or end frame"
+    if pose.end < pose.start:
+        return f"ends (frame {pose.end}) before it starts (frame {pose.start})"
+    amb = sources.get(pose.source)
+    if amb is None or amb.num_frames == 0:
+        return "needs character.amb, which was not found" if pose.source == 0 else "own .amb not found"
+    first, last = amb.first_frame, amb.last_frame
+    if first is None or last is None or pose.start < first or pose.end > last:
+        return f"frames {pose.start}-{pose.end} are outside the .amb ({first}-{last})"
+    return "frames missing from the .amb"
+
+
+def entry_frame(pose: Any, after_attack: bool) -> int:
+    """The frame a pose is entered at (docs: game-behaviour.md section 3).
+
+    The segment looked at is the first one, or after an attack the first that does not
+    span the whole pose; a Blend segment enters at its start (its end after an attack), an
+    Action segment at Start (its start after an attack); never below Start, and for a
+    looping pose never past LoopStart."""
+    start, end = int(pose.start), int(pose.end)
+    segs = list(pose.segments)
+    if after_attack:
+        segs = [s for s in segs if not (s.start <= start and s.end >= end)]
+    frame = start
+    if segs:
+        s = segs[0]
+        if s.kind == "blend":
+            frame = int(s.end if after_attack else s.start)
+        elif after_attack:
+            frame = int(s.start)
+    frame = max(frame, start)
+    if pose.loop_start and pose.loop_end:
+        frame = min(frame, max(int(pose.loop_start), start))
+    return min(frame, end)
+
+
+@dataclass
+class _Entry:
+    key: str
+    resource: Resource
+
+
+class Catalogue:
+    """The characters of one game folder, with their models built on first use.
+
+    ``poses`` (ids), ``root_motion``, ``alpha`` and ``scale`` apply to every model, as for
+    ``export``; ``lod`` is the default mesh detail (the page can ask for another)."""
+
+    def __init__(self, folder: Any, *, lod: Optional[str] = None, poses: Optional[Sequence[int]] = None,
+                 root_motion: str = "keep", alpha: str = "mask", scale: Optional[float] = None) -> None:
+        from ...model.folder import GameFolder
+        from .. import ExportOptions
+        self.folder = folder if isinstance(folder, GameFolder) else GameFolder(folder)
+        self.options = ExportOptions(format="glb", lod=lod, poses=poses, root_motion=root_motion, alpha=alpha,
+                                     scale=scale)
+        self.numbers: List[int] = sorted(self.folder.characters)
+        if not self.numbers:
+            raise MeteorError(f"{self.folder.path}: no characters found (no P*.bnc)")
+        self._lock = threading.Lock()
+        self._building: Dict[Tuple[int, str], threading.Lock] = {}
+        self._cache: Dict[Tuple[str, int, str], _Entry] = {}
+        self._file_hash: Dict[Tuple[str, int, int], str] = {}
+        self.builds = 0          # models actually built (tests check the cache with it)
+        self.warnings: Dict[int, List[str]] = {}
+
+    # content keys ----------------------------------------------------------------------
+    def _hash_file(self, path: Path) -> str:
+        st = path.stat()
+        k = (str(path), st.st_mtime_ns, st.st_size)
+        h = self._file_hash.get(k)
+        if h is None:
+            h = hashlib.sha256(path.read_bytes()).hexdigest()
+            self._file_hash[k] = h
+        return h
+
+    def content_key(self, number: int, lod: Optional[str]) -> str:
+        """SHA-256 of everything a character's model is made from: its files, the shared
+        character.amb, the textures, and the options."""
+        cf = self.folder.character(number)
+        parts = [json.dumps({"lod": lod, "poses": list(self.options.poses) if self.options.poses else None,
+                             "root_motion": self.options.root_motion, "alpha": self.options.alpha,
+                             "scale": self.options.scale}, sort_keys=True)]
+        files = [v for v in cf.files().values() if v]
+        if self.folder.shared_amb is not None:
+            files.append(str(self.folder.shared_amb))
+        files += sorted({str(p) for p in self.folder.textures.values()})
+        for f in files:
+            parts.append(f + "=" + self._hash_file(Path(f)))
+        return hashlib.sha256("\n".join(parts).encode("utf-8")).hexdigest()
+
+    # what the page gets ----------------------------------------------------------------
+    def characters(self) -> List[Dict[str, Any]]:
+        """``[{number, missing, lods, files}]`` for the picker (no model is built)."""
+        from ...model.folder import LODS
+        out = []
+        for n in self.numbers:
+            cf = self.folder.character(n)
+            out.append({"number": n, "missing": self.folder.missing(n), "lods": [x for x in LODS if x in cf.skc],
+                        "files": {k: (Path(v).name if v else None) for k, v in cf.files().items()}})
+        return out
+
+    def resolve(self, path: str) -> Optional[Resource]:
+        """The resource for ``/api/p{N}.json`` or ``/models/p{N}[_{lod}].glb``, or None."""
+        m = _CHAR_JSON.fullmatch(path)
+        if m:
+            n = int(m.group(1))
+            return self._get(n, "json", None) if n in self.numbers else None
+        m = _MODEL.fullmatch(path)
+        if m:
+            n = int(m.group(1))
+            return self._get(n, "glb", m.group(2)) if n in self.numbers else None
+        return None
+
+    def glb(self, number: int, lod: Optional[str] = None) -> bytes:
+        return self._get(number, "glb", lod).body
+
+    def pose_table(self, number: int) -> Dict[str, Any]:
+        return dict(json.loads(self._get(number, "json", None).body))
+
+    def _get(self, number: int, kind: str, lod: Optional[str]) -> Resource:
+        lod = lod or self.options.lod
+        key = self.content_key(number, lod)
+        with self._lock:
+            hit = self._cache.get((kind, number, lod or ""))
+            if hit is not None and hit.key == key:
+                return hit.resource
+            gate = self._building.setdefault((number, lod or ""), threading.Lock())
+        with gate:   # one build per character at a time; others wait for it
+            with self._lock:
+                hit = self._cache.get((kind, number, lod or ""))
+                if hit is not None and hit.key == key:
+                    return hit.resource
+            glb, table = self._build(number, lod)
+            with self._lock:
+                self._cache[("glb", number, lod or "")] = _Entry(key, Resource(glb, GLB_TYPE))
+                body = json.dumps(table, ensure_ascii=False, allow_nan=False).encode("utf-8")
+                self._cache[("json", number, lod or "")] = _Entry(key, Resource(body, JSON_TYPE))
+                return self._cache[(kind, number, lod or "")].resource
+
+    def _build(self, number: int, lod: Optional[str]) -> Tuple[bytes, Dict[str, Any]]:
+        """(GLB, pose table) of one character."""
+        from ...model.character import load_character
+        from .. import pose_entry, prepare_clips, select_poses
+        from ..gltf import build_gltf, gltf_bytes
+        opts = self.options
+        ch = load_character(self.folder, number, lod, with_mesh=True)
+        chosen, warnings = select_poses(ch, opts.poses)
+        clips = prepare_clips(ch, chosen, opts.root_motion)
+        build = build_gltf(ch, clips, scale=opts.resolved_scale, root_motion=opts.root_motion, alpha=opts.alpha)
+        self.builds += 1
+        anim = {c.pose.id: i for i, c in enumerate(clips)}
+        rows = []
+        for p in (ch.poses or []):
+            e = pose_entry(ch, p, anim.get(p.id))
+            why = None if p.id in anim else (why_not_playable(p, ch.sources) if not e["playable"]
+                                              else "not in --poses")
+            e["why"] = why
+            e["shown"] = p.id in anim
+            tl = ch.timeline(p)
+            if tl is not None and p.start is not None:
+                entries = {}
+                for tag, after in (("entry", False), ("entry_after_attack", True)):
+                    f = entry_frame(p, after)
+                    entries[tag] = {"frame": f, "time": round(float(tl.key_times[f - int(p.start)]), 6)}
+                e.update(entries)
+            else:
+                e["entry"] = e["entry_after_attack"] = None
+            last_next = p.next_poses[-1] if p.next_poses else None
+            e["blend_out"] = (float(last_next.time) if last_next is not None and last_next.time is not None
+                              else None)
+            e["is_attack"] = bool(p.attacks)
+            rows.append(e)
+        sk = ch.skeleton
+        nodes = [{"name": sk.names[i], "kind": sk.kinds[i], "parent": int(sk.parents[i])}
+                 for i in range(sk.num_nodes)]
+        all_warn = list(dict.fromkeys(list(ch.notes) + warnings + list(build.warnings)))
+        self.warnings[number] = all_warn
+        url = f"/models/p{number}{'_' + lod if lod else ''}.glb"
+        table = {"character": number, "lod": lod, "glb": url, "root_motion": opts.root_motion,
+                 "alpha": opts.alpha, "natural_end_blend": NATURAL_END_BLEND, "nodes": nodes,
+                 "warnings": all_warn, "poses": rows}
+        from .. import _clean
+        return gltf_bytes(build, binary=True), _clean(table)

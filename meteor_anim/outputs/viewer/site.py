@@ -1,0 +1,160 @@
+"""The viewer's site: the page, its scripts, the pinned three.js it ships, a favicon, and
+the CSP that allows exactly those; the models come from a :class:`~.models.Catalogue`.
+
+three.js is a pinned copy inside the package (``static/vendor/three``: the modules the page
+imports and the files they import, its LICENSE, ``VERSION`` and ``SHA256SUMS``), checked
+against its manifest when a site is built, so a plain ``pip install`` serves it with no
+network.  ``cdn=True`` points the import map at the same release on a CDN instead (an
+explicit opt-in; the page and the CSP then name that origin).
+"""
+from __future__ import annotations
+
+import base64
+import hashlib
+import io
+import json
+import re
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any, Dict, List, Optional, Sequence
+
+from ...errors import MeteorError
+from .models import JSON_TYPE, Catalogue
+from .server import Resource, ViewerServer
+
+__all__ = ["THREE_VERSION", "CDN_ORIGIN", "CDN_BASE", "Site", "vendor_files", "build_site", "make_server",
+           "favicon_ico"]
+
+#: three.js release the page is written for, shipped in static/vendor/three
+THREE_VERSION = "0.187.0"
+CDN_ORIGIN = "https://cdn.jsdelivr.net"
+CDN_BASE = f"{CDN_ORIGIN}/npm/three@{THREE_VERSION}/"
+JS_TYPE = "text/javascript; charset=utf-8"
+_PAGE_FILES = ("boot.js", "viewer.js", "timeline.js", "blend.js")
+
+
+def _static(name: str) -> bytes:
+    return (resources.files(__package__) / "static" / name).read_bytes()
+
+
+def vendor_files() -> Dict[str, bytes]:
+    """The shipped three.js files (path under ``vendor/three/`` -> bytes), each checked
+    against ``SHA256SUMS``; a missing or altered file is a MeteorError naming it."""
+    root = resources.files(__package__) / "static" / "vendor" / "three"
+    try:
+        manifest = (root / "SHA256SUMS").read_text("ascii")
+        version = (root / "VERSION").read_text("ascii").strip()
+    except OSError as e:
+        raise MeteorError(f"viewer: the shipped three.js is incomplete ({e}); reinstall meteor-anim") from None
+    if version != THREE_VERSION:
+        raise MeteorError(f"viewer: shipped three.js is {version}, the page needs {THREE_VERSION}")
+    out: Dict[str, bytes] = {}
+    for line_no, line in enumerate(manifest.splitlines(), 1):
+        digest, _, rel = line.partition("  ")
+        if not re.fullmatch(r"[0-9a-f]{64}", digest) or not re.fullmatch(r"[A-Za-z0-9_./-]+", rel) or ".." in rel:
+            raise MeteorError(f"viewer: vendor/three/SHA256SUMS line {line_no}: not '<sha256>  <path>'")
+        try:
+            data = (root / rel).read_bytes()
+        except OSError:
+            raise MeteorError(f"viewer: vendor/three/{rel} is missing; reinstall meteor-anim") from None
+        if hashlib.sha256(data).hexdigest() != digest:
+            raise MeteorError(f"viewer: vendor/three/{rel} does not match its SHA-256 in SHA256SUMS")
+        out[rel] = data
+    return out
+
+
+def favicon_ico() -> bytes:
+    """A 32x32 icon (a meteor streak), drawn once with Pillow."""
+    from PIL import Image, ImageDraw
+    im = Image.new("RGBA", (32, 32), (0, 0, 0, 0))
+    d = ImageDraw.Draw(im)
+    d.rounded_rectangle((0, 0, 31, 31), radius=7, fill=(32, 36, 40, 255))
+    for i in range(10):
+        d.line((6 + i, 26 - i, 18 + i, 14 - i), fill=(255, 140 + 10 * i, 40, 60 + 19 * i), width=2)
+    d.ellipse((18, 6, 27, 15), fill=(255, 224, 140, 255))
+    buf = io.BytesIO()
+    im.save(buf, format="ICO", sizes=[(32, 32)])
+    return buf.getvalue()
+
+
+def _hash(text: str) -> str:
+    return "'sha256-" + base64.b64encode(hashlib.sha256(text.encode("utf-8")).digest()).decode("ascii") + "'"
+
+
+def _escape(s: str) -> str:
+    return s.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
+
+
+@dataclass
+class Site:
+    """What the server serves: fixed routes, the catalogue that builds models, the CSP."""
+
+    routes: Dict[str, Resource]
+    csp: str
+    cdn: bool
+    catalogue: Optional[Catalogue] = None
+    warnings: List[str] = field(default_factory=list)
+
+
+def build_site(folder: Any, character: Optional[int] = None, *, lod: Optional[str] = None,
+               poses: Optional[Sequence[int]] = None, root_motion: str = "keep", alpha: str = "mask",
+               scale: Optional[float] = None, cdn: bool = False) -> Site:
+    """The site for every character of ``folder`` (``character``: the one shown first).
+    Models are built when the page first asks for them; with ``character`` given, its
+    model is built now, so a broken character fails here rather than in the browser."""
+    cat = Catalogue(folder, lod=lod, poses=poses, root_motion=root_motion, alpha=alpha, scale=scale)
+    if character is not None and int(character) not in cat.numbers:
+        raise MeteorError(f"{cat.folder.path}: no character {character} "
+                          f"(found {', '.join(str(n) for n in cat.numbers)})")
+    first = int(character) if character is not None else cat.numbers[0]
+    site = build_routes(cat, first, cdn=cdn)
+    if character is not None:
+        table = cat.pose_table(first)
+        if cat.options.poses is not None and not any(p["shown"] for p in table["poses"]):
+            raise MeteorError(f"character {first}: none of the requested poses can be shown")
+        site.warnings = list(table["warnings"])
+    return site
+
+
+def build_routes(cat: Catalogue, first: int, *, cdn: bool = False) -> Site:
+    """Fixed routes (page, scripts, favicon, character list, three.js unless ``cdn``) and
+    the CSP allowing only this origin (and the pinned CDN in CDN mode)."""
+    base = CDN_BASE if cdn else "/vendor/three/"
+    importmap = json.dumps({"imports": {"three": base + "build/three.module.js",
+                                        "three/addons/": base + "examples/jsm/"}}, indent=2)
+    note = (f"three.js {THREE_VERSION} from {CDN_ORIGIN} (--cdn)" if cdn
+            else f"three.js {THREE_VERSION} (shipped with meteor-anim)")
+    html = _static("index.html").decode("utf-8")
+    html = html.replace("@@IMPORTMAP@@", importmap).replace("@@THREE_NOTE@@", _escape(note))
+    html = html.replace("@@TITLE@@", _escape(f"meteor-anim viewer: {cat.folder.path.name or cat.folder.path}"))
+    inline = re.findall(r"<(script|style)\b[^>]*>(.*?)</\1>", html, flags=re.DOTALL)
+    scripts = "".join(" " + _hash(body) for kind, body in inline if kind == "script" and body.strip())
+    styles = "".join(" " + _hash(body) for kind, body in inline if kind == "style" and body.strip())
+    extra = f" {CDN_ORIGIN}" if cdn else ""
+    csp = (f"default-src 'none'; script-src 'self'{extra}{scripts}; style-src 'self'{styles}; "
+           f"img-src 'self' blob: data:; connect-src 'self' blob: data:{extra}; "
+           f"base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
+    listing = {"folder": str(cat.folder.path.name), "default": int(first), "three": {"version": THREE_VERSION,
+               "cdn": cdn}, "options": {"root_motion": cat.options.root_motion, "alpha": cat.options.alpha,
+                                        "lod": cat.options.lod}, "characters": cat.characters()}
+    routes: Dict[str, Resource] = {
+        "/": Resource(html.encode("utf-8"), "text/html; charset=utf-8"),
+        "/favicon.ico": Resource(favicon_ico(), "image/x-icon"),
+        "/api/characters.json": Resource(json.dumps(listing, ensure_ascii=False).encode("utf-8"), JSON_TYPE),
+    }
+    for name in _PAGE_FILES:
+        try:
+            routes["/" + name] = Resource(_static(name), JS_TYPE)
+        except FileNotFoundError:
+            continue
+    if not cdn:
+        for rel, data in vendor_files().items():
+            ctype = JS_TYPE if rel.endswith(".js") else "text/plain; charset=utf-8"
+            routes["/vendor/three/" + rel] = Resource(data, ctype)
+    return Site(routes, csp, cdn, cat)
+
+
+def make_server(site: Site, host: str = "127.0.0.1", port: int = 8000, **kwargs: Any) -> ViewerServer:
+    """A :class:`ViewerServer` for ``site`` (kwargs: timeout, idle_timeout, max_connections, log, ...)."""
+    resolve = site.catalogue.resolve if site.catalogue is not None else None
+    return ViewerServer(site.routes, host, port, csp=site.csp, resolve=resolve, **kwargs)

@@ -1,0 +1,197 @@
+"""The viewer page end to end in headless Chromium: the window.meteorViewer contract, the
+game's blend, pause/seek, a module that fails to load, and the "ALPHA" hair of character 17
+drawn as the CPU preview draws it (face not covered)."""
+from __future__ import annotations
+
+import io
+import time
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+import pytest
+
+from meteor_anim.outputs.viewer import Site, ViewerServer, build_site, make_server
+
+from .browser import Page, data_url_image, folder_with_17, launch
+
+#: a pose of P0 played from its own frames (a walk loop: bones and root move)
+MOVING = 140
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    yield from launch()
+
+
+@pytest.fixture(scope="module")
+def studio_folder(synth_folder: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return folder_with_17(synth_folder, tmp_path_factory.mktemp("studio") / "game")
+
+
+@pytest.fixture(scope="module")
+def site(studio_folder: Path) -> Site:
+    return build_site(studio_folder, 0)
+
+
+@pytest.fixture(scope="module")
+def server(site: Site) -> Iterator[ViewerServer]:
+    srv = make_server(site, "127.0.0.1", 0)
+    srv.start()
+    try:
+        yield srv
+    finally:
+        srv.stop()
+
+
+@pytest.fixture(scope="module")
+def page(browser: Any, server: ViewerServer) -> Iterator[Page]:
+    """One page for the module (loading the model in software WebGL takes seconds); each
+    test sets up the state it checks."""
+    p = Page(browser, server.url)
+    try:
+        p.ready()
+        yield p
+    finally:
+        p.close()
+
+
+def test_contract_characters_poses_and_select(page: Page, site: Site) -> None:
+    cat = site.catalogue
+    assert cat is not None
+    assert page.js("() => window.meteorViewer.characters()") == cat.numbers == [0, 1, 17]
+    poses = page.js("() => window.meteorViewer.poses()")
+    table = cat.pose_table(0)
+    assert [p["id"] for p in poses] == [p["id"] for p in table["poses"]] and len(poses) == 574
+    for p, row in zip(poses, table["poses"]):
+        assert set(p) == {"id", "name", "duration", "loop", "playable"}
+        assert p["name"] == row["name"] and p["duration"] == row["duration"] and p["playable"] == row["shown"]
+        assert p["loop"] == (None if row["loop"] is None else [row["loop"]["start_time"], row["loop"]["end_time"]])
+    st = page.js("() => window.meteorViewer.select(1)")
+    assert st["character"] == 1 and page.js("() => window.meteorViewer.state()")["character"] == 1
+    assert len(page.js("() => window.meteorViewer.poses()")) == len(cat.pose_table(1)["poses"])
+    with pytest.raises(Exception, match="no character 5"):
+        page.js("() => window.meteorViewer.select(5)")
+    assert page.errors() == []
+
+
+def test_canvas_changes_while_playing(page: Page) -> None:
+    page.js("id => window.meteorViewer.play(id, {blend: 0})", MOVING)
+    canvas = page.page.locator("#stage canvas")
+    a = canvas.screenshot()
+    page.page.wait_for_timeout(500)
+    b = canvas.screenshot()
+    from PIL import Image
+    ia = np.asarray(Image.open(io.BytesIO(a)).convert("L"), np.int16)
+    ib = np.asarray(Image.open(io.BytesIO(b)).convert("L"), np.int16)
+    assert ia.shape == ib.shape and (np.abs(ia - ib) > 8).sum() > 200
+    st = page.js("() => window.meteorViewer.state()")
+    assert st["pose"] == MOVING and st["playing"] and st["time"] > 0
+    assert page.errors() == []
+
+
+def test_blend_pause_seek_and_speed(page: Page) -> None:
+    v = "window.meteorViewer"
+    page.js(f"() => {v}.play(0, {{blend: 0}})")
+    page.page.wait_for_timeout(300)
+    t0 = time.monotonic()
+    st = page.js(f"id => {v}.play(id, {{blend: 0.6}})", MOVING)
+    assert st["pose"] == MOVING and st["blending"] and st["blend_weight"] < 0.1
+    page.page.wait_for_timeout(max(0, int(150 - 1000 * (time.monotonic() - t0))))
+    st = page.js(f"() => {v}.state()")
+    assert st["blending"] and 0 < st["blend_weight"] < 1, st
+    page.page.wait_for_timeout(max(0, int(1200 - 1000 * (time.monotonic() - t0))))
+    st = page.js(f"() => {v}.state()")
+    assert not st["blending"] and st["blend_weight"] == 0 and st["time"] > 0, st
+    # the game's freeze: during the blend the new pose's clock stands at its entry frame
+    table_entry = page.js(f"id => {v}.play(id, {{blend: 0.5, mode: 'freeze'}})", 0)
+    assert table_entry["blending"]
+    page.page.wait_for_timeout(200)
+    frozen = page.js(f"() => {v}.state()")
+    assert frozen["blending"] and frozen["time"] == table_entry["time"]
+    # pause holds the time; seek lands exactly; speed is reported
+    held = page.js(f"() => {v}.pause()")
+    page.page.wait_for_timeout(300)
+    assert page.js(f"() => {v}.state()")["time"] == held["time"] and not held["playing"]
+    assert page.js(f"() => {v}.seek(0.5)")["time"] == 0.5
+    assert page.js(f"() => {v}.state()")["time"] == 0.5
+    assert page.js(f"() => {v}.setSpeed(0.25)")["speed"] == 0.25
+    st = page.js(f"() => {v}.resume()")
+    assert st["playing"]
+    page.page.wait_for_timeout(400)
+    assert 0.5 < page.js(f"() => {v}.state()")["time"] < 0.5 + 0.25 * 1.5
+    for mode in ("crossfade", "inertialize"):
+        st = page.js(f"([id, m]) => {v}.play(id, {{blend: 0.4, mode: m}})", [MOVING, mode])
+        assert st["blending"]
+    with pytest.raises(Exception, match="cannot play"):
+        unplayable = next(p["id"] for p in page.js(f"() => {v}.poses()") if not p["playable"])
+        page.js(f"id => {v}.play(id)", unplayable)
+    assert page.errors() == []
+
+
+def test_pose_list_search_and_timeline_tracks(page: Page, site: Site) -> None:
+    pg = page.page
+    pg.fill("#search", "140")
+    visible = pg.locator("#poses .pose:visible")
+    assert visible.count() >= 1 and all("140" in t for t in visible.all_inner_texts())
+    pg.locator('#poses .pose[data-id="140"]').click()
+    assert page.js("() => window.meteorViewer.state()")["pose"] == 140
+    tracks = pg.locator("#tracks .track")
+    assert tracks.count() == 6
+    assert pg.locator('#tracks .track[data-track="loop"] .span').count() == 1
+    # a pose with attack windows shows them with their bones
+    table = site.catalogue.pose_table(0) if site.catalogue else {}
+    attack = next(p for p in table["poses"] if p["shown"] and p["attacks"])
+    page.js("id => window.meteorViewer.play(id, {blend: 0})", attack["id"])
+    spans = pg.locator('#tracks .track[data-track="attacks"] .span')
+    assert spans.count() == len(attack["attacks"])
+    assert attack["attacks"][0]["bones"][0] in spans.first.get_attribute("title")
+    assert page.errors() == []
+
+
+def test_a_module_that_fails_to_load_is_named_on_the_page(browser: Any, site: Site) -> None:
+    from dataclasses import replace
+    routes = {k: v for k, v in site.routes.items() if not k.endswith("GLTFLoader.js")}
+    broken = replace(site, routes=routes)
+    srv = make_server(broken, "127.0.0.1", 0)
+    srv.start()
+    try:
+        p = Page(browser, srv.url)
+        try:
+            p.page.wait_for_function("() => window.meteorViewerError", timeout=30000)
+            text = p.page.locator("#status").inner_text()
+            assert "could not start" in text and "GLTFLoader" in text and "failed to load" in text
+        finally:
+            p.close()
+    finally:
+        srv.stop()
+
+
+def test_character_17_face_is_not_covered_by_hair(page: Page, site: Site) -> None:
+    """The browser's front view of p17 against the CPU preview (which alpha-tests "ALPHA"
+    materials at 0.5): same silhouette, and the face's skin pixels are skin in both."""
+    from meteor_anim.model.character import load_character
+    from meteor_anim.outputs.preview import BACKGROUND, PreviewOptions, render
+    assert site.catalogue is not None
+    page.js("() => window.meteorViewer.select(17)")
+    page.js("() => { const v = window.meteorViewer; v.play(0, {blend: 0}); v.pause(); v.seek(0); }")
+    web = data_url_image(page.js("() => window.meteorViewer.snapshot({view: 'front', size: 512})")).astype(int)
+    ch = load_character(site.catalogue.folder, 17)
+    assert any(m.alpha_blend for m in ch.mesh.materials)
+    cpu = render(ch, pose=0, time=0.0, options=PreviewOptions(size=512))[..., :3]
+    cpu = cpu.astype(int)
+    bg = np.array(BACKGROUND[:3])
+    s_cpu = np.abs(cpu - bg).sum(-1) > 12
+    s_web = np.abs(web - bg).sum(-1) > 12
+    assert (s_cpu & s_web).sum() / (s_cpu | s_web).sum() > 0.95
+
+    def skin(im: np.ndarray) -> np.ndarray:
+        r, g, b = im[..., 0], im[..., 1], im[..., 2]
+        return (r > g) & (g >= b) & (r - b > 25) & (r > 70)
+    ys = np.nonzero(s_cpu)[0]
+    head = np.zeros_like(s_cpu)
+    head[ys.min():ys.min() + int(0.16 * (ys.max() - ys.min()))] = True
+    face = skin(cpu) & head
+    assert face.sum() > 300                       # the face shows in the CPU preview
+    assert (skin(web) & face).sum() / face.sum() > 0.85
+    assert page.errors() == []

@@ -1,0 +1,123 @@
+"""A plain install works offline: a wheel built from a clean checkout (tracked files only),
+installed with no index into a fresh virtual environment, serves a page that loads in
+headless Chromium with every request staying on loopback."""
+from __future__ import annotations
+
+import os
+import select
+import shutil
+import signal
+import subprocess
+import sys
+import sysconfig
+import time
+import zipfile
+from pathlib import Path
+from typing import Any, Iterator, List
+from urllib.parse import urlparse
+
+import pytest
+
+from .browser import Page, launch
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    yield from launch()
+
+
+def _clean_checkout(dst: Path) -> Path:
+    """The repository's files as a clone would have them (committed or added, not ignored)."""
+    git = shutil.which("git")
+    if git is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    out = subprocess.run([git, "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
+                         capture_output=True, check=True).stdout
+    for rel in filter(None, out.decode().split("\0")):
+        src = ROOT / rel
+        if src.is_file():
+            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, dst / rel)
+    return dst
+
+
+def test_wheel_in_a_fresh_venv_serves_the_viewer_offline(browser: Any, synth_folder: Path, tmp_path: Path) -> None:
+    src = _clean_checkout(tmp_path / "src")
+    assert not (src / "tools" / "viewer" / "node_modules").exists()
+    dist = tmp_path / "dist"
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+                        "--no-index", "-w", str(dist), str(src)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    wheel = next(dist.glob("meteor_anim-*.whl"))
+    names = set(zipfile.ZipFile(wheel).namelist())
+    vend = "meteor_anim/outputs/viewer/static/vendor/three/"
+    for rel in ("LICENSE", "SHA256SUMS", "VERSION", "build/three.module.js", "build/three.core.js",
+                "examples/jsm/loaders/GLTFLoader.js", "examples/jsm/controls/OrbitControls.js"):
+        assert vend + rel in names, rel
+    for rel in ("index.html", "boot.js", "viewer.js", "blend.js", "timeline.js"):
+        assert "meteor_anim/outputs/viewer/static/" + rel in names, rel
+
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
+    py = venv / "bin" / "python"
+    r = subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q", "--no-index",
+                        "--no-deps", str(wheel)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    # the dependencies (numpy, Pillow, ...) come from this environment's site-packages, as
+    # a plain path: its .pth files (an editable meteor_anim) are not run
+    site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    deps = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
+    Path(site, "_deps.pth").write_text("\n".join(sorted(deps)) + "\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "METEOR_THREE_DIR")}
+    env.update(PYTHONUNBUFFERED="1", http_proxy="http://127.0.0.1:9", https_proxy="http://127.0.0.1:9",
+               NO_PROXY="127.0.0.1,localhost")
+    where = subprocess.run([str(py), "-c", "import meteor_anim; print(meteor_anim.__file__)"], cwd=tmp_path,
+                           env=env, capture_output=True, text=True, check=True).stdout.strip()
+    assert where.startswith(str(venv)), where
+
+    p = subprocess.Popen([str(venv / "bin" / "meteor-anim"), "view", str(synth_folder), "--port", "0",
+                          "--no-browser"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        line = ""
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and "http://" not in line:
+            ready, _, _ = select.select([p.stdout], [], [], 1.0)
+            if ready:
+                line = p.stdout.readline() if p.stdout else ""
+                if not line:
+                    break
+        assert "http://127.0.0.1:" in line, (line, p.poll())
+        url = "http://" + line.split("http://", 1)[1].split()[0]
+        page = Page(browser, url)
+        blocked: List[str] = []
+
+        def only_loopback(route: Any) -> None:
+            if urlparse(route.request.url).hostname in ("127.0.0.1", "localhost"):
+                route.continue_()
+            else:
+                blocked.append(route.request.url)
+                route.abort()
+        page.page.route("**/*", only_loopback)
+        try:
+            page.page.reload()
+            page.ready()
+            assert page.js("() => window.meteorViewer.characters()") == [0, 1]
+            assert len(page.js("() => window.meteorViewer.poses()")) == 574
+            assert any(u.endswith("/vendor/three/build/three.core.js") for u in page.requests)
+            assert blocked == [] and all(urlparse(u).hostname == "127.0.0.1" for u in page.requests
+                                         if not u.startswith(("data:", "blob:")))
+            assert page.errors() == []
+        finally:
+            page.close()
+    finally:
+        p.send_signal(signal.SIGINT)
+        try:
+            _, err = p.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            _, err = p.communicate(timeout=5)
+    assert p.returncode == 0, err[-2000:]
