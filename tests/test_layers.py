@@ -37,7 +37,7 @@ TOO_LONG_FOR_NOW: Set[str] = {"meteor_anim.formats.pos"}
 #: known circles, each owned by an open issue (a new circle fails the test)
 CIRCLES_FOR_NOW: Set[str] = set()
 #: package roots that still hold code (each with the issue that thins it)
-THICK_INITS_FOR_NOW: Set[str] = {"meteor_anim.outputs", "meteor_anim.outputs.viewer"}
+THICK_INITS_FOR_NOW: Set[str] = {"meteor_anim.outputs"}
 
 
 def _modules() -> Dict[str, Path]:
