@@ -268,6 +268,7 @@ class ViewerServer(ThreadingHTTPServer):
 
     daemon_threads = True
     block_on_close = False
+    resolve: Optional[Resolver] = None
     request_queue_size = 64
     allow_reuse_address = True
 
