@@ -75,6 +75,32 @@ def test_written_pose_plays_like_the_original(fmt, p0_exports, p0_bnc, p0_amb, d
     assert _same_rot(r1, r2) < 1e-4 and np.abs(np.asarray(p1) - np.asarray(p2)).max() < 1e-3
 
 
+def test_imported_pose_plays_with_the_player(p0_exports, p0_bnc, p0_amb, data_dir, tmp_path) -> None:
+    """A game folder with the import appended to p0.amb and added to P0.pos: the action
+    player plays the new pose tick for tick as it plays pose 0, whose frames it copies."""
+    from meteor_anim.model.character import load_character
+    from meteor_anim.play import ActionPlayer
+    game = tmp_path / "game"
+    game.mkdir()
+    formats.write(formats.read(p0_bnc), game / "P0.bnc")
+    formats.write(formats.read(data_dir / "characters" / "P0.pos"), game / "P0.pos")
+    res = import_files(p0_bnc, p0_exports["glb"], game / "p0.amb", append_to=p0_amb, pos=game / "P0.pos",
+                       force=True)
+    ch = load_character(game, 0, with_mesh=False)
+    assert ch.is_playable(res["pose"]) and ch.pose(res["pose"]).start == 650
+    # loop="forever": the game leaves a loop on the ground for pose ids it does not list as
+    # looping (timing.loop_exit_kind), which pose 0 is and the new id is not
+    new, old = ActionPlayer(ch, loop="forever"), ActionPlayer(ch, loop="forever")
+    new.play(res["pose"], blend=0.0)
+    old.play(0, blend=0.0)
+    for _ in range(150):              # 2.6 s: the loop wraps once; ticks never land on a frame boundary
+        new.update(0.0173)
+        old.update(0.0173)
+        assert new.pose == res["pose"] and new.frame - 649 == old.frame
+        assert _same_rot(new.local_rot, old.local_rot) < 1e-4
+        assert np.abs(new.local_trans - old.local_trans).max() < 1e-3
+
+
 def test_append_keeps_every_existing_byte(p0_exports, p0_bnc, p0_amb, tmp_path) -> None:
     """--append-to: the output is the old file with only the header's frame count (bytes
     13..16) raised, then the new records."""
