@@ -5,6 +5,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from .._atomic import atomic_write_bytes
+from ..errors import OutputError
 from ._table import emit as _emit
 from .commands import command
 
@@ -23,12 +25,20 @@ def _character_number(text: str) -> int:
 def add_simulate(sub: Any) -> None:
     p = sub.add_parser("simulate", help="play a script of moves on a character and print every tick",
                        description="Run the action player on character N with a JSON script of timed commands "
-                                   "(play, queue, face_deg) and print, for every tick, where the character is, "
-                                   "what it plays and the events (native space; see docs/player.md).")
+                                   "(play, queue, face_deg, jump, target) through a world (an endless floor by default) and print, for every tick, where the character is, "
+                                   "what it plays, ground and wall contacts and the events (native space; see docs/player.md, docs/motion.md).")
     p.add_argument("folder", type=Path, help="game folder")
     p.add_argument("-c", "--character", type=_character_number, required=True, metavar="N",
                    help="character number (0-9999)")
     p.add_argument("--script", type=Path, required=True, metavar="S.json", help="the script (docs/player.md)")
+    p.add_argument("--world", type=Path, metavar="FILE",
+                   help="collision geometry: .obj .gltf .glb .stl or a JSON scene (docs/motion.md); "
+                        "default: an endless floor at z = 0")
+    p.add_argument("--up", choices=("z", "y"), default=None,
+                   help="the world file's up axis (default: y for glTF/GLB, z otherwise)")
+    p.add_argument("--csv", type=Path, metavar="OUT.csv", help="also write the trajectory as CSV (one row a tick)")
+    p.add_argument("--plot", type=Path, metavar="OUT.png",
+                   help="also draw the path over the world seen from above and z over time (PNG)")
     p.add_argument("--json", action="store_true", help="print JSON for scripts")
     p.set_defaults(func=run_simulate)
 
@@ -38,13 +48,27 @@ def run_simulate(args: argparse.Namespace) -> int:
     from ..play.script import read_script
     from ..play.simulate import simulate
     from ._table import render
+    from ..motion.simulate import simulate as simulate_motion, to_csv
+    from ..motion.world import World
     script = read_script(args.script)          # a bad script fails before the game is loaded
+    world = World.load(args.world, up=args.up) if args.world is not None else None
+    for out_path in (args.csv, args.plot):
+        if out_path is not None and out_path.is_dir():
+            raise OutputError(f"{out_path}: is a folder, not a file")
     ch = load_character(args.folder, args.character, with_mesh=False)
-    out = simulate(ch, script)
+    out = simulate_motion(ch, script, world)
+    if args.csv is not None:
+        atomic_write_bytes(args.csv, to_csv(out).encode("utf-8"))
+    if args.plot is not None:
+        from ..outputs.trajectory_plot import write_plot
+        write_plot(args.plot, out, world if world is not None else World.endless_floor(),
+                   title=f"{args.script.name}: character {args.character}")
     rows = [{"t": f"{r['t']:.3f}", "x": f"{r['position'][0]:.2f}", "y": f"{r['position'][1]:.2f}",
              "z": f"{r['position'][2]:.2f}", "facing": f"{r['facing_deg']:.1f}", "pose": r["pose"],
              "frame": r["frame"], "blending": r["blending"],
+             "ground": "yes" if r["on_ground"] else "-", "wall": "yes" if r["touching_wall"] else "-",
              "events": " ".join(e["type"] for e in r["events"]) or "-"} for r in out["ticks"]]
-    human = render(rows, ["t", "x", "y", "z", "facing", "pose", "frame", "blending", "events"], clip=())
+    human = render(rows, ["t", "x", "y", "z", "facing", "pose", "frame", "blending", "ground", "wall", "events"],
+                   clip=())
     _emit(out, args.json, human)
     return 0

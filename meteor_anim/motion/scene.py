@@ -296,7 +296,7 @@ def read_world_file(path: PathLike, up: Optional[str] = None, scale: Optional[fl
             raise ValueError("scale applies to mesh files, not to JSON scenes (they are in game units)")
         v, f = read_scene(path)
         if up == "y":   # the file's own "up" key is the way; --up y on top of it would flip twice
-            raise ValueError("a JSON scene declares its axes with its own \"up\" key")
+            raise FormatError("a JSON scene declares its axes with its own \"up\" key, not with up=y", str(path))
         return v, f
     return read_mesh(path, up, scale)
 

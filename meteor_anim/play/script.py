@@ -13,7 +13,8 @@ A command has a time ``t`` and exactly one action (a key of :data:`ACTIONS`); ``
 schema is JSON Schema (checked with the ``jsonschema`` package), strict about unknown keys
 so a misspelt field is named instead of ignored; a bad script raises :class:`ScriptError`
 with one line naming the file and the field (``S.json: commands[1].t: -1 is less than the
-minimum of 0``).  The character-motion issue extends :data:`ACTIONS` (``jump``, ``target``).
+minimum of 0``).  ``jump`` (take-off speed) and ``target`` (``[x, y, z]`` or null) are
+character motion's; :mod:`meteor_anim.motion.simulate` handles them.
 """
 from __future__ import annotations
 
@@ -44,12 +45,20 @@ _POSE = {"type": "integer", "minimum": 0, "maximum": MAX_POSE_ID}
 _BLEND = {"type": "number", "minimum": 0, "maximum": 60}
 _MODE = {"enum": list(MODES)}
 _ANGLE = {"type": "number", "minimum": -36_000, "maximum": 36_000}
+#: the character-motion actions (handled by meteor_anim.motion.simulate): a jump's take-off
+#: speed (units/s, at most the game's speed cap), and a target point or null to drop it
+_SPEED = {"type": "number", "minimum": 0, "maximum": 500}
+_TARGET = {"oneOf": [{"type": "null"},
+                     {"type": "array", "items": {"type": "number", "minimum": -MAX_COORD, "maximum": MAX_COORD},
+                      "minItems": 3, "maxItems": 3}]}
 
 #: action name -> (schema of its value, the other keys it allows beside ``t``)
 ACTIONS: Dict[str, Tuple[Dict[str, Any], Dict[str, Dict[str, Any]]]] = {
     "play": (_POSE, {"blend": _BLEND, "mode": _MODE}),
     "queue": (_POSE, {"blend": _BLEND, "mode": _MODE}),
     "face_deg": (_ANGLE, {}),
+    "jump": (_SPEED, {}),
+    "target": (_TARGET, {}),
 }
 
 

@@ -54,8 +54,14 @@ def tick_record(crowd: Crowd, t: float, records: np.ndarray) -> Dict[str, Any]:
 
 
 def simulate(character: Character, script: Script, *, crowd: Optional[Crowd] = None,
+             handlers: Optional[Dict[str, Callable[[Crowd, Command], None]]] = None,
+             record: Optional[Callable[[Crowd, Dict[str, Any]], None]] = None,
              **options: Any) -> Dict[str, Any]:
-    """Play ``script`` on ``character`` (one character; ``options`` go to :class:`Crowd`)."""
+    """Play ``script`` on ``character`` (one character; ``options`` go to :class:`Crowd`).
+
+    ``handlers`` replaces :data:`HANDLERS` (character motion adds ``jump`` and ``target``);
+    ``record(crowd, tick)`` may add fields to each tick's entry."""
+    table = HANDLERS if handlers is None else handlers
     cr = crowd if crowd is not None else Crowd(character, 1, **options)
     cr.place(script.position)
     cr.set_facing(script.facing_deg)
@@ -70,7 +76,7 @@ def simulate(character: Character, script: Script, *, crowd: Optional[Crowd] = N
             parts.append(cr.update(dt))
         while nxt < len(cmds) and cmds[nxt].t <= t + 1e-9:
             cmd = cmds[nxt]
-            handler = HANDLERS.get(cmd.action)
+            handler = table.get(cmd.action)
             if handler is None:   # the schema and HANDLERS disagree: a programming error
                 raise MeteorError(f"simulate: no handler for the action {cmd.action!r}")
             try:
@@ -80,5 +86,8 @@ def simulate(character: Character, script: Script, *, crowd: Optional[Crowd] = N
             nxt += 1
         parts.append(cr.take_events())
         rec = np.concatenate(parts) if len(parts) > 1 else parts[0]
-        ticks.append(tick_record(cr, t, rec))
+        entry = tick_record(cr, t, rec)
+        if record is not None:
+            record(cr, entry)
+        ticks.append(entry)
     return {"ticks": ticks}

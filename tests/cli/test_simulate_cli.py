@@ -22,14 +22,15 @@ def test_simulate_json(sample_folder, tmp_path, capsys) -> None:
     out = json.loads(capsys.readouterr().out)
     assert len(out["ticks"]) == 31
     assert set(out["ticks"][0]) == {"t", "position", "velocity", "facing_deg", "on_ground", "touching_wall",
-                                    "pose", "frame", "blending", "events"}
+                                    "pose", "frame", "blending", "events", "contact_normal"}
 
 
 def test_simulate_table(sample_folder, tmp_path, capsys) -> None:
     s = _write(tmp_path, {"dt": 0.1, "duration": 0.5, "commands": [{"t": 0, "play": 140}]})
     assert main(["simulate", str(sample_folder), "-c", "0", "--script", s]) == 0
     out = capsys.readouterr().out
-    assert out.splitlines()[0].split() == ["t", "x", "y", "z", "facing", "pose", "frame", "blending", "events"]
+    assert out.splitlines()[0].split() == ["t", "x", "y", "z", "facing", "pose", "frame", "blending", "ground",
+                                           "wall", "events"]
     assert len(out.splitlines()) == 2 + 6
 
 

@@ -1,0 +1,180 @@
+"""The action player's mover for a World: root motion through the game's controller, jumps,
+facing snap to a locked target, and target warping.
+
+:class:`WorldMover` plugs into :class:`meteor_anim.play.Crowd` (``Crowd(ch, n, mover=m)``
+then ``m.bind(crowd)``).  Each tick the crowd hands it the world-space move root motion asks
+for; it adds the character's velocity (gravity, jumps, friction, wall runs: :class:`Body`)
+and makes **one** controller move of the sum, so walls block root motion: a lunge into a wall
+ends pressed against it.
+
+Facing and homing (game-behaviour notes section 7):
+
+* **facing snap** (the game's): when a pose starts and a target is locked, the character
+  turns to face it, except into idle, defence (40-88) and hurt (90-121) poses; attack poses
+  do not turn by themselves after that.
+* **target warping** (this project's; the game has none): while an attack pose plays and
+  before its last Attack window closes, the pose's remaining planar root motion ``R`` (from
+  the ``d_base`` track: this tick's move plus the rest up to the window's end) is steered
+  toward the target ``D``: turned toward it by at most ``turn_rate_deg`` per second (the
+  facing turns with it) and scaled by ``|D| / |R|`` within ``[1/max_scale, max_scale]``.
+  The warped move still goes through the controller, so a strike never passes a wall.
+"""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, List, Optional, Sequence
+
+import numpy as np
+
+from ..play.mover import Moved
+from ..play import root_motion as rm
+from . import constants as K
+from .body import Body, TickResult
+from .controller import CharacterController
+from .world import Vec, World
+
+if TYPE_CHECKING:   # the crowd is only read and steered, never built here
+    from ..play.crowd import Crowd
+
+#: poses the facing snap leaves alone: idle, defence and hurt (the remake's CommonAction ranges)
+NO_SNAP_POSES = frozenset({0} | set(range(40, 89)) | set(range(90, 122)))
+#: the game's turning speed (CombatData.AngularVelocity), degrees per second
+TURN_RATE_DEG = 360.0
+#: how much warping may stretch or shrink the remaining root motion
+MAX_SCALE = 2.0
+
+
+class WorldMover:
+    """A :class:`meteor_anim.play.mover.Mover` that moves ``count`` characters through ``world``."""
+
+    def __init__(self, world: World, count: int = 1, *, snap: bool = True, warp: bool = True,
+                 turn_rate_deg: float = TURN_RATE_DEG, max_scale: float = MAX_SCALE, reach: float = 0.0,
+                 no_snap: Sequence[int] = tuple(NO_SNAP_POSES)) -> None:
+        if not (isinstance(count, (int, np.integer)) and count >= 1):
+            raise ValueError(f"count must be a positive integer, got {count!r}")
+        for name, v, lo in (("turn_rate_deg", turn_rate_deg, 0.0), ("max_scale", max_scale, 1.0), ("reach", reach, 0.0)):
+            if not (math.isfinite(v) and v >= lo):
+                raise ValueError(f"{name} must be finite and >= {lo:g}, got {v!r}")
+        self.world = world
+        self.bodies: List[Body] = [Body(CharacterController(world, (0.0, 0.0, 0.0))) for _ in range(int(count))]
+        self.last: List[Optional[TickResult]] = [None] * int(count)
+        self.targets = np.full((int(count), 3), np.nan)
+        self._jump = np.full(int(count), np.nan)
+        self.snap, self.warp = bool(snap), bool(warp)
+        self.turn_rate = math.radians(turn_rate_deg)
+        self.max_scale, self.reach = float(max_scale), float(reach)
+        self.no_snap = frozenset(int(p) for p in no_snap)
+        self.crowd: Optional["Crowd"] = None
+        self._seen_pose: Optional[np.ndarray] = None
+
+    def bind(self, crowd: "Crowd") -> "WorldMover":
+        """Read poses, clocks and facings from ``crowd`` (and steer its facing)."""
+        if crowd.count != len(self.bodies):
+            raise ValueError(f"the crowd has {crowd.count} characters, the mover {len(self.bodies)}")
+        self.crowd = crowd
+        crowd.mover = self
+        self._seen_pose = crowd.pose.copy()
+        for i, b in enumerate(self.bodies):
+            b.controller.position = crowd.position[i]
+        return self
+
+    # commands ---------------------------------------------------------------------------
+    def jump(self, char: int, speed: float = K.JUMP_SPEED) -> None:
+        """Take off at ``speed`` on the next tick (368.8: the full jump, apex 68)."""
+        if not (math.isfinite(speed) and 0.0 <= speed <= K.SPEED_MAX):
+            raise ValueError(f"jump speed must be in [0, {K.SPEED_MAX:g}], got {speed!r}")
+        self._jump[int(char)] = speed
+
+    def set_target(self, char: int, target: Optional[Vec]) -> None:
+        """Lock a target point (native space), or drop it with None."""
+        if target is None:
+            self.targets[int(char)] = np.nan
+            return
+        t = np.asarray(target, dtype=np.float64).reshape(-1)
+        if t.shape != (3,) or not np.isfinite(t).all():
+            raise ValueError(f"target must be 3 finite numbers or None, got {target!r}")
+        self.targets[int(char)] = t
+
+    def contact_normal(self, char: int) -> Optional[np.ndarray]:
+        r = self.last[int(char)]
+        return None if r is None else r.contact_normal
+
+    # the Mover protocol -------------------------------------------------------------------
+    def move(self, position: np.ndarray, delta: np.ndarray, dt: float) -> Moved:
+        c = len(self.bodies)
+        out = np.empty((c, 3))
+        ground = np.zeros(c, bool)
+        wall = np.zeros(c, bool)
+        cr = self.crowd
+        for i, b in enumerate(self.bodies):
+            if not np.array_equal(position[i], b.position):
+                b.controller.position = position[i]        # placed by the player: a teleport
+            d = np.array(delta[i], dtype=np.float64)
+            if cr is not None:
+                b.yaw = float(cr.facing[i])
+                if self.warp and not math.isnan(self.targets[i, 0]):
+                    d = self._warp(cr, i, d, dt)
+            j = None if math.isnan(self._jump[i]) else float(self._jump[i])
+            self._jump[i] = np.nan
+            r = b.step(dt, d, jump=j)
+            self.last[i] = r
+            out[i] = r.position
+            ground[i] = r.on_ground
+            wall[i] = r.touching_wall
+        if cr is not None and self.snap:
+            self._snap(cr)
+        return Moved(out, ground, wall)
+
+    # facing and homing ----------------------------------------------------------------------
+    def _snap(self, cr: "Crowd") -> None:
+        """Face the target when a pose starts (the new pose's first tick does not move yet)."""
+        seen = self._seen_pose
+        changed = np.nonzero((cr.pose != seen) | cr.fresh)[0] if seen is not None else np.arange(cr.count)
+        self._seen_pose = cr.pose.copy()
+        ids = cr.table.pose_ids
+        for i in changed:
+            if math.isnan(self.targets[i, 0]) or int(ids[cr.pose[i]]) in self.no_snap:
+                continue
+            d = self.targets[i, :2] - self.bodies[i].position[:2]
+            if float(np.hypot(d[0], d[1])) > 1e-6:
+                cr.facing[i] = _yaw_facing(d)
+
+    def _warp(self, cr: "Crowd", i: int, d: np.ndarray, dt: float) -> np.ndarray:
+        """This tick's move steered toward the target (see the module docstring)."""
+        ck, p = cr.table.clock, int(cr.pose[i])
+        if not ck.is_attack[p] or cr.blend_mode[i] != 0:
+            return d
+        valid = ck.attack_valid[p]
+        t_end = float(ck.attack_times[p, valid, 1].max())
+        t_now = float(cr.clock[i])
+        if t_now >= t_end:
+            return d
+        loop = np.array([bool(cr.looping[i])])
+        ka, kb, al = ck.locate(np.array([p]), np.array([t_now]), loop)
+        ea, eb, el = ck.locate(np.array([p]), np.array([t_end]), loop)
+        now = rm.sample_track(cr.table.track, ka, kb, al)
+        end = rm.sample_track(cr.table.track, ea, eb, el)
+        rest = rm.to_world(end - now, cr.facing[i:i + 1], cr.move_scale[i:i + 1])[0]
+        r = d[:2] + rest[:2]
+        goal = self.targets[i, :2] - self.bodies[i].position[:2]
+        lr, lg = float(np.hypot(*r)), float(np.hypot(*goal))
+        if lr < 1e-6:
+            return d
+        if self.reach > 0 and lg > 0:
+            goal = goal * max(0.0, (lg - self.reach) / lg)
+            lg = max(0.0, lg - self.reach)
+        need = math.atan2(r[0] * goal[1] - r[1] * goal[0], float(np.dot(r, goal))) if lg > 1e-6 else 0.0
+        limit = self.turn_rate * dt
+        turn = max(-limit, min(limit, need))
+        scale = max(1.0 / self.max_scale, min(self.max_scale, lg / lr))
+        cs, sn = math.cos(turn), math.sin(turn)
+        out = d.copy()
+        out[0] = scale * (cs * d[0] - sn * d[1])
+        out[1] = scale * (sn * d[0] + cs * d[1])
+        cr.facing[i] = cr.facing[i] + turn
+        return out
+
+
+def _yaw_facing(direction: np.ndarray) -> float:
+    """The facing (radians about +Z, 0 = native -Y) that looks along ``direction`` (x, y)."""
+    return math.atan2(float(direction[0]), -float(direction[1]))

@@ -1,0 +1,75 @@
+"""A picture of a simulated trajectory: the path over the world seen from above, and the
+height over time (matplotlib, drawn off-screen; written atomically as PNG)."""
+from __future__ import annotations
+
+import io
+import os
+from typing import Any, Dict, Optional, Union
+
+import numpy as np
+
+from .._atomic import atomic_write_bytes
+from ..motion.world import World
+
+
+def plot_png(result: Dict[str, Any], world: Optional[World] = None, title: str = "") -> bytes:
+    """PNG bytes: left, x-y path over the world's triangles (from above, native axes);
+    right, z of the feet over time with ground/wall contacts marked."""
+    import matplotlib
+    matplotlib.use("Agg", force=True)
+    from matplotlib.collections import PolyCollection
+    from matplotlib.figure import Figure
+
+    ticks = result["ticks"]
+    t = np.array([r["t"] for r in ticks], dtype=float)
+    p = np.array([r["position"] for r in ticks], dtype=float).reshape(-1, 3)
+    ground = np.array([r["on_ground"] for r in ticks], dtype=bool)
+    wall = np.array([r["touching_wall"] for r in ticks], dtype=bool)
+    fig = Figure(figsize=(11, 5), dpi=100)
+    top, side = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1.3]})
+    pad = 40.0
+    lo, hi = p[:, :2].min(axis=0) - pad, p[:, :2].max(axis=0) + pad
+    if world is not None:
+        tri = world.vertices[world.faces]
+        keep = ((tri[:, :, 0].max(axis=1) >= lo[0]) & (tri[:, :, 0].min(axis=1) <= hi[0]) &
+                (tri[:, :, 1].max(axis=1) >= lo[1]) & (tri[:, :, 1].min(axis=1) <= hi[1]))
+        tri = tri[keep]
+        if len(tri):
+            z = tri[:, :, 2].mean(axis=1)
+            shade = (z - z.min()) / max(1e-9, float(np.ptp(z)))
+            top.add_collection(PolyCollection(tri[:, :, :2], facecolors=[(0.6, 0.6, 0.65, 0.15 + 0.5 * s) for s in shade],
+                                              edgecolors=(0.3, 0.3, 0.35, 0.4), linewidths=0.4))
+    top.plot(p[:, 0], p[:, 1], "-", color="tab:blue", lw=1.5, label="path")
+    top.plot(p[:1, 0], p[:1, 1], "o", color="tab:green", label="start")
+    top.plot(p[-1:, 0], p[-1:, 1], "s", color="tab:red", label="end")
+    if wall.any():
+        top.plot(p[wall, 0], p[wall, 1], ".", color="tab:orange", ms=4, label="touching a wall")
+    top.set_xlim(lo[0], hi[0])
+    top.set_ylim(lo[1], hi[1])
+    top.set_aspect("equal")
+    top.set_xlabel("x")
+    top.set_ylabel("y")
+    top.set_title("from above (native axes)")
+    top.legend(loc="best", fontsize=8)
+    side.plot(t, p[:, 2], "-", color="tab:blue", lw=1.5, label="feet z")
+    if ground.any():
+        side.plot(t[ground], p[ground, 2], ".", color="tab:green", ms=3, label="on the ground")
+    if wall.any():
+        side.plot(t[wall], p[wall, 2], ".", color="tab:orange", ms=3, label="touching a wall")
+    side.set_xlabel("t (s)")
+    side.set_ylabel("z")
+    side.set_title("height over time")
+    side.grid(alpha=0.3)
+    side.legend(loc="best", fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return buf.getvalue()
+
+
+def write_plot(path: Union[str, "os.PathLike[str]"], result: Dict[str, Any], world: Optional[World] = None,
+               title: str = "", overwrite: bool = True) -> None:
+    """Draw :func:`plot_png` and write it atomically."""
+    atomic_write_bytes(path, plot_png(result, world, title), overwrite=overwrite)
