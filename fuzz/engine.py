@@ -8,7 +8,7 @@ as a few hundred bytes of recipe instead of a copy of the file.
 
 The property every input must keep (:func:`check`):
 
-* the reader returns, or raises :class:`~meteor_anim.formats.errors.FormatError`; any
+* the reader returns, or raises :class:`~meteor_anim.errors.FormatError`; any
   other exception (IndexError, struct.error, UnicodeDecodeError, MemoryError,
   RecursionError, ...) is a failure;
 * it uses at most :data:`TIME_LIMIT` seconds of CPU (CPU rather than wall time so a busy
@@ -586,7 +586,7 @@ def check(target: str, data: bytes, *, ext: Optional[str] = None, tmp: Optional[
 
 def _roundtrip(target: str, obj: object, ext: Optional[str]) -> Optional[Tuple[str, str]]:
     """A file the reader accepted must serialize, and the writer's bytes must read back."""
-    name = type(obj).__module__.rsplit(".", 1)[-1]
+    name = type(obj).__module__.split(".")[2]   # meteor_anim.formats.<format>[.module]
     mod = importlib.import_module(f"meteor_anim.formats.{name}")
     try:
         out = mod.serialize(obj)

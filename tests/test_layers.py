@@ -33,7 +33,7 @@ SHIMS: Dict[str, str] = {
 }
 MAX_LINES = 900
 #: modules allowed over MAX_LINES for now (each with the issue that splits it)
-TOO_LONG_FOR_NOW: Set[str] = {"meteor_anim.formats.pos"}
+TOO_LONG_FOR_NOW: Set[str] = set()
 #: known circles, each owned by an open issue (a new circle fails the test)
 CIRCLES_FOR_NOW: Set[str] = set()
 #: package roots that still hold code (each with the issue that thins it)

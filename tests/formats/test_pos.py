@@ -7,6 +7,9 @@ from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from meteor_anim import formats
 from meteor_anim.formats import pos
+from meteor_anim.formats.pos import grammar, writer
+from meteor_anim.formats.pos import names as pos_names
+from meteor_anim.formats.pos import parser as pos_parser
 from meteor_anim.formats.errors import FormatError
 from meteor_anim.formats.pos import Attack, Drag, NextPose, Pose, PosFile, Segment, decode_name
 from tests.conftest import real_file
@@ -155,14 +158,14 @@ def test_real_file_round_trips_byte_identical(name):
     out = pos.serialize(f)
     assert out == data
     assert pos.parse(out) == f
-    assert all(pos._layout(p) == p for p in f)      # every pose written from its own bytes
+    assert all(writer._layout(p) == p for p in f)      # every pose written from its own bytes
 
 
 @pytest.mark.parametrize("name", ["P0.pos", "P1.pos"])
 def test_real_file_same_with_general_path(name, monkeypatch):
     data = real_file(name).read_bytes()
     fast = pos.parse(data)
-    monkeypatch.setattr(pos, "_FAST", False)
+    monkeypatch.setattr(pos_parser, "_FAST", False)
     assert pos.parse(data) == fast
 
 
@@ -438,7 +441,7 @@ def test_serialize_refuses_bad_objects():
 
 def test_ambiguous_name_resolved_by_file_context():
     raw = "刺道".encode("gbk")                 # alone this reads as Big5 "棧耋"
-    assert decode_name(raw)[1] == "big5" and pos._decode(raw)[2]
+    assert decode_name(raw)[1] == "big5" and pos_names._decode(raw)[2]
     text = (b"Pose 1 #" + "刺空輕1".encode("cp950") + b"\n{}\nPose 2 #" + "道具".encode("cp950")
             + b"\n{}\nPose 3 #" + raw + b"\n{}\n")
     f = pos.parse(text)
@@ -518,7 +521,7 @@ def test_errors_name_the_line(text, line, words):
 
 
 def test_error_same_on_general_path(monkeypatch):
-    monkeypatch.setattr(pos, "_FAST", False)
+    monkeypatch.setattr(pos_parser, "_FAST", False)
     assert _err(b"Pose 1\n{\n  Start 12a\n}\n").line == 3
     assert _err(b"Pose 1\n{\n  Start 1\n  start 2\n}\n").line == 4
 
@@ -565,8 +568,8 @@ _LETTERS = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
 _ALNUM = _LETTERS + "0123456789_"
 WORD = st.builds(str.__add__, st.sampled_from(_LETTERS), st.text(_ALNUM, max_size=8))
 VALUE = st.lists(st.text(_ALNUM + ".,=+-", min_size=1, max_size=6), min_size=1, max_size=3).map(" ".join)
-_RESERVED = ({"pose", "bone", "bones"} | set(pos._POSE_SPEC) | set(pos._BLOCKS) | set(pos._ATTACK_SPEC)
-             | set(pos._DRAG_SPEC) | set(pos._NEXT_SPEC) | set(pos._BLEND_SPEC))
+_RESERVED = ({"pose", "bone", "bones"} | set(grammar._POSE_SPEC) | set(grammar._BLOCKS) | set(grammar._ATTACK_SPEC)
+             | set(grammar._DRAG_SPEC) | set(grammar._NEXT_SPEC) | set(grammar._BLEND_SPEC))
 
 
 def _extras():
@@ -615,7 +618,7 @@ def names(draw):
     raw = text.encode("cp950" if kind == "big5" else "gbk")
     # Bytes that read back only with the help of other names (short GBK names that are
     # also valid Big5) are covered by test_ambiguous_name_resolved_by_file_context.
-    assume(pos._decode(raw)[0] == text and not pos._decode(raw)[2])
+    assume(pos_names._decode(raw)[0] == text and not pos_names._decode(raw)[2])
     return text, (raw if draw(st.booleans()) else None)
 
 
@@ -667,12 +670,12 @@ def test_hypothesis_edit_then_round_trip(f, data):
 def test_hypothesis_general_path_agrees(f):
     data = pos.serialize(f)
     fast = pos.parse(data)
-    old = pos._FAST
-    pos._FAST = False
+    old = pos_parser._FAST
+    pos_parser._FAST = False
     try:
         slow = pos.parse(data)
     finally:
-        pos._FAST = old
+        pos_parser._FAST = old
     assert fast == slow
 
 
@@ -689,7 +692,7 @@ def test_hypothesis_decode_gbk_names(text):
     """GBK move names read right alone unless their bytes are also plausible Big5; then
     the name is flagged for file context, and the file's characters settle it."""
     raw = text.encode("gbk")
-    got, codec, ambiguous = pos._decode(raw)
+    got, codec, ambiguous = pos_names._decode(raw)
     assert (got == text and codec == "gbk") or ambiguous
     assert decode_name(raw, frozenset(MOVE_CHARS)) == (text, "gbk")
 
@@ -759,13 +762,13 @@ def test_hypothesis_mutated_text_raises_only_format_error(data):
         f = pos.parse(text)
     except FormatError as e:
         assert e.line is not None and 1 <= e.line <= text.count(b"\n") + 1
-        old = pos._FAST
-        pos._FAST = False
+        old = pos_parser._FAST
+        pos_parser._FAST = False
         try:
             with pytest.raises(FormatError) as ei:
                 pos.parse(text)
         finally:
-            pos._FAST = old
+            pos_parser._FAST = old
         assert ei.value.line == e.line                 # both paths blame the same line
         return
     assert pos.serialize(f) == text
@@ -797,13 +800,13 @@ def test_hypothesis_mutated_real_text(p0_head, data):
     try:
         f = pos.parse(text)
     except FormatError as e:
-        old = pos._FAST
-        pos._FAST = False
+        old = pos_parser._FAST
+        pos_parser._FAST = False
         try:
             with pytest.raises(FormatError) as ei:
                 pos.parse(text)
         finally:
-            pos._FAST = old
+            pos_parser._FAST = old
         assert ei.value.line == e.line
         return
     assert pos.serialize(f) == text
