@@ -17,6 +17,7 @@ from . import view  # noqa: F401  (registers the view command)
 from . import render  # noqa: F401  (registers the render command)
 from . import import_anim  # noqa: F401  (registers the import-anim command)
 from . import simulate  # noqa: F401  (registers the simulate command)
+from . import demo  # noqa: F401  (registers the demo command)
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import io
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -181,3 +181,58 @@ def contact_sheet(ch: Character, pose_id: int, count: int, *, columns: int = 4,
         r, c = divmod(idx, cols)
         sheet[r * th:(r + 1) * th, c * tw:(c + 1) * tw] = tile
     return sheet
+
+
+def render_sequence(ch: Character, local_rot: np.ndarray, local_trans: np.ndarray, *,
+                    positions: Optional[np.ndarray] = None, facing_deg: Optional[np.ndarray] = None,
+                    options: Optional[PreviewOptions] = None) -> List[np.ndarray]:
+    """Frames of ``ch`` at ``F`` local poses ``(F,N,4)``/``(F,N,3)`` (e.g. an action player's
+    ticks), each turned by ``facing_deg[f]`` about +Z and moved to ``positions[f]`` (world,
+    native), all drawn with one framing so the travel shows.  (H,W,4) uint8 RGBA each."""
+    rot = np.asarray(local_rot, np.float32)
+    trans = np.asarray(local_trans, np.float32)
+    if rot.ndim != 3 or trans.shape != rot.shape[:2] + (3,):
+        raise ValueError(f"local poses must be (F,N,4) and (F,N,3), got {rot.shape} and {trans.shape}")
+    if ch.mesh is None:
+        raise MissingDataError(f"character {ch.number}: no mesh to render")
+    f = len(rot)
+    pos, nrm = skin_pose(ch, rot, trans, with_normals=True)
+    assert nrm is not None    # with_normals=True
+    p = pos.astype(np.float64)
+    n = nrm.astype(np.float64)
+    if facing_deg is not None:
+        a = np.radians(np.asarray(facing_deg, np.float64).reshape(f))
+        c, s_ = np.cos(a)[:, None], np.sin(a)[:, None]
+        for arr in (p, n):
+            x, y = arr[..., 0].copy(), arr[..., 1].copy()
+            arr[..., 0], arr[..., 1] = c * x - s_ * y, s_ * x + c * y
+    if positions is not None:
+        p += np.asarray(positions, np.float64).reshape(f, 1, 3)
+    if not np.isfinite(p).all():
+        raise ValueError("render_sequence: poses or positions are not finite")
+    opt = options or PreviewOptions()
+    los, his = zip(*(_bounds(pi, opt.yaw) for pi in p))
+    frame = (np.min(los, axis=0), np.max(his, axis=0))
+    return [_draw(ch, pi, ni, opt, frame) for pi, ni in zip(p, n)]
+
+
+def gif_bytes(frames: Sequence[np.ndarray], fps: float) -> bytes:
+    """An endlessly looping animated GIF of RGBA ``frames`` at ``fps`` (Pillow; one shared
+    palette so colours do not flicker between frames)."""
+    from PIL import Image
+    if not frames:
+        raise ValueError("a GIF needs at least one frame")
+    if not (np.isfinite(fps) and 0 < fps <= 100):
+        raise ValueError(f"fps must be in (0, 100], not {fps}")
+    rgb = [Image.fromarray(np.ascontiguousarray(f[..., :3])) for f in frames]
+    picks = np.unique(np.linspace(0, len(frames) - 1, min(8, len(frames))).astype(int))
+    montage = np.concatenate([np.asarray(frames[i])[..., :3] for i in picks], axis=0)
+    pal = Image.fromarray(np.ascontiguousarray(montage)).quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+    images = [im.quantize(palette=pal, dither=Image.Dither.NONE) for im in rgb]
+    # GIF delays are whole centiseconds: spread the rounding so the total time is right
+    ends = np.round(np.arange(1, len(images) + 1) * (100.0 / fps)).astype(int)
+    delays = np.maximum(np.diff(np.concatenate([[0], ends])), 2) * 10
+    buf = io.BytesIO()
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], loop=0,
+                   duration=[int(d) for d in delays], disposal=1, optimize=False)
+    return buf.getvalue()

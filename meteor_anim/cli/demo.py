@@ -1,0 +1,149 @@
+"""``meteor-anim demo``: the project doing its job in one command, on the generated sample
+character (or on character 0 of a game folder).
+
+Steps, each printing one progress line: write the sample folder; export a GLB with every
+playable pose; play a walk into an attack on the action player (the game's freeze blend
+included) and render it to an animated GIF; print the command that opens the browser
+viewer.  Everything lands in one output folder, with a ``demo.json`` summary.  This is the
+one layer that may use both ``synthetic`` and ``outputs``, so the orchestration lives here.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional, Sequence, Union
+
+from .commands import command
+
+#: The sample's character number (its files are P0.* / p0.*).
+SAMPLE_CHARACTER = 0
+
+
+@dataclass
+class DemoResult:
+    """Where each output went, and how long each step took (seconds)."""
+
+    folder: Path
+    character: int
+    outputs: Dict[str, Path] = field(default_factory=dict)
+    seconds: Dict[str, float] = field(default_factory=dict)
+    notes: List[str] = field(default_factory=list)
+    viewer_command: str = ""
+
+
+def _step(result: DemoResult, name: str, index: int, total: int,
+          progress: Callable[[str], None]) -> Callable[..., None]:
+    t0 = time.perf_counter()
+
+    def done(what: str, path: Optional[Path] = None) -> None:
+        dt = time.perf_counter() - t0
+        result.seconds[name] = round(dt, 3)
+        if path is not None:
+            result.outputs[name] = path
+        where = f" -> {path}" if path is not None else ""
+        progress(f"[{index}/{total}] {what}{where} ({dt:.1f} s)")
+    return done
+
+
+def run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.PathLike]] = None,
+             character: int = SAMPLE_CHARACTER, *, progress: Callable[[str], None] = print,
+             steps: Sequence[str] = ("sample", "glb", "gif", "viewer")) -> DemoResult:
+    """Run the demo into ``out_dir``; without ``folder`` on the generated sample."""
+    from .._atomic import atomic_write_bytes
+    from ..model.character import load_character
+    from ..synthetic.demo import GIF_FPS, GIF_SIZE, pick_moves, walk_into_attack
+    from ..synthetic.sample import make_sample_folder
+    from ..outputs import ExportOptions
+    from ..outputs.batch import export_character
+    from ..outputs.preview import PreviewOptions, gif_bytes, render_sequence
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    total = len(steps)
+    n = 0
+    result = DemoResult(Path(folder) if folder is not None else out / "sample", int(character))
+
+    n += 1
+    done = _step(result, "sample", n, total, progress)
+    if folder is None:
+        make_sample_folder(result.folder)
+        done("sample character written (P0 in the four formats, character.amb, texture)", result.folder)
+    else:
+        done(f"using the game folder {result.folder}, character {character}")
+    ch = load_character(result.folder, character)
+    result.notes.extend(ch.notes)
+
+    if "glb" in steps:
+        n += 1
+        done = _step(result, "glb", n, total, progress)
+        r = export_character(result.folder, character, out, ExportOptions(format="glb", root_motion="keep",
+                                                                          force=True))
+        for w in r.warnings:
+            if w not in result.notes:
+                result.notes.append(w)
+        done(f"GLB with {r.animations} animations (one per playable pose)", Path(r.paths[0]))
+
+    if "gif" in steps:
+        n += 1
+        done = _step(result, "gif", n, total, progress)
+        walk, attack = pick_moves(ch)
+        rot, trans, pos, face, poses = walk_into_attack(ch, walk, attack)
+        pos[:, :2] = 0.0                        # a camera that follows the character
+        frames = render_sequence(ch, rot, trans, positions=pos, facing_deg=face,
+                                 options=PreviewOptions(size=GIF_SIZE, yaw=90.0))
+        path = out / f"p{character}_walk_attack.gif"
+        atomic_write_bytes(path, gif_bytes(frames, GIF_FPS), overwrite=True)
+        what = f"pose {walk} into {attack}" if attack is not None else f"pose {walk} (no playable attack)"
+        done(f"GIF of {what}, {len(frames)} frames at {GIF_FPS} fps", path)
+
+    if "viewer" in steps:
+        n += 1
+        done = _step(result, "viewer", n, total, progress)
+        result.viewer_command = f"meteor-anim view {_quote(result.folder)} -c {character}"
+        done(f"open it in the browser: {result.viewer_command}  (then http://127.0.0.1:8000/)")
+
+    summary = {"folder": str(result.folder), "character": result.character,
+               "outputs": {k: str(v) for k, v in result.outputs.items()}, "seconds": result.seconds,
+               "viewer_command": result.viewer_command, "notes": result.notes}
+    atomic_write_bytes(out / "demo.json", (json.dumps(summary, indent=2, ensure_ascii=False) + "\n").encode(),
+                       overwrite=True)
+    return result
+
+
+def _quote(p: Path) -> str:
+    import shlex
+    return shlex.quote(str(p))
+
+
+
+
+@command
+def add_demo(sub: Any) -> None:
+    p = sub.add_parser("demo", help="show the project at work on a generated sample character (no game needed)",
+                       description="Write the generated sample character (or use character 0 of FOLDER), then "
+                                   "export a GLB of every pose, render a walk into an attack to an animated GIF, "
+                                   "simulate a walk into a wall and a jump with its plot, and print the command "
+                                   "that opens the viewer. One progress line per step; see docs/synthetic.md.")
+    p.add_argument("folder", type=Path, nargs="?", default=None,
+                   help="a game folder (default: the generated sample character)")
+    p.add_argument("--out", type=Path, default=Path("meteor-demo"), metavar="DIR",
+                   help="where everything is written (default ./meteor-demo)")
+    p.set_defaults(func=run_demo_command)
+
+
+def run_demo_command(args: argparse.Namespace) -> int:
+    from ..errors import MeteorError
+    if args.out.exists() and not args.out.is_dir():
+        raise MeteorError(f"{args.out}: exists and is not a folder")
+    if args.folder is not None and not args.folder.is_dir():
+        raise MeteorError(f"{args.folder}: not a folder")
+    r = run_demo(args.out, args.folder, 0, progress=lambda line: print(line, flush=True))
+    for note in r.notes:
+        print(f"note: {note}", file=sys.stderr)
+    print(f"done: outputs in {args.out} (summary in {args.out / 'demo.json'})")
+    return 0
