@@ -27,6 +27,11 @@ import numpy as np
 
 from ..runtime import jobs, quat
 
+try:
+    from . import _kernels as _K
+except ImportError:  # numba missing or disabled: the numpy code below
+    _K = None  # type: ignore[assignment]
+
 __all__ = ["pair_blend", "ramp", "Inertialization", "bollo_coefficients", "bollo_eval"]
 
 F32 = np.float32
@@ -78,13 +83,17 @@ def bollo_coefficients(x0: np.ndarray, v0: np.ndarray, t1: np.ndarray) -> np.nda
     shorter = v0 < -1e-12
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
         t_cross = np.where(shorter, -5.0 * x0 / np.where(shorter, v0, -1.0), np.inf)
-    t1 = np.maximum(np.minimum(t1, t_cross), 1e-6)
+    t1 = np.minimum(t1, t_cross)
+    # an offset that would be gone within a microsecond is dropped at once (x = 0 from t = 0)
+    gone = ~(t1 >= 1e-6)
+    t1 = np.where(gone, 1.0, t1)
     a0 = np.maximum((-8.0 * v0 * t1 - 20.0 * x0) / (t1 * t1), 0.0)
     t2, t3 = t1 * t1, t1 * t1 * t1
     a = -(a0 * t2 + 6.0 * v0 * t1 + 12.0 * x0) / (2.0 * t3 * t2)
     b = (3.0 * a0 * t2 + 16.0 * v0 * t1 + 30.0 * x0) / (2.0 * t2 * t2)
     c = -(3.0 * a0 * t2 + 12.0 * v0 * t1 + 20.0 * x0) / (2.0 * t3)
-    return np.stack([a, b, c, 0.5 * a0, v0, x0, t1], axis=-1)
+    out = np.stack([a, b, c, 0.5 * a0, v0, x0, t1], axis=-1)
+    return np.where(gone[..., None], 0.0, out)
 
 
 def bollo_eval(coef: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -93,6 +102,11 @@ def bollo_eval(coef: np.ndarray, t: np.ndarray) -> np.ndarray:
     x = ((((coef[..., 0] * tt + coef[..., 1]) * tt + coef[..., 2]) * tt + coef[..., 3]) * tt
          + coef[..., 4]) * tt + coef[..., 5]
     return np.where(np.asarray(t) < coef[..., 6], x, 0.0)
+
+
+def _fast() -> bool:
+    """Use the compiled kernels (they follow the runtime's backend choice)."""
+    return _K is not None and jobs.get_backend() == "numba"
 
 
 class Inertialization:
@@ -119,6 +133,11 @@ class Inertialization:
         if not r.size:
             return
         dt = max(float(dt), 1e-9)
+        if _fast():
+            c = np.ascontiguousarray
+            _K.inert_start(r, c(prev_rot), c(prev_trans), c(cur_rot), c(cur_trans), c(new_rot), c(new_trans), dt,
+                           c(np.asarray(length, dtype=np.float64)), self.axis, self.rcoef, self.dirn, self.tcoef)
+            return
         t1 = np.asarray(length, dtype=np.float64)[:, None]
         nq = new_rot.astype(np.float64)
         inv_new = quat.conj(nq)
@@ -142,6 +161,11 @@ class Inertialization:
         """``out = offset(elapsed) * new`` for ``rows``; poses (M,N,·), elapsed (M,) seconds."""
         r = np.asarray(rows, dtype=np.int64)
         if not r.size:
+            return
+        if _fast() and out_rot.flags.c_contiguous and out_trans.flags.c_contiguous:
+            c = np.ascontiguousarray
+            _K.inert_apply(r, c(np.asarray(elapsed, dtype=np.float64)), c(new_rot), c(new_trans), self.axis,
+                           self.rcoef, self.dirn, self.tcoef, out_rot, out_trans)
             return
         e = np.asarray(elapsed, dtype=np.float64)[:, None]
         ang = bollo_eval(self.rcoef[r], e)

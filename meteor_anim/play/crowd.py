@@ -48,6 +48,7 @@ _NONE, _FREEZE, _CROSSFADE, _INERTIALIZE = 0, 1, 2, 3
 _WAIT_NONE, _WAIT_BLEND, _WAIT_END = 0, 1, 2
 _EPS = 1e-9
 Rows = Union[None, int, Sequence[int], np.ndarray]
+Poses = Union[int, Sequence[int], np.ndarray]
 
 
 def _mode_code(mode: str) -> int:
@@ -100,7 +101,6 @@ class Crowd:
         self.pose = np.full(c, self.idle, np.int64)
         self.clock = np.zeros(c)
         self.looping = tb.clock.has_loop[self.pose].copy()
-        self.fresh = np.ones(c, bool)                    # first tick of a pose: no root motion
         self.frame = np.zeros(c, np.int64)
         # blends
         self.blend_mode = np.zeros(c, np.int8)
@@ -137,9 +137,10 @@ class Crowd:
         self._track_prev = self.default_mode == _INERTIALIZE
         self._prev_valid = False
         self._last_dt = 1.0 / 30.0
-        self.world_rot = np.zeros((c, n, 4), np.float32)
-        self.world_pos = np.zeros((c, n, 3), np.float32)
-        self.world_mat = np.zeros((c, n, 4, 4), np.float32)
+        self._world_rot = np.zeros((c, n, 4), np.float32)
+        self._world_pos = np.zeros((c, n, 3), np.float32)
+        self._world_mat = np.zeros((c, n, 4, 4), np.float32)
+        self._dirty = np.zeros(c, bool)      # started since the poses were last computed
         self._ka = np.zeros(c, np.int64)
         self._kb = np.zeros(c, np.int64)
         self._alpha = np.zeros(c, np.float32)
@@ -151,15 +152,44 @@ class Crowd:
         self._kinematics()
         self._log.take()
 
-    # views -------------------------------------------------------------------------------
+    # views (poses started between ticks are computed when first read) ---------------------
     @property
     def local_rot(self) -> np.ndarray:
         """(C,N,4) float32 shown local rotations (``d_base`` at rest)."""
+        self._flush()
         return self._pair_rot[self.count:]
 
     @property
     def local_trans(self) -> np.ndarray:
+        self._flush()
         return self._pair_trans[self.count:]
+
+    @property
+    def world_rot(self) -> np.ndarray:
+        """(C,N,4) float32 model-space rotations of the shown pose."""
+        self._flush()
+        return self._world_rot
+
+    @property
+    def world_pos(self) -> np.ndarray:
+        self._flush()
+        return self._world_pos
+
+    @property
+    def world_mat(self) -> np.ndarray:
+        """(C,N,4,4) float32 model-space matrices of the shown pose (column vectors)."""
+        self._flush()
+        return self._world_mat
+
+    def _flush(self, rows: Optional[np.ndarray] = None) -> None:
+        """Compute the shown poses of characters started since the last tick (of ``rows``)."""
+        d = self._dirty if rows is None else (self._dirty[rows] & True)
+        if not d.any():
+            return
+        r = np.nonzero(self._dirty)[0] if rows is None else rows[d]
+        self._sample(r)
+        self._kinematics(r)
+        self._dirty[r] = False
 
     @property
     def pose_ids(self) -> np.ndarray:
@@ -184,47 +214,61 @@ class Crowd:
             raise PlayerError(f"character indices must be in [0, {self.count})")
         return np.unique(r.astype(np.int64))
 
+    def _targets(self, pose: Poses, chars: Rows) -> Tuple[np.ndarray, np.ndarray]:
+        """(rows, table index per row): one pose for every character, or one per character."""
+        p = np.asarray(pose)
+        if p.ndim == 0:
+            rows = self._rows(chars)
+            return rows, np.full(rows.size, self.table.index_of(int(p)), np.int64)
+        r = np.arange(self.count) if chars is None else np.atleast_1d(np.asarray(chars))
+        if p.ndim != 1 or p.shape != r.shape or p.dtype.kind not in "iu":
+            raise PlayerError(f"poses must be one pose id per character ({r.size}), got shape {p.shape}")
+        rows = self._rows(r)
+        if rows.size != r.size:
+            raise PlayerError("each character may be given one pose per call")
+        order = np.argsort(r, kind="stable")
+        idx = np.array([self.table.index_of(int(v)) for v in np.unique(p)], np.int64)
+        return rows, idx[np.searchsorted(np.unique(p), p[order])]
+
     # commands -----------------------------------------------------------------------------
-    def play(self, pose: int, chars: Rows = None, blend: Optional[float] = None, mode: Optional[str] = None) -> None:
-        """Start ``pose`` now.  ``blend=None`` takes the game's time for an input that cuts in
-        (the playing pose's NextPose Time, else 0; 0 when replaying the pose that plays)."""
-        rows = self._rows(chars)
-        new = np.full(rows.size, self.table.index_of(pose), np.int64)
+    def play(self, pose: Poses, chars: Rows = None, blend: Optional[float] = None, mode: Optional[str] = None) -> None:
+        """Start ``pose`` now (one id, or one per character of ``chars``).  ``blend=None``
+        takes the game's time for an input that cuts in (the playing pose's NextPose Time,
+        else 0; 0 when replaying the pose that plays)."""
+        rows, new = self._targets(pose, chars)
         b = self._blend_arg(blend, rows, new, self.table.blend_cut)
         self._start(rows, new, b, self._mode_arg(mode, rows.size), self.time)
-        self._refresh(rows)
 
-    def queue(self, pose: int, chars: Rows = None, blend: Optional[float] = None,
+    def queue(self, pose: Poses, chars: Rows = None, blend: Optional[float] = None,
               mode: Optional[str] = None) -> np.ndarray:
-        """Ask for ``pose`` next, the game's way; returns which characters took it.
+        """Ask for ``pose`` next (one id, or one per character), the game's way; returns which
+        characters took it (in the order of ``rows``: sorted character indices).
 
         Taken while the playing pose's NextPose window is open (a pose without NextPose
         takes it at any time: the game's action table, not in the files, decides there).  It
         then cuts in at once inside a Blend segment, waits before one, and after the last one
         waits for the end of the pose."""
-        rows = self._rows(chars)
-        q = self.table.index_of(pose)
-        ck = self.table.clock
+        rows, q = self._targets(pose, chars)
+        ck, ids = self.table.clock, self.table.pose_ids
         p = self.pose[rows]
         ok = ck.input_open(p, self.frame[rows]) | ~ck.has_next[p]
-        self._log.add("queue_refused", rows[~ok], self.time, self.table.pose_ids[p[~ok]], int(self.table.pose_ids[q]))
-        rows = rows[ok]
+        self._log.add("queue_refused", rows[~ok], self.time, ids[p[~ok]], ids[q[~ok]])
+        rows, q = rows[ok], q[ok]
         if not rows.size:
             return ok
         decision = ck.decide(self.pose[rows], self.frame[rows])
         now = decision == DECIDE_NOW
         wait = rows[~now]
-        self.q_pose[wait] = q
+        self.q_pose[wait] = q[~now]
         self.q_wait[wait] = np.where(decision[~now] == DECIDE_AT_BLEND, _WAIT_BLEND, _WAIT_END)
         self.q_blend[wait] = np.nan if blend is None else self._check_blend(blend)
         self.q_mode[wait] = self._mode_arg(mode, 1)[0]
-        self._log.add("queued", wait, self.time, self.table.pose_ids[self.pose[wait]], int(self.table.pose_ids[q]))
+        self._log.add("queued", wait, self.time, ids[self.pose[wait]], ids[q[~now]])
         cut = rows[now]
         if cut.size:
-            new = np.full(cut.size, q, np.int64)
+            new = q[now]
             self._start(cut, new, self._blend_arg(blend, cut, new, self.table.blend_cut),
                         self._mode_arg(mode, cut.size), self.time)
-            self._refresh(cut)
         return ok
 
     def set_facing(self, degrees: Union[float, np.ndarray], chars: Rows = None) -> None:
@@ -262,16 +306,22 @@ class Crowd:
 
     # starting a pose ------------------------------------------------------------------------
     def _start(self, rows: np.ndarray, new: np.ndarray, blend: np.ndarray, mode: np.ndarray, t: float,
-               interrupted: bool = True) -> None:
-        """Switch ``rows`` to table poses ``new`` at time ``t`` (ChangeActionCore)."""
+               t_stop: Union[None, float, np.ndarray] = None, interrupted: Union[bool, np.ndarray] = True) -> None:
+        """Switch ``rows`` to table poses ``new`` at time ``t`` (ChangeActionCore); the poses
+        left stop at ``t_stop`` (default ``t``), cut off (``interrupted``) or at their end.
+
+        The blend source is the pose shown now: for a pose changed during a tick, the pose
+        shown at the previous tick, which is what the game snapshots (the bones applied in
+        the frame in which the change happens)."""
         if not rows.size:
             return
         tb, ck = self.table, self.table.clock
         old = self.pose[rows]
-        self._close_windows(rows, t)
-        if interrupted:
-            self._log.add("pose_finished", rows, t, tb.pose_ids[old], code=1)
+        stop = t if t_stop is None else t_stop
+        self._close_windows(rows, stop)
+        self._log.add("pose_finished", rows, stop, tb.pose_ids[old], code=np.asarray(interrupted, dtype=np.int8))
         prev_ok = self._prev_valid
+        self._flush(rows)                    # the pose shown now is the blend's source
         after_attack = ck.is_attack[old]
         start = ck.start_time(new, after_attack, blend)
         real = blend > T.BLEND_EPSILON
@@ -287,45 +337,49 @@ class Crowd:
             r = rows[cf]
             self.old_pose[r], self.old_clock[r], self.old_looping[r] = old[cf], self.clock[r], self.looping[r]
             self.old_prev[r] = self.d_prev[r]
+        ka, kb, al = ck.locate(new, start, ck.has_loop[new])
         ii = code == _INERTIALIZE
         if ii.any():
             r = rows[ii]
-            ka, kb, al = ck.locate(new[ii], start[ii], ck.has_loop[new[ii]])
-            n_rot, n_trans = jobs.sample(tb.rotations, tb.translations, ka, kb, al)
+            n_rot, n_trans = jobs.sample(tb.rotations, tb.translations, ka[ii], kb[ii], al[ii])
             cur_r, cur_t = self._pair_rot[c + r], self._pair_trans[c + r]
             prev_r, prev_t = (self._prev_rot[r], self._prev_trans[r]) if prev_ok else (cur_r, cur_t)
             self._inert.start(r, prev_r, prev_t, cur_r, cur_t, n_rot, n_trans, self._last_dt, blend[ii])
         self.pose[rows] = new
         self.clock[rows] = start
         self.looping[rows] = ck.has_loop[new]
-        self.fresh[rows] = True
         self.blend_mode[rows] = code
         self.blend_t[rows] = 0.0
         self.blend_len[rows] = np.where(real, blend, 0.0)
         self.q_pose[rows] = -1
         self.q_wait[rows] = _WAIT_NONE
+        # what the tick needs at once (the frame for queued moves, the root-motion reference);
+        # the pose itself is computed with the next tick or read (_flush)
+        self._ka[rows], self._kb[rows], self._alpha[rows] = ka, kb, al
+        self.frame[rows] = ck.frame_at(new, start)
+        self.d_prev[rows] = rm.sample_track(tb.track, ka, kb, al)
+        self._dirty[rows] = True
         # a cut (code 0) is reported with the mode that was asked for
         self._log.add("pose_started", rows, t, tb.pose_ids[new], tb.pose_ids[old], np.where(real, blend, 0.0),
                       code=np.where(code > 0, code, mode).astype(np.int64) - 1)
 
-    def _refresh(self, rows: np.ndarray) -> None:
-        """Show the poses started between ticks: sample, reference, windows, kinematics."""
-        self._sample(rows)
-        self.d_prev[rows] = self._track_now(rows)
-        mask = np.zeros(self.count, bool)
-        mask[rows] = True
-        self._windows(mask, None, None)
-        self._kinematics(rows)
-
     # sampling ------------------------------------------------------------------------------
-    def _sample(self, rows: Optional[np.ndarray]) -> None:
-        """Shown local pose of ``rows`` (all when None) at their clocks, blends applied."""
-        tb, ck, c = self.table, self.table.clock, self.count
+    def _locate(self, rows: Optional[np.ndarray]) -> None:
+        """Keys, weight and the game's current frame of ``rows`` (all when None) at their clocks."""
+        ck = self.table.clock
         sel = slice(None) if rows is None else rows
-        p = self.pose[sel]
-        ka, kb, al = ck.locate(p, self.clock[sel], self.looping[sel])
-        self._ka[sel], self._kb[sel], self._alpha[sel] = ka, kb, al
-        self.frame[sel] = ck.frame_at(p, self.clock[sel])
+        p, t = self.pose[sel], self.clock[sel]
+        self._ka[sel], self._kb[sel], self._alpha[sel] = ck.locate(p, t, self.looping[sel])
+        self.frame[sel] = ck.frame_at(p, t)
+
+    def _sample(self, rows: Optional[np.ndarray], locate: bool = True) -> None:
+        """Shown local pose of ``rows`` (all when None) at their clocks, blends applied
+        (``locate=False``: the keys in ``_ka``/``_kb``/``_alpha`` are already those)."""
+        tb, ck, c = self.table, self.table.clock, self.count
+        if locate:
+            self._locate(rows)
+        sel = slice(None) if rows is None else rows
+        ka, kb, al = self._ka[sel], self._kb[sel], self._alpha[sel]
         if rows is None:
             jobs.sample(tb.rotations, tb.translations, ka, kb, al,
                         out_rot=self._pair_rot[c:], out_trans=self._pair_trans[c:])
@@ -363,13 +417,13 @@ class Crowd:
         c = self.count
         if rows is None:
             jobs.local_to_model(self._parents, self._pair_rot[c:], self._pair_trans[c:], want_matrices=True,
-                                out_rot=self.world_rot, out_pos=self.world_pos, out_mat=self.world_mat)
+                                out_rot=self._world_rot, out_pos=self._world_pos, out_mat=self._world_mat)
         else:
             w = jobs.local_to_model(self._parents, self._pair_rot[c + rows], self._pair_trans[c + rows],
                                     want_matrices=True)
-            self.world_rot[rows], self.world_pos[rows] = w.rot, w.pos
+            self._world_rot[rows], self._world_pos[rows] = w.rot, w.pos
             assert w.mat is not None
-            self.world_mat[rows] = w.mat
+            self._world_mat[rows] = w.mat
 
     # windows -------------------------------------------------------------------------------
     def _window_state(self, sel: Union[slice, np.ndarray]) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -444,14 +498,13 @@ class Crowd:
             self._prev_rot[...] = self._pair_rot[c:]
             self._prev_trans[...] = self._pair_trans[c:]
             self._prev_valid = True
-        self.fresh[:] = False
         # 1. blends progress; a freeze blend holds the clock
         blending = self.blend_mode != _NONE
         self.blend_t += np.where(blending, dt, 0.0)
         done = blending & (self.blend_t >= self.blend_len - _EPS)
         running = self.blend_mode != _FREEZE
         # 2. clocks
-        p = self.pose
+        p = self.pose.copy()
         c_prev = self.clock.copy()
         if self.loop == "game":
             leave = T.leaves_loop(self._leaves[p], self.on_ground)
@@ -475,9 +528,8 @@ class Crowd:
             o_wrap = ot.loop_end & ot.looping
             d_old = rm.tick_delta(self.old_prev[cf], o_cur, o_wrap, *self._loop_track(op))
             self.old_prev[cf] = o_cur
-        # 3. the shown pose
-        self._sample(None)
-        # 4. root motion
+        # 3. keys and current frame at the new clocks; 4. root motion
+        self._locate(None)
         d_cur = self._track_now(None)
         delta = rm.tick_delta(self.d_prev, d_cur, wrapped, *self._loop_track(p))
         if d_old is not None:
@@ -501,41 +553,45 @@ class Crowd:
                           ids[d_rows])
             self.blend_mode[d_rows] = _NONE
         self.time = t1
-        # 5. queued moves cut in at a Blend segment; finished poses chain
+        # 5. queued moves cut in at a Blend segment; finished poses chain; one start for both
         smooth = running & ~reach & ~finished & ~done
         c0 = np.where(smooth, c_prev, np.nan)
+        new = np.full(c, -1, np.int64)
+        blend = np.zeros(c)
+        mode = np.full(c, self.default_mode, np.int8)
         waiting = np.nonzero((self.q_wait == _WAIT_BLEND) & running & ~finished)[0]
         if waiting.size:
-            inside = self._in_blend(self.pose[waiting], self.frame[waiting])
-            cut = waiting[inside]
+            cut = waiting[self._in_blend(self.pose[waiting], self.frame[waiting])]
             if cut.size:
-                new = self.q_pose[cut]
-                b = np.where(np.isnan(self.q_blend[cut]),
-                             np.where(new == self.pose[cut], 0.0, tb.blend_cut[self.pose[cut]]), self.q_blend[cut])
-                self._start(cut, new, b, self.q_mode[cut], t1)
+                nq, cp = self.q_pose[cut], self.pose[cut]
+                new[cut] = nq
+                blend[cut] = np.where(np.isnan(self.q_blend[cut]), np.where(nq == cp, 0.0, tb.blend_cut[cp]),
+                                      self.q_blend[cut])
+                mode[cut] = self.q_mode[cut]
         fin = np.nonzero(finished)[0]
+        stop = np.full(c, t1)
         if fin.size:
-            at = np.clip(t0 + (ck.duration[p[fin]] - c_prev[fin]), t0, t1)
-            self._close_windows(fin, at)
-            self._log.add("pose_finished", fin, at, ids[fin])
+            stop[fin] = np.clip(t0 + (ck.duration[p[fin]] - c_prev[fin]), t0, t1)
             fp = self.pose[fin]
             queued = self.q_pose[fin]
             link = tb.link[fp]
             ground = self.on_ground[fin]
-            new = np.where(queued >= 0, queued, np.where(link >= 0, link, np.where(ground, self.idle, self.fall)))
+            nf = np.where(queued >= 0, queued, np.where(link >= 0, link, np.where(ground, self.idle, self.fall)))
             rule = np.where((queued < 0) & (link < 0) & ~ground, self._fall_blend, tb.blend_end[fp])
-            b = np.where((queued >= 0) & ~np.isnan(self.q_blend[fin]), self.q_blend[fin],
-                         np.where(new == fp, 0.0, rule))
-            mode = np.where(queued >= 0, self.q_mode[fin], self.default_mode).astype(np.int8)
-            self._start(fin, new, b, mode, t1, interrupted=False)
-        changed = np.nonzero(self.fresh)[0]
+            new[fin] = nf
+            blend[fin] = np.where((queued >= 0) & ~np.isnan(self.q_blend[fin]), self.q_blend[fin],
+                                  np.where(nf == fp, 0.0, rule))
+            mode[fin] = np.where(queued >= 0, self.q_mode[fin], self.default_mode)
+        changed = np.nonzero(new >= 0)[0]
         if changed.size:
-            self._sample(changed)
-            self.d_prev[changed] = self._track_now(changed)
+            self._start(changed, new[changed], blend[changed], mode[changed], t1, stop[changed], ~finished[changed])
             c0[changed] = np.nan
+        # the shown pose of every character (those started since the last tick too)
+        self._sample(None, locate=False)
         # 6. windows, 7. kinematics and the move
         self._windows(np.ones(c, bool), t0, c0)
         self._kinematics()
+        self._dirty[:] = False
         moved = self.mover.move(self.position, world, dt)
         self.velocity = (moved.position - self.position) / dt
         self.position = np.asarray(moved.position, dtype=np.float64)

@@ -73,13 +73,13 @@ class EventLog:
         if not ch.size:
             return
         rec = np.empty(ch.size, EVENT_DTYPE)
-        rec["char"] = ch
-        rec["t"] = np.broadcast_to(np.asarray(t, dtype=np.float64), ch.shape)
+        rec["char"] = ch          # field assignment broadcasts scalars and (M,) arrays alike
+        rec["t"] = t
         rec["kind"] = _CODE[kind]
-        rec["pose"] = np.broadcast_to(np.asarray(pose), ch.shape)
-        rec["arg"] = np.broadcast_to(np.asarray(arg), ch.shape)
-        rec["code"] = np.broadcast_to(np.asarray(code), ch.shape)
-        rec["value"] = np.broadcast_to(np.asarray(value, dtype=np.float64), ch.shape)
+        rec["pose"] = pose
+        rec["arg"] = arg
+        rec["code"] = code
+        rec["value"] = value
         self._parts.append(rec)
 
     def take(self) -> np.ndarray:

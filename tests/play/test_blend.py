@@ -49,6 +49,10 @@ def test_ramp_clamps() -> None:
 @given(x0=st.floats(0, 3), v0=finite, t1=st.floats(0.02, 1.0))
 def test_bollo_curve_starts_at_the_offset_and_ends_at_zero_without_crossing(x0, v0, t1) -> None:
     c = bollo_coefficients(np.array(x0), np.array(v0), np.array(t1))
+    if c[..., 6] == 0:                                       # would be gone within a microsecond
+        assert x0 < 2e-7 * abs(v0) + 1e-12                    # t_cross = -5 x0 / v0 < 1 µs
+        assert bollo_eval(c, np.array(0.0)) == 0.0
+        return
     assert bollo_eval(c, np.array(0.0)) == np.float64(x0) or abs(bollo_eval(c, np.array(0.0)) - x0) < 1e-12
     end = c[..., 6]
     assert end <= t1 + 1e-12
@@ -84,3 +88,34 @@ def test_inertialization_starts_on_the_old_pose_and_ends_on_the_new() -> None:
     assert np.max(quat.angle_between(o_r, new_r)) < 1e-5      # nothing left over
     np.testing.assert_allclose(o_t, new_t, atol=1e-6)
     assert np.all(ine.duration(rows) <= 0.2 + 1e-12)
+
+
+def test_inertialization_numba_and_numpy_agree() -> None:
+    if "numba" not in jobs.available_backends():
+        import pytest
+        pytest.skip("numba unavailable")
+    rng = np.random.default_rng(5)
+    c, n = 6, 9
+    prev_r, prev_t = _rand_pose(rng, c, n)
+    cur_r = quat.normalize(prev_r + 0.05 * rng.normal(size=prev_r.shape)).astype(np.float32)
+    cur_t = (prev_t + 0.05 * rng.normal(size=prev_t.shape)).astype(np.float32)
+    new_r, new_t = _rand_pose(rng, c, n)
+    rows = np.array([0, 2, 3, 5])
+    outs = []
+    for backend in ("numba", "numpy"):
+        with jobs.use_backend(backend):
+            ine = Inertialization(c, n)
+            ine.start(rows, prev_r[rows], prev_t[rows], cur_r[rows], cur_t[rows], new_r[rows], new_t[rows], 1 / 30,
+                      np.full(rows.size, 0.25))
+            res = []
+            for e in (0.0, 0.05, 0.1, 0.3):
+                o_r = np.empty((rows.size, n, 4), np.float32)
+                o_t = np.empty((rows.size, n, 3), np.float32)
+                ine.apply(rows, np.full(rows.size, e), new_r[rows], new_t[rows], o_r, o_t)
+                res.append((o_r, o_t))
+            outs.append((ine, res))
+    (a, ra), (b, rb) = outs
+    np.testing.assert_allclose(a.rcoef[rows, :, 5:], b.rcoef[rows, :, 5:], atol=1e-9)   # x0, t1
+    for (ar, at), (br, bt) in zip(ra, rb):
+        assert np.max(quat.angle_between(ar, br)) < 1e-5
+        np.testing.assert_allclose(at, bt, atol=1e-5)
