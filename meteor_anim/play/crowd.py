@@ -101,6 +101,7 @@ class Crowd:
         self.pose = np.full(c, self.idle, np.int64)
         self.clock = np.zeros(c)
         self.looping = tb.clock.has_loop[self.pose].copy()
+        self.fresh = np.ones(c, bool)        # the pose started since the last tick began (shown first now)
         self.frame = np.zeros(c, np.int64)
         # blends
         self.blend_mode = np.zeros(c, np.int8)
@@ -353,6 +354,7 @@ class Crowd:
         self.blend_len[rows] = np.where(real, blend, 0.0)
         self.q_pose[rows] = -1
         self.q_wait[rows] = _WAIT_NONE
+        self.fresh[rows] = True
         # what the tick needs at once (the frame for queued moves, the root-motion reference);
         # the pose itself is computed with the next tick or read (_flush)
         self._ka[rows], self._kb[rows], self._alpha[rows] = ka, kb, al
@@ -498,6 +500,7 @@ class Crowd:
             self._prev_rot[...] = self._pair_rot[c:]
             self._prev_trans[...] = self._pair_trans[c:]
             self._prev_valid = True
+        self.fresh[:] = False
         # 1. blends progress; a freeze blend holds the clock
         blending = self.blend_mode != _NONE
         self.blend_t += np.where(blending, dt, 0.0)
