@@ -3,8 +3,8 @@ character (or on character 0 of a game folder).
 
 Steps, each printing one progress line: write the sample folder; export a GLB with every
 playable pose; play a walk into an attack on the action player (the game's freeze blend
-included) and render it to an animated GIF; print the command that opens the browser
-viewer.  Everything lands in one output folder, with a ``demo.json`` summary.  This is the
+included) and render it to an animated GIF; simulate a walk into a wall and a jump (player
+and character controller) with its plot; print the command that opens the browser viewer.  Everything lands in one output folder, with a ``demo.json`` summary.  This is the
 one layer that may use both ``synthetic`` and ``outputs``, so the orchestration lives here.
 """
 from __future__ import annotations
@@ -16,7 +16,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Sequence, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 from .commands import command
 
@@ -52,7 +52,7 @@ def _step(result: DemoResult, name: str, index: int, total: int,
 
 def run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.PathLike]] = None,
              character: int = SAMPLE_CHARACTER, *, progress: Callable[[str], None] = print,
-             steps: Sequence[str] = ("sample", "glb", "gif", "viewer")) -> DemoResult:
+             steps: Sequence[str] = ("sample", "glb", "gif", "simulate", "viewer")) -> DemoResult:
     """Run the demo into ``out_dir``; without ``folder`` on the generated sample."""
     from .._atomic import atomic_write_bytes
     from ..model.character import load_character
@@ -101,6 +101,12 @@ def run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.Pa
         what = f"pose {walk} into {attack}" if attack is not None else f"pose {walk} (no playable attack)"
         done(f"GIF of {what}, {len(frames)} frames at {GIF_FPS} fps", path)
 
+    if "simulate" in steps:
+        n += 1
+        done = _step(result, "simulate", n, total, progress)
+        path, line = _simulate_step(ch, out, character)
+        done(line, path)
+
     if "viewer" in steps:
         n += 1
         done = _step(result, "viewer", n, total, progress)
@@ -113,6 +119,53 @@ def run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.Pa
     atomic_write_bytes(out / "demo.json", (json.dumps(summary, indent=2, ensure_ascii=False) + "\n").encode(),
                        overwrite=True)
     return result
+
+
+#: The simulate step's world: a floor and a wall whose face is WALL_Y (native -Y is forward).
+WALL_Y = -100.0
+WALL_SCENE = {"up": "z",
+              "planes": [{"point": [0, 0, 0], "normal": [0, 0, 1]}],
+              "boxes": [{"min": [-200, WALL_Y - 40, 0], "max": [200, WALL_Y, 120]}]}
+
+
+def wall_script(walk: int, jump_pose: Optional[int]) -> Dict[str, Any]:
+    """Walk forward into the wall (it stops there), turn round at 2.0 s, walk away, jump at
+    2.4 s (the game's full take-off speed, 368.8 units/s: apex 68), land, walk on."""
+    cmds: List[Dict[str, Any]] = [{"t": 0, "play": walk}, {"t": 2.0, "face_deg": 180}]
+    if jump_pose is not None:
+        cmds.append({"t": 2.4, "play": jump_pose})
+    cmds.append({"t": 2.4, "jump": 368.8})
+    return {"dt": 1 / 30, "duration": 4.0, "start": {"position": [0, 0, 0], "facing_deg": 0}, "commands": cmds}
+
+
+def _simulate_step(ch: Any, out: Path, character: int) -> Tuple[Path, str]:
+    from .._atomic import atomic_write_bytes
+    from ..motion.constants import RADIUS
+    from ..motion.simulate import simulate
+    from ..motion.world import World
+    from ..outputs.trajectory_plot import write_plot
+    from ..play.script import check_script
+    from ..synthetic.demo import pick_moves
+    walk, _ = pick_moves(ch)
+    jump = 151 if ch.poses is not None and any(p.id == 151 for p in ch.playable_poses()) else None
+    doc = wall_script(walk, jump)
+    for name, obj in (("wall_scene.json", WALL_SCENE), ("wall_script.json", doc)):
+        atomic_write_bytes(out / name, (json.dumps(obj, indent=1) + "\n").encode(), overwrite=True)
+    world = World.from_scene(WALL_SCENE, str(out / "wall_scene.json"))
+    res = simulate(ch, check_script(doc, str(out / "wall_script.json")), world)
+    path = out / f"p{character}_wall_jump.json"
+    atomic_write_bytes(path, (json.dumps(res, ensure_ascii=False) + "\n").encode(), overwrite=True)
+    plot = out / f"p{character}_wall_jump.png"
+    write_plot(plot, res, world, title=f"character {character}: walk into a wall, turn, jump")
+    ticks = res["ticks"]
+    hit = next((tk for tk in ticks if tk["touching_wall"]), None)
+    apex = max(tk["position"][2] for tk in ticks)
+    if hit is None:
+        wall = "did not reach the wall"
+    else:
+        gap = abs(hit["position"][1] - WALL_Y) - float(RADIUS)
+        wall = f"stopped at the wall at t = {hit['t']:.2f} s (gap {gap:.2f})"
+    return path, f"simulate: walk (pose {walk}) {wall}; jump apex z = {apex:.1f}; plot {plot}"
 
 
 def _quote(p: Path) -> str:

@@ -70,3 +70,23 @@ def test_demo_on_a_game_folder(data_dir: Path, tmp_path: Path, capsys):
     assert main(["demo", str(data_dir), "--out", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
     assert "character 0" in out and (tmp_path / "o" / "p0.glb").exists()
+
+
+def test_demo_simulate_shows_the_wall_stop_and_the_jump(demo_run):
+    from meteor_anim.cli.demo import WALL_Y
+    from meteor_anim.motion.constants import RADIUS
+    _, text, out = demo_run
+    ticks = json.loads((out / "p0_wall_jump.json").read_text(encoding="utf-8"))["ticks"]
+    at_wall = [tk for tk in ticks if tk["touching_wall"]]
+    assert at_wall and all(tk["pose"] == 140 and tk["t"] < 2.0 + 1e-6 for tk in at_wall)
+    ys = [tk["position"][1] for tk in at_wall]
+    assert max(ys) - min(ys) < 1e-6                       # it stays stopped, pressed against the wall
+    assert abs(ys[0] - WALL_Y) - RADIUS < 0.05
+    first = at_wall[0]["t"]
+    assert first == pytest.approx((abs(WALL_Y) - RADIUS) / 60.0, abs=0.05)   # the walk's 60 units/s
+    assert max(tk["position"][2] for tk in ticks) == pytest.approx(68.0, abs=0.5)
+    assert any(tk["pose"] == 151 for tk in ticks) and ticks[-1]["on_ground"]
+    from PIL import Image
+    with Image.open(out / "p0_wall_jump.png") as im:
+        assert im.format == "PNG" and im.size[0] > 200
+    assert "stopped at the wall" in text
