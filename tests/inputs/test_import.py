@@ -399,3 +399,27 @@ def test_gltf_nan_key_is_an_error(p0_bnc, tmp_path) -> None:
     path.write_bytes(bytes(data))
     with pytest.raises(FormatError, match="accessor 1 .*not a finite number"):
         import_animation(sk, path)
+
+
+def test_name_in_the_tables_codec(p0_exports, p0_bnc, tmp_path) -> None:
+    """A table whose names are GBK gets the new name in GBK; a new table gets Big5."""
+    from meteor_anim.formats.pos import Pose, PosFile
+    table = tmp_path / "gbk.pos"
+    formats.write(PosFile(poses=[Pose(i, name=n, name_codec="gbk", source=1, start=1, end=2)
+                                 for i, n in enumerate(["轻击", "刀轻右挥", "轻功"])]), table)
+    assert all(p.name_codec == "gbk" for p in formats.read(table).poses)
+    import_files(p0_bnc, p0_exports["bvh"], tmp_path / "a.amb", pos=table, name="新招", force=True)
+    assert formats.read(table).get(3).written_name() == "新招".encode("gbk")
+    import_files(p0_bnc, p0_exports["bvh"], tmp_path / "b.amb", pos=tmp_path / "new.pos", name="新招")
+    assert formats.read(tmp_path / "new.pos").get(0).written_name() == "新招".encode("cp950")
+
+
+def test_append_in_place_needs_force(p0_exports, p0_bnc, p0_amb, tmp_path) -> None:
+    amb = tmp_path / "p0.amb"
+    amb.write_bytes(p0_amb.read_bytes())
+    with pytest.raises(MeteorError, match="exists"):
+        import_files(p0_bnc, p0_exports["bvh"], amb, append_to=amb)
+    assert amb.read_bytes() == p0_amb.read_bytes()
+    import_files(p0_bnc, p0_exports["bvh"], amb, append_to=amb, force=True)
+    assert amb.read_bytes()[17:len(p0_amb.read_bytes())] == p0_amb.read_bytes()[17:]
+    assert formats.read(amb).num_frames == 650 + 65
