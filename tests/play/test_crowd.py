@@ -337,3 +337,33 @@ def test_bad_requests_raise_player_errors(sample, sample_table) -> None:
         pl.update(0.0)
     with pytest.raises(PlayerError, match="count"):
         Crowd(sample, 0, table=sample_table)
+
+
+def test_play_takes_one_pose_per_character(sample, sample_table) -> None:
+    crowd = Crowd(sample, 4, table=sample_table)
+    crowd.play(np.array([295, 140, 144]), chars=[3, 0, 1], blend=0)
+    assert list(crowd.pose_ids) == [140, 144, 0, 295]
+    with pytest.raises(PlayerError, match="one pose id per character"):
+        crowd.play(np.array([140, 144]), chars=[0, 1, 2])
+    with pytest.raises(PlayerError, match="one pose per call"):
+        crowd.play(np.array([140, 144]), chars=[1, 1])
+    took = crowd.queue(np.array([296, 296]), chars=[3, 0])
+    assert took.dtype == bool and took.shape == (2,)
+
+
+def test_move_scale_scales_root_motion(sample, sample_table) -> None:
+    pl = ActionPlayer(sample, table=sample_table)
+    pl.crowd.move_scale[0] = 2.0
+    pl.play(140, blend=0)
+    run(pl, 1.0)
+    assert (pl.position @ FWD) == pytest.approx(2 * WALK_SPEED, abs=0.01)
+
+
+def test_turn_with_root_follows_d_base_yaw(sample, sample_table) -> None:
+    """The sample's d_base does not turn, so the facing stays; the track's turn is zero."""
+    pl = ActionPlayer(sample, table=sample_table, turn_with_root=True)
+    pl.face(30)
+    pl.play(140, blend=0)
+    run(pl, 1.0)
+    assert pl.facing_deg == pytest.approx(30)
+    assert np.allclose(sample_table.track[:, 3], 0, atol=1e-6)
