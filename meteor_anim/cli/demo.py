@@ -52,8 +52,20 @@ def _step(result: DemoResult, name: str, index: int, total: int,
 
 def run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.PathLike]] = None,
              character: int = SAMPLE_CHARACTER, *, progress: Callable[[str], None] = print,
-             steps: Sequence[str] = ("sample", "glb", "gif", "simulate", "viewer")) -> DemoResult:
-    """Run the demo into ``out_dir``; without ``folder`` on the generated sample."""
+             steps: Sequence[str] = ("sample", "glb", "gif", "simulate", "viewer"),
+             backend: str = "numpy") -> DemoResult:
+    """Run the demo into ``out_dir``; without ``folder`` on the generated sample.
+
+    The jobs run on their numpy ``backend``: for one small character the compiled kernels'
+    first-use compilation (tens of seconds on a fresh install) would cost far more than it
+    saves (benchmarks/bench_demo.py measures both)."""
+    from ..runtime import use_backend
+    with use_backend(backend):
+        return _run_demo(out_dir, folder, character, progress, steps)
+
+
+def _run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.PathLike]],
+              character: int, progress: Callable[[str], None], steps: Sequence[str]) -> DemoResult:
     from .._atomic import atomic_write_bytes
     from ..model.character import load_character
     from ..synthetic.demo import GIF_FPS, GIF_SIZE, pick_moves, walk_into_attack
