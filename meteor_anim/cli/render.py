@@ -1,58 +1,131 @@
-"""``meteor-anim render``: a PNG preview of a character at a pose, or a contact sheet."""
+"""``meteor-anim render``: a character drawn on the CPU -- a still, a contact sheet, or a
+whole move as GIF / WebP / MP4, the format chosen by the output's extension."""
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
-from typing import Any, Dict
+from typing import Any, Callable, Dict, List, Tuple
 
 from .commands import _emit, command
 
 
+def _number(kind: type, lo: float, hi: float, what: str) -> Callable[[str], Any]:
+    """An argparse type: a finite ``kind`` in [lo, hi], the range named in the message."""
+    def parse(text: str) -> Any:
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} must be a number in {lo:g}..{hi:g}, not {text!r}") from None
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise argparse.ArgumentTypeError(f"{what} must be in {lo:g}..{hi:g}, not {text}")
+        return v
+    return parse
+
+
+def _size(text: str) -> Tuple[int, int]:
+    """``WxH`` or ``N`` (square), each side 16..4096 pixels."""
+    parts = text.lower().split("x")
+    try:
+        dims = [int(p) for p in parts]
+    except ValueError:
+        dims = []
+    if len(dims) == 1:
+        dims = dims * 2
+    if len(dims) != 2:
+        raise argparse.ArgumentTypeError(f"size must be WxH or N (pixels, 16..4096), not {text!r}")
+    if not all(16 <= d <= 4096 for d in dims):
+        raise argparse.ArgumentTypeError(f"each side of the size must be in 16..4096 pixels, not {text}")
+    return dims[0], dims[1]
+
+
+def _output(text: str) -> Path:
+    from ..errors import MeteorError
+    from ..outputs.movie import render_format
+    try:
+        render_format(text)
+    except MeteorError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return Path(text)
+
+
 @command
 def add_render(sub: Any) -> None:
-    p = sub.add_parser("render", help="render a PNG preview of a character (CPU, no GPU)",
-                       description="Skin character N at its rest pose, at time T of pose P, or at raw frame F, "
-                                   "and draw it textured and lit from the front into a PNG. With --sheet K, "
-                                   "K renders spread over the pose, tiled into one image.")
+    from ..model.folder import LODS
+    p = sub.add_parser("render", help="draw a character on the CPU: PNG still, contact sheet, or GIF/WebP/MP4 of a move",
+                       description="Skin character N at its rest pose, at time T of pose P, or at raw frame F, and "
+                                   "draw it textured and lit, over a ground grid with a soft shadow. The output's "
+                                   "extension picks the format: .png (a still), .gif/.webp/.mp4 (with --pose: the "
+                                   "whole move at --fps, in one framing). With --sheet K, K moments of the pose "
+                                   "tiled into one image, each labelled with its time.")
     p.add_argument("folder", type=Path, help="game folder")
-    p.add_argument("-c", "--character", type=int, required=True, metavar="N")
+    p.add_argument("-c", "--character", type=_number(int, 0, 9999, "character"), required=True, metavar="N")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--rest", action="store_true", help="the T-pose (default)")
-    g.add_argument("--pose", type=int, metavar="P", help="pose id")
-    g.add_argument("--frame", type=int, metavar="F", help="raw frame number of --source")
-    p.add_argument("--time", type=float, default=0.0, metavar="T", help="seconds into --pose (default 0)")
+    g.add_argument("--pose", type=_number(int, 0, 100000, "--pose"), metavar="P", help="pose id")
+    g.add_argument("--frame", type=_number(int, 0, 10_000_000, "--frame"), metavar="F",
+                   help="raw frame number of --source")
+    p.add_argument("--time", type=_number(float, 0.0, 3600.0, "--time"), default=0.0, metavar="T",
+                   help="seconds into --pose for a still (default 0)")
     p.add_argument("--source", type=int, choices=(0, 1), default=1, help="frame source for --frame (default 1)")
-    p.add_argument("--sheet", type=int, default=0, metavar="K", help="with --pose: K renders over the pose, tiled")
-    p.add_argument("--columns", type=int, default=4, help="tiles per row of a --sheet (default 4)")
-    p.add_argument("--size", type=int, default=512, help="pixels per image side (default 512)")
-    p.add_argument("--yaw", type=float, default=0.0, help="turn the camera around the character, degrees")
-    p.add_argument("--lod", choices=("full", "800", "300"), default=None, help="mesh detail")
+    p.add_argument("--sheet", type=_number(int, 1, 256, "--sheet"), default=0, metavar="K",
+                   help="with --pose: K moments of the pose, tiled")
+    p.add_argument("--columns", type=_number(int, 1, 64, "--columns"), default=4, help="tiles per row of a --sheet")
+    p.add_argument("--size", type=_size, default=(512, 512), metavar="WxH",
+                   help="picture (or tile) size in pixels, WxH or N (default 512x512)")
+    p.add_argument("--fps", type=_number(float, 1.0, 120.0, "--fps"), default=30.0,
+                   help="frames per second of a GIF/WebP/MP4 (default 30)")
+    p.add_argument("--frames", type=_number(int, 1, 5000, "--frames"), default=None, metavar="K",
+                   help="frames of a GIF/WebP/MP4 (default: one pass of the pose at --fps; loops wrap at the "
+                        "game's loop)")
+    p.add_argument("--yaw", type=_number(float, -360.0, 360.0, "--yaw"), default=0.0,
+                   help="turn the camera around the character, degrees")
+    p.add_argument("--pitch", type=_number(float, -89.0, 89.0, "--pitch"), default=10.0,
+                   help="the camera looks down by this many degrees (default 10)")
+    p.add_argument("--supersample", type=_number(int, 1, 8, "--supersample"), default=3,
+                   help="anti-aliasing: draw this many times larger, then average down (default 3)")
+    p.add_argument("--lod", choices=LODS, default=None, help="mesh detail")
+    from ..outputs import ALPHA_MODES
+    p.add_argument("--alpha", choices=ALPHA_MODES, default="mask",
+                   help="\"ALPHA\" materials: mask = alpha test at 0.5 (default), blend = blended")
     p.add_argument("--no-texture", action="store_true", help="flat grey instead of the textures")
-    p.add_argument("-o", "--out", type=Path, required=True, help="output .png")
+    p.add_argument("--no-ground", action="store_true", help="no ground grid and shadow")
+    p.add_argument("-o", "--out", type=_output, required=True, metavar="OUT",
+                   help="output file: .png, .gif, .webp or .mp4")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=run_render)
 
 
 def run_render(args: argparse.Namespace) -> int:
-    from .._atomic import atomic_write_bytes
+    import numpy as np
+
     from ..errors import MeteorError
     from ..model.character import load_character
-    from ..outputs.preview import PreviewOptions, contact_sheet, png_bytes, render
-    if not 16 <= args.size <= 8192:
-        raise MeteorError(f"--size must be between 16 and 8192, not {args.size}")
+    from ..outputs.movie import ANIMATED, render_format, write_render
+    from ..outputs.preview import PreviewOptions, contact_sheet, move_times, render, render_frames
+    fmt = render_format(args.out)
     if args.sheet and args.pose is None:
         raise MeteorError("--sheet needs --pose")
-    if args.sheet < 0 or args.sheet > 256:
-        raise MeteorError("--sheet takes 1..256 renders")
+    if args.frames is not None and (args.pose is None or args.sheet or fmt not in ANIMATED):
+        raise MeteorError("--frames needs --pose and a .gif, .webp or .mp4 output")
+    if fmt == "mp4" and (args.size[0] % 2 or args.size[1] % 2) and not args.sheet:
+        raise MeteorError(f"--size for an .mp4 must be even, not {args.size[0]}x{args.size[1]}")
     if not args.force and args.out.exists():
         raise MeteorError(f"{args.out}: exists; use --force to overwrite")
     ch = load_character(args.folder, args.character, args.lod)
-    opts = PreviewOptions(size=args.size, yaw=args.yaw, textured=not args.no_texture)
+    w, h = args.size
+    opts = PreviewOptions(width=w, height=h, yaw=args.yaw, pitch=args.pitch, textured=not args.no_texture,
+                          alpha=args.alpha, supersample=args.supersample, ground=not args.no_ground)
     mode: Dict[str, Any]
+    frames: List[Any]
     if args.sheet:
-        image = contact_sheet(ch, args.pose, args.sheet, columns=args.columns, options=opts)
+        frames = [contact_sheet(ch, args.pose, args.sheet, columns=args.columns, options=opts)]
         mode = {"pose": args.pose, "sheet": args.sheet}
+    elif args.pose is not None and fmt in ANIMATED:
+        times = move_times(ch.clip(args.pose).duration, args.fps, args.frames)
+        frames = render_frames(ch, args.pose, times, options=opts)
+        mode = {"pose": args.pose, "duration": round(float(len(times) / args.fps), 6)}
     else:
         if args.pose is not None:
             mode = {"pose": args.pose, "time": args.time}
@@ -60,9 +133,13 @@ def run_render(args: argparse.Namespace) -> int:
             mode = {"frame": args.frame, "source": args.source}
         else:
             mode = {"rest": True}
-        image = render(ch, options=opts, **mode)
-    atomic_write_bytes(args.out, png_bytes(image), overwrite=args.force)
-    info = {"path": str(args.out), "width": int(image.shape[1]), "height": int(image.shape[0]),
-            "character": args.character, **mode}
-    _emit(info, args.json, f"{args.out}: {image.shape[1]}x{image.shape[0]} preview of character {args.character}")
+        frames = [render(ch, options=opts, **mode)]
+    if fmt == "mp4" and (frames[0].shape[0] % 2 or frames[0].shape[1] % 2):
+        frames = [np.pad(f, ((0, f.shape[0] % 2), (0, f.shape[1] % 2), (0, 0)), mode="edge") for f in frames]
+    write_render(args.out, frames, fps=args.fps, overwrite=args.force)
+    height, width = frames[0].shape[:2]
+    info = {"path": str(args.out), "format": fmt, "width": int(width), "height": int(height),
+            "frames": len(frames), "fps": args.fps, "character": args.character, **mode}
+    what = f"{len(frames)} frames at {args.fps:g} fps" if len(frames) > 1 else "still"
+    _emit(info, args.json, f"{args.out}: {width}x{height} {fmt} ({what}) of character {args.character}")
     return 0

@@ -1,149 +1,305 @@
-"""Rendered previews: a skinned character drawn to a PNG on the CPU, no GPU, no window.
+"""Rendered previews: a skinned character drawn on the CPU, no GPU, no window -- a still,
+a contact sheet, or the frames of a whole move (written by :mod:`.movie`).
 
-A small z-buffered triangle rasteriser over numpy: the mesh is skinned by the runtime at
-the requested pose, projected orthographically from the front (the character faces -Y in
-its native Z-up space), textured from its materials and lit with one directional light.
-Enough to check an export, a pose or a texture at a glance, or to make contact sheets.
+The mesh is skinned by the runtime at each requested time, projected orthographically by a
+camera in front of the character (it faces -Y in its native Z-up space) turned by ``yaw``
+and looking down by ``pitch``, and drawn by the compiled rasteriser of :mod:`.raster`:
+depth-tested, textures filtered bilinearly, "ALPHA" materials alpha-tested at 0.5 (or
+blended back to front with ``alpha="blend"``), lit by one directional light.  Under it a
+ground grid with a soft (blurred) shadow; everything is drawn ``supersample`` times larger
+and averaged down (anti-aliasing).  All frames of a move share one framing, so root
+motion shows.
 """
 from __future__ import annotations
 
 import io
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from .._atomic import atomic_write_bytes
-from ..errors import MissingDataError
+from ..errors import MeteorError, MissingDataError
 from ..model.character import Character
-from ..play.character import local_pose, skin_pose
+
+__all__ = ["BACKGROUND", "PreviewOptions", "render", "render_frames", "render_sequence", "contact_sheet",
+           "png_bytes", "gif_bytes", "render_to_file", "move_times"]
 
 #: background colour (RGBA)
 BACKGROUND = (40, 44, 52, 255)
+_GROUND = np.array([58.0, 63.0, 72.0])
+_LINE = np.array([92.0, 98.0, 108.0])
+Bounds = Tuple[np.ndarray, np.ndarray]
 
 
 @dataclass
 class PreviewOptions:
-    size: int = 512            # image height and width in pixels
+    """How a preview is drawn (the ``render`` command's options map onto these)."""
+
+    size: int = 512            # width and height in pixels, unless width/height are given
     yaw: float = 0.0           # turn the camera around the character (degrees, + = to its left)
     margin: float = 0.06       # empty border, as a fraction of the image
     textured: bool = True
+    width: Optional[int] = None
+    height: Optional[int] = None
+    pitch: float = 10.0        # the camera looks down by this many degrees (0: straight from the front)
+    alpha: str = "mask"        # "ALPHA" materials: "mask" (alpha test at 0.5) or "blend"
+    supersample: int = 3       # drawn this many times larger, then averaged down
+    ground: bool = True        # ground grid and soft shadow
+
+    def __post_init__(self) -> None:
+        for name in ("size", "width", "height"):
+            v = getattr(self, name)
+            if v is not None and not 1 <= int(v) <= 8192:
+                raise MeteorError(f"preview {name} must be 1-8192 pixels, not {v}")
+        if not 1 <= int(self.supersample) <= 8:
+            raise MeteorError(f"supersample must be 1-8, not {self.supersample}")
+        if self.alpha not in ("mask", "blend"):
+            raise MeteorError(f"unknown alpha mode {self.alpha!r}; expected mask or blend")
+        for name, lo, hi in (("yaw", -3600.0, 3600.0), ("pitch", -89.0, 89.0), ("margin", 0.0, 0.45)):
+            v = float(getattr(self, name))
+            if not (np.isfinite(v) and lo <= v <= hi):
+                raise MeteorError(f"preview {name} must be a number in {lo:g}..{hi:g}, not {v}")
+
+    @property
+    def dims(self) -> Tuple[int, int]:
+        """(width, height) of the image."""
+        return int(self.width or self.size), int(self.height or self.size)
 
 
-def _texture(path: Optional[Path], cache: Dict[Path, np.ndarray]) -> Optional[np.ndarray]:
-    if path is None:
-        return None
-    img = cache.get(path)
-    if img is None:
-        from PIL import Image
-        with Image.open(path) as im:
-            img = np.asarray(im.convert("RGBA"), dtype=np.uint8)
-        cache[path] = img
-    return img
+# ---------------------------------------------------------------------------------------
+# camera, skinning, framing
+# ---------------------------------------------------------------------------------------
+def _camera(yaw: float, pitch: float = 0.0) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(right, up, forward) unit axes of a camera in front of the character (which faces -Y),
+    turned by ``yaw`` and looking down by ``pitch`` (degrees)."""
+    a, b = np.radians(yaw), np.radians(pitch)
+    right = np.array([np.cos(a), np.sin(a), 0.0])
+    flat = np.array([-np.sin(a), np.cos(a), 0.0])           # horizontal, into the picture
+    z = np.array([0.0, 0.0, 1.0])
+    fwd = np.cos(b) * flat - np.sin(b) * z
+    up = np.sin(b) * flat + np.cos(b) * z
+    return right, up, fwd
 
 
-def _camera(yaw: float) -> Tuple[np.ndarray, np.ndarray]:
-    """Right and forward axes of a camera in front of the character (it faces -Y), turned by yaw."""
-    a = np.radians(yaw)
-    return np.array([np.cos(a), np.sin(a), 0.0]), np.array([-np.sin(a), np.cos(a), 0.0])
-
-
-def _skinned(ch: Character, **pose) -> Tuple[np.ndarray, np.ndarray]:
+def _skinned_many(ch: Character, local: Sequence[Tuple[np.ndarray, np.ndarray]]) -> Tuple[np.ndarray, np.ndarray]:
+    """(F,V,3) positions and normals (float64) for F local poses, skinned in one batch."""
+    from ..play.character import skin_pose
     if ch.mesh is None:
         raise MissingDataError(f"character {ch.number}: no mesh to render")
-    rot, trans = local_pose(ch, **pose)
-    pos, nrm = skin_pose(ch, rot[None], trans[None], with_normals=True)
+    rot = np.stack([r for r, _ in local])
+    trans = np.stack([t for _, t in local])
+    pos, nrm = skin_pose(ch, rot, trans, with_normals=True)
     assert nrm is not None    # with_normals=True
-    return pos[0].astype(np.float64), nrm[0].astype(np.float64)
+    return np.asarray(pos, np.float64), np.asarray(nrm, np.float64)
 
 
-def _bounds(p: np.ndarray, yaw: float) -> Tuple[np.ndarray, np.ndarray]:
-    right, _ = _camera(yaw)
-    sx, sy = p @ right, p[:, 2]
+def _pose_locals(ch: Character, pose_id: int, times: Union[Sequence[float], np.ndarray]) -> List[Tuple[np.ndarray, np.ndarray]]:
+    from ..runtime.sample import sample
+    clip = ch.clip(pose_id)
+    ka, kb, alpha = clip.timeline.locate(np.asarray(times, np.float64))
+    rot, trans = sample(clip.rotations, clip.translations, ka, kb, alpha)
+    return [(rot[i], trans[i]) for i in range(len(times))]
+
+
+def _bounds(positions: np.ndarray, opt: PreviewOptions) -> Bounds:
+    """Screen-space (lo, hi) of every vertex of every frame: one framing for all."""
+    right, up, _ = _camera(opt.yaw, opt.pitch)
+    p = positions.reshape(-1, 3)
+    sx, sy = p @ right, p @ up
     return np.array([sx.min(), sy.min()]), np.array([sx.max(), sy.max()])
 
 
+def _ground_level(ch: Character) -> float:
+    """Height of the floor: the lowest point of the mesh in its rest (bind) pose."""
+    assert ch.mesh is not None
+    return float(np.min(ch.mesh.positions[:, 2])) if ch.mesh.num_vertices else 0.0
+
+
+# ---------------------------------------------------------------------------------------
+# drawing one frame
+# ---------------------------------------------------------------------------------------
+class _Scene:
+    """What every frame of one render shares: textures, material modes, framing, floor."""
+
+    def __init__(self, ch: Character, opt: PreviewOptions, bounds: Bounds, centre_xy: np.ndarray) -> None:
+        from PIL import Image
+
+        from .raster import MODE_BLEND, MODE_MASK, MODE_OPAQUE, pack_textures
+        assert ch.mesh is not None
+        mesh = ch.mesh
+        self.ch, self.opt = ch, opt
+        images: List[Optional[np.ndarray]] = []
+        cache: Dict[Path, int] = {}
+        mat_tex = np.zeros(max(len(mesh.materials), 1), np.int64)
+        mat_mode = np.zeros(max(len(mesh.materials), 1), np.int64)
+        for i, mm in enumerate(mesh.materials):
+            path = mm.texture_path if opt.textured else None
+            if path is not None and path not in cache:
+                try:
+                    with Image.open(path) as im:
+                        images.append(np.asarray(im.convert("RGBA"), np.uint8))
+                except (OSError, ValueError) as e:
+                    raise MeteorError(f"{path}: cannot read texture: {e}") from None
+                cache[path] = len(images) - 1
+            if path is None:
+                images.append(None)
+                mat_tex[i] = len(images) - 1
+            else:
+                mat_tex[i] = cache[path]
+            alpha = mm.alpha_blend and path is not None
+            mat_mode[i] = (MODE_BLEND if opt.alpha == "blend" else MODE_MASK) if alpha else MODE_OPAQUE
+        if not images:
+            images.append(None)
+        self.flat, self.meta = pack_textures(images)
+        tm = np.asarray(mesh.triangle_materials, np.int64)
+        ok = (tm >= 0) & (tm < len(mesh.materials))
+        tm = np.where(ok, tm, 0)
+        self.tris = np.ascontiguousarray(mesh.triangles, np.int64)
+        self.tri_tex = np.ascontiguousarray(mat_tex[tm] if len(mesh.materials) else np.zeros(len(tm), np.int64))
+        self.tri_mode = np.ascontiguousarray(mat_mode[tm] if len(mesh.materials) else np.zeros(len(tm), np.int64))
+        self.blend = np.nonzero(self.tri_mode == MODE_BLEND)[0]
+        self.solid = np.nonzero(self.tri_mode != MODE_BLEND)[0]
+        self.uv = np.ascontiguousarray(mesh.uvs, np.float64)
+        w, h = opt.dims
+        ss = int(opt.supersample)
+        self.w, self.h, self.ss = w * ss, h * ss, ss
+        lo, hi = bounds
+        span = np.maximum(hi - lo, 1e-9) * (1 + 2 * opt.margin)
+        self.scale = float(min(self.w / span[0], self.h / span[1]))
+        self.centre = (lo + hi) / 2
+        self.right, self.up, self.fwd = _camera(opt.yaw, opt.pitch)
+        flat = np.array([-np.sin(np.radians(opt.yaw)), np.cos(np.radians(opt.yaw)), 0.0])
+        light = 0.35 * self.right - 0.8 * flat + 0.5 * np.array([0.0, 0.0, 1.0])
+        self.light = light / np.linalg.norm(light)
+        self.floor = _ground_level(ch)
+        self.height = float(max(hi[1] - lo[1], 1e-6))
+        self.centre_xy = centre_xy
+        self._ground: Optional[Tuple[np.ndarray, np.ndarray]] = None
+
+    def project(self, p: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        sx, sy = p @ self.right, p @ self.up
+        px = (sx - self.centre[0]) * self.scale + self.w / 2
+        py = self.h / 2 - (sy - self.centre[1]) * self.scale
+        return np.ascontiguousarray(px), np.ascontiguousarray(py), np.ascontiguousarray(p @ self.fwd)
+
+    def ground(self) -> Tuple[np.ndarray, np.ndarray]:
+        """(rgb, depth) of the floor with its grid, fading out away from the character (the
+        same for every frame: computed once)."""
+        if self._ground is not None:
+            return self._ground
+        rgb = np.empty((self.h, self.w, 3), np.float32)
+        rgb[:] = np.array(BACKGROUND[:3], np.float32)
+        depth = np.full((self.h, self.w), np.inf)
+        if self.opt.ground and abs(self.fwd[2]) > 1e-3:
+            from .raster import draw_ground
+            cam = np.zeros((4, 4))
+            cam[:3, :3] = [self.right, self.up, self.fwd]
+            cam[3, :3] = [self.centre[0], self.centre[1], self.scale]
+            draw_ground(rgb, depth, cam, self.floor, _grid_step(self.height), 0.75 * self.ss / self.scale,
+                        float(self.centre_xy[0]), float(self.centre_xy[1]), 2.2 * self.height,
+                        _GROUND, _LINE, np.array(BACKGROUND[:3], np.float64))
+        self._ground = (rgb, depth)
+        return self._ground
+
+    def shadow(self, p: np.ndarray) -> np.ndarray:
+        """(H,W) 0..1 darkening: the mesh flattened onto the floor along a steep light, blurred."""
+        from PIL import Image, ImageFilter
+
+        from .raster import cover_triangles
+        px, py, _ = self.project(_on_floor(p, self.floor))
+        mask = np.zeros((self.h, self.w), np.float32)
+        cover_triangles(self.tris, px, py, mask)
+        radius = max(1.0, 0.025 * self.height * self.scale)
+        img = Image.fromarray((mask * 255).astype(np.uint8), "L").filter(ImageFilter.GaussianBlur(radius))
+        return np.asarray(img, np.float32) / 255.0
+
+    def draw(self, p: np.ndarray, n: np.ndarray) -> np.ndarray:
+        from .raster import draw_triangles
+        g_rgb, g_depth = self.ground()
+        rgb = g_rgb.copy()
+        zbuf = g_depth.copy()
+        if self.opt.ground and np.isfinite(g_depth).any():
+            rgb *= (1.0 - 0.45 * self.shadow(p))[..., None]
+        zbuf[:] = np.where(np.isfinite(zbuf), zbuf, np.inf)
+        px, py, depth = self.project(p)
+        shade = np.ascontiguousarray(0.35 + 0.65 * np.clip(n @ self.light, 0.0, 1.0))
+        draw_triangles(self.tris, self.solid, px, py, depth, shade, self.uv, self.tri_tex, self.tri_mode,
+                       self.flat, self.meta, rgb, zbuf)
+        if len(self.blend):   # blended cut-outs after everything solid, far to near, no depth writes
+            far = np.argsort(-depth[self.tris[self.blend]].mean(axis=1), kind="stable")
+            draw_triangles(self.tris, np.ascontiguousarray(self.blend[far]), px, py, depth, shade, self.uv,
+                           self.tri_tex, self.tri_mode, self.flat, self.meta, rgb, zbuf)
+        ss = self.ss
+        if ss > 1:
+            rgb = rgb.reshape(self.h // ss, ss, self.w // ss, ss, 3).mean(axis=(1, 3))
+        out = np.empty(rgb.shape[:2] + (4,), np.uint8)
+        out[..., :3] = np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+        out[..., 3] = 255
+        return out
+
+
+def _grid_step(height: float) -> float:
+    """A round grid spacing of about a quarter of the character's height."""
+    raw = height / 4
+    mag = 10.0 ** np.floor(np.log10(raw))
+    return float(min((1, 2, 5, 10), key=lambda m: abs(m * mag - raw)) * mag)
+
+
+def _scene(ch: Character, positions: np.ndarray, opt: PreviewOptions) -> _Scene:
+    """The scene of a render: framed on every vertex of every frame, and with a ground, on
+    the shadow they cast too."""
+    p = positions.reshape(-1, 3)
+    centre = p.mean(axis=0)[:2]
+    if opt.ground and abs(opt.pitch) > 0.1:
+        p = np.concatenate([p, _on_floor(p, _ground_level(ch))])
+    return _Scene(ch, opt, _bounds(p, opt), centre)
+
+
+#: direction of the light that casts the ground shadow (steep, from the front right)
+_SHADOW_DIR = np.array([0.15, 0.25, -1.0])
+
+
+def _on_floor(p: np.ndarray, floor: float) -> np.ndarray:
+    """Points flattened onto the floor along the shadow light."""
+    return p - _SHADOW_DIR[None, :] * ((p[:, 2] - floor) / _SHADOW_DIR[2])[:, None]
+
+
+# ---------------------------------------------------------------------------------------
+# public API
+# ---------------------------------------------------------------------------------------
 def render(ch: Character, *, options: Optional[PreviewOptions] = None,
-           bounds: Optional[Tuple[np.ndarray, np.ndarray]] = None, **pose) -> np.ndarray:
+           bounds: Optional[Bounds] = None, **pose) -> np.ndarray:
     """(H,W,4) uint8 RGBA image of ``ch`` at ``pose`` (``rest=True``, ``pose=P, time=T``,
     or ``frame=F, source=S`` as :func:`meteor_anim.play.character.local_pose`).
-    ``bounds`` (screen-space lo, hi) fixes the framing, e.g. across a contact sheet."""
+    ``bounds`` (screen-space lo, hi) fixes the framing."""
+    from ..play.character import local_pose
     opt = options or PreviewOptions()
-    p, n = _skinned(ch, **pose)
-    return _draw(ch, p, n, opt, bounds or _bounds(p, opt.yaw))
+    p, n = _skinned_many(ch, [local_pose(ch, **pose)])
+    sc = _scene(ch, p, opt) if bounds is None else _Scene(ch, opt, bounds, p[0].mean(axis=0)[:2])
+    return sc.draw(p[0], n[0])
 
 
-def _draw(ch: Character, p: np.ndarray, n: np.ndarray, opt: PreviewOptions,
-          bounds: Tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    right, fwd = _camera(opt.yaw)
-    sx, sy, depth = p @ right, p[:, 2], p @ fwd
-    size = int(opt.size)
-    lo, hi = bounds
-    span = max(hi - lo) * (1 + 2 * opt.margin) or 1.0
-    centre = (lo + hi) / 2
-    px = (sx - centre[0]) / span * size + size / 2
-    py = size / 2 - (sy - centre[1]) / span * size
-    light = np.array([0.35, -0.8, 0.5])
-    light /= np.linalg.norm(light)
-    shade = 0.35 + 0.65 * np.clip(n @ light, 0.0, 1.0)
-
-    img = np.empty((size, size, 4), np.uint8)
-    img[:] = BACKGROUND
-    zbuf = np.full((size, size), np.inf)
-    cache: Dict[Path, np.ndarray] = {}
-    mesh = ch.mesh
-    assert mesh is not None  # checked by _skinned
-    uv = mesh.uvs.astype(np.float64)
-    for tri, mat_index in zip(mesh.triangles, mesh.triangle_materials):
-        mm = mesh.materials[mat_index] if 0 <= mat_index < len(mesh.materials) else None
-        tex = _texture(mm.texture_path, cache) if (opt.textured and mm is not None) else None
-        _raster(tri, px, py, depth, shade, uv, tex, bool(mm is not None and mm.alpha_blend), img, zbuf)
-    return img
+def move_times(duration: float, fps: float, frames: Optional[int] = None) -> np.ndarray:
+    """Play times of an animated render: ``frames`` (default one pass: duration x fps,
+    at least 1) at ``1/fps`` apart from 0."""
+    if not (np.isfinite(fps) and fps > 0):
+        raise MeteorError(f"fps must be a positive number, not {fps}")
+    n = int(frames) if frames is not None else max(1, int(round(duration * fps)))
+    if n < 1:
+        raise MeteorError(f"an animation needs at least one frame, not {n}")
+    return np.arange(n, dtype=np.float64) / float(fps)
 
 
-def _raster(tri: np.ndarray, px: np.ndarray, py: np.ndarray, depth: np.ndarray, shade: np.ndarray,
-            uv: np.ndarray, tex: Optional[np.ndarray], alpha_test: bool, img: np.ndarray, zbuf: np.ndarray) -> None:
-    """Fill one triangle: barycentric coordinates over its pixel box, depth test, texture, shade."""
-    i, j, k = (int(v) for v in tri)
-    x0, y0, x1, y1, x2, y2 = px[i], py[i], px[j], py[j], px[k], py[k]
-    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-    if abs(area) < 1e-12:
-        return
-    h, w = zbuf.shape
-    xa, xb = max(int(np.floor(min(x0, x1, x2))), 0), min(int(np.ceil(max(x0, x1, x2))), w - 1)
-    ya, yb = max(int(np.floor(min(y0, y1, y2))), 0), min(int(np.ceil(max(y0, y1, y2))), h - 1)
-    if xa > xb or ya > yb:
-        return
-    gx, gy = np.meshgrid(np.arange(xa, xb + 1) + 0.5, np.arange(ya, yb + 1) + 0.5)
-    b1 = ((gx - x0) * (y2 - y0) - (x2 - x0) * (gy - y0)) / area
-    b2 = ((x1 - x0) * (gy - y0) - (gx - x0) * (y1 - y0)) / area
-    b0 = 1 - b1 - b2
-    inside = (b0 >= 0) & (b1 >= 0) & (b2 >= 0)
-    if not inside.any():
-        return
-    z = b0 * depth[i] + b1 * depth[j] + b2 * depth[k]
-    region = zbuf[ya:yb + 1, xa:xb + 1]
-    front = inside & (z < region)
-    if not front.any():
-        return
-    s = b0 * shade[i] + b1 * shade[j] + b2 * shade[k]
-    if tex is not None:
-        u = b0 * uv[i, 0] + b1 * uv[j, 0] + b2 * uv[k, 0]
-        v = b0 * uv[i, 1] + b1 * uv[j, 1] + b2 * uv[k, 1]
-        th, tw = tex.shape[:2]
-        tu = np.mod(np.floor(u * tw), tw).astype(np.int64)
-        tv = np.mod(np.floor((1.0 - v) * th), th).astype(np.int64)   # files store v from the bottom
-        texel = tex[tv, tu].astype(np.float64)
-        if alpha_test:
-            front &= texel[..., 3] >= 128
-        rgb = texel[..., :3]
-    else:
-        rgb = np.full(gx.shape + (3,), 200.0)
-    region[front] = z[front]
-    out = img[ya:yb + 1, xa:xb + 1]
-    out[front, :3] = np.clip(rgb[front] * s[front, None], 0, 255).astype(np.uint8)
-    out[front, 3] = 255
+def render_frames(ch: Character, pose_id: int, times: Union[Sequence[float], np.ndarray], *,
+                  options: Optional[PreviewOptions] = None) -> List[np.ndarray]:
+    """RGBA images of pose ``pose_id`` at each play time (loops wrap at the game's loop,
+    one-shot poses hold their end), all in one framing."""
+    opt = options or PreviewOptions()
+    p, n = _skinned_many(ch, _pose_locals(ch, pose_id, times))
+    sc = _scene(ch, p, opt)
+    return [sc.draw(p[i], n[i]) for i in range(len(times))]
 
 
 def png_bytes(image: np.ndarray) -> bytes:
@@ -161,17 +317,16 @@ def render_to_file(ch: Character, path: Path, *, overwrite: bool = False,
 
 
 def contact_sheet(ch: Character, pose_id: int, count: int, *, columns: int = 4,
-                  options: Optional[PreviewOptions] = None) -> np.ndarray:
-    """``count`` renders evenly spaced over one pass of a pose, tiled ``columns`` wide."""
+                  options: Optional[PreviewOptions] = None, labels: bool = True) -> np.ndarray:
+    """``count`` renders evenly spaced over one pass of a pose, tiled ``columns`` wide, in
+    one framing; each tile carries its time (``labels``)."""
     if count < 1:
-        raise ValueError("a contact sheet needs at least one frame")
+        raise MeteorError("a contact sheet needs at least one frame")
     duration = ch.clip(pose_id).duration
-    times = np.linspace(0.0, duration, count, endpoint=count == 1) if count > 1 else np.array([0.0])
-    opt = options or PreviewOptions()
-    skinned = [_skinned(ch, pose=pose_id, time=float(t)) for t in times]
-    los, his = zip(*(_bounds(p, opt.yaw) for p, _ in skinned))
-    frame = (np.min(los, axis=0), np.max(his, axis=0))      # one framing: root motion shows
-    tiles = [_draw(ch, p, n, opt, frame) for p, n in skinned]
+    times = np.linspace(0.0, duration, count, endpoint=False) if count > 1 else np.array([0.0])
+    tiles = render_frames(ch, pose_id, times, options=options)
+    if labels:
+        tiles = [_label(t, f"{s:.3f} s") for t, s in zip(tiles, times)]
     cols = max(1, min(columns, count))
     rows = -(-count // cols)
     th, tw = tiles[0].shape[:2]
@@ -181,6 +336,23 @@ def contact_sheet(ch: Character, pose_id: int, count: int, *, columns: int = 4,
         r, c = divmod(idx, cols)
         sheet[r * th:(r + 1) * th, c * tw:(c + 1) * tw] = tile
     return sheet
+
+
+def _label(tile: np.ndarray, text: str) -> np.ndarray:
+    """The tile with ``text`` in its top-left corner."""
+    from PIL import Image, ImageDraw, ImageFont
+    im = Image.fromarray(tile, "RGBA")
+    d = ImageDraw.Draw(im)
+    size = max(9, min(tile.shape[0], tile.shape[1]) // 14)
+    try:
+        font = ImageFont.load_default(size=size)
+    except TypeError:          # Pillow < 10.1: one bitmap size
+        font = ImageFont.load_default()
+    x = y = max(2, size // 3)
+    box = d.textbbox((x, y), text, font=font)
+    d.rectangle((box[0] - 2, box[1] - 1, box[2] + 2, box[3] + 1), fill=(16, 18, 22, 255))
+    d.text((x, y), text, fill=(235, 235, 235, 255), font=font)
+    return np.asarray(im)
 
 
 def render_sequence(ch: Character, local_rot: np.ndarray, local_trans: np.ndarray, *,
@@ -193,13 +365,8 @@ def render_sequence(ch: Character, local_rot: np.ndarray, local_trans: np.ndarra
     trans = np.asarray(local_trans, np.float32)
     if rot.ndim != 3 or trans.shape != rot.shape[:2] + (3,):
         raise ValueError(f"local poses must be (F,N,4) and (F,N,3), got {rot.shape} and {trans.shape}")
-    if ch.mesh is None:
-        raise MissingDataError(f"character {ch.number}: no mesh to render")
     f = len(rot)
-    pos, nrm = skin_pose(ch, rot, trans, with_normals=True)
-    assert nrm is not None    # with_normals=True
-    p = pos.astype(np.float64)
-    n = nrm.astype(np.float64)
+    p, n = _skinned_many(ch, [(rot[i], trans[i]) for i in range(f)])
     if facing_deg is not None:
         a = np.radians(np.asarray(facing_deg, np.float64).reshape(f))
         c, s_ = np.cos(a)[:, None], np.sin(a)[:, None]
@@ -210,29 +377,16 @@ def render_sequence(ch: Character, local_rot: np.ndarray, local_trans: np.ndarra
         p += np.asarray(positions, np.float64).reshape(f, 1, 3)
     if not np.isfinite(p).all():
         raise ValueError("render_sequence: poses or positions are not finite")
-    opt = options or PreviewOptions()
-    los, his = zip(*(_bounds(pi, opt.yaw) for pi in p))
-    frame = (np.min(los, axis=0), np.max(his, axis=0))
-    return [_draw(ch, pi, ni, opt, frame) for pi, ni in zip(p, n)]
+    sc = _scene(ch, p, options or PreviewOptions())
+    return [sc.draw(p[i], n[i]) for i in range(f)]
 
 
 def gif_bytes(frames: Sequence[np.ndarray], fps: float) -> bytes:
-    """An endlessly looping animated GIF of RGBA ``frames`` at ``fps`` (Pillow; one shared
-    palette so colours do not flicker between frames)."""
-    from PIL import Image
+    """An endlessly looping animated GIF of RGBA ``frames`` at ``fps`` (see
+    :func:`meteor_anim.outputs.movie.encode`)."""
+    from .movie import encode
     if not frames:
         raise ValueError("a GIF needs at least one frame")
     if not (np.isfinite(fps) and 0 < fps <= 100):
         raise ValueError(f"fps must be in (0, 100], not {fps}")
-    rgb = [Image.fromarray(np.ascontiguousarray(f[..., :3])) for f in frames]
-    picks = np.unique(np.linspace(0, len(frames) - 1, min(8, len(frames))).astype(int))
-    montage = np.concatenate([np.asarray(frames[i])[..., :3] for i in picks], axis=0)
-    pal = Image.fromarray(np.ascontiguousarray(montage)).quantize(colors=255, method=Image.Quantize.MEDIANCUT)
-    images = [im.quantize(palette=pal, dither=Image.Dither.NONE) for im in rgb]
-    # GIF delays are whole centiseconds: spread the rounding so the total time is right
-    ends = np.round(np.arange(1, len(images) + 1) * (100.0 / fps)).astype(int)
-    delays = np.maximum(np.diff(np.concatenate([[0], ends])), 2) * 10
-    buf = io.BytesIO()
-    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], loop=0,
-                   duration=[int(d) for d in delays], disposal=1, optimize=False)
-    return buf.getvalue()
+    return encode(frames, "gif", fps)

@@ -178,7 +178,7 @@ def test_character_17_face_is_not_covered_by_hair(page: Page, site: Site) -> Non
     web = data_url_image(page.js("() => window.meteorViewer.snapshot({view: 'front', size: 512})")).astype(int)
     ch = load_character(site.catalogue.folder, 17)
     assert any(m.alpha_blend for m in ch.mesh.materials)
-    cpu = render(ch, pose=0, time=0.0, options=PreviewOptions(size=512))[..., :3]
+    cpu = render(ch, pose=0, time=0.0, options=PreviewOptions(size=512, supersample=1, ground=False, pitch=0.0))[..., :3]
     cpu = cpu.astype(int)
     bg = np.array(BACKGROUND[:3])
     s_cpu = np.abs(cpu - bg).sum(-1) > 12
