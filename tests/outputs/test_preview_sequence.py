@@ -17,7 +17,7 @@ def _poses(ch, pose_id: int, times):
 
 def test_sequence_has_one_framing_so_travel_shows(sample_character):
     rot, trans = _poses(sample_character, 0, [0.0, 0.0])
-    opt = PreviewOptions(size=64)
+    opt = PreviewOptions(size=64, ground=False)   # the floor would count as "not background"
     still = render_sequence(sample_character, rot, trans, options=opt)
     assert np.array_equal(still[0], still[1])
     moved = render_sequence(sample_character, rot, trans, positions=np.array([[0, 0, 0], [60.0, 0, 0]]),
