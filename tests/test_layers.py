@@ -37,7 +37,7 @@ TOO_LONG_FOR_NOW: Set[str] = set()
 #: known circles, each owned by an open issue (a new circle fails the test)
 CIRCLES_FOR_NOW: Set[str] = set()
 #: package roots that still hold code (each with the issue that thins it)
-THICK_INITS_FOR_NOW: Set[str] = {"meteor_anim.outputs"}
+THICK_INITS_FOR_NOW: Set[str] = set()
 
 
 def _modules() -> Dict[str, Path]:
@@ -185,10 +185,10 @@ def _only_re_exports(path: Path) -> Optional[int]:
             continue
         if isinstance(node, (ast.Assign, ast.AnnAssign)):
             targets = node.targets if isinstance(node, ast.Assign) else [node.target]
-            if all(getattr(t, "id", "") in ("__all__", "__version__") for t in targets):
+            if all(getattr(t, "id", "") in ("__all__", "__version__", "_LAZY") for t in targets):
                 continue
         if isinstance(node, ast.FunctionDef) and node.name == "__getattr__":
-            continue   # a lazy re-export (the root package: `import meteor_anim` stays cheap)
+            continue   # a lazy re-export (through a _LAZY table), where measured to matter
         return node.lineno
     return None
 

@@ -20,7 +20,10 @@ from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 
 from ..errors import MeteorError, OutputError
-from . import FORMATS, ExportOptions, prepare_clips, select_poses
+from .bvh import export_bvh, sidecar_path
+from .gltf import export_gltf
+from .options import FORMATS, ExportOptions
+from .prepare import prepare_export
 
 __all__ = ["ExportResult", "BatchResult", "output_paths", "export_character", "export_folder",
            "check_outputs", "default_jobs"]
@@ -76,7 +79,6 @@ def output_paths(out_dir: PathLike, number: int, fmt: str) -> List[Path]:
     out = Path(out_dir)
     main = out / f"p{int(number)}{FORMATS[fmt]}"
     if fmt == "bvh":
-        from .bvh import sidecar_path
         return [main, sidecar_path(main)]
     return [main]
 
@@ -110,34 +112,30 @@ def export_character(folder: Any, number: int, out_dir: PathLike, options: Optio
     :func:`export_folder` turns those into failed results.  ``progress(done, total)`` is
     called as poses are prepared, when the file is built and when it is written.
     """
-    from ..model.character import load_character
     opts = options or ExportOptions()
     t0 = time.perf_counter()
     out = _prepare_out_dir(out_dir)
     paths = output_paths(out, number, opts.format)
     check_outputs(out, [number], opts.format, opts.force)
-    ch = load_character(folder, number, opts.lod, with_mesh=opts.format != "bvh")
-    poses, warnings = select_poses(ch, opts.poses)
-    if opts.poses is not None and not poses:
-        raise MeteorError(f"character {number}: none of the requested poses can be exported"
-                          + (f" ({'; '.join(warnings)})" if warnings else ""))
-    warnings = list(ch.notes) + warnings
-    total = len(poses) + 2   # each pose, then building the file, then writing it
     done = [0]
+    total = [2]   # each pose, then building the file, then writing it
+
+    def selected(count: int) -> None:
+        total[0] += count
 
     def step(k: int = 1) -> None:
         done[0] += k
         if progress is not None:
-            progress(done[0], total)
+            progress(done[0], total[0])
 
-    clips = prepare_clips(ch, poses, opts.root_motion, progress=step)
+    prep = prepare_export(folder, number, opts, with_mesh=opts.format != "bvh", on_selected=selected,
+                          progress=step)
+    ch, clips, warnings = prep.character, prep.clips, prep.warnings
     scale = opts.resolved_scale
     if opts.format == "bvh":
-        from .bvh import export_bvh
         stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion, overwrite=opts.force,
                            on_built=step)
     else:
-        from .gltf import export_gltf
         stats = export_gltf(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
                             binary=opts.format == "glb", overwrite=opts.force, on_built=step,
                             alpha=opts.alpha)

@@ -30,7 +30,8 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from ..play.root_motion import root_displacements
-from . import ExportClip, pose_table
+from .pose_table import pose_table
+from .prepare import ExportClip
 
 __all__ = ["build_bvh", "export_bvh", "BvhBuild", "euler_zxy", "sidecar_path", "BVH_FPS"]
 

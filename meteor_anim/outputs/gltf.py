@@ -40,7 +40,8 @@ import pygltflib as G
 from .. import __version__
 from ..errors import MeteorError
 from ..play.root_motion import root_displacements
-from . import ExportClip, pose_table
+from .pose_table import pose_table
+from .prepare import ExportClip
 
 __all__ = ["build_gltf", "export_gltf", "gltf_bytes", "document_json", "GltfBuild", "texture_image"]
 

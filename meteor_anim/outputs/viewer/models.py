@@ -19,6 +19,11 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from ...errors import MeteorError
+from ...model.folder import LODS, GameFolder
+from ..gltf import build_gltf, gltf_bytes
+from ..options import ExportOptions
+from ..pose_table import _clean, pose_entry
+from ..prepare import prepare_export
 from .server import Resource
 
 __all__ = ["Catalogue", "entry_frame", "why_not_playable", "GLB_TYPE", "JSON_TYPE", "NATURAL_END_BLEND"]
@@ -87,8 +92,6 @@ class Catalogue:
 
     def __init__(self, folder: Any, *, lod: Optional[str] = None, poses: Optional[Sequence[int]] = None,
                  root_motion: str = "keep", alpha: str = "mask", scale: Optional[float] = None) -> None:
-        from ...model.folder import GameFolder
-        from .. import ExportOptions
         self.folder = folder if isinstance(folder, GameFolder) else GameFolder(folder)
         self.options = ExportOptions(format="glb", lod=lod, poses=poses, root_motion=root_motion, alpha=alpha,
                                      scale=scale)
@@ -130,7 +133,6 @@ class Catalogue:
     # what the page gets ----------------------------------------------------------------
     def characters(self) -> List[Dict[str, Any]]:
         """``[{number, missing, lods, files}]`` for the picker (no model is built)."""
-        from ...model.folder import LODS
         out = []
         for n in self.numbers:
             cf = self.folder.character(n)
@@ -178,13 +180,9 @@ class Catalogue:
 
     def _build(self, number: int, lod: Optional[str]) -> Tuple[bytes, Dict[str, Any]]:
         """(GLB, pose table) of one character."""
-        from ...model.character import load_character
-        from .. import pose_entry, prepare_clips, select_poses
-        from ..gltf import build_gltf, gltf_bytes
         opts = self.options
-        ch = load_character(self.folder, number, lod, with_mesh=True)
-        chosen, warnings = select_poses(ch, opts.poses)
-        clips = prepare_clips(ch, chosen, opts.root_motion)
+        prep = prepare_export(self.folder, number, opts, lod=lod, strict=False)
+        ch, clips = prep.character, prep.clips
         build = build_gltf(ch, clips, scale=opts.resolved_scale, root_motion=opts.root_motion, alpha=opts.alpha)
         self.builds += 1
         anim = {c.pose.id: i for i, c in enumerate(clips)}
@@ -212,11 +210,10 @@ class Catalogue:
         sk = ch.skeleton
         nodes = [{"name": sk.names[i], "kind": sk.kinds[i], "parent": int(sk.parents[i])}
                  for i in range(sk.num_nodes)]
-        all_warn = list(dict.fromkeys(list(ch.notes) + warnings + list(build.warnings)))
+        all_warn = list(dict.fromkeys(prep.warnings + list(build.warnings)))
         self.warnings[number] = all_warn
         url = f"/models/p{number}{'_' + lod if lod else ''}.glb"
         table = {"character": number, "lod": lod, "glb": url, "root_motion": opts.root_motion,
                  "alpha": opts.alpha, "natural_end_blend": NATURAL_END_BLEND, "nodes": nodes,
                  "warnings": all_warn, "poses": rows}
-        from .. import _clean
         return gltf_bytes(build, binary=True), _clean(table)

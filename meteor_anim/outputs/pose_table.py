@@ -1,0 +1,118 @@
+"""The pose table written into a glTF's ``extras`` or beside a BVH (schema in docs/export.md):
+every pose of the ``.pos`` with its frames, seconds on the game's clock, loop, link and
+every timed window (attacks, trails, combo windows), and the animation that plays it.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Dict, Mapping, Optional, Sequence
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ..formats.pos import Pose
+    from ..model.character import Character
+    from ..model.timing import Timeline
+
+__all__ = ["EXTRAS_VERSION", "pose_entry", "pose_table"]
+
+#: version of the ``extras["meteor_anim"]`` schema written into the files
+EXTRAS_VERSION = 1
+
+
+def _clean(x: Any) -> Any:
+    """JSON-safe plain values (numpy scalars, tuples, non-finite floats)."""
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        f = float(x)
+        return f if np.isfinite(f) else None
+    if isinstance(x, bytes):
+        return x.decode("latin-1")
+    return x
+
+
+def _window(timeline: Optional["Timeline"], start_frame: int, first: Optional[int], last: Optional[int]) -> Dict[str, Any]:
+    """Frame window -> seconds on the pose's clock (start of ``first`` to end of ``last``),
+    clamped into the pose; None when the window lies wholly outside it."""
+    out: Dict[str, Any] = {"start_time": None, "end_time": None}
+    if timeline is None or first is None:
+        return out
+    k = timeline.num_keys
+    lo = int(first) - start_frame
+    hi = (int(last) if last is not None else int(first)) - start_frame
+    if hi < 0 or lo > k - 1 or hi < lo:
+        return out
+    lo, hi = max(lo, 0), min(hi, k - 1)
+    out["start_time"] = round(float(timeline.key_times[lo]), 6)
+    out["end_time"] = round(float(timeline.key_times[hi] + timeline.durations[hi]), 6)
+    return out
+
+
+def pose_entry(character: "Character", pose: "Pose", animation: Optional[int] = None,
+               displacement: Optional[Sequence[float]] = None) -> Dict[str, Any]:
+    """The extras record of one pose (schema in docs/export.md): frames, seconds on the
+    game's clock, loop, link and every timed window, with times for engines."""
+    tl = character.timeline(pose) if pose.start is not None else None
+    start = pose.start if pose.start is not None else 0
+    loop = None
+    if tl is not None and tl.loop is not None:
+        a, b = tl.loop
+        loop = {"start_frame": start + a, "end_frame": start + b,
+                "start_time": round(float(tl.key_times[a]), 6),
+                "end_time": round(float(tl.key_times[b] + tl.durations[b]), 6)}
+    entry: Dict[str, Any] = {
+        "id": pose.id, "name": pose.name, "source": pose.source, "start": pose.start, "end": pose.end,
+        "frames": None if tl is None else tl.num_keys,
+        "duration": None if tl is None else round(tl.duration, 6),
+        "animation": animation, "playable": bool(character.is_playable(pose)),
+        "loop": loop, "link": pose.link, "effect_type": pose.effect_type, "effect_id": pose.effect_id,
+        "segments": [{"kind": s.kind, "start": s.start, "end": s.end, "speed": s.speed,
+                      **_window(tl, start, s.start, s.end)} for s in pose.segments],
+        "attacks": [{"bones": list(a.bones), "start": a.start, "end": a.end,
+                     **_window(tl, start, a.start, a.end),
+                     "attack_type": a.attack_type, "check_friend": a.check_friend,
+                     "defense_value": a.defense_value, "defense_move": a.defense_move,
+                     "target_value": a.target_value, "target_move": a.target_move,
+                     "target_pose": a.target_pose, "target_pose_front": a.target_pose_front,
+                     "target_pose_back": a.target_pose_back, "target_pose_left": a.target_pose_left,
+                     "target_pose_right": a.target_pose_right, **({"extra": dict(a.extra)} if a.extra else {})}
+                    for a in pose.attacks],
+        "next_poses": [{"start": n.start, "end": n.end, "time": n.time, **_window(tl, start, n.start, n.end),
+                        **({"extra": dict(n.extra)} if n.extra else {})} for n in pose.next_poses],
+        "drags": [{"start": d.start, "end": d.end, "time": d.time,
+                   "color": None if d.color is None else list(d.color), **_window(tl, start, d.start, d.end),
+                   **({"extra": dict(d.extra)} if d.extra else {})} for d in pose.drags],
+    }
+    if pose.extra:
+        entry["extra"] = dict(pose.extra)
+    if displacement is not None:
+        entry["root_displacement"] = [round(float(v), 6) for v in displacement]
+    return entry   # plain values already (the .pos reader gives ints, floats, strings)
+
+
+def pose_table(character: "Character", animations: Mapping[int, int], *, fmt: str, scale: float, root_motion: str,
+               displacements: Optional[Mapping[int, Sequence[float]]] = None) -> Dict[str, Any]:
+    """The file-level table: every pose of the ``.pos`` (exported or not), with the index
+    of its animation (glTF) or clip (BVH) when it was exported."""
+    sk = character.skeleton
+    rm = sk.root_motion_node
+    disp = displacements or {}
+    poses = [pose_entry(character, p, animations.get(p.id), disp.get(p.id)) for p in (character.poses or [])]
+    fps = None
+    for src in sorted(character.sources):
+        amb = character.sources[src]
+        if amb is not None:
+            fps = amb.fps
+            break
+    head = _clean({
+        "schema": "meteor-anim pose table", "version": EXTRAS_VERSION, "format": fmt,
+        "character": character.number, "fps": fps, "space": "gltf", "up": "+Y", "units": "metres",
+        "scale": scale, "root_motion": root_motion,
+        "root_motion_node": None if rm is None else sk.names[rm],
+        "exported": len(animations)})
+    head["poses"] = poses
+    return head
