@@ -20,7 +20,7 @@ import struct
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -88,6 +88,7 @@ class GltfScene:
     animations: List[GltfAnimation]
     extras: Dict[str, Any] = field(default_factory=dict)   # root extras, then the scene's
     warnings: List[str] = field(default_factory=list)
+    animation_names: List[str] = field(default_factory=list)   # every animation of the file
 
     @property
     def num_nodes(self) -> int:
@@ -128,7 +129,15 @@ def _glb(data: bytes, path: PathArg) -> Tuple[bytes, Optional[bytes]]:
     return js, blob
 
 
-def _document(js: bytes, path: PathArg) -> Any:
+Select = Callable[[List[str]], List[int]]
+
+
+def _document(js: bytes, path: PathArg, select: Optional[Select]) -> Tuple[Any, Dict[str, Any], "_Pruned"]:
+    """(pygltflib document, the raw JSON, what was kept): json parses the text once, the
+    document is cut down to what an import reads (nodes, skins' joints, buffers, the chosen
+    animations and the accessors they use) and pygltflib builds its objects from that.  Its
+    decoder costs ~0.3 ms an object, and an exported GLB holds ~70,000 (480 animations,
+    the mesh, the pose table in extras); one animation of it needs a few hundred."""
     try:
         text = js.decode("utf-8")
     except UnicodeDecodeError as e:
@@ -143,16 +152,73 @@ def _document(js: bytes, path: PathArg) -> Any:
         raise FormatError("JSON nests too deeply", path) from None
     if not isinstance(raw, dict):
         raise FormatError("JSON document is not an object", path)
+    pruned = _prune(raw, select, path)
     import pygltflib
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            # one JSON parse: pygltflib builds its objects from the dict json made
-            return pygltflib.GLTF2.from_dict(raw, infer_missing=True), raw
+            return pygltflib.GLTF2.from_dict(pruned.doc, infer_missing=True), raw, pruned
     except RecursionError:
         raise FormatError("JSON nests too deeply", path) from None
     except Exception as e:  # pygltflib/dataclasses_json raise many types for odd documents
         raise FormatError(f"not a glTF document: {type(e).__name__}: {str(e)[:200]}", path) from None
+
+
+@dataclass(eq=False)
+class _Pruned:
+    doc: Dict[str, Any]
+    names: List[str]            # every animation's name
+    chosen: List[int]           # original index of each kept animation
+    accessors: List[int]        # original index of each kept accessor
+    extras: List[Dict[str, Any]]  # each kept animation's extras (raw)
+
+
+def _list(raw: Dict[str, Any], key: str, path: PathArg) -> List[Any]:
+    v = raw.get(key)
+    if v is None:
+        return []
+    if not isinstance(v, list):
+        raise FormatError(f"{key} is not a list", path)
+    return v
+
+
+def _prune(raw: Dict[str, Any], select: Optional[Select], path: PathArg) -> _Pruned:
+    anims = _list(raw, "animations", path)
+    accs = _list(raw, "accessors", path)
+    names = []
+    for i, a in enumerate(anims):
+        if not isinstance(a, dict):
+            raise FormatError(f"animation {i} is not an object", path)
+        nm = a.get("name")
+        names.append(nm if isinstance(nm, str) else f"animation {i}")
+    chosen = list(range(len(anims))) if select is None else list(select(names))
+    keep: Dict[int, int] = {}
+    kept_anims, extras = [], []
+    for i in chosen:
+        a = anims[i]
+        samplers = a.get("samplers")
+        out_s: List[Any] = []
+        for s in samplers if isinstance(samplers, list) else []:
+            if isinstance(s, dict):
+                s = dict(s)
+                for key in ("input", "output"):
+                    v = s.get(key)
+                    if isinstance(v, int) and not isinstance(v, bool) and 0 <= v < len(accs):
+                        s[key] = keep.setdefault(v, len(keep))
+                    else:
+                        s[key] = -1 if v is not None else None      # reported by the checks below
+            out_s.append(s)
+        kept_anims.append({**{k: v for k, v in a.items() if k != "extras"}, "samplers": out_s})
+        extras.append(_dict(a.get("extras")))
+    order = sorted(keep, key=keep.__getitem__)
+    node_keys = ("name", "children", "matrix", "translation", "rotation", "scale")
+    doc: Dict[str, Any] = {k: raw[k] for k in ("asset", "buffers", "bufferViews") if k in raw}
+    doc["nodes"] = [{k: v for k, v in n.items() if k in node_keys} if isinstance(n, dict) else n
+                    for n in _list(raw, "nodes", path)]
+    doc["skins"] = [{"joints": s.get("joints")} if isinstance(s, dict) else s for s in _list(raw, "skins", path)]
+    doc["accessors"] = [accs[i] for i in order]
+    doc["animations"] = kept_anims
+    return _Pruned(doc, names, chosen, order, extras)
 
 
 def _int(v: Any, what: str, lo: int, hi: int, path: PathArg) -> int:
@@ -178,8 +244,10 @@ def _dict(v: Any) -> Dict[str, Any]:
 
 
 class _Buffers:
-    def __init__(self, gltf: Any, blob: Optional[bytes], path: PathArg, base_dir: Optional[Path]) -> None:
+    def __init__(self, gltf: Any, blob: Optional[bytes], path: PathArg, base_dir: Optional[Path],
+                 accessor_names: Sequence[int] = ()) -> None:
         self.gltf, self.blob, self.path, self.base_dir = gltf, blob, path, base_dir
+        self.names = list(accessor_names)       # the file's index of each accessor kept
         self.cache: Dict[int, bytes] = {}
         #: accessors read once however many channels use them (a file may point 10,000
         #: channels at one accessor; each must not get its own copy)
@@ -230,6 +298,8 @@ class _Buffers:
     def accessor(self, index: Any, what: str) -> Tuple[np.ndarray, bool]:
         """(values (count, k) as float64 before normalisation, normalized flag)."""
         accs = self.gltf.accessors or []
+        if isinstance(index, int) and index == -1:
+            raise FormatError(f"{what}: accessor index is not one of the file's {len(accs)}", self.path)
         i = _int(index, f"{what} accessor", 0, len(accs) - 1, self.path)
         hit = self.values.get(i)
         if hit is None:
@@ -238,7 +308,7 @@ class _Buffers:
 
     def _accessor(self, i: int, accs: List[Any], what: str) -> Tuple[np.ndarray, bool]:
         a = accs[i]
-        where = f"accessor {i}"
+        where = f"accessor {self.names[i] if i < len(self.names) else i}"
         if getattr(a, "sparse", None) is not None:
             raise FormatError(f"{where}: sparse accessors are not read", self.path)
         ctype = getattr(a, "componentType", None)
@@ -284,16 +354,18 @@ def _normalized(vals: np.ndarray, ctype_max: float) -> np.ndarray:
     return np.maximum(vals / ctype_max, -1.0)
 
 
-def parse(data: bytes, path: PathArg = None, base_dir: Optional[Path] = None) -> GltfScene:
+def parse(data: bytes, path: PathArg = None, base_dir: Optional[Path] = None,
+          select: Optional[Select] = None) -> GltfScene:
     """Read a GLB or ``.gltf`` (by its first bytes).  ``base_dir``: where a ``.gltf``'s
-    external buffers are (None: external buffers are an error)."""
+    external buffers are (None: external buffers are an error).  ``select(names)`` gives
+    the indices of the animations to read (default all); ``animation_names`` lists all."""
     if len(data) > MAX_GLTF_BYTES:
         raise FormatError(f"file is {len(data)} bytes; the limit for glTF is {MAX_GLTF_BYTES}", path)
     if data[:4] == b"glTF":
         js, blob = _glb(data, path)
     else:
         js, blob = (data[3:] if data[:3] == b"\xef\xbb\xbf" else data), None
-    gltf, raw = _document(js, path)
+    gltf, raw, pruned = _document(js, path, select)
     nodes = gltf.nodes or []
     if not isinstance(nodes, list) or not nodes:
         raise FormatError("the document has no nodes", path)
@@ -343,15 +415,18 @@ def parse(data: bytes, path: PathArg = None, base_dir: Optional[Path] = None) ->
     for s_i, skin in enumerate(gltf.skins or []):
         for j in (getattr(skin, "joints", None) or []):
             joints[_int(j, f"skin {s_i} joint", 0, n - 1, path)] = True
-    bufs = _Buffers(gltf, blob, path, base_dir)
+    bufs = _Buffers(gltf, blob, path, base_dir, pruned.accessors)
     anims: List[GltfAnimation] = []
-    for a_i, an in enumerate(gltf.animations or []):
-        anims.append(_animation(a_i, an, n, bufs, path))
+    for k, an in enumerate(gltf.animations or []):
+        a = _animation(pruned.chosen[k], an, n, bufs, path)
+        a.extras = pruned.extras[k]
+        anims.append(a)
     extras: Dict[str, Any] = {}
-    for sc_obj in (gltf.scenes or []):
-        extras.update({k: v for k, v in _dict(getattr(sc_obj, "extras", None)).items() if k not in extras})
-    extras.update(_dict(raw.get("extras")))      # root extras win (pygltflib keeps them verbatim too)
-    return GltfScene(names, parents, tr, rot, sc, joints, anims, extras, warn)
+    for sc_obj in _list(raw, "scenes", path):
+        if isinstance(sc_obj, dict):
+            extras.update({k: v for k, v in _dict(sc_obj.get("extras")).items() if k not in extras})
+    extras.update(_dict(raw.get("extras")))      # root extras win
+    return GltfScene(names, parents, tr, rot, sc, joints, anims, extras, warn, pruned.names)
 
 
 def _check_acyclic(parents: np.ndarray, path: PathArg) -> None:

@@ -132,11 +132,12 @@ def _pick(items: List[Tuple[str, Any]], wanted: Union[None, int, str], path: str
 # ---------------------------------------------------------------------------------------
 def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int, str]) -> SourceMotion:
     from . import gltf as G
-    scene = G.parse(data, str(path), base_dir=path.parent)
-    items = [(a.name, a) for a in scene.animations]
-    if not items:
-        raise MeteorError(f"{path}: has no animation")
-    an = scene.animations[_pick(items, animation, str(path), "animation")]
+    def select(names: List[str]) -> List[int]:
+        if not names:
+            raise MeteorError(f"{path}: has no animation")
+        return [_pick([(nm, None) for nm in names], animation, str(path), "animation")]
+    scene = G.parse(data, str(path), base_dir=path.parent, select=select)
+    an = scene.animations[0]
     if not an.channels:
         raise MeteorError(f"{path}: animation {an.name!r} has no translation or rotation channels")
     table = scene.marker()
