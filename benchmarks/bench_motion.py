@@ -4,7 +4,9 @@
     python benchmarks/bench_motion.py --json   # one JSON line
 
 Keys: ``motion_tick_ms`` (one MotionCrowd tick of 100 characters walking and running on root
-motion, some jumping, in the 996-triangle ``closed_room``; median of the measured ticks),
+motion, some jumping, in the 996-triangle ``closed_room``; median of the measured ticks, in
+CPU time of this process: the development machine is shared, and wall time there measures
+the neighbours),
 ``query_us`` (time inside the collision library's calls per character per tick, measured
 around each call), ``queries_per_character`` (library calls per character per tick),
 ``floor_tick_ms`` (the same crowd on the endless floor, the baseline of the same run) and
@@ -80,10 +82,10 @@ def run(world: World, timed: bool = False) -> Dict[str, float]:
         jump = np.where(rng.random(n) < 0.01, 368.8, np.nan)
         if k == WARM:
             q0, s0 = world.queries, spent["s"]
-        t = time.perf_counter()
+        t = time.process_time()
         crowd.step(DT, rm, jump)
         if k >= WARM:
-            times.append(time.perf_counter() - t)
+            times.append(time.process_time() - t)
     per = n * TICKS
     return {"tick_ms": statistics.median(times) * 1e3, "query_us": (spent["s"] - s0) / per * 1e6,
             "queries": (world.queries - q0) / per}

@@ -69,7 +69,8 @@ class TickResult:
     on_ground: bool
     touching_wall: bool
     climb_pose: Optional[int]
-    probe: Optional[float]
+    probe_ground: bool               # the grounded probe hit within 4 (the game's MoveOnGroundEx)
+    floating: bool                   # ... and nothing within 8
 
     @property
     def contact_normal(self) -> Optional[np.ndarray]:
@@ -101,7 +102,6 @@ class Body:
     climb_fall_time: float = 0.0
     ignore_gravity: bool = False     # poses flagged IgnoreGravity: no vertical motion
     time: float = 0.0
-    probe: Optional[float] = None    # the last grounded probe's distance (None: nothing within reach)
 
     @classmethod
     def at(cls, world: World, position: Vec = (0.0, 0.0, 0.0), yaw: float = 0.0,
@@ -179,7 +179,7 @@ class Body:
         self.time += dt
         self._after_move(res, dt, stick)
         return TickResult(self.position.copy(), v.copy(), res.motion, res.flags, res.normals,
-                          self.on_ground, self.touching_wall, self.climb_pose, self.probe)
+                          self.on_ground, self.touching_wall, self.climb_pose, self.probe_ground, self.floating)
 
     def _friction(self) -> float:
         """The friction factor for this tick, from the contacts of the last one."""
@@ -199,9 +199,8 @@ class Body:
         below, sides, above = res.below, res.sides, res.above
         self.touching_wall = sides
         self.ceiling = above
-        self.probe = self.controller.probe_ground()
-        self.probe_ground = self.probe is not None and self.probe <= K.PROBE_GROUND
-        self.floating = self.probe is None or self.probe >= K.PROBE_FLOATING
+        self.probe_ground = self.controller.probe_within(K.PROBE_GROUND)
+        self.floating = not self.probe_ground and not self.controller.probe_within(K.PROBE_FLOATING)
         self.on_ground = below or self.probe_ground
         if self.climbing:
             if not sides or below or self.probe_ground:

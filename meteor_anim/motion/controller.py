@@ -55,21 +55,24 @@ class MoveResult:
 
     @property
     def below(self) -> bool:
-        return bool(self.flags & CollisionFlags.BELOW)
+        return bool(int(self.flags) & 4)
 
     @property
     def sides(self) -> bool:
-        return bool(self.flags & CollisionFlags.SIDES)
+        return bool(int(self.flags) & 1)
 
     @property
     def above(self) -> bool:
-        return bool(self.flags & CollisionFlags.ABOVE)
+        return bool(int(self.flags) & 2)
+
+
+_SIDES, _ABOVE, _BELOW = int(CollisionFlags.SIDES), int(CollisionFlags.ABOVE), int(CollisionFlags.BELOW)
 
 
 @dataclass
 class _Pass:
     center: np.ndarray
-    flags: CollisionFlags = CollisionFlags.NONE
+    flags: int = 0                            # CollisionFlags bits (plain int: cheaper)
     normals: List[np.ndarray] = field(default_factory=list)
     blocked: bool = False                    # met a surface it could not walk on
     steppable: bool = False                  # ... low enough that a step could get over it
@@ -101,8 +104,11 @@ class CharacterController:
         self._cos_slope = math.cos(math.radians(self.slope_limit)) - 1e-9
         self._shape = capsule_shape(self.radius, self.height)
         self._probe = sphere_shape(K.PROBE_RADIUS)
+        self._probe_caps: dict = {}
+        self._memo: list = []          # the last query of this capsule (World._near)
         self._half = np.array([0.0, 0.0, self.height / 2.0])
         self._position = _vec3(position, "position")
+        self._center = self._position + self._half
         self._placed = True            # set from outside: may overlap geometry until pushed out
         self.grounded = False          # the last move came down on something
 
@@ -114,12 +120,14 @@ class CharacterController:
     @position.setter
     def position(self, p: Vec) -> None:
         self._position = _vec3(p, "position")
+        self._center = self._position + self._half
         self._placed = True
 
     # ------------------------------------------------------------------ geometry
     @property
     def center(self) -> np.ndarray:
-        return self.position + self._half
+        """The capsule's centre (kept as moved, so a query at it repeats exactly)."""
+        return self._center.copy()
 
     def distance(self) -> float:
         """Signed distance from the capsule to the world (negative: overlapping)."""
@@ -132,6 +140,16 @@ class CharacterController:
         hit = self.world.sweep(self._probe, start, -_UP, length)
         return hit.travel if hit.contact is not None else None
 
+    def probe_within(self, length: float) -> bool:
+        """Whether the grounded probe (a sphere of radius 0.5 cast down from 2 units above the
+        feet) touches something within ``length``: one yes/no query of the volume the sphere
+        sweeps, a vertical capsule (the game only asks "within 4?" and "within 8?")."""
+        shape = self._probe_caps.get(length)
+        if shape is None:
+            shape = self._probe_caps[length] = capsule_shape(K.PROBE_RADIUS, length + 2 * K.PROBE_RADIUS)
+        x, y, z = self._position.tolist()
+        return self.world.overlaps(shape, x, y, z + K.PROBE_RISE - length / 2.0)
+
     def ray(self, direction: Vec, length: float, height: float = 0.0) -> Optional[float]:
         """Distance to the world along ``direction`` from the feet raised by ``height``."""
         d = np.asarray(direction, dtype=np.float64)
@@ -141,13 +159,13 @@ class CharacterController:
     def move(self, delta: Vec) -> MoveResult:
         """Move by ``delta`` (3,) as far as the world allows; see the module docstring."""
         d = _vec3(delta, "delta")
-        start = self.center
+        start = self._center
         # only a position set from outside can overlap: every move stops short of surfaces
-        c = self._depenetrate(start.copy()) if self._placed else start.copy()
+        c = self._depenetrate(start.copy()) if self._placed else start
         self._placed = False
         h = np.array([d[0], d[1], 0.0])
         rise, fall = max(d[2], 0.0), max(-d[2], 0.0)
-        flat = float(np.hypot(h[0], h[1])) > _MIN_MOVE
+        flat = abs(d[0]) + abs(d[1]) > _MIN_MOVE
 
         up = self._up(c, rise)
         side = self._side(up.center, h)
@@ -159,18 +177,19 @@ class CharacterController:
         if len(result) == 2:
             result.append(self._down(result[1].center, fall))
         end = result[-1].center
-        flags = CollisionFlags.NONE
+        flags = 0
         normals: List[np.ndarray] = []
         for p in result:
             flags |= p.flags
             normals.extend(p.normals)
-        self.grounded = bool(flags & CollisionFlags.BELOW)
+        self.grounded = bool(flags & _BELOW)
         self._position = end - self._half
-        return MoveResult(end - start, flags, normals, result[-1].landed)
+        self._center = end
+        return MoveResult(end - start, CollisionFlags(flags), normals, result[-1].landed)
 
     def _try_step(self, c: np.ndarray, h: np.ndarray, fall: float, plain: _Pass) -> Optional[List[_Pass]]:
         """The blocked side move again, raised by the step offset and lowered after."""
-        up = self._sweep_pass(c, _UP, self.step_offset, CollisionFlags.ABOVE)
+        up = self._sweep_pass(c, _UP, self.step_offset, _ABOVE)
         raised = float(up.center[2] - c[2])
         if raised <= self.gap:
             return None
@@ -186,17 +205,17 @@ class CharacterController:
             return None
         if float(np.dot(side.center - c, hd)) <= float(np.dot(plain.center - c, hd)) + 1e-6:
             return None
-        up.flags = CollisionFlags.NONE    # stepping up under a ceiling is not hitting it
+        up.flags = 0                      # stepping up under a ceiling is not hitting it
         up.normals = []
         return [up, side, down]
 
     def _up(self, c: np.ndarray, rise: float) -> _Pass:
         if rise <= _MIN_MOVE:
             return _Pass(c)
-        return self._sweep_pass(c, _UP, rise, CollisionFlags.ABOVE)
+        return self._sweep_pass(c, _UP, rise, _ABOVE)
 
-    def _sweep_pass(self, c: np.ndarray, u: np.ndarray, length: float, flag: CollisionFlags) -> _Pass:
-        hit = self.world.sweep(self._shape, c, u, length, self.gap)
+    def _sweep_pass(self, c: np.ndarray, u: np.ndarray, length: float, flag: int) -> _Pass:
+        hit = self.world.sweep(self._shape, c, u, length, self.gap, self._memo)
         p = _Pass(c + u * hit.travel)
         if hit.contact is not None:
             p.flags = flag
@@ -213,11 +232,11 @@ class CharacterController:
         rest = h.copy()
         planes: List[np.ndarray] = []
         for _ in range(MAX_SLIDES):
-            length = float(np.linalg.norm(rest))
+            length = math.sqrt(float(rest[0] * rest[0] + rest[1] * rest[1] + rest[2] * rest[2]))
             if length <= _MIN_MOVE:
                 break
             u = rest / length
-            hit = self.world.sweep(self._shape, p.center, u, length, self.gap)
+            hit = self.world.sweep(self._shape, p.center, u, length, self.gap, self._memo)
             p.center = p.center + u * hit.travel
             ct = hit.contact
             if ct is None:
@@ -225,7 +244,7 @@ class CharacterController:
             walk = [t for t in hit.ties if self._walkable(t)]
             if walk and len(walk) == len(hit.ties):
                 n = walk[0].normal
-                p.flags |= CollisionFlags.BELOW
+                p.flags |= _BELOW
             else:
                 ct = next(t for t in hit.ties if not self._walkable(t))
                 n = ct.normal.copy()
@@ -233,7 +252,7 @@ class CharacterController:
                     n[2] = 0.0
                     ln = float(np.linalg.norm(n))
                     n = n / ln if ln > 1e-9 else ct.normal
-                p.flags |= CollisionFlags.SIDES if ct.normal[2] > -0.05 else CollisionFlags.ABOVE
+                p.flags |= _SIDES if ct.normal[2] > -0.05 else _ABOVE
                 p.blocked = True
                 # the lower cap touches at height r - r * n_z above the feet; a horizontal normal
                 # means the obstacle reaches the cap's equator (r = 8 > step offset): no step over it
@@ -253,11 +272,11 @@ class CharacterController:
         rest = np.array([0.0, 0.0, -fall])
         planes: List[np.ndarray] = []
         for _ in range(MAX_SLIDES):
-            length = float(np.linalg.norm(rest))
+            length = math.sqrt(float(rest[0] * rest[0] + rest[1] * rest[1] + rest[2] * rest[2]))
             if length <= _MIN_MOVE:
                 break
             u = rest / length
-            hit = self.world.sweep(self._shape, p.center, u, length, self.gap)
+            hit = self.world.sweep(self._shape, p.center, u, length, self.gap, self._memo)
             p.center = p.center + u * hit.travel
             if hit.contact is None:
                 break
@@ -265,7 +284,7 @@ class CharacterController:
             walk = [t for t in hit.ties if t.face_normal[2] >= self._cos_slope and t.normal[2] > 0.0]
             ct = walk[0] if walk else hit.contact
             p.normals.append(ct.normal)
-            p.flags |= CollisionFlags.BELOW if ct.normal[2] > 0.0 else CollisionFlags.SIDES
+            p.flags |= _BELOW if ct.normal[2] > 0.0 else _SIDES
             if walk:
                 p.landed = ct.normal
                 # the point touched, on the lower cap: its centre minus the radius along the normal
@@ -313,7 +332,7 @@ def _clip(rest: np.ndarray, n: np.ndarray, planes: List[np.ndarray]) -> Optional
 
 
 def _vec3(x: Vec, name: str) -> np.ndarray:
-    a = np.asarray(x, dtype=np.float64).reshape(-1)
-    if a.shape != (3,) or not np.isfinite(a).all():
+    a = np.array(x, dtype=np.float64).reshape(-1)
+    if a.shape != (3,) or not (math.isfinite(a[0]) and math.isfinite(a[1]) and math.isfinite(a[2])):
         raise ValueError(f"{name} must be 3 finite numbers, got {x!r}")
-    return a.copy()
+    return a

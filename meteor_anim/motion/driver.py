@@ -11,7 +11,8 @@ Facing and homing (game-behaviour notes section 7):
 
 * **facing snap** (the game's): when a pose starts and a target is locked, the character
   turns to face it, except into idle, defence (40-88) and hurt (90-121) poses; attack poses
-  do not turn by themselves after that.
+  do not turn by themselves after that; while running (pose 144) it keeps facing a target
+  more than 20 units away.
 * **target warping** (this project's; the game has none): while an attack pose plays and
   before its last Attack window closes, the pose's remaining planar root motion ``R`` (from
   the ``d_base`` track: this tick's move plus the rest up to the window's end) is steered
@@ -38,6 +39,8 @@ if TYPE_CHECKING:   # the crowd is only read and steered, never built here
 
 #: poses the facing snap leaves alone: idle, defence and hurt (the remake's CommonAction ranges)
 NO_SNAP_POSES = frozenset({0} | set(range(40, 89)) | set(range(90, 122)))
+#: the game's run pose: while it plays, a character keeps facing a target farther than 20 units
+RUN_POSE = 144
 #: the game's turning speed (CombatData.AngularVelocity), degrees per second
 TURN_RATE_DEG = 360.0
 #: how much warping may stretch or shrink the remaining root motion
@@ -127,16 +130,20 @@ class WorldMover:
 
     # facing and homing ----------------------------------------------------------------------
     def _snap(self, cr: "Crowd") -> None:
-        """Face the target when a pose starts (the new pose's first tick does not move yet)."""
+        """Face the target when a pose starts (the new pose's first tick does not move yet),
+        and every tick of the run pose while the target is more than 20 units away."""
         seen = self._seen_pose
-        changed = np.nonzero((cr.pose != seen) | cr.fresh)[0] if seen is not None else np.arange(cr.count)
+        changed = (cr.pose != seen) | cr.fresh if seen is not None else np.ones(cr.count, bool)
         self._seen_pose = cr.pose.copy()
         ids = cr.table.pose_ids
-        for i in changed:
-            if math.isnan(self.targets[i, 0]) or int(ids[cr.pose[i]]) in self.no_snap:
+        for i in range(cr.count):
+            if math.isnan(self.targets[i, 0]):
                 continue
+            pid = int(ids[cr.pose[i]])
             d = self.targets[i, :2] - self.bodies[i].position[:2]
-            if float(np.hypot(d[0], d[1])) > 1e-6:
+            far = float(np.hypot(d[0], d[1]))
+            if (changed[i] and pid not in self.no_snap and far > 1e-6) or \
+                    (pid == RUN_POSE and far > K.RUN_FACE_MIN_DISTANCE):
                 cr.facing[i] = _yaw_facing(d)
 
     def _warp(self, cr: "Crowd", i: int, d: np.ndarray, dt: float) -> np.ndarray:

@@ -33,6 +33,9 @@ Vec = Union[Sequence[float], np.ndarray]
 MAX_CONTACTS = 256
 #: the widest margin one advancement step asks about; a longer motion takes several steps
 MAX_MARGIN = 24.0
+#: the narrowest margin a memoed query asks: a run tick at 30 ticks/s is 4.8 units (measured best
+#: of 0, 3, 5, 8 in benchmarks/bench_motion.py: wider asks return more triangles, narrower miss)
+MEMO_MARGIN = 5.0
 #: a sweep stops refining once a step is this short
 SWEEP_TOL = 1e-4
 #: advancement steps per sweep before it settles for where it is (always a safe place)
@@ -94,7 +97,7 @@ class World:
         self.face_normals[keep] = fn[keep] / ln[keep, None]
         if not keep.any():
             raise ValueError("every world triangle has zero area")
-        bvh = coal.BVHModelOBBRSS()
+        bvh = coal.BVHModelOBB()      # measured ~20% faster than OBBRSS for these queries
         bvh.beginModel(int(keep.sum()), len(v))
         bvh.addVertices(v)
         bvh.addTriangles(np.ascontiguousarray(f[keep]))
@@ -104,8 +107,11 @@ class World:
         self._face_list = [tuple(r) for r in self.face_normals.tolist()]
         self._identity = coal.Transform3s()
         self._tf = coal.Transform3s()
+        self._t3 = np.zeros(3)
         self._creq = coal.CollisionRequest(coal.CollisionRequestFlag.CONTACT, MAX_CONTACTS)
         self._cres = coal.CollisionResult()
+        self._breq = coal.CollisionRequest(coal.CollisionRequestFlag.NO_REQUEST, 1)
+        self._bres = coal.CollisionResult()
         self._dreq = coal.DistanceRequest(True)
         self._dres = coal.DistanceResult()
         self.lo = v.min(axis=0)
@@ -145,7 +151,9 @@ class World:
         floats: this is the inner loop of every sweep."""
         import coal
         self.queries += 1
-        self._tf.setTranslation(np.array((x, y, z)))
+        t3 = self._t3
+        t3[0], t3[1], t3[2] = x, y, z
+        self._tf.setTranslation(t3)
         req, res = self._creq, self._cres
         req.security_margin = margin
         res.clear()
@@ -174,6 +182,14 @@ class World:
         raw, complete = self._raw(shape, x, y, z, float(margin))
         return [self._contact(r) for r in raw], complete
 
+    def overlaps(self, shape, x: float, y: float, z: float) -> bool:
+        """Whether ``shape`` at (x, y, z) touches any triangle (stops at the first: cheap)."""
+        import coal
+        self.queries += 1
+        self._tf.setTranslation(np.array((x, y, z)))
+        self._bres.clear()
+        return bool(coal.collide(shape, self._tf, self._bvh, self._identity, self._breq, self._bres))
+
     def distance(self, shape, center: Vec) -> float:
         """Smallest signed distance from ``shape`` at ``center`` to the world."""
         import coal
@@ -182,15 +198,34 @@ class World:
         self._dres.clear()
         return float(coal.distance(shape, self._tf, self._bvh, self._identity, self._dreq, self._dres))
 
+    def _near(self, shape, x: float, y: float, z: float, margin: float, memo: Optional[list]) -> Tuple[list, bool]:
+        """:meth:`_raw` through a one-entry memo owned by the caller: a query at the very
+        point of the caller's last one, asking no wider, is answered from it (the world is
+        static).  A character standing still or walking asks at the point its last move ended
+        at, so most ticks cost one library call less.  Memoed queries ask at least
+        :data:`MEMO_MARGIN` wide, so the next tick's question fits."""
+        if memo is None:
+            return self._raw(shape, x, y, z, margin)
+        if memo and memo[0] is shape and memo[1] == x and memo[2] == y and memo[3] == z and margin <= memo[4] \
+                and memo[6]:
+            return [r for r in memo[5] if r[0] <= margin], True
+        wide = margin if margin > MEMO_MARGIN else MEMO_MARGIN
+        raw, complete = self._raw(shape, x, y, z, wide)
+        memo[:] = (shape, x, y, z, wide, raw, complete)
+        if wide == margin:
+            return raw, complete
+        return [r for r in raw if r[0] <= margin], complete
+
     def sweep(self, shape, start: Vec, direction: Vec, length: float,
-              gap: float = 0.0) -> Hit:
+              gap: float = 0.0, memo: Optional[list] = None) -> Hit:
         """Move convex ``shape`` from ``start`` along unit ``direction`` by up to ``length``,
         stopping ``gap`` short of the first triangle it would touch (conservative advancement).
 
         Never passes through anything, however long the motion: every step is bounded by the
-        distance to each nearby triangle divided by the speed of approach to it."""
-        ux, uy, uz = (float(v) for v in direction)
-        px, py, pz = (float(v) for v in start)
+        distance to each nearby triangle divided by the speed of approach to it.  ``memo``:
+        a list the caller keeps between calls (see :meth:`_near`)."""
+        ux, uy, uz = _floats3(direction)
+        px, py, pz = _floats3(start)
         length = float(length)
         travelled = 0.0
         near: list = []
@@ -200,7 +235,8 @@ class World:
             if left <= 0.0:
                 return _NO_HIT_CACHE(length)
             margin = (left if left < MAX_MARGIN else MAX_MARGIN) + gap
-            found, complete = self._raw(shape, px + travelled * ux, py + travelled * uy, pz + travelled * uz, margin)
+            found, complete = self._near(shape, px + travelled * ux, py + travelled * uy, pz + travelled * uz,
+                                         margin, memo)
             if not found:
                 step = min(left, margin - gap)
                 travelled += step
@@ -249,6 +285,12 @@ class World:
         sphere of radius 0.01), or None."""
         hit = self.sweep(_ray_sphere(), origin, direction, length)
         return hit.travel + _RAY_RADIUS if hit.contact is not None else None
+
+
+def _floats3(v: Vec) -> Tuple[float, float, float]:
+    """Three Python floats (tolist is the fast way out of a small numpy array)."""
+    a = v.tolist() if isinstance(v, np.ndarray) else [float(x) for x in v]
+    return a[0], a[1], a[2]
 
 
 def _NO_HIT_CACHE(length: float) -> Hit:

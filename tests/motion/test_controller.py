@@ -158,3 +158,24 @@ def test_bad_arguments() -> None:
         CharacterController(w, height=4)
     with pytest.raises(ValueError, match="dt"):
         Body.at(w).step(0.0)
+
+
+def test_probe_volume_query_agrees_with_the_sphere_cast() -> None:
+    """The yes/no probe (the capsule a falling sphere sweeps) says what the cast says."""
+    from meteor_anim.motion.scene import closed_room
+    w = World.from_scene(closed_room(size=200, crates=30, seed=2))
+    rng = np.random.default_rng(4)
+    c = CharacterController(w)
+    checked = 0
+    for _ in range(300):
+        c.position = (float(rng.uniform(-90, 90)), float(rng.uniform(-90, 90)), float(rng.uniform(0, 70)))
+        start = c.position + np.array([0.0, 0.0, K.PROBE_RISE])
+        if w.distance(c._probe, start) <= 1e-6:
+            continue              # the sphere starts inside something: a cast is undefined there
+        d = c.probe_ground(20.0)
+        for length in (K.PROBE_GROUND, K.PROBE_FLOATING):
+            if d is not None and abs(d - length) < 1e-3:
+                continue          # on the boundary either answer is right
+            assert c.probe_within(length) == (d is not None and d <= length)
+            checked += 1
+    assert checked > 300

@@ -146,3 +146,15 @@ def test_jump_and_target_need_character_motion(sample_character) -> None:
     from meteor_anim.play.simulate import simulate as play_simulate
     with pytest.raises(MeteorError, match="jump"):
         play_simulate(sample_character, _script([{"t": 0, "jump": 300}]))
+
+
+def test_running_keeps_facing_a_far_target(sample_character) -> None:
+    cr, m = _crowd(sample_character, world())
+    cr.play(144, blend=0)                           # the sample's run (d_base 180 u/s)
+    _run(cr, 0.2)
+    m.set_target(0, (300.0, 0.0, 0.0))
+    _run(cr, 0.5)
+    x, y = cr.position[0, :2]
+    bearing = math.degrees(math.atan2(300.0 - x, -(0.0 - y)))      # facing 0 looks along -Y
+    assert cr.facing_deg[0] == pytest.approx(bearing, abs=2.0)    # kept facing it while running
+    assert x > 40.0
