@@ -281,15 +281,18 @@ def retarget(skeleton: Skeleton, src: SourceMotion, jm: JointMap, unit_scale: Op
 
 def _root_motion(skeleton: Skeleton, rot: np.ndarray, pos: np.ndarray, source_of: np.ndarray,
                  height: float) -> bool:
-    """When ``d_base`` has no source joint but its children travel, ``d_base`` takes the
-    travel over the ground (native X, Y; relative to the first frame) and its children
-    keep their world pose.  Returns whether ``d_base`` moves."""
+    """When ``d_base`` does not move (no source joint, or one that stays put: a hips-driven
+    Blender action, an export with ``--root-motion bake``) but its children travel,
+    ``d_base`` takes the travel over the ground (native X, Y; relative to the first frame)
+    and its children keep their world pose, so the game's root motion works.  Returns
+    whether ``d_base`` moves."""
     rm = skeleton.root_motion_node
     if rm is None:
         return False
-    if source_of[rm] >= 0:
-        d = pos[:, rm] - pos[:1, rm]
-        return bool(np.abs(d).max(initial=0.0) > _TRAVEL_EPS * height)
+    d = pos[:, rm] - pos[:1, rm]
+    turn = quat.angle_between(rot[:, rm], rot[:1, rm])
+    if np.abs(d).max(initial=0.0) > _TRAVEL_EPS * height or np.max(turn, initial=0.0) > 1e-6:
+        return True                                   # d_base is animated: it carries the motion
     kids = [i for i in range(skeleton.num_nodes) if skeleton.parents[i] == rm and source_of[i] >= 0]
     if not kids:
         return False

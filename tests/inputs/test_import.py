@@ -423,3 +423,30 @@ def test_append_in_place_needs_force(p0_exports, p0_bnc, p0_amb, tmp_path) -> No
     import_files(p0_bnc, p0_exports["bvh"], amb, append_to=amb, force=True)
     assert amb.read_bytes()[17:len(p0_amb.read_bytes())] == p0_amb.read_bytes()[17:]
     assert formats.read(amb).num_frames == 650 + 65
+
+
+@pytest.mark.parametrize("mode", ["keep", "bake"])
+def test_root_motion_ends_on_d_base(mode, synth_folder, tmp_path) -> None:
+    """A pose whose d_base walks (synthetic character.amb): exported with its root motion
+    kept, or baked onto the hips with d_base held still, it comes back with d_base carrying
+    the walk over the ground and the hips where they were."""
+    from meteor_anim.outputs import ExportOptions
+    from meteor_anim.outputs.batch import export_character
+    from meteor_anim.model.character import load_character
+    ch = load_character(synth_folder, 0, with_mesh=False)
+    pid = 295
+    path = export_character(synth_folder, 0, tmp_path, ExportOptions(poses=[pid], root_motion=mode)).paths[0]
+    imp = import_animation(ch.skeleton, path, animation=str(pid))
+    assert imp.root_motion
+    sk = ch.skeleton
+    db, hips = sk.index("d_base"), sk.index("b")
+    wr, wp, clip = _world(sk, imp.frames)
+    ref = ch.clip(pid)                     # the game's keys; the import is every 1/30 s of it
+    n = len(wp)
+    rp = np.asarray(_clip_samples(sk, ref, np.arange(n) / 30.0)[1], float)
+    walk = rp[:n, db] - rp[:1, db]
+    got = wp[:n, db] - wp[:1, db]
+    assert np.abs(got[:, :2] - walk[:, :2]).max() < 1e-3 and np.abs(got[:, 2]).max() < 1e-6
+    # the hips move through the world as in the game (bake starts them from the rest stand)
+    shift = rp[0, db] - wp[0, db]
+    assert np.abs(wp[:n, hips] + shift - rp[:n, hips]).max() < 1e-3
