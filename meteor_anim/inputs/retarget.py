@@ -271,7 +271,7 @@ def retarget(skeleton: Skeleton, src: SourceMotion, jm: JointMap, unit_scale: Op
             else:
                 w_pos = pp + quat.rotate(pr, out_p[:, i])
             wr[:, i], wp[:, i] = r, w_pos
-    moved = _root_motion(skeleton, out_r, out_p, so, height)
+    moved = _root_motion(skeleton, out_r, out_p, so, height, src.root_motion_mode == "bake")
     out_r = np.asarray(quat.normalize(out_r), np.float64)
     _continuous(out_r)
     if not (np.all(np.isfinite(out_r)) and np.all(np.isfinite(out_p))):
@@ -280,12 +280,14 @@ def retarget(skeleton: Skeleton, src: SourceMotion, jm: JointMap, unit_scale: Op
 
 
 def _root_motion(skeleton: Skeleton, rot: np.ndarray, pos: np.ndarray, source_of: np.ndarray,
-                 height: float) -> bool:
-    """When ``d_base`` does not move (no source joint, or one that stays put: a hips-driven
-    Blender action, an export with ``--root-motion bake``) but its children travel,
-    ``d_base`` takes the travel over the ground (native X, Y; relative to the first frame)
-    and its children keep their world pose, so the game's root motion works.  Returns
-    whether ``d_base`` moves."""
+                 height: float, baked: bool = False) -> bool:
+    """When ``d_base`` has no source joint, or the export's markers say its motion was baked
+    onto the hips (``--root-motion bake``), and the hips travel, ``d_base`` takes the travel
+    over the ground (native X, Y; relative to the first frame) and its children keep their
+    world pose, so the game's root motion works.  A ``d_base`` the file has and holds still
+    stays still: the game's own poses shift the hips by several units over a still
+    ``d_base`` (P0 poses 20, 140, 150), and that is motion in place.  Returns whether
+    ``d_base`` moves."""
     rm = skeleton.root_motion_node
     if rm is None:
         return False
@@ -293,6 +295,8 @@ def _root_motion(skeleton: Skeleton, rot: np.ndarray, pos: np.ndarray, source_of
     turn = quat.angle_between(rot[:, rm], rot[:1, rm])
     if np.abs(d).max(initial=0.0) > _TRAVEL_EPS * height or np.max(turn, initial=0.0) > 1e-6:
         return True                                   # d_base is animated: it carries the motion
+    if source_of[rm] >= 0 and not baked:
+        return False
     kids = [i for i in range(skeleton.num_nodes) if skeleton.parents[i] == rm and source_of[i] >= 0]
     if not kids:
         return False

@@ -61,6 +61,7 @@ class SourceMotion:
     #: the rig's height at rest along the file's up axis (BVH: end sites included), file units
     rest_height: Optional[float] = None
     marker: Optional[Dict[str, Any]] = None     # the export's pose entry for this animation
+    root_motion_mode: Optional[str] = None      # the export's --root-motion, from its markers
     space: str = "gltf"
     warnings: List[str] = field(default_factory=list)
 
@@ -165,7 +166,8 @@ def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int
     return SourceMotion(str(path), "gltf", an.name, [scene.names[i] for i in order], parents,
                         scene.rotations[order], scene.translations[order], rest_uni[0], times,
                         rot[:, order], tr[:, order], uni, moves[order], scene.joints[order], False,
-                        unit_scale=unit, marker=entry, space="gltf", warnings=warns)
+                        unit_scale=unit, marker=entry, root_motion_mode=_marker_mode(table), space="gltf",
+                        warnings=warns)
 
 
 def _uniform(s: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
@@ -182,6 +184,11 @@ def _marker_scale(table: Optional[Dict[str, Any]]) -> Optional[float]:
     if isinstance(s, (int, float)) and not isinstance(s, bool) and math.isfinite(s) and s > 0:
         return float(s)
     return None
+
+
+def _marker_mode(table: Optional[Dict[str, Any]]) -> Optional[str]:
+    m = table.get("root_motion") if isinstance(table, dict) else None
+    return m if isinstance(m, str) else None
 
 
 def _marker_duration(entry: Optional[Dict[str, Any]]) -> Optional[float]:
@@ -267,7 +274,9 @@ def _bvh_source(data: bytes, path: Path, fps: float, animation: Union[None, int,
     rest_pos, height = _grounded_rest(bv, moves)
     return SourceMotion(str(path), "bvh", animation_name, list(bv.names), bv.parents.copy(), rest_rot,
                         rest_pos, np.ones(j), times, rot, pos, np.ones((n, j)), moves, np.ones(j, bool),
-                        True, unit_scale=unit, rest_height=height, marker=entry, space="gltf", warnings=warns)
+                        True, unit_scale=unit, rest_height=height, marker=entry,
+                        root_motion_mode=_marker_mode(side.get("pose_table") if side else None), space="gltf",
+                        warnings=warns)
 
 
 def _grounded_rest(bv: Any, moves: np.ndarray) -> Tuple[np.ndarray, float]:

@@ -25,3 +25,14 @@ def p0_bnc(data_dir: Path) -> Path:
 @pytest.fixture(scope="session")
 def p0_amb(data_dir: Path) -> Path:
     return data_dir / "characters" / "p0.amb"
+
+
+@pytest.fixture(scope="session")
+def p0_all_exports(data_dir: Path, tmp_path_factory) -> dict:
+    """Every playable pose of the real P0 (its own 9) as one GLB and one BVH."""
+    from meteor_anim.outputs import ExportOptions
+    from meteor_anim.outputs.batch import export_character
+    out = tmp_path_factory.mktemp("p0_all")
+    glb = export_character(data_dir, 0, out, ExportOptions(format="glb")).paths[0]
+    bvh = export_character(data_dir, 0, out, ExportOptions(format="bvh")).paths[0]
+    return {"glb": Path(glb), "bvh": Path(bvh)}
