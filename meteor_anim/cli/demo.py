@@ -172,8 +172,9 @@ def _simulate_step(ch: Any, out: Path, character: int) -> Tuple[Path, str]:
     ticks = res["ticks"]
     hit = next((tk for tk in ticks if tk["touching_wall"]), None)
     apex = max(tk["position"][2] for tk in ticks)
+    travel = max(abs(tk["position"][1]) for tk in ticks)
     if hit is None:
-        wall = "did not reach the wall"
+        wall = "did not reach the wall" + (" (its frames do not move d_base)" if travel < 1.0 else "")
     else:
         gap = abs(hit["position"][1] - WALL_Y) - float(RADIUS)
         wall = f"stopped at the wall at t = {hit['t']:.2f} s (gap {gap:.2f})"
