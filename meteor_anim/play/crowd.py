@@ -135,7 +135,6 @@ class Crowd:
         self._pair_trans = np.zeros((2 * c, n, 3), np.float32)
         self._prev_rot = np.zeros((c, n, 4), np.float32)
         self._prev_trans = np.zeros((c, n, 3), np.float32)
-        self._track_prev = self.default_mode == _INERTIALIZE
         self._prev_valid = False
         self._last_dt = 1.0 / 30.0
         self._world_rot = np.zeros((c, n, 4), np.float32)
@@ -301,8 +300,6 @@ class Crowd:
 
     def _mode_arg(self, mode: Optional[str], size: int) -> np.ndarray:
         code = self.default_mode if mode is None else _mode_code(mode)
-        if code == _INERTIALIZE:
-            self._track_prev = True
         return np.full(size, code, np.int8)
 
     # starting a pose ------------------------------------------------------------------------
@@ -496,10 +493,6 @@ class Crowd:
         tb, ck, c = self.table, self.table.clock, self.count
         t0, t1 = self.time, self.time + dt
         self._last_dt = dt
-        if self._track_prev:
-            self._prev_rot[...] = self._pair_rot[c:]
-            self._prev_trans[...] = self._pair_trans[c:]
-            self._prev_valid = True
         self.fresh[:] = False
         # 1. blends progress; a freeze blend holds the clock
         blending = self.blend_mode != _NONE
@@ -589,7 +582,11 @@ class Crowd:
         if changed.size:
             self._start(changed, new[changed], blend[changed], mode[changed], t1, stop[changed], ~finished[changed])
             c0[changed] = np.nan
-        # the shown pose of every character (those started since the last tick too)
+        # the shown pose of every character (those started since the last tick too); the one
+        # it replaces is kept: an inertialization starting next takes the old pose's speed from it
+        self._prev_rot[...] = self._pair_rot[c:]
+        self._prev_trans[...] = self._pair_trans[c:]
+        self._prev_valid = True
         self._sample(None, locate=False)
         # 6. windows, 7. kinematics and the move
         self._windows(np.ones(c, bool), t0, c0)

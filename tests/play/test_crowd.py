@@ -367,3 +367,21 @@ def test_turn_with_root_follows_d_base_yaw(sample, sample_table) -> None:
     run(pl, 1.0)
     assert pl.facing_deg == pytest.approx(30)
     assert np.allclose(sample_table.track[:, 3], 0, atol=1e-6)
+
+
+def test_inertialization_takes_the_old_pose_speed(sample, sample_table) -> None:
+    """The offsets start with the speed the old pose had (from the two poses shown before the
+    switch), not from rest: for a pose ending during a tick (jump 151 into its link 152) and
+    for a play between ticks (walk into run)."""
+    pl = ActionPlayer(sample, table=sample_table, mode="inertialize")
+    pl.play(151, blend=0)
+    for _ in range(60):
+        if any(e.kind == "pose_started" and e.pose == 152 for e in pl.update(DT)):
+            break
+    assert pl.pose == 152 and pl.blending
+    assert (pl.crowd._inert.rcoef[0, :, 4] < -1e-3).sum() >= 4
+    pl = ActionPlayer(sample, table=sample_table)
+    pl.play(140, blend=0)
+    run(pl, 10 * DT)
+    pl.play(144, blend=0.2, mode="inertialize")
+    assert (pl.crowd._inert.rcoef[0, :, 4] < -1e-3).sum() >= 4
