@@ -94,6 +94,10 @@ class Crowd:
         fall_i = tb.optional_index(fall)
         self.fall = fall_i if fall_i >= 0 else self.idle
         self._fall_blend = T.blend_time(None, T.FALL)
+        ck = tb.clock                        # d_base at each pose's LoopStart / LoopEnd key (M,2,4)
+        keys = np.where(ck.has_loop[:, None], ck.offsets[:, None] - ck.start[:, None] + ck.loop_frames,
+                        ck.offsets[:, None])
+        self._loop_vals = tb.track[keys]
         self._parents = np.ascontiguousarray(self.character.skeleton.parents)
         self._leaves = tb.exit_kind
         self.time = 0.0
@@ -148,7 +152,7 @@ class Crowd:
         self.last_events = np.empty(0, self._log.take().dtype)
         self._sample(None)
         self.d_prev[:] = self._track_now(None)
-        self._windows(np.ones(c, bool), None, None)
+        self._windows(None, None, None)
         self._kinematics()
         self._log.take()
 
@@ -433,44 +437,48 @@ class Crowd:
         drag = (tb.drag_times[p, 0] <= t) & (t <= tb.drag_times[p, 1])
         return attack, nxt, drag
 
-    def _windows(self, mask: np.ndarray, t0: Optional[float], c0: Optional[np.ndarray]) -> None:
-        """Compare windows of ``mask`` rows with their last state and emit on/off events.
-        With ``t0``/``c0`` (tick start time and clocks; NaN where the clock did not run
-        smoothly), an edge is dated where the clock crossed it, else at ``self.time``."""
-        rows = np.nonzero(mask)[0]
+    def _windows(self, mask: Optional[np.ndarray], t0: Optional[float], c0: Optional[np.ndarray]) -> None:
+        """Compare windows of ``mask`` rows (all when None) with their last state and emit
+        on/off events.  With ``t0``/``c0`` (tick start time and clocks; NaN where the clock
+        did not run smoothly), an edge is dated where the clock crossed it, else at ``self.time``."""
+        rows = np.arange(self.count) if mask is None else np.nonzero(mask)[0]
+        sel: Union[slice, np.ndarray] = slice(None) if mask is None else rows
         if not rows.size:
             return
-        attack, nxt, drag = self._window_state(rows)
+        attack, nxt, drag = self._window_state(sel)
         tb, ck = self.table, self.table.clock
-        p = self.pose[rows]
-        ids = tb.pose_ids[p]
+        p = self.pose[sel]
         now = self.time
 
-        def when(bound: np.ndarray, r: np.ndarray) -> np.ndarray:
+        def emit(kind: str, r: np.ndarray, bound: np.ndarray, arg: Union[int, np.ndarray] = -1) -> None:
             if t0 is None or c0 is None:
-                return np.full(r.size, now)
-            cc = c0[rows[r]]
-            t = t0 + (bound - cc)
-            return np.where(np.isfinite(cc), np.clip(t, t0, now), now)
+                t: Union[float, np.ndarray] = now
+            else:
+                cc = c0[rows[r]]
+                t = np.where(np.isfinite(cc), np.clip(t0 + (bound - cc), t0, now), now)
+            self._log.add(kind, rows[r], t, tb.pose_ids[p[r]], arg)
 
-        old_a = self.attack[rows]
-        off = np.nonzero((old_a >= 0) & (old_a != attack))[0]
+        old_a = self.attack[sel]
+        changed = old_a != attack
+        off = np.nonzero((old_a >= 0) & changed)[0]
         if off.size:
-            self._log.add("attack_off", rows[off], when(ck.attack_times[p[off], old_a[off], 1], off), ids[off],
-                          old_a[off])
-        on = np.nonzero((attack >= 0) & (old_a != attack))[0]
+            emit("attack_off", off, ck.attack_times[p[off], old_a[off], 1], old_a[off])
+        on = np.nonzero((attack >= 0) & changed)[0]
         if on.size:
-            self._log.add("attack_on", rows[on], when(ck.attack_times[p[on], attack[on], 0], on), ids[on], attack[on])
+            emit("attack_on", on, ck.attack_times[p[on], attack[on], 0], attack[on])
         for kind_on, kind_off, old, new, span in (
-                ("next_pose_open", "next_pose_close", self.next_open[rows], nxt, tb.next_times[p]),
-                ("drag_on", "drag_off", self.drag[rows], drag, tb.drag_times[p])):
-            o = np.nonzero(old & ~new)[0]
+                ("next_pose_open", "next_pose_close", self.next_open[sel], nxt, tb.next_times),
+                ("drag_on", "drag_off", self.drag[sel], drag, tb.drag_times)):
+            flip = old != new
+            if not flip.any():
+                continue
+            o = np.nonzero(flip & old)[0]
             if o.size:
-                self._log.add(kind_off, rows[o], when(span[o, 1], o), ids[o])
-            i = np.nonzero(~old & new)[0]
+                emit(kind_off, o, span[p[o], 1])
+            i = np.nonzero(flip & new)[0]
             if i.size:
-                self._log.add(kind_on, rows[i], when(span[i, 0], i), ids[i])
-        self.attack[rows], self.next_open[rows], self.drag[rows] = attack, nxt, drag
+                emit(kind_on, i, span[p[i], 0])
+        self.attack[sel], self.next_open[sel], self.drag[sel] = attack, nxt, drag
 
     def _close_windows(self, rows: np.ndarray, t: Union[float, np.ndarray]) -> None:
         """Windows of the pose being left close when it stops (at ``t``, per row or one time)."""
@@ -589,7 +597,7 @@ class Crowd:
         self._prev_valid = True
         self._sample(None, locate=False)
         # 6. windows, 7. kinematics and the move
-        self._windows(np.ones(c, bool), t0, c0)
+        self._windows(None, t0, c0)
         self._kinematics()
         self._dirty[:] = False
         moved = self.mover.move(self.position, world, dt)
@@ -602,13 +610,7 @@ class Crowd:
 
     def _loop_track(self, p: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """Track values at each pose's LoopEnd and LoopStart keys (C,4) each."""
-        ck = self.table.clock
-        lf = ck.loop_frames[p]
-        base = ck.offsets[p] - ck.start[p]
-        has = ck.has_loop[p]
-        le = np.where(has, base + lf[:, 1], ck.offsets[p])
-        ls = np.where(has, base + lf[:, 0], ck.offsets[p])
-        return self.table.track[le], self.table.track[ls]
+        return self._loop_vals[p, 1], self._loop_vals[p, 0]
 
     def _in_blend(self, p: np.ndarray, frame: np.ndarray) -> np.ndarray:
         """Whether the current frame is inside a Blend segment (the clock's decide says NOW
