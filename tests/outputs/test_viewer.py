@@ -504,3 +504,39 @@ def test_models_are_built_once_and_rebuilt_when_a_file_changes(synth_folder: Pat
     b = cat.resolve("/models/p1.glb")
     assert b is not None and b is not a and cat.builds == 3
     assert cat.resolve("/models/p7.glb") is None and cat.resolve("/api/p7.json") is None
+
+
+def test_pose_rows_carry_the_games_entry_frames_and_blend_times(synth_folder: Path) -> None:
+    """Entry frames and blend times come from the game's clock rules (model.timing), with the
+    entry frame's time on the exported clip's own clock."""
+    from meteor_anim.model.character import load_character
+    from meteor_anim.model.timing import CUT_IN, NATURAL_END, PoseTiming, blend_time
+    from meteor_anim.outputs.viewer import Catalogue
+    cat = Catalogue(synth_folder)
+    table = cat.pose_table(0)
+    ch = load_character(synth_folder, 0, with_mesh=False)
+    by_id = ch.poses.by_id()
+    checked = {"blend_first": 0, "after_attack_differs": 0, "next_pose": 0}
+    for row in table["poses"]:
+        if not row["shown"]:
+            continue
+        p = by_id[row["id"]]
+        pt = PoseTiming.from_pose(p, fps=ch.sources[p.source].fps)
+        tl = ch.timeline(p)
+        for tag, after in (("entry", False), ("entry_after_attack", True)):
+            assert row[tag]["frame"] == pt.entry(after)
+            assert row[tag]["time"] == round(float(tl.key_times[row[tag]["frame"] - p.start]), 6)
+        assert row["blend_out"] == {"cut_in": round(blend_time(pt, CUT_IN), 6),
+                                    "natural_end": round(blend_time(pt, NATURAL_END), 6)}
+        assert row["is_attack"] == bool(p.attacks)
+        if p.segments and p.segments[0].kind == "blend" and not (p.loop_start and p.loop_end):
+            assert row["entry"]["frame"] == max(p.segments[0].start, p.start)   # a Blend: its start
+            checked["blend_first"] += 1
+        if row["entry"]["frame"] != row["entry_after_attack"]["frame"]:
+            checked["after_attack_differs"] += 1
+        if p.next_poses and (p.next_poses[-1].time or 0) > 0.01:
+            assert row["blend_out"]["cut_in"] == round(p.next_poses[-1].time, 6)   # the NextPose Time
+            checked["next_pose"] += 1
+        elif not p.next_poses:
+            assert row["blend_out"] == {"cut_in": 0.0, "natural_end": 0.1}
+    assert all(checked.values()), checked

@@ -195,3 +195,47 @@ def test_character_17_face_is_not_covered_by_hair(page: Page, site: Site) -> Non
     assert face.sum() > 300                       # the face shows in the CPU preview
     assert (skin(web) & face).sum() / face.sum() > 0.85
     assert page.errors() == []
+
+
+def test_overlays_names_on_hover_lod_wireframe_and_screenshot(page: Page, site: Site) -> None:
+    v = "window.meteorViewer"
+    page.js(f"() => {v}.select(0)")
+    page.js(f"id => {{ {v}.play(id, {{blend: 0}}); {v}.pause(); }}", MOVING)
+    st = page.js(f"() => {v}.overlay({{skeleton: true}})")
+    assert st["skeleton"] and st["lod"] == "full" and st["triangles"] == 1482
+    marks = page.js(f"() => {v}.markers()")
+    assert site.catalogue is not None
+    nodes = site.catalogue.pose_table(0)["nodes"]
+    assert sorted(m["label"] for m in marks) == sorted(f"{n['name']} ({n['kind']})" for n in nodes)
+    top = next(m for m in marks if m["label"].startswith("d_top"))
+    page.page.mouse.move(top["x"], top["y"])
+    page.page.wait_for_timeout(100)
+    tip = page.page.locator("#tip")
+    assert tip.is_visible() and tip.inner_text() == "d_top (dummy)"
+    st = page.js(f"() => {v}.overlay({{lod: '300', wireframe: true}})")
+    assert st["lod"] == "300" and st["wireframe"] and st["triangles"] < 1482
+    assert page.js(f"() => {v}.state()")["pose"] == MOVING         # the pose carries over
+    with page.page.expect_download() as dl:
+        page.page.click("#shot")
+    assert dl.value.suggested_filename.startswith(f"p0_pose{MOVING}_") and dl.value.suggested_filename.endswith(".png")
+    page.js(f"() => {v}.overlay({{lod: 'full', wireframe: false, skeleton: false}})")
+    assert not page.page.locator("#tip").is_visible()
+    assert page.errors() == []
+
+
+def test_root_motion_moves_the_character_or_keeps_it_in_place(page: Page) -> None:
+    v = "window.meteorViewer"
+    page.js(f"() => {v}.select(0)")
+    travel = {}
+    walk = 23     # a pose of the synthetic character.amb whose d_base walks along +X
+    for on in (True, False):
+        page.js(f"on => {v}.overlay({{rootMotion: on}})", on)
+        page.js(f"id => {{ {v}.play(id, {{blend: 0}}); {v}.pause(); {v}.seek(0); }}", walk)
+        a = page.js(f"() => {v}.overlay()")
+        page.js(f"() => {v}.seek(1e9)")
+        b = page.js(f"() => {v}.overlay()")
+        travel[on] = float(np.hypot(b["position"][0] - a["position"][0], b["position"][2] - a["position"][2]))
+        assert b["position"][1] == 0                       # d_base's height stays in the skeleton
+    assert travel[True] > 0.2 * a["height"] and travel[False] == 0, travel   # walks over the grid / in place
+    page.js(f"() => {v}.overlay({{rootMotion: true}})")
+    assert page.errors() == []

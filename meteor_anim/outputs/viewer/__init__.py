@@ -5,10 +5,10 @@ served from memory by a hardened local HTTP server (see docs/viewer.md).
 each character's GLB and pose table on first use, cached by file content;
 :mod:`.server` answers only those.
 """
-from .models import Catalogue, entry_frame, why_not_playable
+from .models import Catalogue, pose_clock, transition_fields, why_not_playable
 from .server import Resource, ViewerServer, is_loopback
 from .site import CDN_BASE, CDN_ORIGIN, THREE_VERSION, Site, build_routes, build_site, make_server, vendor_files
 
 __all__ = ["THREE_VERSION", "CDN_ORIGIN", "CDN_BASE", "Site", "Catalogue", "build_site", "build_routes",
-           "make_server", "vendor_files", "entry_frame", "why_not_playable", "Resource", "ViewerServer",
+           "make_server", "vendor_files", "pose_clock", "transition_fields", "why_not_playable", "Resource", "ViewerServer",
            "is_loopback"]

@@ -26,12 +26,10 @@ from ..pose_table import _clean, pose_entry
 from ..prepare import prepare_export
 from .server import Resource
 
-__all__ = ["Catalogue", "entry_frame", "why_not_playable", "GLB_TYPE", "JSON_TYPE", "NATURAL_END_BLEND"]
+__all__ = ["Catalogue", "pose_clock", "transition_fields", "why_not_playable", "GLB_TYPE", "JSON_TYPE"]
 
 GLB_TYPE = "model/gltf-binary"
 JSON_TYPE = "application/json; charset=utf-8"
-#: blend time at a natural end (``link``, idle) when the outgoing pose has no NextPose block
-NATURAL_END_BLEND = 0.1
 _NUM = r"(0|[1-9][0-9]{0,3})"     # no leading zeros: one spelling per character
 _CHAR_JSON = re.compile(rf"/api/p{_NUM}\.json")
 _MODEL = re.compile(rf"/models/p{_NUM}(?:_(full|800|300))?\.glb")
@@ -54,28 +52,34 @@ def why_not_playable(pose: Any, sources: Any) -> Optional[str]:
     return "frames missing from the .amb"
 
 
-def entry_frame(pose: Any, after_attack: bool) -> int:
-    """The frame a pose is entered at (docs: game-behaviour.md section 3).
+def pose_clock(pose: Any, fps: float) -> Optional[Any]:
+    """The game's clock of one pose (:class:`meteor_anim.model.timing.PoseTiming`), or None
+    for a pose that has none (no frames)."""
+    from ...model.timing import NotPlayableError, PoseTiming
+    try:
+        return PoseTiming.from_pose(pose, fps=fps)
+    except (NotPlayableError, MeteorError, ValueError):
+        return None
 
-    The segment looked at is the first one, or after an attack the first that does not
-    span the whole pose; a Blend segment enters at its start (its end after an attack), an
-    Action segment at Start (its start after an attack); never below Start, and for a
-    looping pose never past LoopStart."""
-    start, end = int(pose.start), int(pose.end)
-    segs = list(pose.segments)
-    if after_attack:
-        segs = [s for s in segs if not (s.start <= start and s.end >= end)]
-    frame = start
-    if segs:
-        s = segs[0]
-        if s.kind == "blend":
-            frame = int(s.end if after_attack else s.start)
-        elif after_attack:
-            frame = int(s.start)
-    frame = max(frame, start)
-    if pose.loop_start and pose.loop_end:
-        frame = min(frame, max(int(pose.loop_start), start))
-    return min(frame, end)
+
+def transition_fields(pose: Any, timeline: Any, fps: float) -> Dict[str, Any]:
+    """What the page needs to enter ``pose`` the game's way, from the game's clock rules
+    (:mod:`meteor_anim.model.timing`): the entry frame after a plain pose and after an attack,
+    each with its time on the exported clip's clock, whether the pose is an attack, and its
+    outgoing blend time for an input that cuts in and at a natural end."""
+    from ...model.timing import CUT_IN, NATURAL_END, blend_time
+    pt = pose_clock(pose, fps)
+    if pt is None or timeline is None or pose.start is None:
+        return {"entry": None, "entry_after_attack": None, "is_attack": bool(pose.attacks),
+                "blend_out": {"cut_in": 0.0, "natural_end": blend_time(None, NATURAL_END)}}
+    out: Dict[str, Any] = {}
+    for tag, after in (("entry", False), ("entry_after_attack", True)):
+        f = int(pt.entry(after))
+        k = min(max(f - int(pose.start), 0), timeline.num_keys - 1)
+        out[tag] = {"frame": f, "time": round(float(timeline.key_times[k]), 6)}
+    out["is_attack"] = bool(pt.is_attack)
+    out["blend_out"] = {"cut_in": round(blend_time(pt, CUT_IN), 6), "natural_end": round(blend_time(pt, NATURAL_END), 6)}
+    return out
 
 
 @dataclass
@@ -193,19 +197,8 @@ class Catalogue:
                                               else "not in --poses")
             e["why"] = why
             e["shown"] = p.id in anim
-            tl = ch.timeline(p)
-            if tl is not None and p.start is not None:
-                entries = {}
-                for tag, after in (("entry", False), ("entry_after_attack", True)):
-                    f = entry_frame(p, after)
-                    entries[tag] = {"frame": f, "time": round(float(tl.key_times[f - int(p.start)]), 6)}
-                e.update(entries)
-            else:
-                e["entry"] = e["entry_after_attack"] = None
-            last_next = p.next_poses[-1] if p.next_poses else None
-            e["blend_out"] = (float(last_next.time) if last_next is not None and last_next.time is not None
-                              else None)
-            e["is_attack"] = bool(p.attacks)
+            amb = ch.sources.get(p.source) if p.source is not None else None
+            e.update(transition_fields(p, ch.timeline(p), float(amb.fps) if amb is not None else 30.0))
             rows.append(e)
         sk = ch.skeleton
         nodes = [{"name": sk.names[i], "kind": sk.kinds[i], "parent": int(sk.parents[i])}
@@ -214,6 +207,6 @@ class Catalogue:
         self.warnings[number] = all_warn
         url = f"/models/p{number}{'_' + lod if lod else ''}.glb"
         table = {"character": number, "lod": lod, "glb": url, "root_motion": opts.root_motion,
-                 "alpha": opts.alpha, "natural_end_blend": NATURAL_END_BLEND, "nodes": nodes,
+                 "alpha": opts.alpha, "nodes": nodes,
                  "warnings": all_warn, "poses": rows}
         return gltf_bytes(build, binary=True), _clean(table)

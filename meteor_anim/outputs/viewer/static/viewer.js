@@ -163,8 +163,8 @@ function play(id, opts = {}) {
   const entry = (afterAttack ? row.entry_after_attack : row.entry) || { time: 0 };
   let time = opts.blend;
   if (time == null && ui.blendtime.value !== '') time = Number(ui.blendtime.value);
-  if (time == null) {          // the game's rule: the outgoing pose's NextPose time, else a natural end's
-    time = !prev ? 0 : prev.id === row.id ? 0 : (prev.blend_out ?? S.table.natural_end_blend);
+  if (time == null) {          // the game's rule, from the server: as at the outgoing pose's natural end
+    time = !prev || prev.id === row.id ? 0 : prev.blend_out.natural_end;
   }
   if (!(Number.isFinite(time) && time >= 0)) throw new Error(`blend time must be a number >= 0, not ${time}`);
   const c = row.animation;
@@ -373,8 +373,8 @@ function buildOverlays() {
   const r = Math.max(box.getSize(new THREE.Vector3()).y, 0.1) * 0.012;
   const boneGeo = new THREE.SphereGeometry(r, 8, 6);
   const dummyGeo = new THREE.OctahedronGeometry(r * 2);
-  const boneMat = new THREE.MeshBasicMaterial({ color: 0x6cf, depthTest: false });
-  const dummyMat = new THREE.MeshBasicMaterial({ color: 0xfc4, depthTest: false });
+  const boneMat = new THREE.MeshBasicMaterial({ color: 0x66ccff, depthTest: false });
+  const dummyMat = new THREE.MeshBasicMaterial({ color: 0xffcc44, depthTest: false });
   S.model.traverse((o) => {
     const kind = o.userData && o.userData.kind;
     if (kind !== 'bone' && kind !== 'dummy') return;
@@ -458,6 +458,33 @@ function snapshot(opts = {}) {
   return canvas.toDataURL('image/png');
 }
 
+// overlays from scripts: {skeleton, wireframe, rootMotion, lod}; resolves when applied
+async function overlay(opts = {}) {
+  if (opts.skeleton != null) { ui.skeleton.checked = !!opts.skeleton; applySkeleton(); }
+  if (opts.wireframe != null) { ui.wireframe.checked = !!opts.wireframe; applyWireframe(); }
+  if (opts.rootMotion != null) { ui.rootmotion.checked = !!opts.rootMotion; S.offset.set(0, 0, 0); }
+  if (opts.lod != null && opts.lod !== S.lod) {
+    if (![...ui.lod.options].some((o) => o.value === opts.lod)) throw new Error(`no LOD ${opts.lod} for p${S.character}`);
+    ui.lod.value = opts.lod;
+    await switchLod(opts.lod);
+  }
+  let triangles = 0;
+  S.model.traverse((o) => { if (o.isMesh && !S.markers.includes(o)) triangles += (o.geometry.index ? o.geometry.index.count : o.geometry.attributes.position.count) / 3; });
+  pose();
+  return { skeleton: ui.skeleton.checked, wireframe: ui.wireframe.checked, rootMotion: ui.rootmotion.checked,
+    lod: S.lod, triangles, position: holder.position.toArray(), height: S.height };
+}
+
+// where each bone / dummy marker is on the canvas (CSS pixels), for scripts and tests
+function markers() {
+  pose(); S.model.updateMatrixWorld(true);
+  const rect = renderer.domElement.getBoundingClientRect();
+  return S.markers.map((m) => {
+    const v = m.getWorldPosition(new THREE.Vector3()).project(camera);
+    return { label: m.userData.label, x: rect.left + ((v.x + 1) / 2) * rect.width, y: rect.top + ((1 - v.y) / 2) * rect.height };
+  });
+}
+
 function screenshot() {
   renderer.render(scene, camera);
   renderer.domElement.toBlob((blob) => {
@@ -535,7 +562,7 @@ export async function start() {
     })) : []),
     play: (p, opts) => play(p, opts || {}),
     pause, resume, seek, setSpeed, state,
-    snapshot, screenshot,
+    snapshot, screenshot, overlay, markers,
   };
   renderer.setAnimationLoop(frame);
   await select(S.listing.default);
