@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from .._atomic import atomic_write_bytes
 from ..errors import FormatError, MeteorError, MissingDataError, OutputError, read_error
-from .files import EXTENSIONS, MAX_FILE_BYTES, read, read_bytes, write
+from .files import EXTENSIONS, MAX_FILE_BYTES, open_regular, read, read_bytes, write
 
 __all__ = ["read", "write", "FormatError", "MeteorError", "MissingDataError", "OutputError",
-           "EXTENSIONS", "MAX_FILE_BYTES", "read_bytes", "atomic_write_bytes", "read_error"]
+           "EXTENSIONS", "MAX_FILE_BYTES", "read_bytes", "open_regular", "atomic_write_bytes", "read_error"]

@@ -37,6 +37,11 @@ def detect_newline(data: bytes) -> str:
 #: \t \n \v \f \r, the separators \x1c-\x1f, NEL \x85 and NBSP \xa0): tokens are
 #: ``raw.decode("latin-1").split()``, so blank-line detection must use the same set.
 WHITESPACE_BYTES = bytes(c for c in range(256) if chr(c).isspace())
+#: The blanks around a *name or value* (the rest of a line after its keyword): ASCII
+#: whitespace only, what ``bytes.split()``/``bytes.strip()`` use, because Big5/GBK names
+#: contain 0xA0/0x85 bytes that ``str.strip()`` would eat.  Readers cut values with these
+#: and writers check values against these, so a value read is a value that can be written.
+ASCII_BLANKS = " \t\n\r\x0b\x0c"
 _LONG_LINE_RE: dict = {}
 
 
@@ -159,6 +164,17 @@ class _Lines(Sequence):
         for no, a, b, c in zip(self._no, self._a, self._b, self._c):
             yield view(no, src, text, a, b, c)
 
+    def bodies(self, start: int, stop: int) -> Iterator[str]:
+        """The text before the comment of lines ``start..stop-1`` (latin-1), without making
+        Line objects: readers of long numeric blocks split these themselves."""
+        text, a, b = self._text, self._a, self._b
+        for j in range(start, min(stop, len(self._no))):
+            yield text[a[j]:b[j]]
+
+    def numbers(self, start: int, stop: int) -> "array[int]":
+        """1-based line numbers of lines ``start..stop-1`` (an int32 array)."""
+        return self._no[start:stop]
+
 
 _LINE_RE: dict = {}
 
@@ -234,7 +250,7 @@ class TextCursor:
                     body_ends.append(b)
                     ends.append(c)
                 pos = e + 1
-        self.lines: Sequence[Line] = _Lines(data, numbers, starts, body_ends, ends)
+        self.lines: _Lines = _Lines(data, numbers, starts, body_ends, ends)
         self.i = 0
 
     # navigation -------------------------------------------------------------

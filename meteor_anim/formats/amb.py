@@ -35,7 +35,7 @@ from ..errors import FormatError, MeteorError, PathArg, read_error
 
 __all__ = ["AmbFile", "FILE_TYPE", "parse", "serialize", "open_mmap", "record_dtype",
            "record_size", "FrameNotFoundError", "MAGIC", "HEADER_SIZE",
-           "MAX_BONES", "MAX_DUMMIES", "MAX_FPS", "check_values"]
+           "MAX_BONES", "MAX_DUMMIES", "MAX_FPS", "MAX_ABS_FLOAT", "check_values"]
 
 MAGIC = b"BANIM"
 HEADER_SIZE = 21
@@ -84,11 +84,15 @@ class AmbFile:
     fps: int
     #: (F,) structured array with dtype :func:`record_dtype` ``(num_bones, num_dummies)``.
     records: np.ndarray
+    #: The file the records came from (None when built in memory), so that code using the
+    #: values far from the reader can still name the file in its errors.
+    path: Optional[str] = None
 
     def __post_init__(self) -> None:
         self.num_bones = int(self.num_bones)
         self.num_dummies = int(self.num_dummies)
         self.fps = int(self.fps)
+        self.path = None if self.path is None else str(self.path)
         _check_counts(self.num_bones, self.num_dummies, self.fps, ValueError)
         want = record_dtype(self.num_bones, self.num_dummies)
         if self.records.dtype != want or self.records.ndim != 1:
@@ -335,42 +339,52 @@ def parse(data: bytes, path: PathArg = None) -> AmbFile:
     else:
         rec = np.zeros(0, dtype=dt)
     rec.flags.writeable = False
-    return AmbFile(bones, dummies, fps, rec)
+    return AmbFile(bones, dummies, fps, rec, path=None if path is None else str(path))
 
 
 def open_mmap(path: Union[str, "os.PathLike[str]"]) -> AmbFile:
     """Open an ``.amb`` memory-mapped (read-only): records are paged in on first use.
 
-    Checks the header exactly like :func:`parse`.  Useful for the ~12 MB shared
-    ``character.amb`` when only a few poses are needed.
+    Checks the header exactly like :func:`parse`, and that the path is a regular file
+    before opening it (a FIFO would block forever).  The mapping is of the descriptor
+    that was checked.  **Caution:** if another program truncates the file while it is
+    mapped, touching a record beyond the new end kills the process with SIGBUS; nothing
+    in Python can catch that.  The model layer therefore reads a copy
+    (:func:`meteor_anim.formats.read`); use this only for files nobody else writes.
     """
+    from .files import open_regular
     p = Path(path)
     try:
-        with open(p, "rb") as f:
+        with open_regular(p) as f:
             head = f.read(HEADER_SIZE)
             total = os.fstat(f.fileno()).st_size
+            bones, dummies, frames, fps = _read_header(head, total, p)
+            dt = record_dtype(bones, dummies)
+            rec: np.ndarray
+            if frames:
+                rec = np.memmap(f, dtype=dt, mode="r", offset=HEADER_SIZE, shape=(frames,))
+            else:
+                rec = np.zeros(0, dtype=dt)
+                rec.flags.writeable = False
     except OSError as e:
         raise read_error(p, e) from None
-    bones, dummies, frames, fps = _read_header(head, total, p)
-    dt = record_dtype(bones, dummies)
-    rec: np.ndarray
-    if frames:
-        rec = np.memmap(p, dtype=dt, mode="r", offset=HEADER_SIZE, shape=(frames,))
-    else:
-        rec = np.zeros(0, dtype=dt)
-        rec.flags.writeable = False
-    return AmbFile(bones, dummies, fps, rec)
+    return AmbFile(bones, dummies, fps, rec, path=str(p))
 
 
-def check_values(obj: AmbFile, path: PathArg = None, limit: float = MAX_ABS_FLOAT) -> None:
+def check_values(obj: AmbFile, path: PathArg = None, limit: float = MAX_ABS_FLOAT, *,
+                 indices: Optional[np.ndarray] = None) -> None:
     """Raise :class:`FormatError` at the byte offset of the first float (position or
-    rotation) that is NaN, infinite or beyond ``limit``.
+    rotation) that is NaN, infinite or beyond ``limit``, naming its record, frame and
+    field (``root_position.x``, ``rotations[bone 3].w``, ``dummies[2].position.z``).
 
     :func:`parse` keeps the records byte-exact and does not look at values (a file is
-    read and written back bit for bit, NaN payloads included); call this before using
-    the numbers, e.g. before playing or exporting, to get a clear error instead of NaN
-    poses.  Costs one pass over the floats (not for free on a memory-mapped file).
+    read and written back bit for bit, NaN payloads included).  The one rule of the
+    project: a record with such a value is refused wherever it is used (the model's
+    :func:`~meteor_anim.model.clip.frame_pose`, through which every frame reaches a
+    clip, a sample, a render or an export, calls this); nothing is repaired silently.
+    ``indices`` limits the check to those records; ``path`` defaults to ``obj.path``.
     """
+    path = obj.path if path is None else path
     rec = obj.records
     if not len(rec):
         return
@@ -380,19 +394,26 @@ def check_values(obj: AmbFile, path: PathArg = None, limit: float = MAX_ABS_FLOA
     if dtf is None:
         raise ValueError(f"records must be a structured array of record_dtype({obj.num_bones}, "
                          f"{obj.num_dummies}), got dtype {dt}")
+    rows_of = np.arange(len(rec), dtype=np.int64)
+    if indices is not None:
+        rows_of = np.unique(np.asarray(indices, dtype=np.int64).ravel())
+        if not len(rows_of):
+            return
+        rec = rec[rows_of]
     ddt = dtf["dummies"][0].base
-    fields = [(rec["root_position"], dtf["root_position"][1], 3, 0),
-              (rec["rotations"], dtf["rotations"][1], 4, 0)]
+    # (values, byte offset in the record, floats per item, bytes between items, field name)
+    fields = [(rec["root_position"], dtf["root_position"][1], 3, 12, "root_position"),
+              (rec["rotations"], dtf["rotations"][1], 4, 16, "rotations")]
     if obj.num_dummies:
         base = dtf["dummies"][1]
         ddf = ddt.fields
         if ddf is None:
             raise ValueError(f"records must be a structured array of record_dtype({obj.num_bones}, "
                              f"{obj.num_dummies}), got dtype {dt}")
-        fields += [(rec["dummies"]["position"], base + ddf["position"][1], 3, ddt.itemsize),
-                   (rec["dummies"]["rotation"], base + ddf["rotation"][1], 4, ddt.itemsize)]
-    first: Optional[Tuple[int, float]] = None     # (file offset, value)
-    for arr, off, width, stride in fields:
+        fields += [(rec["dummies"]["position"], base + ddf["position"][1], 3, ddt.itemsize, "position"),
+                   (rec["dummies"]["rotation"], base + ddf["rotation"][1], 4, ddt.itemsize, "rotation")]
+    first: Optional[Tuple[int, float, str]] = None     # (file offset, value, field)
+    for arr, off, width, stride, name in fields:
         if arr.size == 0:
             continue
         flat = arr.reshape(len(rec), -1)
@@ -403,14 +424,21 @@ def check_values(obj: AmbFile, path: PathArg = None, limit: float = MAX_ABS_FLOA
         r = int(np.argmax(rows))
         c = int(np.argmax(bad[r]))
         item, k = divmod(c, width)
-        at = HEADER_SIZE + r * rs + off + (item * stride if stride else item * width * 4) + k * 4
+        at = HEADER_SIZE + int(rows_of[r]) * rs + off + item * stride + k * 4
+        axis = "wxyz"[k] if width == 4 else "xyz"[k]
+        if name == "root_position":
+            label = f"root_position.{axis}"
+        elif name == "rotations":
+            label = f"rotations[bone {item}].{axis}"
+        else:
+            label = f"dummies[{item}].{name}.{axis}"
         if first is None or at < first[0]:
-            first = (at, float(flat[r, c]))
+            first = (at, float(flat[r, c]), label)
     if first is not None:
-        at, v = first
+        at, v, label = first
         r = (at - HEADER_SIZE) // rs
-        raise FormatError(f"record {r} (frame {int(rec['frame'][r])}): value {v!r} is not a finite "
-                          f"number within ±{limit:g}", path, offset=at)
+        raise FormatError(f"record {r} (frame {int(obj.records['frame'][r])}) field {label}: value {v!r} "
+                          f"is not a finite number within ±{limit:g}", path, offset=at)
 
 
 def serialize(obj: AmbFile) -> bytes:

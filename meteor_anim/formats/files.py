@@ -8,12 +8,12 @@ from __future__ import annotations
 import os
 import stat
 from pathlib import Path
-from typing import Any, Union
+from typing import Any, BinaryIO, Union
 
 from .._atomic import atomic_write_bytes
 from ..errors import FormatError, read_error
 
-__all__ = ["read", "write", "read_bytes", "EXTENSIONS", "MAX_FILE_BYTES"]
+__all__ = ["read", "write", "read_bytes", "open_regular", "EXTENSIONS", "MAX_FILE_BYTES"]
 
 #: extension -> module name
 EXTENSIONS = {".bnc": "bnc", ".skc": "skc", ".amb": "amb", ".pos": "pos"}
@@ -31,15 +31,51 @@ def _module(ext: str):
 MAX_FILE_BYTES = {"amb": 1 << 30, "bnc": 64 << 20, "skc": 256 << 20, "pos": 64 << 20}
 
 
-def read_bytes(path: Union[str, os.PathLike], limit: int) -> bytes:
-    """A regular file's bytes, refusing devices, FIFOs and files over ``limit`` before
-    reading them (a link to /dev/zero must not read until memory runs out)."""
+_KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"), (stat.S_ISDIR, "a folder"))
+
+
+def _not_regular(p: Path, mode: int) -> FormatError:
+    kind = next((name for test, name in _KINDS if test(mode)), "something else")
+    return FormatError(f"is {kind}, not a regular file", p)
+
+
+def open_regular(path: Union[str, os.PathLike]) -> BinaryIO:
+    """Open a file for reading only if it is a regular file, checked *before* the open
+    (``open()`` of a FIFO blocks until a writer comes, forever in a game folder) and again
+    on the descriptor (the path may be swapped in between; the open itself is
+    non-blocking, so even then it cannot hang).  The one way every reader, the
+    memory-mapped ``.amb`` path, textures and scripts open their inputs."""
     p = Path(path)
     try:
-        with open(p, "rb") as f:
+        st = os.stat(p)
+        if not stat.S_ISREG(st.st_mode):
+            raise _not_regular(p, st.st_mode)
+        flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) \
+            | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_BINARY", 0)
+        fd = os.open(p, flags)
+    except OSError as e:
+        raise read_error(p, e) from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise _not_regular(p, st.st_mode)
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def read_bytes(path: Union[str, os.PathLike], limit: int) -> bytes:
+    """A regular file's bytes, refusing devices, FIFOs and files over ``limit`` before
+    opening or reading them (a link to /dev/zero must not read until memory runs out, a
+    FIFO must not block)."""
+    p = Path(path)
+    try:
+        with open_regular(p) as f:
             st = os.fstat(f.fileno())
-            if not stat.S_ISREG(st.st_mode):
-                raise FormatError("not a regular file", p)
             if st.st_size > limit:
                 raise FormatError(f"file is {st.st_size} bytes; the limit for this format is {limit}", p)
             data = f.read(min(st.st_size, limit) + 1)   # sized by the file, not the limit

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import math
 import re
-from itertools import chain
+from array import array
 from dataclasses import dataclass, field
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple, cast
 
 import numpy as np
 
-from ._text import MAX_ABS_FLOAT, Line, TextCursor, detect_newline, format_float
+from ._text import ASCII_BLANKS, MAX_ABS_FLOAT, Line, TextCursor, detect_newline, format_float
 from ..errors import FormatError, PathArg
 
 __all__ = ["Material", "Skin", "SkcFile", "FILE_TYPE", "parse", "serialize", "check_bones",
@@ -349,31 +349,36 @@ def _vertex_line_error(cur: TextCursor, ln: Line) -> FormatError:
 
 
 def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) -> dict:
-    """Fast path: one Python pass over the ``v`` lines, checks vectorised afterwards."""
-    block = cur.lines[cur.i:cur.i + n]
-    pos: List[Tuple[float, float, float]] = []
-    uv: List[Tuple[float, float]] = []
-    counts: List[int] = []
-    bones: List[int] = []
-    weights: List[float] = []
-    toks: List[List[str]] = []     # Line.tokens re-splits on every access: read it once
-    numbers: List[int] = []
-    for j, ln in enumerate(block):
-        t = ln.tokens
-        toks.append(t)
-        numbers.append(ln.number)
+    """Fast path: one Python pass over the ``v`` lines into flat C arrays, checks
+    vectorised afterwards.  No per-line object is kept (a Line or a token list costs
+    ~3x its bytes), so the peak stays near 2x the block: the values as float64 plus
+    the one latin-1 copy of the text the cursor holds."""
+    start = cur.i
+    lines = cur.lines
+    pos, uv, weights = array("d"), array("d"), array("d")
+    counts, bones = array("i"), array("q")
+    sample: List[List[str]] = []
+    for j, body in enumerate(lines.bodies(start, start + n)):
+        t = body.split()
+        if j < _LAYOUT_SAMPLE:
+            sample.append(t)
         try:
+            if "_" in body:   # float("1_0") == 10.0 in Python
+                raise ValueError
             if t[0] != "v" or t[4] != "vt" or t[7] != "Bones":   # rare: other case
                 if t[0].lower() != "v":
                     raise cur.error(f"Vertices: {n} (line {head.number}) but only {j} 'v' lines "
-                                    f"follow; found {t[0]!r}", ln)
+                                    f"follow; found {t[0]!r}", lines[start + j])
                 if t[4].lower() != "vt" or t[7].lower() != "bones":
                     raise ValueError
             k = int(t[8])
             if not 0 < k <= MAX_INFLUENCES or len(t) != 9 + 2 * k:
                 raise ValueError
-            pos.append((float(t[1]), float(t[2]), float(t[3])))
-            uv.append((float(t[5]), float(t[6])))
+            pos.append(float(t[1]))
+            pos.append(float(t[2]))
+            pos.append(float(t[3]))
+            uv.append(float(t[5]))
+            uv.append(float(t[6]))
             counts.append(k)
             if k == 1:
                 bones.append(int(t[9]))
@@ -383,50 +388,45 @@ def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) ->
                 weights.extend(map(float, t[10::2]))
         except FormatError:
             raise
-        except (ValueError, IndexError):
-            raise _vertex_line_error(cur, ln) from None
+        except (ValueError, IndexError, OverflowError):
+            raise _vertex_line_error(cur, lines[start + j]) from None
     cur.i += n
-    if "_" in "".join(chain.from_iterable(toks)):   # float("1_0") == 10.0 in Python
-        j = next(j for j, t in enumerate(toks) if any("_" in x for x in t))
-        raise _vertex_line_error(cur, block[j])
-    lines = np.array(numbers, dtype=np.int32)
-    sample = toks[:_LAYOUT_SAMPLE]
+    line_no = np.array(lines.numbers(start, start + n), dtype=np.int32)
     layout.position_decimals = _decimals((x for t in sample for x in t[1:4]), 5)
     layout.uv_decimals = _decimals((x for t in sample for x in t[5:7]), 3)
     layout.weight_decimals = _decimals((x for t in sample for x in t[10::2]), 5)
+    del sample
 
-    verts = np.array(pos, dtype=np.float64).reshape(n, 3)
-    uvs = np.array(uv, dtype=np.float64).reshape(n, 2)
-    cnt = np.array(counts, dtype=np.int32)
+    verts = np.frombuffer(pos, dtype=np.float64).reshape(n, 3).copy() if n else np.zeros((0, 3))
+    del pos
+    uvs = np.frombuffer(uv, dtype=np.float64).reshape(n, 2).copy() if n else np.zeros((0, 2))
+    del uv
+    cnt = np.frombuffer(counts, dtype=np.int32).copy() if n else np.zeros(0, np.int32)
     for arr, what in ((verts, "vertex coordinate"), (uvs, "uv coordinate")):
         bad = ~(np.isfinite(arr) & (np.abs(arr) <= MAX_ABS_FLOAT)).all(axis=1)
         if bad.any():
             r = int(np.argmax(bad))
             val = next(float(x) for x in arr[r] if not (math.isfinite(x) and abs(x) <= MAX_ABS_FLOAT))
             raise cur.error(f"{what} {val!r} is not a finite value within ±{MAX_ABS_FLOAT:g}",
-                            int(lines[r]))
+                            int(line_no[r]))
 
-    try:
-        bflat = np.array(bones, dtype=np.int64)
-    except OverflowError:
-        bflat = None
+    bflat = np.frombuffer(bones, dtype=np.int64) if len(bones) else np.zeros(0, np.int64)
     owner = np.repeat(np.arange(n), cnt)
-    if bflat is None or ((bflat < 0) | (bflat > _INT32_MAX)).any():
-        bad_rows = owner if bflat is None else owner[(bflat < 0) | (bflat > _INT32_MAX)]
-        for r in np.unique(bad_rows):
-            ln = block[int(r)]
+    if ((bflat < 0) | (bflat > _INT32_MAX)).any():
+        for r in np.unique(owner[(bflat < 0) | (bflat > _INT32_MAX)]):
+            ln = lines[start + int(r)]
             for tok in ln.tokens[9::2]:
                 b = cur.int_(tok, ln, "integer bone index", lo=-_INT32_MAX, hi=_INT32_MAX)
                 if b < 0:
                     raise cur.error(f"bone index {b} is negative", ln)
         raise AssertionError("unreachable: bone check found no bad line")  # pragma: no cover
-    wflat = np.array(weights, dtype=np.float64)
+    wflat = np.frombuffer(weights, dtype=np.float64) if len(weights) else np.zeros(0)
     badw = ~(np.isfinite(wflat) & (wflat >= 0) & (wflat <= MAX_ABS_FLOAT))
     if badw.any():
         r = int(owner[int(np.argmax(badw))])
         w = float(wflat[int(np.argmax(badw))])
         reason = "is negative" if w < 0 else f"is not a finite value within ±{MAX_ABS_FLOAT:g}"
-        raise cur.error(f"weight {w!r} {reason}", int(lines[r]))
+        raise cur.error(f"weight {w!r} {reason}", int(line_no[r]))
 
     kmax = int(cnt.max()) if n else 0
     ib = np.zeros((n, kmax), dtype=np.int32)
@@ -437,42 +437,44 @@ def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) ->
         ib[owner, col] = bflat
         iw[owner, col] = wflat
     return dict(vertices=verts, uvs=uvs, influence_counts=cnt, influence_bones=ib,
-                influence_weights=iw, vertex_lines=lines)
+                influence_weights=iw, vertex_lines=line_no)
 
 
 def _parse_triangles(cur: TextCursor, t: int, head: Line, n_verts: int, n_mats: int
                      ) -> Tuple[np.ndarray, np.ndarray]:
-    block = cur.lines[cur.i:cur.i + t]
-    rows: List[Tuple[int, int, int, int]] = []
-    for j, ln in enumerate(block):
-        tk = ln.tokens
+    start = cur.i
+    lines = cur.lines
+    flat = array("q")
+    for j, body in enumerate(lines.bodies(start, start + t)):
+        tk = body.split()
         if tk[0] != "f" and tk[0].lower() != "f":
             raise cur.error(f"Triangles: {t} (line {head.number}) but only {j} 'f' lines follow; "
-                            f"found {tk[0]!r}", ln)
+                            f"found {tk[0]!r}", lines[start + j])
         if len(tk) != 6:
-            raise cur.error(f"expected 'f 3 MATERIAL a b c' (6 fields), found {len(tk)}", ln)
+            raise cur.error(f"expected 'f 3 MATERIAL a b c' (6 fields), found {len(tk)}", lines[start + j])
         if tk[1] != "3":
-            raise cur.error(f"only triangles are supported ('f 3 ...'), found 'f {tk[1]}'", ln)
+            raise cur.error(f"only triangles are supported ('f 3 ...'), found 'f {tk[1]}'", lines[start + j])
         try:
-            rows.append((int(tk[2]), int(tk[3]), int(tk[4]), int(tk[5])))
-            if "_" in tk[2] or "_" in tk[3] or "_" in tk[4] or "_" in tk[5]:  # int("1_0") == 10
+            if "_" in body:   # int("1_0") == 10
                 raise ValueError
-        except ValueError:
+            flat.extend((int(tk[2]), int(tk[3]), int(tk[4]), int(tk[5])))
+        except (ValueError, OverflowError):
+            ln = lines[start + j]
             for tok in tk[2:]:
                 cur.int_(tok, ln, "integer index")
             raise AssertionError("unreachable") from None  # pragma: no cover
     cur.i += t
-    try:
-        arr = np.array(rows, dtype=np.int64).reshape(t, 4)
-    except OverflowError:
-        arr = None
-    if arr is None or (arr < 0).any() or (arr[:, 0] >= n_mats).any() or (arr[:, 1:] >= n_verts).any():
-        for ln, (m, a, b, c) in zip(block, rows):
-            if not 0 <= m < n_mats:
-                raise cur.error(f"material index {m} out of range (skin has {n_mats} materials)", ln)
-            for v in (a, b, c):
-                if not 0 <= v < n_verts:
-                    raise cur.error(f"vertex index {v} out of range (skin has {n_verts} vertices)", ln)
+    arr = np.frombuffer(flat, dtype=np.int64).reshape(t, 4) if t else np.zeros((0, 4), np.int64)
+    bad = (arr < 0).any(axis=1) | (arr[:, 0] >= n_mats) | (arr[:, 1:] >= n_verts).any(axis=1)
+    if bad.any():
+        r = int(np.argmax(bad))
+        ln = lines[start + r]
+        m, a, b, c = (int(x) for x in arr[r])
+        if not 0 <= m < n_mats:
+            raise cur.error(f"material index {m} out of range (skin has {n_mats} materials)", ln)
+        for v in (a, b, c):
+            if not 0 <= v < n_verts:
+                raise cur.error(f"vertex index {v} out of range (skin has {n_verts} vertices)", ln)
         raise AssertionError("unreachable")  # pragma: no cover
     return arr[:, 1:].astype(np.int32), arr[:, 0].astype(np.int32)
 
@@ -486,7 +488,7 @@ def _parse_skin(cur: TextCursor, kind: str) -> Skin:
     name = _rest(ln, 2)
     if name.endswith("{"):
         layout.brace_inline = True
-        name = name[:-1].rstrip()
+        name = name[:-1].rstrip(ASCII_BLANKS)
     if not name:
         raise cur.error(f"{kind} Skin has no name", ln)
     if not layout.brace_inline:
@@ -582,7 +584,7 @@ def check_bones(skc: SkcFile, num_bones: int, path: PathArg = None) -> None:
 
 def _check_text(value: str, what: str, *, single_token: bool = False) -> None:
     """A name the reader would read back differently (or not at all) is a caller bug."""
-    if not value or value != value.strip() or any(c in value for c in "\r\n#"):
+    if not value or value != value.strip(ASCII_BLANKS) or any(c in value for c in "\r\n#"):
         raise ValueError(f"{what} {value!r} must be non-empty, without surrounding blanks, "
                          "line breaks or '#'")
     if single_token and len(value.split()) != 1:
@@ -645,7 +647,7 @@ def _material_lines(m: Material) -> List[str]:
             _check_text(value, f"value of {key}")
         rows.append((key, value))
     out = ["  Material"]
-    out += [f"    {key.ljust(9)} {value}".rstrip() for key, value in rows]
+    out += [f"    {key.ljust(9)} {value}".rstrip(ASCII_BLANKS) for key, value in rows]
     return out
 
 

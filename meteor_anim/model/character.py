@@ -25,15 +25,18 @@ _AMB_CACHE: Dict[tuple, AmbFile] = {}
 
 
 def _read_amb(path: Path) -> AmbFile:
-    """Read (memory-mapped when the reader supports it) and cache by path+mtime: the
-    12 MB shared file is used by every character of a folder."""
-    st = path.stat()
+    """Read and cache by path+mtime: the 12 MB shared file is used by every character of
+    a folder.  A copy in memory, not a memory map: a map of a file that another program
+    truncates kills the process with SIGBUS on the next access (issue 15), and reading
+    12 MB costs a few milliseconds."""
+    try:
+        st = path.stat()
+    except OSError as e:
+        raise formats.read_error(path, e) from None
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
     amb = _AMB_CACHE.get(key)
     if amb is None:
-        from ..formats import amb as amb_mod
-        opener = getattr(amb_mod, "open_mmap", None)
-        amb = opener(path) if opener is not None else formats.read(path)
+        amb = formats.read(path)
         if len(_AMB_CACHE) > 8:
             _AMB_CACHE.clear()
         _AMB_CACHE[key] = amb

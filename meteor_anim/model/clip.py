@@ -13,7 +13,7 @@ from typing import Mapping, Optional
 
 import numpy as np
 
-from ..formats.amb import AmbFile
+from ..formats.amb import MAX_ABS_FLOAT, AmbFile, check_values
 from ..formats.errors import MeteorError, MissingDataError
 from ..formats.pos import Pose
 from .skeleton import Skeleton
@@ -83,11 +83,21 @@ def frame_pose(skeleton: Skeleton, amb: AmbFile, record_indices: np.ndarray) -> 
         trans[:, skeleton.dummy_nodes] = amb.dummy_positions[idx]
     if skeleton.num_bones:
         trans[:, skeleton.bone_nodes[0]] = amb.root_positions[idx]
+    # The one rule for non-finite or absurd .amb values (issue 15): every frame reaches a
+    # clip, a sample, a render or an export through here, and a record holding one is
+    # refused with the file, record, frame and field named.  Checked on the gathered
+    # copy (cheap); the slow search for the first bad float runs only on failure.
+    if not (_finite(rot) and _finite(trans)):
+        check_values(amb, indices=idx)
     # Files hold unit quaternions to 5 digits; renormalise so slerp stays exact.
     norm = np.linalg.norm(rot, axis=-1, keepdims=True)
     bad = ~(norm > 1e-8)
     rot = np.where(bad, np.array([1, 0, 0, 0], np.float32), rot / np.where(bad, 1, norm))
     return rot.astype(np.float32, copy=False), trans
+
+
+def _finite(a: np.ndarray) -> bool:
+    return bool(np.isfinite(a).all() and (np.abs(a) <= MAX_ABS_FLOAT).all())
 
 
 def build_clip(skeleton: Skeleton, pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> Clip:
