@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
-from .commands import command
 
 #: The sample's character number (its files are P0.* / p0.*).
 SAMPLE_CHARACTER = 0
@@ -188,8 +187,7 @@ def _quote(p: Path) -> str:
 
 
 
-@command
-def add_demo(sub: Any) -> None:
+def register(sub: Any) -> None:
     p = sub.add_parser("demo", help="show the project at work on a generated sample character (no game needed)",
                        description="Write the generated sample character (or use character 0 of FOLDER), then "
                                    "export a GLB of every pose, render a walk into an attack to an animated GIF, "

@@ -6,42 +6,13 @@ import sys
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
+from ..model.folder import GameFolder
+from ..outputs.options import FORMATS, ROOT_MOTION_MODES, ExportOptions
 from ._table import emit
-from .commands import command
+from .args import add_alpha, add_character, add_lod, add_poses, at_least_one, positive
 
 
-def _pose_list(text: str) -> List[int]:
-    from ..outputs import parse_pose_list
-    try:
-        return parse_pose_list(text)
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(str(e)) from None
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (v > 0 and v < float("inf")):
-        raise argparse.ArgumentTypeError(f"must be a positive number, not {text}")
-    return v
-
-
-def _jobs(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError("must be at least 1")
-    return v
-
-
-@command
-def add_export(sub: Any) -> None:
-    from ..model.folder import LODS
-    from ..outputs import ALPHA_MODES, FORMATS, ROOT_MOTION_MODES
+def register(sub: Any) -> None:
     p = sub.add_parser(
         "export", help="write glTF/GLB or BVH files of one character or every character",
         description="Export character N (or --all) of a game folder: skinned mesh, skeleton with dummies and "
@@ -50,22 +21,20 @@ def add_export(sub: Any) -> None:
         epilog="Conventions (axes, scale, root motion, extras) are in docs/export.md.")
     p.add_argument("folder", type=Path, help="game folder (searched recursively)")
     who = p.add_mutually_exclusive_group(required=True)
-    who.add_argument("-c", "--character", type=int, metavar="N", help="character number")
+    add_character(who, required=False)
     who.add_argument("--all", action="store_true", help="every character of the folder, in parallel")
     p.add_argument("-o", "--out", type=Path, required=True, metavar="OUT", help="output folder (created if needed)")
     p.add_argument("--format", choices=tuple(FORMATS), default="glb", help="file format (default glb)")
-    p.add_argument("--lod", choices=LODS, default=None, help="mesh detail (default: the most detailed found)")
-    p.add_argument("--poses", type=_pose_list, default=None, metavar="LIST",
-                   help="pose ids like 0,3,10-20 (default: every playable pose)")
+    add_lod(p)
+    add_poses(p)
     p.add_argument("--root-motion", choices=ROOT_MOTION_MODES, default="keep",
                    help="d_base motion: keep = as in the frames, bake = onto the body with the root held "
                         "at rest, drop = discard (default keep)")
-    p.add_argument("--scale", type=_positive, default=None, metavar="S",
+    p.add_argument("--scale", type=positive, default=None, metavar="S",
                    help="metres per game unit (default: meteor_anim.spaces.DEFAULT_GLTF_SCALE)")
-    p.add_argument("--alpha", choices=ALPHA_MODES, default="mask",
-                   help="\"ALPHA\" materials: mask = alpha test at 0.5 (default; their alpha is 0 or 255), "
-                        "blend = glTF BLEND")
-    p.add_argument("--jobs", type=_jobs, default=None, metavar="J", help="worker processes for --all "
+    add_alpha(p, help="\"ALPHA\" materials: mask = alpha test at 0.5 (default; their alpha is 0 or 255), "
+                      "blend = glTF BLEND")
+    p.add_argument("--jobs", type=at_least_one, default=None, metavar="J", help="worker processes for --all "
                    "(default min(cpu, 4))")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no warnings on stderr")
@@ -88,12 +57,11 @@ def _size(n: int) -> str:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from ..outputs import ExportOptions
+    # lazy: the writers (pygltflib) would add ~0.3 s to every meteor-anim start
     from ..outputs.batch import export_character, export_folder
     opts = ExportOptions(format=args.format, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
                          scale=args.scale, force=args.force, alpha=args.alpha)
     if args.all:
-        from ..model.folder import GameFolder
         n_chars = len(GameFolder(args.folder).characters)
         bars: List[Any] = []
 

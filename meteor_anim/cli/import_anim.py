@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Any
 
 from ._table import emit
-from .commands import command
 
 #: --pose-id range (a .pos id is a non-negative int32)
 MAX_POSE_ID = (1 << 31) - 1
@@ -34,8 +33,7 @@ def _fps(text: str) -> int:
     return v
 
 
-@command
-def add_import_anim(sub: Any) -> None:
+def register(sub: Any) -> None:
     p = sub.add_parser(
         "import-anim", help="import a glTF/GLB or BVH animation into .amb frames and a .pos pose",
         description="Read one animation of ANIM (glTF/GLB or BVH), move the skeleton of SKELETON.bnc with it "

@@ -3,24 +3,11 @@ whole move as GIF / WebP / MP4, the format chosen by the output's extension."""
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Tuple
+from typing import Any, Dict, List, Tuple
 
-from .commands import _emit, command
-
-
-def _number(kind: type, lo: float, hi: float, what: str) -> Callable[[str], Any]:
-    """An argparse type: a finite ``kind`` in [lo, hi], the range named in the message."""
-    def parse(text: str) -> Any:
-        try:
-            v = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{what} must be a number in {lo:g}..{hi:g}, not {text!r}") from None
-        if not (math.isfinite(v) and lo <= v <= hi):
-            raise argparse.ArgumentTypeError(f"{what} must be in {lo:g}..{hi:g}, not {text}")
-        return v
-    return parse
+from ._table import emit as _emit
+from .args import number as _number
 
 
 def _size(text: str) -> Tuple[int, int]:
@@ -49,8 +36,7 @@ def _output(text: str) -> Path:
     return Path(text)
 
 
-@command
-def add_render(sub: Any) -> None:
+def register(sub: Any) -> None:
     from ..model.folder import LODS
     p = sub.add_parser("render", help="draw a character on the CPU: PNG still, contact sheet, or GIF/WebP/MP4 of a move",
                        description="Skin character N at its rest pose, at time T of pose P, or at raw frame F, and "

@@ -8,27 +8,16 @@ from typing import Any
 from .._atomic import atomic_write_bytes
 from ..errors import OutputError
 from ._table import emit as _emit
-from .commands import command
+from .args import CHARACTER
 
 
-def _character_number(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if not 0 <= n <= 9999:
-        raise argparse.ArgumentTypeError(f"character number {n} is outside 0-9999")
-    return n
-
-
-@command
-def add_simulate(sub: Any) -> None:
+def register(sub: Any) -> None:
     p = sub.add_parser("simulate", help="play a script of moves on a character and print every tick",
                        description="Run the action player on character N with a JSON script of timed commands "
                                    "(play, queue, face_deg, jump, target) through a world (an endless floor by default) and print, for every tick, where the character is, "
                                    "what it plays, ground and wall contacts and the events (native space; see docs/player.md, docs/motion.md).")
     p.add_argument("folder", type=Path, help="game folder")
-    p.add_argument("-c", "--character", type=_character_number, required=True, metavar="N",
+    p.add_argument("-c", "--character", type=CHARACTER, required=True, metavar="N",
                    help="character number (0-9999)")
     p.add_argument("--script", type=Path, required=True, metavar="S.json", help="the script (docs/player.md)")
     p.add_argument("--world", type=Path, metavar="FILE",
@@ -46,7 +35,6 @@ def add_simulate(sub: Any) -> None:
 def run_simulate(args: argparse.Namespace) -> int:
     from ..model.character import load_character
     from ..play.script import read_script
-    from ..play.simulate import simulate
     from ._table import render
     from ..motion.simulate import simulate as simulate_motion, to_csv
     from ..motion.world import World

@@ -4,56 +4,28 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from typing import Any
 
-from .commands import command
-from .export import _pose_list
+from .args import PORT, add_alpha, add_character, add_folder, add_lod, add_poses, add_root_motion
 
 
-def _port(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
-    if not 0 <= n <= 65535:
-        raise argparse.ArgumentTypeError(f"port {n} is outside 0-65535")
-    return n
-
-
-def _character(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a character number: {text!r}") from None
-    if not 0 <= n <= 9999:
-        raise argparse.ArgumentTypeError(f"character {n} is outside 0-9999")
-    return n
-
-
-@command
-def add_view(sub: Any) -> None:
+def register(sub: Any) -> None:
     p = sub.add_parser("view", help="play every character and pose in the browser (local web server)",
                        description="Serve a three.js page for the whole game folder on a local HTTP server that "
                                    "answers only its own routes: a character picker, every pose with a timeline, "
                                    "blends, overlays. Each character's GLB is built in memory on first use. "
                                    "Works offline (three.js ships with meteor-anim). Ctrl-C stops it.")
-    p.add_argument("folder", type=Path, help="game folder")
-    p.add_argument("-c", "--character", type=_character, default=None, metavar="N",
-                   help="character shown first (default: the lowest number); its model is built at start-up")
+    add_folder(p)
+    add_character(p, required=False,
+                  help="character shown first (default: the lowest number); its model is built at start-up")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1; anything else is reachable from outside "
                         "and prints a warning)")
-    p.add_argument("--port", type=_port, default=8000, help="TCP port (default 8000; 0 = any free port)")
-    from ..model.folder import LODS
-    p.add_argument("--lod", choices=LODS, default=None, help="mesh detail (default: the most detailed found)")
-    p.add_argument("--poses", type=_pose_list, default=None, metavar="LIST",
-                   help="pose ids to include, e.g. 0,3,10-20 (default: every playable pose)")
-    p.add_argument("--root-motion", choices=("keep", "bake", "drop"), default="keep",
-                   help="d_base motion, as for export (default keep)")
-    from ..outputs import ALPHA_MODES
-    p.add_argument("--alpha", choices=ALPHA_MODES, default="mask",
-                   help="\"ALPHA\" materials: mask = alpha test at 0.5 (default), blend = glTF BLEND")
+    p.add_argument("--port", type=PORT, default=8000, help="TCP port (default 8000; 0 = any free port)")
+    add_lod(p)
+    add_poses(p, help="pose ids to include, e.g. 0,3,10-20 (default: every playable pose)")
+    add_root_motion(p)
+    add_alpha(p)
     p.add_argument("--cdn", action="store_true",
                    help="load three.js from its pinned CDN instead of the copy shipped with meteor-anim")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")

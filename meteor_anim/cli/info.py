@@ -1,0 +1,87 @@
+"""``meteor-anim info``: what one game file holds, or what a game folder has and lacks."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any, Dict
+
+from .. import formats
+from ..errors import MeteorError
+from ..model.character import load_character
+from ..model.folder import GameFolder
+from ._table import emit, render
+from .args import add_json
+
+__all__ = ["register", "file_info", "folder_info"]
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("info", help="describe a game file or a game folder",
+                       description="Counts of a .bnc/.skc/.amb/.pos file, or the characters of a game folder "
+                                   "with the files found, what is missing and how many poses can play.")
+    p.add_argument("path", type=Path, help="a .bnc, .skc, .amb or .pos file, or a game folder")
+    add_json(p)
+    p.set_defaults(func=run_info)
+
+
+def file_info(path: Path) -> Dict[str, Any]:
+    """The counts `info` reports for one file (public JSON contract)."""
+    obj = formats.read(path)
+    ext = path.suffix.lower()[1:]
+    out: Dict[str, Any] = {"format": ext, "path": str(path)}
+    if ext == "bnc":
+        out.update(bones=obj.num_bones, dummies=obj.num_dummies)
+    elif ext == "skc":
+        out.update(vertices=sum(s.num_vertices for s in obj.skins),
+                   triangles=sum(s.num_triangles for s in obj.skins),
+                   materials=sum(len(s.materials) for s in obj.skins),
+                   max_influences=max([s.max_influences for s in obj.skins] or [0]),
+                   skins=len(obj.skins))
+    elif ext == "amb":
+        out.update(bones=obj.num_bones, dummies=obj.num_dummies, frames=obj.num_frames, fps=obj.fps,
+                   first_frame=obj.first_frame if obj.num_frames else None,
+                   last_frame=obj.last_frame if obj.num_frames else None)
+    elif ext == "pos":
+        out["poses"] = [{"id": p.id, "name": p.name, "source": p.source, "start": p.start, "end": p.end}
+                        for p in obj.poses]
+    return out
+
+
+def folder_info(path: Path) -> Dict[str, Any]:
+    gf = GameFolder(path)
+    chars = []
+    for num, cf in gf.characters.items():
+        entry: Dict[str, Any] = {"number": num, "files": cf.files(), "missing": gf.missing(num),
+                                 "poses": None, "playable_poses": None, "notes": []}
+        try:
+            ch = load_character(gf, num, with_mesh=False)
+            s = ch.summary()
+            entry.update(poses=s["poses"], playable_poses=s["playable_poses"], notes=s["notes"])
+        except MeteorError as e:
+            entry["notes"] = [str(e)]
+        chars.append(entry)
+    return {"format": "folder", "path": str(path), "shared_amb": None if gf.shared_amb is None else str(gf.shared_amb),
+            "textures": sorted({p.name for p in gf.textures.values()}), "characters": chars}
+
+
+def run_info(args: argparse.Namespace) -> int:
+    path: Path = args.path
+    if path.is_dir():
+        info = folder_info(path)
+        rows = [{"character": c["number"], "poses": c["poses"], "playable": c["playable_poses"],
+                 "missing": ", ".join(c["missing"]) or "-"} for c in info["characters"]]
+        notes = [n for c in info["characters"] for n in c["notes"]]
+        human = f"{path}: {len(rows)} character(s)\n" + render(rows, ["character", "poses", "playable", "missing"])
+        if notes:
+            human += "\n\n" + "\n".join(notes)
+        emit(info, args.json, human)
+        return 0
+    if not path.exists():
+        raise MeteorError(f"{path}: no such file or folder")
+    info = file_info(path)
+    if info["format"] == "pos":
+        human = f"{path}: {len(info['poses'])} poses\n" + render(info["poses"], ["id", "name", "source", "start", "end"])
+    else:
+        human = "\n".join(f"{k:15} {v}" for k, v in info.items())
+    emit(info, args.json, human)
+    return 0

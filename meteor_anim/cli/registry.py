@@ -1,0 +1,31 @@
+"""Every ``meteor-anim`` command, in the order ``--help`` lists them.
+
+A command is a module of this package with ``register(subparsers)``, which adds its
+sub-parser and sets ``func`` (``args -> exit code``).  To add one: write ``cli/NAME.py``
+(shared options come from :mod:`.args`, output from :mod:`._table`), import it here and
+put it in :data:`COMMANDS`.  See docs/architecture.md.
+"""
+from __future__ import annotations
+
+import argparse
+
+from .. import __version__
+from . import demo, export, import_anim, info, poses, render, sample, simulate, view
+
+__all__ = ["COMMANDS", "build_parser"]
+
+COMMANDS = (info, poses, sample, export, view, render, import_anim, simulate, demo)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``meteor-anim`` parser with every command of :data:`COMMANDS`."""
+    p = argparse.ArgumentParser(
+        prog="meteor-anim",
+        description="Read, inspect, play and export Meteor Blade (流星蝴蝶剑) characters.",
+        epilog="Run 'meteor-anim COMMAND --help' for the options of one command.")
+    p.add_argument("--version", action="version", version=f"meteor-anim {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for command in COMMANDS:
+        command.register(sub)
+    return p
