@@ -239,3 +239,30 @@ def test_root_motion_moves_the_character_or_keeps_it_in_place(page: Page) -> Non
     assert travel[True] > 0.2 * a["height"] and travel[False] == 0, travel   # walks over the grid / in place
     page.js(f"() => {v}.overlay({{rootMotion: true}})")
     assert page.errors() == []
+
+
+def test_inertialization_is_the_players_and_no_transition_pops(page: Page) -> None:
+    """The page's Bollo curve equals meteor_anim.play.blend's; at the switch every mode shows
+    the pose that was on screen (markers within a pixel), and the new pose once it is over."""
+    from meteor_anim.play.blend import bollo_coefficients
+    rng = np.random.default_rng(7)
+    cases = [[float(rng.uniform(0, 2)), float(rng.uniform(-8, 8)), float(rng.uniform(0.05, 1))] for _ in range(40)]
+    cases += [[0.0, -1.0, 0.3], [1.0, 0.0, 0.0], [0.5, -100.0, 0.5]]
+    got = page.js("async (cases) => { const b = await import('/blend.js');"
+                  " return cases.map(([x, v, t]) => b.bolloCoefficients(x, v, t)); }", cases)
+    want = bollo_coefficients(*(np.array(c) for c in zip(*cases)))
+    assert np.allclose(np.array(got, dtype=float), want, rtol=1e-9, atol=1e-9)
+    v = "window.meteorViewer"
+    page.js(f"() => {v}.select(0)")
+    for mode in ("freeze", "crossfade", "inertialize"):
+        page.js(f"id => {{ {v}.play(id, {{blend: 0}}); {v}.seek(0.4); }}", MOVING)
+        page.page.wait_for_timeout(100)
+        before = page.js(f"() => {{ {v}.pause(); return {v}.markers(); }}")
+        page.js(f"m => {{ {v}.play(22, {{blend: 0.8, mode: m}}); {v}.pause(); }}", mode)
+        at = page.js(f"() => {v}.markers()")
+        gap = max(np.hypot(a["x"] - b["x"], a["y"] - b["y"]) for a, b in zip(at, before))
+        assert gap < 1.5, (mode, gap)
+        page.js(f"() => {v}.seek(0.3)")                    # ends the blend: the new pose alone
+        done = page.js(f"() => {v}.markers()")
+        assert max(np.hypot(a["x"] - b["x"], a["y"] - b["y"]) for a, b in zip(done, before)) > 3, mode
+    assert page.errors() == []

@@ -6,7 +6,7 @@
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
-import { Rig, mix, addOffset, decay, MODES } from '/blend.js';
+import { Rig, mix, Inertializer, MODES } from '/blend.js';
 import { Timeline } from '/timeline.js';
 
 const $ = (id) => document.getElementById(id);
@@ -59,6 +59,7 @@ const S = {
   row: null, clip: -1, t: 0, speed: 1, playing: true, blend: null, last: performance.now(),
   offset: new THREE.Vector3(), rootH: new THREE.Vector2(), rootNode: -1, rootRest: new THREE.Vector3(),
   pose: null, tmpA: null, tmpB: null, loading: null, errors: [],
+  prevPose: null, prevDt: 0, shownAt: undefined,
 };
 
 function setStatus(text, error = false) {
@@ -125,13 +126,17 @@ function blendWeight() { return S.blend ? Math.min(Math.max(S.blend.elapsed / S.
 
 function pose() {
   const rig = S.rig;
+  if (S.shownAt !== S.last) {     // keep the pose shown before this one: inertialization's rate
+    if (S.shownAt !== undefined) { rig.copy(S.prevPose, S.pose); S.prevDt = ((S.last - S.shownAt) / 1000) * S.speed; }
+    S.shownAt = S.last;
+  }
   rig.sample(S.clip, S.t, S.tmpB);
   const target = S.tmpB;
   const b = S.blend;
   if (!b) rig.copy(S.pose, target);
   else if (b.mode === 'freeze') mix(b.snapshot, target, blendWeight(), S.pose);
   else if (b.mode === 'crossfade') mix(rig.sample(b.fromClip, b.fromT, S.tmpA), target, blendWeight(), S.pose);
-  else addOffset(target, b.snapshot, b.start, decay(blendWeight()), S.pose);
+  else b.inert.apply(target, b.elapsed, S.pose);
   // root motion: d_base's travel moves the holder (from the target pose only, so nothing
   // moves the character during a freeze), the skeleton keeps d_base over the origin
   if (S.rootNode >= 0) {
@@ -174,7 +179,9 @@ function play(id, opts = {}) {
   if (time > 0.01 && S.rig && prev) {
     const b = { mode, time, elapsed: 0, snapshot: S.rig.copy(S.rig.newPose(), S.pose) };
     if (mode === 'crossfade') Object.assign(b, { fromRow: prev, fromClip: S.clip, fromT: S.t });
-    if (mode === 'inertialize') b.start = S.rig.sample(c, start, S.rig.newPose());
+    if (mode === 'inertialize') {
+      b.inert = new Inertializer(S.pose, S.prevPose, S.prevDt, S.rig.sample(c, start, S.rig.newPose()), time);
+    }
     S.blend = b;
   } else {
     S.blend = null;
@@ -266,6 +273,7 @@ async function loadModel(url) {
   S.clips = gltf.animations;
   S.rig = new Rig(model, S.clips);
   S.pose = S.rig.newPose(); S.tmpA = S.rig.newPose(); S.tmpB = S.rig.newPose();
+  S.prevPose = S.rig.newPose(); S.prevDt = 0; S.shownAt = undefined;
   S.rootNode = S.rig.nodes.findIndex((o) => o.name === 'd_base');
   if (S.rootNode >= 0) S.rootRest.copy(S.rig.nodes[S.rootNode].position);
   buildOverlays();
