@@ -47,6 +47,8 @@ LOOP_MODES = ("game", "forever")
 _NONE, _FREEZE, _CROSSFADE, _INERTIALIZE = 0, 1, 2, 3
 _WAIT_NONE, _WAIT_BLEND, _WAIT_END = 0, 1, 2
 _EPS = 1e-9
+#: most characters in one crowd (about 6 KB of state each for a 36-node skeleton)
+MAX_CROWD = 100_000
 Rows = Union[None, int, Sequence[int], np.ndarray]
 Poses = Union[int, Sequence[int], np.ndarray]
 
@@ -70,19 +72,20 @@ class Crowd:
         loop: ``"game"`` (the game's loop exits) or ``"forever"``.
         mover: where root motion takes the characters (default :class:`PlaneMover`).
         turn_with_root: let ``d_base``'s turn about Z turn the facing (off, as in the game).
-        table: a prebuilt :class:`PoseTable` to share between crowds.
+        table: a prebuilt :class:`PoseTable` (default: ``PoseTable.of(character, poses)``, built once
+            per character and pose list, then shared).
     """
 
     def __init__(self, character: Character, count: int = 1, *, poses: Optional[Sequence[int]] = None,
                  idle: int = 0, fall: int = T.FALL_POSE, mode: str = "freeze", loop: str = "game",
                  mover: Optional[Mover] = None, turn_with_root: bool = False,
                  table: Optional[PoseTable] = None) -> None:
-        if not (isinstance(count, (int, np.integer)) and 1 <= int(count) <= 1_000_000):
-            raise PlayerError(f"count must be an integer in [1, 1000000], got {count!r}")
+        if not (isinstance(count, (int, np.integer)) and 1 <= int(count) <= MAX_CROWD):
+            raise PlayerError(f"count must be an integer in [1, {MAX_CROWD}], got {count!r}")
         if loop not in LOOP_MODES:
             raise PlayerError(f"unknown loop mode {loop!r}; expected one of {', '.join(LOOP_MODES)}")
         self.default_mode = _mode_code(mode)
-        self.table = table if table is not None else PoseTable.build(character, poses)
+        self.table = table if table is not None else PoseTable.of(character, poses)
         self.character = self.table.character
         tb, c, n = self.table, int(count), self.table.num_nodes
         self.count, self.loop = c, loop

@@ -10,6 +10,7 @@ apart: it drives the character, not the skeleton.  Pose *indices* are positions 
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Any, Dict, Optional, Sequence, Tuple
 
@@ -44,6 +45,17 @@ class PoseTable:
     drag_times: np.ndarray    # (M,2) float64 trail window t0 <= t <= t1 (t0 > t1 when none)
     next_times: np.ndarray    # (M,2) float64 NextPose window t0 < t <= t1 (NaN when none)
     _index: Dict[int, int]
+
+    @classmethod
+    def of(cls, character: Character, pose_ids: Optional[Sequence[int]] = None) -> "PoseTable":
+        """The table of ``pose_ids`` of ``character``, built once and then shared (players
+        of one character need not build their own; kept while the character lives)."""
+        key = None if pose_ids is None else tuple(dict.fromkeys(int(p) for p in pose_ids))
+        per_char = _TABLES.setdefault(character, {})
+        tb = per_char.get(key)
+        if tb is None:
+            tb = per_char[key] = cls.build(character, pose_ids)
+        return tb
 
     @classmethod
     def build(cls, character: Character, pose_ids: Optional[Sequence[int]] = None) -> "PoseTable":
@@ -139,3 +151,8 @@ class PoseTable:
         """(first, last) bank key of table pose ``index``."""
         a = int(self.clock.offsets[index])
         return a, a + int(self.clock.counts[index]) - 1
+
+
+#: tables already built, per character (weakly: they go with the character)
+_TABLES: "weakref.WeakKeyDictionary[Character, Dict[Optional[Tuple[int, ...]], PoseTable]]" = \
+    weakref.WeakKeyDictionary()
