@@ -58,6 +58,25 @@ class OutputError(MeteorError, OSError):
     """An output could not be written (read-only folder, disk full, file exists)."""
 
 
+#: Longest piece of an input quoted in a message (issue 15: an 18 KB line of binary junk
+#: once became an 18 KB "one-line" error).
+EXCERPT_CHARS = 60
+
+
+def excerpt(value: Union[str, bytes], limit: int = EXCERPT_CHARS) -> str:
+    """``value`` quoted for a one-line message: escaped (control and non-ASCII bytes,
+    unprintable characters as ``\\x..``/``\\u....``, never a raw newline) and cut to ``limit``
+    characters with the total length said, so junk can neither flood a terminal nor
+    split the line."""
+    total = len(value)
+    cut = value[:limit]
+    # repr escapes control characters, quotes and (for str) anything not printable
+    text = repr(cut)[1:] if isinstance(cut, bytes) else repr(cut)
+    if total > limit:
+        text += f"... ({total} {'bytes' if isinstance(value, bytes) else 'characters'})"
+    return text
+
+
 def read_error(path: PathArg, e: OSError) -> FormatError:
     """The FormatError for a file that cannot be opened or read (one wording everywhere)."""
     if isinstance(e, FileNotFoundError):

@@ -101,38 +101,29 @@ def _accessor(gltf: G.GLTF2, view: int, array: np.ndarray, ctype: int, atype: st
 # ---------------------------------------------------------------------------------------
 # textures
 # ---------------------------------------------------------------------------------------
-_TEX_CACHE: Dict[Tuple[str, int, int], Tuple[bytes, str]] = {}
-
-
 def texture_image(path: Path) -> Tuple[bytes, str]:
-    """(bytes, mime type) of a texture as glTF wants it: JPEG and PNG files as they are,
-    anything else Pillow reads (the game's TGA, BMP, DDS) converted to PNG.  Cached per file
-    so a folder export converts each shared texture once per process."""
-    st = path.stat()
-    key = (str(path), st.st_mtime_ns, st.st_size)
-    hit = _TEX_CACHE.get(key)
-    if hit is not None:
-        return hit
-    data = path.read_bytes()
-    if data[:3] == b"\xff\xd8\xff":
-        out = (data, "image/jpeg")
-    elif data[:8] == b"\x89PNG\r\n\x1a\n":
-        out = (data, "image/png")
-    else:
-        from PIL import Image
-        try:
-            with Image.open(io.BytesIO(data)) as im:
-                im.load()
-                mode = "RGBA" if ("A" in im.getbands() or "transparency" in im.info) else "RGB"
-                buf = io.BytesIO()
-                im.convert(mode).save(buf, format="PNG", compress_level=6)
-        except Exception as e:  # Pillow raises many types for broken images
-            raise MeteorError(f"{path}: cannot read texture: {e}") from None
-        out = (buf.getvalue(), "image/png")
-    if len(_TEX_CACHE) > 64:
-        _TEX_CACHE.clear()
-    _TEX_CACHE[key] = out
-    return out
+    """(bytes, mime type) of a texture as glTF wants it: JPEG and PNG files as they are
+    (after they decoded completely), anything else Pillow reads (the game's TGA, BMP, DDS)
+    converted to PNG.  Decoding, bounds and errors (a FormatError naming the file) are
+    :func:`meteor_anim.formats.texture.read_texture`'s."""
+    from ..formats.texture import read_texture
+    tex = read_texture(path)
+    if tex.mime is not None:
+        return tex.data, tex.mime
+    hit = _PNG_CACHE.get(tex.path)
+    if hit is not None and hit[0] is tex:
+        return hit[1], "image/png"
+    from PIL import Image
+    buf = io.BytesIO()
+    pixels = tex.rgba if tex.has_alpha else np.ascontiguousarray(tex.rgba[..., :3])
+    Image.fromarray(pixels, "RGBA" if tex.has_alpha else "RGB").save(buf, format="PNG", compress_level=6)
+    if len(_PNG_CACHE) > 64:
+        _PNG_CACHE.clear()
+    _PNG_CACHE[tex.path] = (tex, buf.getvalue())
+    return buf.getvalue(), "image/png"
+
+
+_PNG_CACHE: Dict[str, Tuple[Any, bytes]] = {}
 
 
 # ---------------------------------------------------------------------------------------
@@ -338,7 +329,7 @@ def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: Any, scale: float, warnings
     order = np.argsort(tmat, kind="stable")
     counts = np.bincount(tmat, minlength=len(mesh.materials)) if len(tmat) else np.zeros(len(mesh.materials), int)
     idx_view = blob.view(np.ascontiguousarray(tri[order].astype(idt)).tobytes(), G.ELEMENT_ARRAY_BUFFER, "indices")
-    images: Dict[str, int] = {}
+    images: Dict[str, Optional[int]] = {}
     prims = []
     first = 0
     for m, mm in enumerate(mesh.materials):
@@ -358,7 +349,7 @@ def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: Any, scale: float, warnings
     return len(gltf.nodes) - 1
 
 
-def _material(gltf: G.GLTF2, blob: _Blob, character: Any, index: int, mm: Any, images: Dict[str, int],
+def _material(gltf: G.GLTF2, blob: _Blob, character: Any, index: int, mm: Any, images: Dict[str, Optional[int]],
               warnings: List[str], alpha: str = "mask") -> int:
     m = mm.material
     d = [float(c) for c in m.diffuse]
@@ -371,12 +362,14 @@ def _material(gltf: G.GLTF2, blob: _Blob, character: Any, index: int, mm: Any, i
         else:
             key = str(mm.texture_path)
             img = images.get(key)
-            if img is None:
+            if img is None and key not in images:
                 try:
                     data, mime = texture_image(Path(mm.texture_path))
                 except (OSError, MeteorError) as e:
-                    warnings.append(f"character {character.number}: texture {m.texture}: {e}; material {index} "
-                                    "written without it")
+                    # once per file, not per material; the error names the file
+                    warnings.append(f"character {character.number}: texture {m.texture}: {e}; "
+                                    "materials using it written without it")
+                    images[key] = None
                     data = None
                 if data is not None:
                     vw = blob.view(data, name=Path(key).name)

@@ -124,8 +124,7 @@ class _Scene:
     """What every frame of one render shares: textures, material modes, framing, floor."""
 
     def __init__(self, ch: Character, opt: PreviewOptions, bounds: Bounds, centre_xy: np.ndarray) -> None:
-        from PIL import Image
-
+        from ..formats.texture import read_texture
         from .raster import MODE_BLEND, MODE_MASK, MODE_OPAQUE, pack_textures
         assert ch.mesh is not None
         mesh = ch.mesh
@@ -138,11 +137,16 @@ class _Scene:
             path = mm.texture_path if opt.textured else None
             if path is not None and path not in cache:
                 try:
-                    with Image.open(path) as im:
-                        images.append(np.asarray(im.convert("RGBA"), np.uint8))
-                except (OSError, ValueError) as e:
-                    raise MeteorError(f"{path}: cannot read texture: {e}") from None
-                cache[path] = len(images) - 1
+                    images.append(read_texture(path).rgba)
+                    cache[path] = len(images) - 1
+                except MeteorError as e:
+                    # the exporter's rule: drawn without it, said once (in the character's notes)
+                    note = f"character {ch.number}: texture {mm.material.texture}: {e}; drawn without it"
+                    if note not in ch.notes:
+                        ch.notes.append(note)
+                    cache[path] = -1
+            if path is not None and cache[path] < 0:
+                path = None
             if path is None:
                 images.append(None)
                 mat_tex[i] = len(images) - 1
