@@ -118,6 +118,7 @@ class Crowd:
         self.old_clock = np.zeros(c)
         self.old_looping = np.zeros(c, bool)
         self.old_prev = np.zeros((c, 4))
+        self.old_held = np.zeros(c, bool)               # crossfade from a pose that was blending: held
         self._inert = Inertialization(c, n)
         # queued move
         self.q_pose = np.full(c, -1, np.int64)
@@ -342,6 +343,13 @@ class Crowd:
             r = rows[cf]
             self.old_pose[r], self.old_clock[r], self.old_looping[r] = old[cf], self.clock[r], self.looping[r]
             self.old_prev[r] = self.d_prev[r]
+            # a character that is blending shows a mix, not one playing pose: fade from what it
+            # shows, held (no pop), with no root motion of its own
+            held = self.blend_mode[r] != _NONE
+            self.old_held[r] = held
+            h = r[held]
+            self._pair_rot[h] = self._pair_rot[c + h]
+            self._pair_trans[h] = self._pair_trans[c + h]
         ka, kb, al = ck.locate(new, start, ck.has_loop[new])
         ii = code == _INERTIALIZE
         if ii.any():
@@ -401,9 +409,10 @@ class Crowd:
         w = ramp(self.blend_t, self.blend_len)
         fr = base[mode == _FREEZE]
         cf = base[mode == _CROSSFADE]
-        if cf.size:
-            oka, okb, oal = ck.locate(self.old_pose[cf], self.old_clock[cf], self.old_looping[cf])
-            self._pair_rot[cf], self._pair_trans[cf] = jobs.sample(tb.rotations, tb.translations, oka, okb, oal)
+        live = cf[~self.old_held[cf]]
+        if live.size:
+            oka, okb, oal = ck.locate(self.old_pose[live], self.old_clock[live], self.old_looping[live])
+            self._pair_rot[live], self._pair_trans[live] = jobs.sample(tb.rotations, tb.translations, oka, okb, oal)
         both = np.concatenate([fr, cf])
         if both.size:
             self._pair_rot[c + both], self._pair_trans[c + both] = pair_blend(
@@ -534,6 +543,7 @@ class Crowd:
             o_cur = rm.sample_track(tb.track, oka, okb, oal)
             o_wrap = ot.loop_end & ot.looping
             d_old = rm.tick_delta(self.old_prev[cf], o_cur, o_wrap, *self._loop_track(op))
+            d_old[self.old_held[cf]] = 0.0
             self.old_prev[cf] = o_cur
         # 3. keys and current frame at the new clocks; 4. root motion
         self._locate(None)

@@ -385,3 +385,19 @@ def test_inertialization_takes_the_old_pose_speed(sample, sample_table) -> None:
     run(pl, 10 * DT)
     pl.play(144, blend=0.2, mode="inertialize")
     assert (pl.crowd._inert.rcoef[0, :, 4] < -1e-3).sum() >= 4
+
+
+@pytest.mark.parametrize("first", ["freeze", "crossfade", "inertialize"])
+def test_a_crossfade_from_a_blending_character_does_not_pop(sample, sample_table, first) -> None:
+    """Crossfading while a blend runs starts from the pose shown (a mix), not from the old pose."""
+    pl = ActionPlayer(sample, table=sample_table)
+    pl.play(140, blend=0)
+    run(pl, 0.5)
+    pl.play(295, blend=0.3, mode=first)
+    run(pl, 0.1)
+    before = pl.local_rot.copy()
+    pl.play(144, blend=0.3, mode="crossfade")
+    assert np.max(quat.angle_between(before, pl.local_rot)) < 1e-5     # the switch shows the same pose
+    pl.update(DT)
+    bound = max(float(np.max(_per_tick_motion(sample, 144))), float(np.max(_per_tick_motion(sample, 295))))
+    assert np.max(quat.angle_between(before, pl.local_rot)) < bound + np.pi / 4
