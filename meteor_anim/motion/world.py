@@ -97,12 +97,11 @@ class World:
         self.face_normals[keep] = fn[keep] / ln[keep, None]
         if not keep.any():
             raise ValueError("every world triangle has zero area")
-        bvh = coal.BVHModelOBB()      # measured ~20% faster than OBBRSS for these queries
-        bvh.beginModel(int(keep.sum()), len(v))
-        bvh.addVertices(v)
-        bvh.addTriangles(np.ascontiguousarray(f[keep]))
-        bvh.endModel()
-        self._bvh = bvh
+        tris = np.ascontiguousarray(f[keep])
+        # OBB volumes answer the margin queries ~20% faster than OBBRSS (measured), but coal
+        # computes distances only with RSS-type volumes: one hierarchy of each
+        self._bvh = _hierarchy(coal.BVHModelOBB(), v, tris)
+        self._bvh_distance = _hierarchy(coal.BVHModelOBBRSS(), v, tris)
         self._tri_list = self._tri_index.tolist()
         self._face_list = [tuple(r) for r in self.face_normals.tolist()]
         self._identity = coal.Transform3s()
@@ -191,12 +190,19 @@ class World:
         return bool(coal.collide(shape, self._tf, self._bvh, self._identity, self._breq, self._bres))
 
     def distance(self, shape, center: Vec) -> float:
-        """Smallest signed distance from ``shape`` at ``center`` to the world."""
+        """Smallest signed distance from ``shape`` at ``center`` to the world (negative: the
+        deepest overlap with a triangle)."""
         import coal
         self.queries += 1
         self._tf.setTranslation(np.asarray(center, dtype=np.float64))
         self._dres.clear()
-        return float(coal.distance(shape, self._tf, self._bvh, self._identity, self._dreq, self._dres))
+        d = float(coal.distance(shape, self._tf, self._bvh_distance, self._identity, self._dreq, self._dres))
+        if d > 0.0:
+            return d
+        # coal reports 0 for a mesh it overlaps: the depth comes from the overlapping triangles
+        x, y, z = _floats3(center)
+        raw, _complete = self._raw(shape, x, y, z, 0.0)
+        return min([r[0] for r in raw] + [0.0])
 
     def _near(self, shape, x: float, y: float, z: float, margin: float, memo: Optional[list]) -> Tuple[list, bool]:
         """:meth:`_raw` through a one-entry memo owned by the caller: a query at the very
@@ -285,6 +291,14 @@ class World:
         sphere of radius 0.01), or None."""
         hit = self.sweep(_ray_sphere(), origin, direction, length)
         return hit.travel + _RAY_RADIUS if hit.contact is not None else None
+
+
+def _hierarchy(bvh, v: np.ndarray, tris: np.ndarray):
+    bvh.beginModel(len(tris), len(v))
+    bvh.addVertices(v)
+    bvh.addTriangles(tris)
+    bvh.endModel()
+    return bvh
 
 
 def _floats3(v: Vec) -> Tuple[float, float, float]:

@@ -179,3 +179,15 @@ def test_probe_volume_query_agrees_with_the_sphere_cast() -> None:
             assert c.probe_within(length) == (d is not None and d <= length)
             checked += 1
     assert checked > 300
+
+
+def test_distance_is_the_true_gap() -> None:
+    """The distance the tests trust is measured, not assumed: the capsule 3.5 above the floor
+    and 12 from a wall."""
+    w = world({"min": [20, -100, 0], "max": [30, 100, 100]})
+    c = CharacterController(w, (0, 0, 3.5))
+    assert c.distance() == pytest.approx(3.5, abs=1e-6)
+    c.position = (0, 0, 30.0)
+    assert c.distance() == pytest.approx(12.0, abs=1e-6)
+    c.position = (15, 0, 0.0)
+    assert c.distance() < -2.9                      # 3 units into the wall (and touching the floor)
