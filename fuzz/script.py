@@ -106,6 +106,11 @@ def fuzz_script(seconds: float, rng_seed: int = 0, max_mutants: Optional[int] = 
     rng = random.Random(rng_seed)
     pool = seeds()
     _character()                                   # built once, outside the per-input CPU limit
+    for seed in pool:                              # compile the kernels once (numba JIT on a cold
+        try:                                       # cache), outside the per-input CPU limit too
+            _read(seed.data)
+        except Exception:                          # judged below, under the limit
+            pass
     st = ScriptStats()
     t_end = time.monotonic() + seconds
     queue = list(pool)
