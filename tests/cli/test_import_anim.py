@@ -76,3 +76,52 @@ def test_numbers_checked_at_parse_time(capsys, opt, value, tmp_path) -> None:
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert opt in err and ("1..1000" in err or "0..2147483647" in err or "whole number" in err)
+
+
+@pytest.mark.parametrize("case, words", [("no-common", "no joint matches"), ("too-long", "at most 600 s"),
+                                         ("nan", "unexpected character 'n'"), ("no-folder", "does not exist")])
+def test_issue_errors_from_the_command_line(capsys, case, words, chars_dir, tmp_path) -> None:
+    """The errors of the issue: one line on stderr, exit 2, no file written."""
+    import json as _json
+    from tests.inputs.test_import import BONE_MAP, OTHER_RIG
+    anim = tmp_path / "a.bvh"
+    argv = ["--bone-map", tmp_path / "map.json"]
+    (tmp_path / "map.json").write_text(_json.dumps(BONE_MAP))
+    out = tmp_path / "x.amb"
+    if case == "no-common":
+        anim.write_text(OTHER_RIG)
+        argv = []
+    elif case == "too-long":
+        anim.write_text(OTHER_RIG.replace("Frame Time: 0.0333333", "Frame Time: 1.0").replace(
+            "Frames: 3", "Frames: 700") + "\n".join(["0 0.9 0" + " 0" * 18] * 697) + "\n")
+    elif case == "nan":
+        anim.write_text(OTHER_RIG.replace("0.5 0.95 0.0 0 0 0", "0.5 nan 0.0 0 0 0"))
+    else:
+        anim.write_text(OTHER_RIG)
+        out = tmp_path / "missing" / "x.amb"
+    code, stdout, err = run(capsys, "import-anim", chars_dir / "P0.bnc", anim, "-o", out, "--pos",
+                            tmp_path / "x.pos", *argv)
+    assert code == 2 and stdout == "" and err.count("\n") == 1 and words in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bvh", "map.json"]
+
+
+def test_a_failed_pos_write_puts_the_amb_back(chars_dir, tmp_path, monkeypatch) -> None:
+    """--force over an existing .amb, then the .pos cannot be written: the .amb is as before."""
+    from meteor_anim import _atomic
+    from meteor_anim.errors import OutputError
+    from meteor_anim.inputs import import_files
+    from tests.inputs.test_import import BONE_MAP, OTHER_RIG
+    anim = tmp_path / "a.bvh"
+    anim.write_text(OTHER_RIG)
+    out = tmp_path / "x.amb"
+    out.write_bytes(b"old bytes")
+    real = _atomic.atomic_write_bytes
+
+    def failing(path, data, *, overwrite=True):
+        if str(path).endswith(".pos"):
+            raise OutputError(f"{path}: cannot write: disk full (planted)")
+        return real(path, data, overwrite=overwrite)
+    monkeypatch.setattr(_atomic, "atomic_write_bytes", failing)
+    with pytest.raises(OutputError, match="planted"):
+        import_files(chars_dir / "P0.bnc", anim, out, pos=tmp_path / "x.pos", bone_map=BONE_MAP, force=True)
+    assert out.read_bytes() == b"old bytes" and not (tmp_path / "x.pos").exists()
