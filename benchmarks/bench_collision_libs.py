@@ -18,7 +18,8 @@ the same 2,000 random capsule positions in the benchmark room (996 triangles):
   ``rayTestBatch``;
 * ``embreex``: rays only (Embree has no shape queries), batched.
 
-Keys: ``<lib>_<query>_us`` (microseconds per query, best of 3 rounds, from Python), and
+Keys: ``<lib>_<query>_us`` (microseconds per query, best of 3 rounds, from Python, in CPU time
+of this process: the development machine is shared), and
 ``<lib>_max_err`` (largest distance disagreement with coal's, units); ``baseline`` is
 coal's margin query, the one the controller uses, and ``<lib>_<query>_ratio`` divides by it.
 """
@@ -47,9 +48,9 @@ R, H = 8.0, 32.0
 def _best(f: Callable[[], Any], n: int, rounds: int = 3) -> float:
     best = float("inf")
     for _ in range(rounds):
-        t = time.perf_counter()
+        t = time.process_time()
         f()
-        best = min(best, time.perf_counter() - t)
+        best = min(best, time.process_time() - t)
     return best / n * 1e6
 
 

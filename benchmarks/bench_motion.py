@@ -43,20 +43,30 @@ def _timed_world(world: World) -> Dict[str, float]:
     raw, dist = world._raw, world.distance
 
     def timed_raw(*a: Any) -> Any:
-        t = time.perf_counter()
+        t = time.process_time()
         try:
             return raw(*a)
         finally:
-            spent["s"] += time.perf_counter() - t
+            spent["s"] += time.process_time() - t
 
     def timed_dist(*a: Any) -> Any:
-        t = time.perf_counter()
+        t = time.process_time()
         try:
             return dist(*a)
         finally:
-            spent["s"] += time.perf_counter() - t
+            spent["s"] += time.process_time() - t
+
+    over = world.overlaps
+
+    def timed_over(*a: Any) -> Any:
+        t = time.process_time()
+        try:
+            return over(*a)
+        finally:
+            spent["s"] += time.process_time() - t
     world._raw = timed_raw          # type: ignore[method-assign]
     world.distance = timed_dist     # type: ignore[method-assign]
+    world.overlaps = timed_over     # type: ignore[method-assign]
     return spent
 
 

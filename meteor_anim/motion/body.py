@@ -136,8 +136,9 @@ class Body:
         game needs it to start and feed a wall run)."""
         if not (math.isfinite(dt) and 0.0 < dt <= 1.0):
             raise ValueError(f"dt must be in (0, 1] seconds, got {dt!r}")
-        rm = np.asarray(root_motion, dtype=np.float64).reshape(-1)
-        if rm.shape != (3,) or not np.isfinite(rm).all():
+        rx, ry, rz = (root_motion.tolist() if isinstance(root_motion, np.ndarray)
+                      else [float(x) for x in root_motion]) if len(root_motion) == 3 else (math.nan,) * 3
+        if not (math.isfinite(rx) and math.isfinite(ry) and math.isfinite(rz)):
             raise ValueError(f"root_motion must be 3 finite numbers, got {root_motion!r}")
         # 1. clocks (FrameUpdate) and commands
         if self.climbing:
@@ -168,17 +169,18 @@ class Body:
                 hi = K.CLIMB_SPEED_MAX
         # 2. one move: root motion + the exact displacement of the velocity
         decel = self._friction() * K.FRICTION
-        dx, vx = friction_step(float(v[0]), dt, decel)
-        dy, vy = friction_step(float(v[1]), dt, decel)
+        v0x, v0y, v0z = v.tolist()
+        dx, vx = friction_step(v0x, dt, decel)
+        dy, vy = friction_step(v0y, dt, decel)
         if self.ignore_gravity:
             dz, vz = 0.0, 0.0
         else:
-            dz, vz = vertical_step(float(v[2]), dt, boost - K.GRAVITY, -K.SPEED_MAX, hi)
-        res = self.controller.move(rm + np.array([dx, dy, dz]))
+            dz, vz = vertical_step(v0z, dt, boost - K.GRAVITY, -K.SPEED_MAX, hi)
+        res = self.controller._move(rx + dx, ry + dy, rz + dz)
         v[0], v[1], v[2] = vx, vy, vz
         self.time += dt
         self._after_move(res, dt, stick)
-        return TickResult(self.position.copy(), v.copy(), res.motion, res.flags, res.normals,
+        return TickResult(self.controller.position.copy(), v.copy(), res.motion, res.flags, res.normals,
                           self.on_ground, self.touching_wall, self.climb_pose, self.probe_ground, self.floating)
 
     def _friction(self) -> float:
@@ -196,11 +198,17 @@ class Body:
     def _after_move(self, res: MoveResult, dt: float, stick: bool) -> None:
         """UpdateFlags and the end of ProcessVelocity: ground, ceiling, walls, wall runs."""
         v = self.velocity
-        below, sides, above = res.below, res.sides, res.above
+        bits = int(res.flags)
+        below, sides, above = bool(bits & 4), bool(bits & 1), bool(bits & 2)
         self.touching_wall = sides
         self.ceiling = above
-        self.probe_ground = self.controller.probe_within(K.PROBE_GROUND)
-        self.floating = not self.probe_ground and not self.controller.probe_within(K.PROBE_FLOATING)
+        if res.flat_ground:
+            # the move came down inside a level face under the axis: the probe's hit, 1.5 + gap
+            # below its start (tested against the probe query in tests/motion)
+            self.probe_ground, self.floating = True, False
+        else:
+            self.probe_ground = self.controller.probe_within(K.PROBE_GROUND)
+            self.floating = not self.probe_ground and not self.controller.probe_within(K.PROBE_FLOATING)
         self.on_ground = below or self.probe_ground
         if self.climbing:
             if not sides or below or self.probe_ground:

@@ -52,6 +52,9 @@ class MoveResult:
     flags: CollisionFlags
     normals: List[np.ndarray] = field(default_factory=list)   # of every surface met, unit, pushing out
     ground_normal: Optional[np.ndarray] = None                 # of the walkable surface landed on
+    #: landed on the inside of a level face, right under the capsule's axis (the point the
+    #: grounded probe would hit: within 0.36 of the axis, at the gap below the feet)
+    flat_ground: bool = False
 
     @property
     def below(self) -> bool:
@@ -79,6 +82,7 @@ class _Pass:
     landed: Optional[np.ndarray] = None      # walkable ground normal (down pass)
     steep: bool = False                      # came down on something too steep
     contact_z: float = 0.0                   # height of the point it landed on
+    flat: bool = False                       # landed inside a level face (see MoveResult)
 
 
 class CharacterController:
@@ -159,13 +163,17 @@ class CharacterController:
     def move(self, delta: Vec) -> MoveResult:
         """Move by ``delta`` (3,) as far as the world allows; see the module docstring."""
         d = _vec3(delta, "delta")
+        return self._move(float(d[0]), float(d[1]), float(d[2]))
+
+    def _move(self, dx: float, dy: float, dz: float) -> MoveResult:
+        """:meth:`move` for a delta already checked finite (the Body's inner loop)."""
         start = self._center
         # only a position set from outside can overlap: every move stops short of surfaces
         c = self._depenetrate(start.copy()) if self._placed else start
         self._placed = False
-        h = np.array([d[0], d[1], 0.0])
-        rise, fall = max(d[2], 0.0), max(-d[2], 0.0)
-        flat = abs(d[0]) + abs(d[1]) > _MIN_MOVE
+        h = np.array((dx, dy, 0.0))
+        rise, fall = max(dz, 0.0), max(-dz, 0.0)
+        flat = abs(dx) + abs(dy) > _MIN_MOVE
 
         up = self._up(c, rise)
         side = self._side(up.center, h)
@@ -185,7 +193,7 @@ class CharacterController:
         self.grounded = bool(flags & _BELOW)
         self._position = end - self._half
         self._center = end
-        return MoveResult(end - start, CollisionFlags(flags), normals, result[-1].landed)
+        return MoveResult(end - start, CollisionFlags(flags), normals, result[-1].landed, result[-1].flat)
 
     def _try_step(self, c: np.ndarray, h: np.ndarray, fall: float, plain: _Pass) -> Optional[List[_Pass]]:
         """The blocked side move again, raised by the step offset and lowered after."""
@@ -287,6 +295,7 @@ class CharacterController:
             p.flags |= _BELOW if ct.normal[2] > 0.0 else _SIDES
             if walk:
                 p.landed = ct.normal
+                p.flat = ct.normal[2] > 0.999 and float(np.dot(ct.normal, ct.face_normal)) > 1.0 - 1e-9
                 # the point touched, on the lower cap: its centre minus the radius along the normal
                 p.contact_z = float(p.center[2] - self.height / 2 + self.radius
                                     - (self.radius + self.gap) * ct.normal[2])

@@ -60,14 +60,26 @@ class MotionCrowd:
         jumps = None if jump is None else np.asarray(jump, dtype=np.float64).reshape(n)
         sticks = np.ones(n, bool) if stick is None else np.asarray(stick, dtype=bool).reshape(n)
         o = self._out
+        rows = rm.tolist()
+        jl = None if jumps is None else jumps.tolist()
+        sl = sticks.tolist()
+        pos, vel, nrm = [], [], []
+        ground, wall, climb = [], [], []
+        zero = (0.0, 0.0, 0.0)
         for i, b in enumerate(self.bodies):
-            j = None if jumps is None or math.isnan(jumps[i]) else float(jumps[i])
-            r = b.step(dt, rm[i], jump=j, stick=bool(sticks[i]))
-            o.position[i] = r.position
-            o.velocity[i] = r.velocity
-            o.on_ground[i] = r.on_ground
-            o.touching_wall[i] = r.touching_wall
+            j = None if jl is None or jl[i] != jl[i] else jl[i]      # NaN: no jump
+            r = b.step(dt, rows[i], jump=j, stick=sl[i])
+            pos.append(r.position)
+            vel.append(r.velocity)
+            ground.append(r.on_ground)
+            wall.append(r.touching_wall)
             cn = r.contact_normal
-            o.contact_normal[i] = (0.0, 0.0, 0.0) if cn is None else cn
-            o.climb_pose[i] = -1 if r.climb_pose is None else r.climb_pose
+            nrm.append(zero if cn is None else cn)
+            climb.append(-1 if r.climb_pose is None else r.climb_pose)
+        o.position[:] = pos
+        o.velocity[:] = vel
+        o.on_ground[:] = ground
+        o.touching_wall[:] = wall
+        o.contact_normal[:] = nrm
+        o.climb_pose[:] = climb
         return o

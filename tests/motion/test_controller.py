@@ -191,3 +191,20 @@ def test_distance_is_the_true_gap() -> None:
     assert c.distance() == pytest.approx(12.0, abs=1e-6)
     c.position = (15, 0, 0.0)
     assert c.distance() < -2.9                      # 3 units into the wall (and touching the floor)
+
+
+def test_flat_ground_shortcut_agrees_with_the_probe() -> None:
+    """Where a move reports flat ground, the probe query says "within 4" too (the Body then
+    skips it); random walks over crates and steps."""
+    from meteor_anim.motion.scene import closed_room
+    w = World.from_scene(closed_room(size=200, crates=40, seed=5))
+    rng = np.random.default_rng(6)
+    c = CharacterController(w, (0, 0, 0))
+    flat = 0
+    for _ in range(1500):
+        a = rng.uniform(0, 2 * np.pi)
+        r = c.move((5 * np.cos(a), 5 * np.sin(a), -3.3))
+        if r.flat_ground:
+            flat += 1
+            assert c.probe_within(K.PROBE_GROUND)
+    assert flat > 500
