@@ -19,7 +19,7 @@ from .clip import SOURCE_OWN, SOURCE_SHARED, Clip, build_clip, pose_playable
 from .folder import SHARED_AMB, GameFolder
 from .mesh import Mesh, build_mesh
 from .skeleton import Skeleton
-from .timing import MAX_POSE_FRAMES, Timeline
+from .timing import DEFAULT_FPS, NotPlayableError, PoseTiming
 
 _AMB_CACHE: Dict[tuple, AmbFile] = {}
 
@@ -83,15 +83,14 @@ class Character:
         for p in self.playable_poses():
             yield self.clip(p.id)
 
-    def timeline(self, pose: Pose) -> Optional[Timeline]:
-        """The pose's timing even when its frames are absent (fps from a found source, else 30)."""
-        if pose.start is None or pose.end is None or pose.end < pose.start:
-            return None
-        if pose.end - pose.start + 1 > MAX_POSE_FRAMES:   # not playable; never allocate its keys
-            return None
+    def timing(self, pose: Pose) -> Optional[PoseTiming]:
+        """The pose's clock even when its frames are absent (fps from a found source, else 30);
+        None when it cannot be timed (empty, inverted, longer than MAX_POSE_FRAMES)."""
         amb = self.sources.get(pose.source) if pose.source is not None else None
-        fps = amb.fps if amb is not None else 30
-        return Timeline.build(pose.start, pose.end, fps, pose.segments, pose.loop_start, pose.loop_end)
+        try:
+            return PoseTiming.from_pose(pose, amb.fps if amb is not None else DEFAULT_FPS)
+        except NotPlayableError:
+            return None
 
     # reporting -------------------------------------------------------------------------
     def summary(self) -> Dict[str, object]:

@@ -1,4 +1,4 @@
-"""Clips: a pose's frames as dense local-pose arrays on the game's time axis.
+"""Clips: a pose's frames as dense local-pose arrays on the game's clock.
 
 A clip is built once from a ``.pos`` pose and the ``.amb`` its ``source`` names, then
 sampled many times by the runtime.  Keys are in skeleton (parents-first) node order:
@@ -9,7 +9,7 @@ root motion).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, Optional
+from typing import Mapping, Optional, Tuple, Union
 
 import numpy as np
 
@@ -17,7 +17,7 @@ from ..formats.amb import MAX_ABS_FLOAT, AmbFile, check_values
 from ..formats.errors import MeteorError, MissingDataError
 from ..formats.pos import Pose
 from .skeleton import Skeleton
-from .timing import NotPlayableError, Timeline, check_frames
+from .timing import NotPlayableError, PoseTiming, check_frames
 
 #: `.pos` source numbers
 SOURCE_SHARED = 0   # character.amb, shared by all characters, frames numbered from 1
@@ -31,39 +31,46 @@ class ClipError(MeteorError, ValueError):
 
 @dataclass(eq=False)
 class Clip:
-    """One playable pose: ``rotations[k]``/``translations[k]`` is the local pose of key ``k``."""
+    """One playable pose: ``rotations[k]``/``translations[k]`` is the local pose of key ``k``,
+    shown at clock time ``timing.key_times[k]`` (the game's clock, model/timing.py)."""
 
     pose_id: int
     name: str
     source: int
     frame_numbers: np.ndarray   # (K,) int32
-    timeline: Timeline
+    timing: PoseTiming
     rotations: np.ndarray       # (K,N,4) float32
     translations: np.ndarray    # (K,N,3) float32
     fps: float
 
     @property
     def duration(self) -> float:
-        return self.timeline.duration
+        """The game's duration: the key time of End."""
+        return self.timing.duration
 
     @property
     def num_keys(self) -> int:
         return len(self.frame_numbers)
 
     @property
-    def loop(self) -> Optional[tuple]:
-        """Loop range as (first, last) frame numbers, or None."""
-        if self.timeline.loop is None:
-            return None
-        a, b = self.timeline.loop
-        return int(self.frame_numbers[a]), int(self.frame_numbers[b])
+    def key_times(self) -> np.ndarray:
+        return self.timing.key_times
+
+    @property
+    def loop(self) -> Optional[Tuple[int, int]]:
+        """Loop range as (LoopStart, LoopEnd) frame numbers, or None."""
+        return self.timing.loop
 
     def key_time(self, frame_number: int) -> float:
         """Time at which ``frame_number`` is shown exactly."""
-        hits = np.nonzero(self.frame_numbers == frame_number)[0]
-        if not len(hits):
+        if not self.timing.start <= frame_number <= self.timing.end:
             raise ClipError(f"frame {frame_number} is not in pose {self.pose_id}")
-        return self.timeline.frame_time(int(hits[0]))
+        return self.timing.key_time(frame_number)
+
+    def locate(self, t: Union[float, np.ndarray], looping: bool = True
+               ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(key_a, key_b, alpha) of this clip at play times ``t`` (TimingTable.locate)."""
+        return self.timing.locate(t, looping)
 
 
 def frame_pose(skeleton: Skeleton, amb: AmbFile, record_indices: np.ndarray) -> tuple:
@@ -110,10 +117,10 @@ def build_clip(skeleton: Skeleton, pose: Pose, sources: Mapping[int, Optional[Am
                                " not found")
     if pose.end < pose.start:
         raise ClipError(f"pose {pose.id}: End {pose.end} is before Start {pose.start}")
-    try:   # before anything is allocated: End 2147483647 must cost nothing
+    try:   # checked before anything is allocated: End 2147483647 must cost nothing
         first, last = amb.first_frame, amb.last_frame
-        check_frames(pose.id, pose.start, pose.end, None if first is None or last is None else (first, last),
-                     source=SOURCE_FILES.get(pose.source, f"source {pose.source}"))
+        timing = PoseTiming.from_pose(pose, amb.fps, None if first is None or last is None else (first, last),
+                                      source=SOURCE_FILES.get(pose.source, f"source {pose.source}"))
     except NotPlayableError as e:
         raise ClipError(str(e)) from None
     frames = np.arange(pose.start, pose.end + 1, dtype=np.int64)
@@ -123,8 +130,7 @@ def build_clip(skeleton: Skeleton, pose: Pose, sources: Mapping[int, Optional[Am
         raise ClipError(f"pose {pose.id}: frames {pose.start}..{pose.end} not all in "
                         f"{SOURCE_FILES.get(pose.source)} (frames {amb.first_frame}..{amb.last_frame})") from e
     rot, trans = frame_pose(skeleton, amb, idx)
-    timeline = Timeline.build(pose.start, pose.end, amb.fps, pose.segments, pose.loop_start, pose.loop_end)
-    return Clip(pose.id, pose.name or "", pose.source, frames.astype(np.int32), timeline, rot, trans,
+    return Clip(pose.id, pose.name or "", pose.source, frames.astype(np.int32), timing, rot, trans,
                 float(amb.fps))
 
 

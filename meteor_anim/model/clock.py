@@ -129,7 +129,7 @@ class TimingTable:
             raise ClockError(f"pose indices must be integers, got {p.dtype}")
         p = p.astype(np.int64, copy=False)
         if p.size and (p.min() < 0 or p.max() >= self.num_poses):
-            raise ClockError(f"pose indices must be in [0, {self.num_poses})")
+            raise ClockError(f"pose (clip) indices must be in [0, {self.num_poses})")
         return p
 
     @staticmethod

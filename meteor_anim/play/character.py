@@ -28,7 +28,7 @@ def local_pose(ch: Character, *, rest: bool = False, pose: Optional[int] = None,
         return sk.rest_rotations.copy(), sk.rest_translations.copy()
     if pose is not None:
         clip = ch.clip(pose)
-        ka, kb, alpha = clip.timeline.locate(np.array([time], dtype=np.float64))
+        ka, kb, alpha = clip.locate(np.array([time], dtype=np.float64))
         rot, trans = sample(clip.rotations, clip.translations, ka, kb, alpha)
         return rot[0], trans[0]
     amb = ch.sources.get(source)

@@ -1,4 +1,4 @@
-"""ClipBank.locate must agree with each clip's own Timeline.locate."""
+"""ClipBank.locate must agree with each clip's own locate (both are TimingTable.locate)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -25,7 +25,7 @@ def test_bank_locate_equals_per_clip_locate(bank_and_clips):
     ka, kb, al = bank.locate(which, t)
     for i, c in enumerate(clips):
         sel = which == i
-        a, b, alpha = c.timeline.locate(t[sel])
+        a, b, alpha = c.locate(t[sel])
         assert np.array_equal(ka[sel], a + bank.offsets[i]) and np.array_equal(kb[sel], b + bank.offsets[i])
         assert np.allclose(al[sel], alpha, atol=1e-5)
     assert np.array_equal(bank.rotations[bank.offsets[2]], clips[2].rotations[0])
@@ -33,7 +33,7 @@ def test_bank_locate_equals_per_clip_locate(bank_and_clips):
 
 def test_bank_rejects_bad_input(bank_and_clips):
     bank, _ = bank_and_clips
-    with pytest.raises(ValueError, match="clip indices"):
+    with pytest.raises(ValueError, match=r"indices must be in \[0, 6\)"):
         bank.locate(np.array([99]), np.array([0.0]))
     with pytest.raises(ValueError, match="one shape"):
         bank.locate(np.array([0, 1]), np.array([0.0]))

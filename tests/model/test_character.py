@@ -54,4 +54,4 @@ def test_synthetic_shared_amb_makes_source0_playable(synth_folder: Path):
     assert len(ch.playable_poses()) == sum(1 for p in non_empty if ch.is_playable(p)) > 400
     clip = ch.clip(24)                          # Blend/Action/Blend, speed 2, loop 1673..1673
     assert clip.loop == (1673, 1673)
-    assert clip.duration == pytest.approx(31 / 60)
+    assert clip.duration == pytest.approx(30 / 60)    # 30 steps at speed 2

@@ -25,7 +25,7 @@ def test_own_pose_clip_matches_frames(data_dir: Path):
     assert np.allclose(clip.translations[0, sk.bone_nodes[0]], amb.root_positions[i])
     assert np.allclose(clip.translations[:, sk.bone_nodes[1:]], sk.rest_translations[sk.bone_nodes[1:]])
     assert np.allclose(clip.translations[0, sk.dummy_nodes], amb.dummy_positions[i])
-    assert clip.duration == pytest.approx(clip.num_keys / 30)
+    assert clip.duration == pytest.approx((clip.num_keys - 1) / 30)   # End is not held
 
 
 def test_frames_out_of_range_is_a_clip_error(data_dir: Path):

@@ -41,7 +41,7 @@ def test_sampling_pose_at_frame_time_gives_that_frame(data_dir: Path):
 def test_sampling_halfway_is_slerp_midpoint(data_dir: Path):
     ch = load_character(data_dir, 1, with_mesh=False)
     clip = ch.clip(ch.playable_poses()[0].id)
-    t = 0.5 * (clip.timeline.key_times[3] + clip.timeline.key_times[4])
+    t = 0.5 * (clip.key_times[3] + clip.key_times[4])
     rot, _ = local_pose(ch, pose=clip.pose_id, time=t)
     want = quat.slerp(clip.rotations[3], clip.rotations[4], 0.5)
     assert np.all(quat.angle_between(rot, want) < 1e-4)
