@@ -2,26 +2,25 @@
 
     python examples/game_clock.py [POS_FILE] [POSE]
 
-Without arguments it uses P0.pos from METEOR_DATA (pose 271), or a small pose made here.
+Without arguments it uses P0.pos of the game folder (pose 271, overlapping segments, or the
+first pose with segments in the generated sample).
 """
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from _data import DATA
+from _data import character_file
 
 from meteor_anim.formats import pos
 from meteor_anim.model.clock import TimingTable
 from meteor_anim.model.timing import NATURAL_END, PoseTiming, blend_time
 
-path = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(DATA) / "characters" / "P0.pos"
-if path.is_file():
-    pose = pos.parse(path.read_bytes(), path).get(int(sys.argv[2]) if len(sys.argv) > 2 else 271)
-else:   # no game data: a pose with overlapping segments, written the .pos way
-    pose = pos.parse(b"Pose 7\n{\n source 1\n Start 10\n End 30\n LoopStart 12\n LoopEnd 20\n"
-                     b" Blend\n {\n Start 10\n End 14\n Speed 0.5\n }\n"
-                     b" Action\n {\n Start 13\n End 30\n Speed 2\n }\n}\n").get(7)
+path = Path(sys.argv[1]) if len(sys.argv) > 1 else character_file("P0.pos")
+table_of_poses = pos.parse(path.read_bytes(), path)
+pose = table_of_poses.get(int(sys.argv[2]) if len(sys.argv) > 2 else 271)
+if pose is None or pose.empty:
+    pose = next(p for p in table_of_poses if not p.empty and p.segments)
 
 pt = PoseTiming.from_pose(pose, fps=30)
 print(f"pose {pt.pose_id}: frames {pt.start}..{pt.end}, {pt.duration:.4f} s, loop {pt.loop} "
