@@ -84,12 +84,12 @@ class BvhBuild:
 
 
 def _sample_clip(c: ExportClip, fps: float) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Local pose of ``c`` at ``j / fps`` for every frame j inside the pose's duration,
-    played by the game's clock (``Timeline.locate``: segment speeds, loop seam)."""
+    """Local pose of ``c`` at ``j / fps`` for every j with ``j / fps <= duration``: one pass
+    on the game's clock (``PoseTiming.locate``), the loop not repeated."""
     from ..runtime.jobs import sample
-    n = max(1, int(math.ceil(c.duration * fps - 1e-6)))
+    n = int(math.floor(c.duration * fps + 1e-6)) + 1
     t = np.arange(n, dtype=np.float64) / fps
-    ka, kb, alpha = c.timeline.locate(t)
+    ka, kb, alpha = c.clip.locate(t, looping=False)
     rot, trans = sample(np.ascontiguousarray(c.rotations, np.float32), np.ascontiguousarray(c.translations, np.float32),
                         ka, kb, alpha.astype(np.float32))
     return t, np.asarray(rot), np.asarray(trans)

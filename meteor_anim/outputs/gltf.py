@@ -10,9 +10,9 @@ Layout decisions (see docs/export.md for the whole contract):
 
 - node ``i`` is skeleton node ``i`` (parents first), the skin's joints are all nodes in
   that order, so a ``JOINTS_0`` value is a skeleton node index;
-- each pose is an animation named ``"{id} {name}"`` with LINEAR keys at the game's key
-  times (segment speeds included) plus one key at the pose's duration (the loop's first
-  key when the loop runs to the last frame, else the last key held);
+- each pose is an animation named ``"{id} {name}"`` with one LINEAR key per frame at the
+  game's key times (model/timing.py), ending at the key time of ``End``; loops are
+  described in extras (glTF cannot say "snap back to LoopStart");
 - every animation has the same channels: rotation for each node that turns in any
   exported pose, translation for each node that moves in any, so switching actions in an
   engine never leaves a node posed by the previous one.
@@ -442,21 +442,17 @@ def _add_animations(gltf: G.GLTF2, blob: _Blob, character: Any, clips: Sequence[
         return 0
     sk = character.skeleton
     n = sk.num_nodes
-    counts = np.array([c.clip.timeline.num_keys + 1 for c in clips], dtype=np.int64)
+    counts = np.array([c.clip.num_keys for c in clips], dtype=np.int64)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
     total = int(counts.sum())
     rot = np.empty((n, total, 4), np.float32)
     trans = np.empty((n, total, 3), np.float32)
     times = np.empty(total, np.float64)
-    for s0, c in zip(starts.tolist(), clips):   # keys, then the end key at the duration
-        k = c.clip.timeline.num_keys
-        e = c.end_key()
+    for s0, c in zip(starts.tolist(), clips):   # one key per frame, at the game's key times
+        k = c.clip.num_keys
         rot[:, s0:s0 + k] = c.rotations.transpose(1, 0, 2)
-        rot[:, s0 + k] = c.rotations[e]
         trans[:, s0:s0 + k] = c.translations.transpose(1, 0, 2)
-        trans[:, s0 + k] = c.translations[e]
-        times[s0:s0 + k] = c.clip.timeline.key_times
-        times[s0 + k] = c.duration
+        times[s0:s0 + k] = c.clip.key_times
     rot_nodes, trans_nodes = _moving_nodes(rot, trans, sk.rest_rotations, sk.rest_translations,
                                            height / max(scale, 1e-30))
 

@@ -198,7 +198,7 @@ class Catalogue:
             e["why"] = why
             e["shown"] = p.id in anim
             amb = ch.sources.get(p.source) if p.source is not None else None
-            e.update(transition_fields(p, ch.timeline(p), float(amb.fps) if amb is not None else 30.0))
+            e.update(transition_fields(p, ch.timing(p), float(amb.fps) if amb is not None else 30.0))
             rows.append(e)
         sk = ch.skeleton
         nodes = [{"name": sk.names[i], "kind": sk.kinds[i], "parent": int(sk.parents[i])}
