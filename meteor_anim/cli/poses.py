@@ -1,48 +1,77 @@
-"""``meteor-anim poses``: every pose of a character with its timing and whether it can play."""
+"""``meteor-anim poses``: every pose of a .pos file or a character, on the game's clock
+(:mod:`meteor_anim.model.timing`), and whether it can play."""
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Optional
 
 from ..errors import MeteorError
 from ..model.character import load_character
+from ..model.timing import DEFAULT_FPS, NotPlayableError, PoseTiming
 from ._table import emit, render
-from .args import add_character, add_folder, add_json
+from .args import add_character, add_json
 
 __all__ = ["register", "pose_rows"]
 
 
 def register(sub: Any) -> None:
-    p = sub.add_parser("poses", help="list a character's poses with timing and whether they can play",
-                       description="Every pose of character N: frames, duration in seconds (segment speeds "
-                                   "applied), loop range, and whether its frames were found.")
-    add_folder(p)
-    add_character(p)
+    p = sub.add_parser("poses", help="list the poses of a .pos file or a character, with the game's timing",
+                       description="Every pose: frames, duration in seconds on the game's clock, loop range, and "
+                                   "whether it can play. PATH is a .pos file (timed at 30 fps, frames not checked) "
+                                   "or a game folder with -c N (timed at the .amb's fps, frames checked).")
+    p.add_argument("path", type=Path, metavar="PATH", help="a .pos file, or a game folder (then -c N)")
+    add_character(p, required=False, help="character number (with a game folder)")
     add_json(p)
+    p.add_argument("--timeline", action="store_true",
+                   help="add key_times, loop_seconds, windows, entry_frame and entry_frame_after_attack")
     p.set_defaults(func=run_poses)
 
 
-def pose_rows(folder: Path, number: int) -> List[Dict[str, Any]]:
-    ch = load_character(folder, number, with_mesh=False)
+def _row(p: Any, tm: Optional[PoseTiming], playable: bool, timeline: bool) -> Dict[str, Any]:
+    row: Dict[str, Any] = {"id": p.id, "name": p.name, "source": p.source, "start": p.start, "end": p.end,
+                           "duration": None if tm is None else round(tm.duration, 6),
+                           "loop": None if tm is None or tm.loop is None else list(tm.loop),
+                           "playable": playable}
+    if timeline:
+        ls = None if tm is None else tm.loop_seconds
+        row.update({"key_times": None if tm is None else [round(float(t), 6) for t in tm.key_times],
+                    "loop_seconds": None if ls is None else [round(ls[0], 6), round(ls[1], 6)],
+                    "windows": None if tm is None else tm.windows(),
+                    "entry_frame": None if tm is None else tm.entry_frame,
+                    "entry_frame_after_attack": None if tm is None else tm.entry_frame_after_attack})
+    return row
+
+
+def pose_rows(path: Path, number: Optional[int] = None, timeline: bool = False) -> List[Dict[str, Any]]:
+    """The rows of `poses` (public JSON contract) for a .pos file or character ``number`` of a folder."""
+    if not path.is_dir():
+        from .. import formats
+        if path.suffix.lower() != ".pos":
+            raise MeteorError(f"{path}: poses needs a .pos file or a game folder")
+        rows = []
+        for p in formats.read(path).poses:
+            try:
+                tm: Optional[PoseTiming] = None if p.empty else PoseTiming.from_pose(p, DEFAULT_FPS)
+            except NotPlayableError:
+                tm = None
+            rows.append(_row(p, tm, tm is not None, timeline))
+        return rows
+    if number is None:
+        raise MeteorError(f"{path} is a folder: say which character with -c N")
+    ch = load_character(path, number, with_mesh=False)
     if ch.poses is None:
-        raise MeteorError(f"character {number}: no pose table (.pos) in {folder}")
-    rows = []
-    for p in ch.poses:
-        tl = ch.timeline(p) if p.source is not None else None
-        loop = None
-        if tl is not None and tl.loop is not None and p.start is not None:   # a timeline implies a start
-            loop = [p.start + tl.loop[0], p.start + tl.loop[1]]
-        rows.append({"id": p.id, "name": p.name, "source": p.source, "start": p.start, "end": p.end,
-                     "duration": None if tl is None else round(tl.duration, 6), "loop": loop,
-                     "playable": ch.is_playable(p)})
-    return rows
+        raise MeteorError(f"character {number}: no pose table (.pos) in {path}")
+    return [_row(p, ch.timing(p), ch.is_playable(p), timeline) for p in ch.poses]
 
 
 def run_poses(args: argparse.Namespace) -> int:
-    rows = pose_rows(args.folder, args.character)
+    rows = pose_rows(args.path, args.character, args.timeline)
     n_play = sum(r["playable"] for r in rows)
-    human = render(rows, ["id", "name", "source", "start", "end", "duration", "loop", "playable"])
+    cols = ["id", "name", "source", "start", "end", "duration", "loop", "playable"]
+    if args.timeline:
+        cols += ["loop_seconds", "entry_frame", "entry_frame_after_attack"]
+    human = render(rows, cols)
     human += f"\n\n{len(rows)} poses, {n_play} playable"
     emit(rows, args.json, human)
     return 0

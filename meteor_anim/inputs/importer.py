@@ -178,7 +178,7 @@ def _loop(entry: Optional[Dict[str, Any]], fps: int, start: int, end: int) -> Op
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in (a, b)):
         return None
     ls = min(max(start + int(round(float(a) * fps)), start), end)   # type: ignore[arg-type]
-    le = min(max(start + int(round(float(b) * fps)) - 1, ls), end)  # type: ignore[arg-type]
+    le = min(max(start + int(round(float(b) * fps)), ls), end)      # type: ignore[arg-type]  # t(LoopEnd)
     return ls, le
 
 

@@ -149,8 +149,9 @@ def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int
     unit = _marker_scale(table)
     start = an.start
     dur = _marker_duration(entry)
-    closed = dur is None
-    n = _frame_count(an.end - start if dur is None else dur, fps, closed, str(path))
+    # the export's last key is a pose of its own, at the pose's duration (the game's clock ends
+    # at the key time of End; pose table version 2)
+    n = _frame_count(an.end - start if dur is None else dur, fps, True, str(path))
     _check_work(n, scene.num_nodes, str(path))
     times = np.arange(n, dtype=np.float64) / fps
     rot, tr, sc, moves = G.sample_locals(scene, an, (start + times).tolist())
@@ -254,9 +255,7 @@ def _bvh_source(data: bytes, path: Path, fps: float, animation: Union[None, int,
             raise MeteorError(f"{path}: a BVH holds one animation (0 {path.stem!r}); no animation {animation!r}")
         animation_name = path.stem
     ft = bv.frame_time
-    closed = entry is None
-    dur = count * ft if not closed else (count - 1) * ft
-    n = _frame_count(dur, fps, closed, str(path))
+    n = _frame_count((count - 1) * ft, fps, True, str(path))   # frames up to and including the last
     _check_work(max(n, count), bv.num_joints, str(path))
     times = np.arange(n, dtype=np.float64) / fps
     rot_f, pos_f = bv.local_transforms(first, count)

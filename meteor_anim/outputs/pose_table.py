@@ -11,12 +11,12 @@ import numpy as np
 if TYPE_CHECKING:
     from ..formats.pos import Pose
     from ..model.character import Character
-    from ..model.timing import Timeline
+    from ..model.timing import PoseTiming
 
 __all__ = ["EXTRAS_VERSION", "pose_entry", "pose_table"]
 
 #: version of the ``extras["meteor_anim"]`` schema written into the files
-EXTRAS_VERSION = 1
+EXTRAS_VERSION = 2
 
 
 def _clean(x: Any) -> Any:
@@ -35,45 +35,39 @@ def _clean(x: Any) -> Any:
     return x
 
 
-def _window(timeline: Optional["Timeline"], start_frame: int, first: Optional[int], last: Optional[int]) -> Dict[str, Any]:
-    """Frame window -> seconds on the pose's clock (start of ``first`` to end of ``last``),
-    clamped into the pose; None when the window lies wholly outside it."""
+def _window(timing: Optional["PoseTiming"], first: Optional[int], last: Optional[int]) -> Dict[str, Any]:
+    """A block's frames -> seconds on the game's clock: the key times of its start and end
+    frames, clamped into the pose; None when it lies wholly outside it."""
     out: Dict[str, Any] = {"start_time": None, "end_time": None}
-    if timeline is None or first is None:
+    if timing is None or first is None:
         return out
-    k = timeline.num_keys
-    lo = int(first) - start_frame
-    hi = (int(last) if last is not None else int(first)) - start_frame
-    if hi < 0 or lo > k - 1 or hi < lo:
+    lo, hi = int(first), int(last) if last is not None else int(first)
+    if hi < timing.start or lo > timing.end or hi < lo:
         return out
-    lo, hi = max(lo, 0), min(hi, k - 1)
-    out["start_time"] = round(float(timeline.key_times[lo]), 6)
-    out["end_time"] = round(float(timeline.key_times[hi] + timeline.durations[hi]), 6)
+    out["start_time"] = round(timing.key_time(max(lo, timing.start)), 6)
+    out["end_time"] = round(timing.key_time(min(hi, timing.end)), 6)
     return out
 
 
 def pose_entry(character: "Character", pose: "Pose", animation: Optional[int] = None,
                displacement: Optional[Sequence[float]] = None) -> Dict[str, Any]:
     """The extras record of one pose (schema in docs/export.md): frames, seconds on the
-    game's clock, loop, link and every timed window, with times for engines."""
-    tl = character.timeline(pose) if pose.start is not None else None
-    start = pose.start if pose.start is not None else 0
+    game's clock, loop, link, every timed block, the windows in force and entry frames."""
+    tm = character.timing(pose)
     loop = None
-    if tl is not None and tl.loop is not None:
-        a, b = tl.loop
-        loop = {"start_frame": start + a, "end_frame": start + b,
-                "start_time": round(float(tl.key_times[a]), 6),
-                "end_time": round(float(tl.key_times[b] + tl.durations[b]), 6)}
+    if tm is not None and tm.loop is not None and tm.loop_seconds is not None:
+        (a, b), (ta, tb) = tm.loop, tm.loop_seconds
+        loop = {"start_frame": a, "end_frame": b, "start_time": round(ta, 6), "end_time": round(tb, 6)}
     entry: Dict[str, Any] = {
         "id": pose.id, "name": pose.name, "source": pose.source, "start": pose.start, "end": pose.end,
-        "frames": None if tl is None else tl.num_keys,
-        "duration": None if tl is None else round(tl.duration, 6),
+        "frames": None if tm is None else tm.num_keys,
+        "duration": None if tm is None else round(tm.duration, 6),
         "animation": animation, "playable": bool(character.is_playable(pose)),
         "loop": loop, "link": pose.link, "effect_type": pose.effect_type, "effect_id": pose.effect_id,
         "segments": [{"kind": s.kind, "start": s.start, "end": s.end, "speed": s.speed,
-                      **_window(tl, start, s.start, s.end)} for s in pose.segments],
+                      **_window(tm, s.start, s.end)} for s in pose.segments],
         "attacks": [{"bones": list(a.bones), "start": a.start, "end": a.end,
-                     **_window(tl, start, a.start, a.end),
+                     **_window(tm, a.start, a.end),
                      "attack_type": a.attack_type, "check_friend": a.check_friend,
                      "defense_value": a.defense_value, "defense_move": a.defense_move,
                      "target_value": a.target_value, "target_move": a.target_move,
@@ -81,11 +75,14 @@ def pose_entry(character: "Character", pose: "Pose", animation: Optional[int] = 
                      "target_pose_back": a.target_pose_back, "target_pose_left": a.target_pose_left,
                      "target_pose_right": a.target_pose_right, **({"extra": dict(a.extra)} if a.extra else {})}
                     for a in pose.attacks],
-        "next_poses": [{"start": n.start, "end": n.end, "time": n.time, **_window(tl, start, n.start, n.end),
+        "next_poses": [{"start": n.start, "end": n.end, "time": n.time, **_window(tm, n.start, n.end),
                         **({"extra": dict(n.extra)} if n.extra else {})} for n in pose.next_poses],
         "drags": [{"start": d.start, "end": d.end, "time": d.time,
-                   "color": None if d.color is None else list(d.color), **_window(tl, start, d.start, d.end),
+                   "color": None if d.color is None else list(d.color), **_window(tm, d.start, d.end),
                    **({"extra": dict(d.extra)} if d.extra else {})} for d in pose.drags],
+        "windows": None if tm is None else tm.windows(),
+        "entry_frame": None if tm is None else tm.entry_frame,
+        "entry_frame_after_attack": None if tm is None else tm.entry_frame_after_attack,
     }
     if pose.extra:
         entry["extra"] = dict(pose.extra)

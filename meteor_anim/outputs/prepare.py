@@ -18,7 +18,7 @@ from .options import ExportOptions, select_poses
 if TYPE_CHECKING:
     from ..formats.pos import Pose
     from ..model.clip import Clip
-    from ..model.timing import Timeline
+    from ..model.timing import PoseTiming
 
 __all__ = ["ExportClip", "prepare_clips", "Prepared", "prepare_export"]
 
@@ -27,9 +27,9 @@ __all__ = ["ExportClip", "prepare_clips", "Prepared", "prepare_export"]
 class ExportClip:
     """One pose ready to write: its clip plus local keys after the root-motion mode.
 
-    ``rotations``/``translations`` are (K,N,·) native local keys on ``clip.timeline``.
-    :meth:`keys_with_end` adds the one key that makes a sampled animation last as long as
-    the game plays the pose (see docs/export.md).
+    ``rotations``/``translations`` are (K,N,·) native local keys shown at
+    ``clip.key_times`` on the game's clock (docs/timing.md); the animation ends at the key
+    time of ``End``.
     """
 
     pose: "Pose"
@@ -38,31 +38,12 @@ class ExportClip:
     translations: np.ndarray  # (K,N,3) float32
 
     @property
-    def timeline(self) -> "Timeline":
-        return self.clip.timeline
+    def timing(self) -> "PoseTiming":
+        return self.clip.timing
 
     @property
     def duration(self) -> float:
-        return float(self.clip.timeline.duration)
-
-    def end_key(self) -> int:
-        """Key shown at the end of the pose: the loop's first key when the loop runs to the
-        last frame (the animation closes the loop), else the last key (held)."""
-        tl = self.clip.timeline
-        k = tl.num_keys
-        if tl.loop is not None and tl.loop[1] == k - 1:
-            return int(tl.loop[0])
-        return k - 1
-
-    def keys_with_end(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(times (K+1,), rotations (K+1,N,4), translations (K+1,N,3)): the keys at their
-        start times plus one key at ``duration`` equal to :meth:`end_key`."""
-        tl = self.clip.timeline
-        e = self.end_key()
-        times = np.append(np.asarray(tl.key_times, np.float64), tl.duration)
-        rot = np.concatenate([self.rotations, self.rotations[e:e + 1]])
-        trans = np.concatenate([self.translations, self.translations[e:e + 1]])
-        return times, rot, trans
+        return float(self.clip.duration)
 
 
 def prepare_clips(character: Character, poses: Sequence["Pose"], root_motion: str = "keep",

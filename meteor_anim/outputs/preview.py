@@ -98,7 +98,7 @@ def _skinned_many(ch: Character, local: Sequence[Tuple[np.ndarray, np.ndarray]])
 def _pose_locals(ch: Character, pose_id: int, times: Union[Sequence[float], np.ndarray]) -> List[Tuple[np.ndarray, np.ndarray]]:
     from ..runtime.sample import sample
     clip = ch.clip(pose_id)
-    ka, kb, alpha = clip.timeline.locate(np.asarray(times, np.float64))
+    ka, kb, alpha = clip.locate(np.asarray(times, np.float64))
     rot, trans = sample(clip.rotations, clip.translations, ka, kb, alpha)
     return [(rot[i], trans[i]) for i in range(len(times))]
 

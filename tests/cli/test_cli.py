@@ -65,9 +65,9 @@ def test_poses_json(capsys, data_dir: Path):
     assert len(rows) == 574
     r0 = rows[0]
     assert set(r0) >= {"id", "name", "source", "start", "end", "duration", "loop", "playable"}
-    assert r0["playable"] is True and r0["loop"] == [1, 65] and r0["duration"] == pytest.approx(65 / 30)
+    assert r0["playable"] is True and r0["loop"] == [1, 65] and r0["duration"] == pytest.approx(64 / 30)
     r24 = next(r for r in rows if r["id"] == 24)
-    assert r24["playable"] is False and r24["duration"] == pytest.approx(31 / 60)
+    assert r24["playable"] is False and r24["duration"] == pytest.approx(30 / 60)   # 30 steps at speed 2
     assert next(r for r in rows if r["id"] == 101)["duration"] is None
 
 

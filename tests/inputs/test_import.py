@@ -70,7 +70,7 @@ def test_round_trip_every_real_pose(fmt, p0_all_exports, p0_bnc, p0_amb, data_di
 
 
 def _clip_samples(sk: Skeleton, clip, times: np.ndarray):
-    ka, kb, al = clip.timeline.locate(times)
+    ka, kb, al = clip.locate(times)
     r, t = sample(clip.rotations, clip.translations, ka, kb, al.astype(np.float32))
     return local_to_model(sk.parents, np.asarray(r), np.asarray(t))[:2]
 
@@ -91,7 +91,7 @@ def test_written_pose_plays_like_the_original(fmt, p0_exports, p0_bnc, p0_amb, d
     assert new_amb.num_frames == 66 and new_amb.first_frame == 0       # frame 0 is the rest pose
     mine = build_clip(sk, pose, {1: new_amb})
     ref = build_clip(sk, formats.read(data_dir / "characters" / "P0.pos").get(0), {1: formats.read(p0_amb)})
-    assert abs(mine.duration - ref.duration) < 1e-9 and mine.timeline.loop == ref.timeline.loop
+    assert abs(mine.duration - ref.duration) < 1e-9 and mine.loop == ref.loop
     t = np.linspace(0, 2.5 * ref.duration, 97)
     (r1, p1), (r2, p2) = _clip_samples(sk, mine, t), _clip_samples(sk, ref, t)
     assert _same_rot(r1, r2) < 1e-4 and np.abs(np.asarray(p1) - np.asarray(p2)).max() < 1e-3

@@ -222,7 +222,7 @@ def runtime_pose(ch, pose_id: int, t: float, scale: float = None, space: str = "
     from meteor_anim.runtime.jobs import local_to_model, sample
     from meteor_anim.spaces import convert_positions, convert_rotations
     clip = ch.clip(pose_id)
-    ka, kb, al = clip.timeline.locate(np.array([t]))
+    ka, kb, al = clip.locate(np.array([t]))
     lr, lt = sample(clip.rotations, clip.translations, ka, kb, al.astype(np.float32))
     wr, wp, _ = local_to_model(ch.skeleton.parents, np.asarray(lr), np.asarray(lt))
     wr, wp = np.asarray(wr[0], float), np.asarray(wp[0], float)

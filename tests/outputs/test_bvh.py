@@ -25,7 +25,7 @@ def _pick(ch, n: int = 30) -> list:
     ids = [p.id for p in ch.playable_poses()]
     rng = np.random.default_rng(11)
     pick = set(rng.choice(ids, size=min(n, len(ids)), replace=False).tolist())
-    loops = [i for i in ids if ch.clip(i).timeline.loop is not None][:6]
+    loops = [i for i in ids if ch.clip(i).loop is not None][:6]
     fast = [i for i in ids if any(s.speed not in (None, 0, 1) for s in ch.pose(i).segments)][:6]
     return sorted(pick | set(loops) | set(fast))
 
@@ -72,7 +72,7 @@ def test_layout(synth_bvh, synth_character):
         assert c["first_frame"] == first
         d = synth_character.clip(c["id"]).duration
         assert abs(c["duration"] - d) < 1e-6
-        assert c["frames"] == max(1, math.ceil(d * 30 - 1e-6))   # every 1/30 s inside the pose
+        assert c["frames"] == math.floor(d * 30 + 1e-6) + 1      # every 1/30 s from 0 to the duration
         first += c["frames"]
     table = side["pose_table"]
     assert table["format"] == "bvh" and len(table["poses"]) == 574
@@ -86,7 +86,10 @@ def _check_positions(path: Path, ch, every: int = 1) -> float:
     worst = 0.0
     for c in side["clips"]:
         h = character_height(runtime_world(ch, c["id"], 0.0, _scale()))
-        for j in range(0, c["frames"], every):
+        clip = ch.clip(c["id"])
+        # the runtime loops a looping pose past t(LoopEnd); the BVH plays every frame once
+        last = c["frames"] if clip.loop is None else math.floor(clip.timing.loop_seconds[1] * 30 + 1e-6) + 1
+        for j in range(0, last, every):
             got = b.world_positions(c["first_frame"] + j)
             want = runtime_world(ch, c["id"], j / 30.0, _scale())
             worst = max(worst, float(np.abs(got - want).max()) / h)

@@ -245,16 +245,15 @@ def test_skin_arrays_properties(data):
 # animations equal the runtime
 # ---------------------------------------------------------------------------------------
 def _times(ch, pose_id: int) -> list:
-    """Times to compare at: keys, between keys, the end.  When a loop stops before the pose
-    does, the runtime wraps back into the loop once play passes the loop's end and never
-    shows the frames after it, while the animation holds every frame in order (see
-    docs/export.md); there only times up to the loop's last key compare, and
-    :func:`test_frames_after_an_inner_loop_are_kept` checks the rest."""
-    tl = ch.clip(pose_id).timeline
-    d = tl.duration
-    ts = [0.0, float(tl.key_times[len(tl.key_times) // 2]), 0.37 * d, 0.71 * d, 0.999 * d, d]
-    if tl.loop is not None and tl.loop[1] < tl.num_keys - 1:
-        a = float(tl.key_times[tl.loop[1]])
+    """Times to compare at: keys, between keys, the end.  A looping pose's runtime wraps
+    back to t(LoopStart) once play passes t(LoopEnd) and never shows the frames after it,
+    while the animation holds every frame in order (see docs/export.md); there only times up
+    to t(LoopEnd) compare, and :func:`test_frames_after_an_inner_loop_are_kept` checks the rest."""
+    c = ch.clip(pose_id)
+    d = c.duration
+    ts = [0.0, float(c.key_times[len(c.key_times) // 2]), 0.37 * d, 0.71 * d, 0.999 * d, d]
+    if c.loop is not None:
+        a = c.timing.loop_seconds[1]
         ts = [t for t in ts if t <= a] + [0.5 * a, a]
     return ts
 
@@ -285,10 +284,8 @@ def _sample_ids(ch, n: int = 40) -> list:
     ids = [p.id for p in ch.playable_poses()]
     rng = np.random.default_rng(5)
     pick = set(rng.choice(ids, size=min(n, len(ids)), replace=False).tolist())
-    loops_end = [i for i in ids if ch.clip(i).timeline.loop is not None
-                 and ch.clip(i).timeline.loop[1] == ch.clip(i).timeline.num_keys - 1]
-    loops_in = [i for i in ids if ch.clip(i).timeline.loop is not None
-                and ch.clip(i).timeline.loop[1] < ch.clip(i).timeline.num_keys - 1]
+    loops_end = [i for i in ids if ch.clip(i).loop is not None and ch.clip(i).loop[1] == ch.pose(i).end]
+    loops_in = [i for i in ids if ch.clip(i).loop is not None and ch.clip(i).loop[1] < ch.pose(i).end]
     fast = [i for i in ids if any(s.speed not in (None, 0, 1) for s in ch.pose(i).segments)]
     return sorted(pick | set(loops_end[:5]) | set(loops_in[:5]) | set(fast[:10]))
 
@@ -306,41 +303,35 @@ def test_frames_after_an_inner_loop_are_kept(real_glb, real_character):
     ch = real_character
     f = GltfFile(real_glb[0])
     index = {int(a.name.split()[0]): i for i, a in enumerate(f.gltf.animations)}
-    inner = [p.id for p in ch.playable_poses() if ch.clip(p.id).timeline.loop is not None
-             and ch.clip(p.id).timeline.loop[1] < ch.clip(p.id).timeline.num_keys - 1]
+    inner = [p.id for p in ch.playable_poses() if ch.clip(p.id).loop is not None and ch.clip(p.id).loop[1] < p.end]
     assert 140 in inner
     from meteor_anim.runtime.jobs import local_to_model
     for pid in inner:
         clip = ch.clip(pid)
-        tl = clip.timeline
-        for k in range(tl.loop[1] + 1, tl.num_keys, 3):
+        for k in range(clip.loop[1] - clip.timing.start + 1, clip.num_keys, 3):
             _, wp, _ = local_to_model(ch.skeleton.parents, clip.rotations[k:k + 1], clip.translations[k:k + 1])
             want = convert_positions(np.asarray(wp[0], float), "native", "gltf", _scale())
-            got = animation_world(f, index[pid], float(tl.key_times[k]))[:ch.skeleton.num_nodes, :3, 3]
+            got = animation_world(f, index[pid], float(clip.key_times[k]))[:ch.skeleton.num_nodes, :3, 3]
             assert np.abs(got - want).max() < 1e-4 * character_height(want)
 
 
-def test_loop_closing_and_hold_keys(synth_glb, synth_character):
+def test_keys_are_the_game_key_times(synth_glb, synth_character):
+    """One key per frame at the game's key times, the last at the duration (the key time of
+    End; no extra key since issue 9), loops and one-shots alike."""
     f = GltfFile(synth_glb, "json")
     ch = synth_character
     index = {int(a.name.split()[0]): i for i, a in enumerate(f.gltf.animations)}
-    seen = {"loop": 0, "hold": 0}
+    seen = {"loop": 0, "one-shot": 0}
     for pid in [p.id for p in ch.playable_poses()][:200]:
-        tl = ch.clip(pid).timeline
+        c = ch.clip(pid)
         anim = f.gltf.animations[index[pid]]
         s = anim.samplers[anim.channels[0].sampler]
         times = f.accessor(s.input)
-        vals = f.accessor(s.output)
-        assert len(times) == tl.num_keys + 1
-        assert abs(times[-1] - tl.duration) < 1e-5 and np.all(np.diff(times) > 0)
-        assert np.allclose(times[:-1], tl.key_times, atol=1e-5)
-        if tl.loop is not None and tl.loop[1] == tl.num_keys - 1:
-            want, kind = vals[tl.loop[0]], "loop"
-        else:
-            want, kind = vals[-2], "hold"
-        assert min(np.abs(vals[-1] - want).max(), np.abs(vals[-1] + want).max()) < 1e-6
-        seen[kind] += 1
-    assert seen["loop"] and seen["hold"]
+        assert len(times) == c.num_keys
+        assert abs(times[-1] - c.duration) < 1e-5 and np.all(np.diff(times) > 0)
+        assert np.allclose(times, c.key_times, atol=1e-5)
+        seen["loop" if c.loop is not None else "one-shot"] += 1
+    assert seen["loop"] and seen["one-shot"]
 
 
 def test_rotation_keys_are_hemisphere_continuous(synth_glb):
@@ -369,7 +360,7 @@ def test_root_motion_modes(synth_folder, synth_character, tmp_path):
     assert sk.names[rm] == "d_base" and sk.parents[rm] == -1
     # poses where d_base travels (the synthetic character.amb walks it along +X)
     src0 = [p.id for p in ch.playable_poses() if p.source == 0]
-    one_shot = next(i for i in src0 if ch.clip(i).timeline.loop is None and ch.clip(i).timeline.num_keys >= 10)
+    one_shot = next(i for i in src0 if ch.clip(i).loop is None and ch.clip(i).num_keys >= 10)
     ids = sorted(set(src0[:12]) | {one_shot})
     paths = {m: Path(export_character(synth_folder, 0, tmp_path / m, ExportOptions(poses=ids, root_motion=m))
                      .paths[0]) for m in ("keep", "bake", "drop")}
@@ -405,8 +396,8 @@ def test_root_motion_modes(synth_folder, synth_character, tmp_path):
     # baked: the body travels; dropped: it stays in place (a one-shot pose, first to last frame)
     f_b, f_d = files["bake"], files["drop"]
     i, pid = next((i, p) for i, p in enumerate(ids)
-                  if ch.clip(p).timeline.loop is None and ch.clip(p).timeline.num_keys >= 10)
-    t_end = float(ch.clip(pid).timeline.key_times[-1])
+                  if ch.clip(p).loop is None and ch.clip(p).num_keys >= 10)
+    t_end = ch.clip(pid).duration
     hips = sk.index("b")
     travel_b = animation_world(f_b, i, t_end)[hips, :3, 3] - animation_world(f_b, i, 0)[hips, :3, 3]
     travel_d = animation_world(f_d, i, t_end)[hips, :3, 3] - animation_world(f_d, i, 0)[hips, :3, 3]
@@ -420,7 +411,7 @@ def test_pose_table_in_extras(synth_glb, synth_character):
     ch = synth_character
     g = GltfFile(synth_glb, "json").gltf
     table = g.extras["meteor_anim"]
-    assert table["schema"] == "meteor-anim pose table" and table["version"] == 1
+    assert table["schema"] == "meteor-anim pose table" and table["version"] == 2
     assert table["space"] == "gltf" and table["root_motion"] == "keep" and table["root_motion_node"] == "d_base"
     assert len(table["poses"]) == len(ch.poses.poses) == 574
     by_id = {e["id"]: e for e in table["poses"]}
@@ -437,14 +428,18 @@ def test_pose_table_in_extras(synth_glb, synth_character):
     attacks = [(e, a) for e in table["poses"] for a in e["attacks"] if e["animation"] is not None]
     assert attacks
     for e, a in attacks[:50]:
-        tl = ch.clip(e["id"]).timeline
-        lo = max(a["start"], e["start"]) - e["start"]
-        if a["start"] <= e["end"]:
-            assert abs(a["start_time"] - tl.key_times[lo]) < 1e-5
+        tm = ch.clip(e["id"]).timing
+        if a["start"] <= e["end"] and a["end"] >= e["start"]:   # key times of its (clamped) frames
+            assert abs(a["start_time"] - tm.key_time(max(a["start"], e["start"]))) < 1e-5
+            assert abs(a["end_time"] - tm.key_time(min(a["end"], e["end"]))) < 1e-5
+        assert e["windows"] == tm.windows()
+        assert (e["entry_frame"], e["entry_frame_after_attack"]) == (tm.entry_frame, tm.entry_frame_after_attack)
         assert all(isinstance(b, str) and " " not in b for b in a["bones"])
     assert any(e["next_poses"] for e in table["poses"]) and any(e["link"] is not None for e in table["poses"])
     loops = [e for e in table["poses"] if e["loop"]]
-    assert loops and all(e["loop"]["start_time"] < e["loop"]["end_time"] for e in loops)
+    assert loops and all(e["loop"]["start_time"] <= e["loop"]["end_time"] for e in loops)
+    holds = [e for e in loops if e["loop"]["start_frame"] == e["loop"]["end_frame"]]   # LoopStart == LoopEnd
+    assert holds and all(e["loop"]["start_time"] == e["loop"]["end_time"] for e in holds)
     by_id295 = by_id[295]
     assert by_id295["name"] == "刀輕右揮"
 
