@@ -71,6 +71,50 @@ def test_poses_json(capsys, data_dir: Path):
     assert next(r for r in rows if r["id"] == 101)["duration"] is None
 
 
+def test_poses_of_a_pos_file_with_timeline(capsys, chars_dir: Path):
+    code, out, _ = run(capsys, "poses", chars_dir / "P0.pos", "--json", "--timeline")
+    rows = {r["id"]: r for r in json.loads(out)}
+    assert code == 0 and len(rows) == 574
+    r = rows[271]             # docs/timing.md's worked example
+    assert set(r) == {"id", "name", "source", "start", "end", "duration", "loop", "playable", "key_times",
+                      "loop_seconds", "windows", "entry_frame", "entry_frame_after_attack"}
+    assert r["duration"] == pytest.approx(50.75 / 30, abs=1e-6) and len(r["key_times"]) == 39
+    assert r["key_times"][9] == pytest.approx(18 / 30, abs=1e-6) and r["loop"] is None and r["loop_seconds"] is None
+    assert set(r["windows"]) == {"attack", "drag", "next_pose", "blend"}
+    assert r["windows"]["next_pose"] == pytest.approx([12 / 30, 37 / 30], abs=1e-6)
+    assert r["windows"]["attack"][0][:2] == pytest.approx([25 / 30, 27 / 30], abs=1e-6)
+    assert (r["entry_frame"], r["entry_frame_after_attack"]) == (10179, 10183)
+    assert rows[0]["loop"] == [1, 65] and rows[0]["loop_seconds"] == pytest.approx([0, 64 / 30], abs=1e-6)
+    assert rows[101]["key_times"] is None and rows[101]["windows"] is None and rows[101]["playable"] is False
+    code, out, _ = run(capsys, "poses", chars_dir / "P0.pos")
+    assert code == 0 and "574 poses" in out
+
+
+def test_poses_refuses_a_huge_end_in_bounded_memory(capsys, tmp_path: Path):
+    import tracemalloc
+    from meteor_anim.formats import pos as posfmt
+    path = tmp_path / "huge.pos"
+    path.write_bytes(posfmt.serialize(posfmt.parse(b"Pose 0\n{\n source 1\n Start 1\n End 2147483647\n}\n"
+                                                   b"Pose 1\n{\n source 1\n Start 1\n End 10\n}\n")))
+    tracemalloc.start()
+    try:
+        code, out, _ = run(capsys, "poses", path, "--json", "--timeline")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    rows = json.loads(out)
+    assert code == 0 and peak < 64 << 20
+    assert rows[0]["playable"] is False and rows[0]["duration"] is None and rows[0]["key_times"] is None
+    assert rows[1]["playable"] is True and rows[1]["duration"] == pytest.approx(9 / 30)
+
+
+def test_poses_argument_errors_are_one_line_exit_2(capsys, data_dir: Path, chars_dir: Path):
+    code, out, err = run(capsys, "poses", data_dir)
+    assert code == 2 and out == "" and "-c N" in err and err.count("\n") == 1
+    code, _, err = run(capsys, "poses", chars_dir / "p0.amb")
+    assert code == 2 and ".pos file or a game folder" in err
+
+
 def test_poses_synthetic_all_source0_playable(capsys, synth_folder: Path):
     rows = json.loads(run(capsys, "poses", synth_folder, "-c", "0", "--json")[1])
     assert next(r for r in rows if r["id"] == 24)["playable"] is True
