@@ -29,6 +29,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from ..formats.errors import MeteorError
+from ..formats.pos import effective_speed
 
 #: Frames per second when the ``.amb`` is not at hand (every ``.amb`` seen declares 30).
 DEFAULT_FPS = 30.0
@@ -58,14 +59,10 @@ class NotPlayableError(MeteorError, ValueError):
     """A pose cannot be played: empty, inverted, too long, or outside its source's frames."""
 
 
-def segment_speed(speed: Optional[float]) -> float:
-    """A segment's speed as the clock uses it: missing or 0 means 1 (Pose.Bake).
-
-    Negative or non-finite speeds (no game file has one; the remake would run its clock
-    backwards) are read as 1 so key times stay strictly increasing."""
-    if speed is None or not math.isfinite(speed) or not speed > 0:
-        return 1.0
-    return float(speed)
+#: A segment's speed as the clock uses it: missing or 0 means 1 (Pose.Bake); negative speeds
+#: (no game file has one; the remake would run its clock backwards) are read as 1 too, so key
+#: times stay strictly increasing.  The rule is stated once, in the .pos model.
+segment_speed = effective_speed
 
 
 def _i0(v: Optional[int]) -> int:
@@ -447,7 +444,5 @@ def leaves_loop(kind: np.ndarray, on_ground: np.ndarray) -> np.ndarray:
     return (kind == LOOP_ALWAYS) | ((kind == LOOP_ON_GROUND) & np.asarray(on_ground, dtype=bool))
 
 
-#: former names: ``Timeline`` was the clock class before the game's rules (issue 9); the
-#: old 0/None-means-1 helper keeps its name
+#: former name: ``Timeline`` was the clock class before the game's rules (issue 9)
 Timeline = PoseTiming
-effective_speed = segment_speed
