@@ -50,9 +50,8 @@ def test_round_trip_pose0(fmt, p0_exports, p0_bnc, p0_amb) -> None:
 @pytest.mark.parametrize("fmt", ["glb", "bvh"])
 def test_round_trip_every_real_pose(fmt, p0_all_exports, p0_bnc, p0_amb, data_dir) -> None:
     """All 9 playable poses of the real P0, each picked by its pose id from the one file.
-    The BVH export plays a loop that ends before End round and round (the runtime's
-    Timeline), so for P0 poses 140, 144, 150 it holds the loop again where the GLB holds the
-    frames after it; those frames are compared for the GLB only."""
+    Both exports play every frame once on the game's clock (since issue 9 the BVH too), so
+    the frames after a loop that ends before End (P0 poses 140, 144, 150) compare as well."""
     table = formats.read(data_dir / "characters" / "P0.pos")
     amb = formats.read(p0_amb)
     ids = [0, 20, 22, 32, 33, 34, 140, 144, 150]
@@ -61,7 +60,7 @@ def test_round_trip_every_real_pose(fmt, p0_all_exports, p0_bnc, p0_amb, data_di
         imp = import_animation(p0_bnc, p0_all_exports[fmt], animation=str(pid))
         idx = amb.frame_indices(np.arange(p.start, p.end + 1))
         assert imp.num_frames == len(idx), pid                 # no segment speeds in these poses
-        n = len(idx) if fmt == "glb" or p.loop_end is None or p.loop_end >= p.end else p.loop_end - p.start + 1
+        n = len(idx)
         fr = imp.frames
         assert _same_rot(fr.rotations[:n], amb.rotations[idx][:n]) < 1e-4, pid
         assert _same_rot(fr.dummy_rotations[:n], amb.dummy_rotations[idx][:n]) < 1e-4, pid

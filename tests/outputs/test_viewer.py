@@ -522,7 +522,7 @@ def test_pose_rows_carry_the_games_entry_frames_and_blend_times(synth_folder: Pa
             continue
         p = by_id[row["id"]]
         pt = PoseTiming.from_pose(p, fps=ch.sources[p.source].fps)
-        tl = ch.timeline(p)
+        tl = ch.timing(p)
         for tag, after in (("entry", False), ("entry_after_attack", True)):
             assert row[tag]["frame"] == pt.entry(after)
             assert row[tag]["time"] == round(float(tl.key_times[row[tag]["frame"] - p.start]), 6)
