@@ -11,13 +11,19 @@ builds a World that a controller can query.
 from __future__ import annotations
 
 import json
+import math
 import random
+import sys
 import time
+from pathlib import Path
 from dataclasses import dataclass, field
-from typing import Dict, List
+from typing import Dict, List, Optional
 
-from meteor_anim.errors import FormatError
-from fuzz import engine
+if __package__ in (None, ""):        # run as a script: the repository root on the path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from meteor_anim.errors import FormatError  # noqa: E402
+from fuzz import engine  # noqa: E402
 
 SMALL = [
     {"boxes": [{"min": [0, 0, 0], "max": [1, 2, 3]}]},
@@ -97,3 +103,24 @@ def fuzz_scene(seconds: float, rng_seed: int = 0) -> SceneStats:
         else:
             st.failures.setdefault(out.signature, f"{out.detail} [seed {seed.name}, ops {ops}]"[:600])
     return st
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """``python fuzz/scene.py --minutes 10``: a long campaign on the scene reader."""
+    import argparse
+    ap = argparse.ArgumentParser(description="fuzz the JSON scene reader (meteor_anim.motion.scene)")
+    ap.add_argument("--minutes", type=float, default=5.0, help="wall time (default 5)")
+    ap.add_argument("--seed", type=int, default=int(time.time()) & 0xFFFF, help="RNG seed (printed for replay)")
+    args = ap.parse_args(argv)
+    if not (math.isfinite(args.minutes) and 0 < args.minutes <= 24 * 60):
+        ap.error("--minutes must be in (0, 1440]")
+    st = fuzz_scene(args.minutes * 60, rng_seed=args.seed)
+    print(f"seed {args.seed}: {st.mutants} mutants, {st.accepted} accepted, {st.rejected} rejected, "
+          f"{len(st.failures)} distinct failures")
+    for sig, detail in st.failures.items():
+        print(f"  FAIL {sig}: {detail}")
+    return 1 if st.failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
