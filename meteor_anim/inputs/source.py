@@ -144,7 +144,10 @@ def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int
     table = scene.marker()
     entry = an.extras.get(G.MARKER) if isinstance(an.extras.get(G.MARKER), dict) else None
     if entry is None and table is not None:
-        entry = next((e for e in table.get("poses", []) if isinstance(e, dict) and e.get("animation") == an.index),
+        # the scene's table (Blender keeps scene extras, not animation ones): its entry only
+        # when it names this animation, since a re-export renumbers and renames animations
+        entry = next((e for e in table.get("poses", []) if isinstance(e, dict) and e.get("animation") == an.index
+                      and an.name == " ".join(str(v) for v in (e.get("id"), e.get("name")) if v not in (None, ""))),
                      None)
     unit = _marker_scale(table)
     start = an.start

@@ -471,3 +471,19 @@ def test_root_motion_ends_on_d_base(mode, synth_folder, tmp_path) -> None:
     # the hips move through the world as in the game (bake starts them from the rest stand)
     shift = rp[0, db] - wp[0, db]
     assert np.abs(wp[:n, hips] + shift - rp[:n, hips]).max() < 1e-3
+
+
+def test_scene_table_only_for_the_animation_it_names(p0_all_exports, p0_bnc, tmp_path) -> None:
+    """Without animation extras (as after a Blender re-export), the scene's pose table gives
+    the entry only to the animation it names: a renamed animation is read without markers."""
+    g = G.GLTF2.load_from_bytes(p0_all_exports["glb"].read_bytes())
+    for a in g.animations:
+        a.extras = {}
+    g.animations[1].name = "20 異常狀態_p0"                # Blender's action name
+    path = tmp_path / "reexport.glb"
+    g.save_binary(str(path))
+    named = import_animation(p0_bnc, path, animation="0")
+    assert named.frames.num_frames == 65 and named.pose.loop_start == 1     # the marker's duration and loop
+    renamed = import_animation(p0_bnc, path, animation="20 異常狀態_p0")
+    assert renamed.frames.num_frames == 62 and renamed.pose.loop_start is None   # keys up to the closing one
+    assert renamed.pose.name == "20 異常狀態_p0"
