@@ -485,5 +485,5 @@ def test_scene_table_only_for_the_animation_it_names(p0_all_exports, p0_bnc, tmp
     named = import_animation(p0_bnc, path, animation="0")
     assert named.frames.num_frames == 65 and named.pose.loop_start == 1     # the marker's duration and loop
     renamed = import_animation(p0_bnc, path, animation="20 異常狀態_p0")
-    assert renamed.frames.num_frames == 62 and renamed.pose.loop_start is None   # keys up to the closing one
+    assert renamed.frames.num_frames == 61 and renamed.pose.loop_start is None   # no loop without the marker
     assert renamed.pose.name == "20 異常狀態_p0"
