@@ -7,6 +7,10 @@ for; it adds the character's velocity (gravity, jumps, friction, wall runs: :cla
 and makes **one** controller move of the sum, so walls block root motion: a lunge into a wall
 ends pressed against it.
 
+A wall run (the Body's rule: touching a wall while rising fast in a jump) starts its climb
+pose on the crowd (161-163, blend 0.1 s, when the character has it); falling off the wall
+plays the crowd's fall pose.
+
 Facing and homing (game-behaviour notes section 7):
 
 * **facing snap** (the game's): when a pose starts and a target is locked, the character
@@ -39,6 +43,8 @@ if TYPE_CHECKING:   # the crowd is only read and steered, never built here
 
 #: poses the facing snap leaves alone: idle, defence and hurt (the remake's CommonAction ranges)
 NO_SNAP_POSES = frozenset({0} | set(range(40, 89)) | set(range(90, 122)))
+#: the blend into and out of a climb pose (the remake's ChangeAction(Climb*, 0.1))
+CLIMB_BLEND = 0.1
 #: the game's run pose: while it plays, a character keeps facing a target farther than 20 units
 RUN_POSE = 144
 #: the game's turning speed (CombatData.AngularVelocity), degrees per second
@@ -119,14 +125,27 @@ class WorldMover:
                     d = self._warp(cr, i, d, dt)
             j = None if math.isnan(self._jump[i]) else float(self._jump[i])
             self._jump[i] = np.nan
+            was = b.climb_pose
             r = b.step(dt, d, jump=j)
             self.last[i] = r
+            if cr is not None and r.climb_pose != was:
+                self._climb_pose(cr, i, r.climb_pose)
             out[i] = r.position
             ground[i] = r.on_ground
             wall[i] = r.touching_wall
         if cr is not None and self.snap:
             self._snap(cr)
         return Moved(out, ground, wall)
+
+    def _climb_pose(self, cr: "Crowd", i: int, pose: Optional[int]) -> None:
+        """A wall run starts its pose (161-163, when the character has it); leaving the wall
+        falls (the crowd's fall pose), as the remake's ProcessFall does."""
+        tb = cr.table
+        if pose is not None:
+            if tb.has(pose):
+                cr.play(pose, [i], CLIMB_BLEND)
+        elif int(tb.pose_ids[cr.pose[i]]) in (K.POSE_CLIMB_UP, K.POSE_CLIMB_LEFT, K.POSE_CLIMB_RIGHT):
+            cr.play(int(tb.pose_ids[cr.fall]), [i], CLIMB_BLEND)
 
     # facing and homing ----------------------------------------------------------------------
     def _snap(self, cr: "Crowd") -> None:

@@ -158,3 +158,22 @@ def test_running_keeps_facing_a_far_target(sample_character) -> None:
     bearing = math.degrees(math.atan2(300.0 - x, -(0.0 - y)))      # facing 0 looks along -Y
     assert cr.facing_deg[0] == pytest.approx(bearing, abs=2.0)    # kept facing it while running
     assert x > 40.0
+
+
+def test_a_wall_run_plays_the_climb_pose_then_falls(sample_character) -> None:
+    """Run at a wall and jump: touching it while rising starts pose 161 on the player (the
+    sample has it); sinking on the wall ends it with the fall pose."""
+    # the jump starts 36 units along; the wall's face is 36 further (0.2 s of the jump, rising)
+    w = world({"min": [-500, -140, 0], "max": [500, -80, 600]})
+    cr, m = _crowd(sample_character, w)
+    cr.play(144, blend=0)                          # run: d_base 180 u/s forward (-Y)
+    _run(cr, 0.2)
+    m.jump(0, 368.8)
+    poses = []
+    for _ in range(90):
+        cr.update(1 / 30)
+        poses.append(int(cr.pose_ids[0]))
+    assert K.POSE_CLIMB_UP in poses
+    first = poses.index(K.POSE_CLIMB_UP)
+    last = len(poses) - 1 - poses[::-1].index(K.POSE_CLIMB_UP)
+    assert last > first and poses[last + 1] != K.POSE_CLIMB_UP and m.bodies[0].climb_pose is None
