@@ -14,7 +14,7 @@ import os
 import stat
 import tempfile
 from pathlib import Path
-from typing import Optional, Union
+from typing import List, Optional, Sequence, Tuple, Union
 
 from .errors import OutputError
 
@@ -130,3 +130,124 @@ def atomic_write_bytes(path: Union[str, os.PathLike], data: bytes, *, overwrite:
             except OSError:
                 pass
     return path
+
+
+# ---------------------------------------------------------------------------------------
+# output folders: one rule for every command that writes (issue 15)
+# ---------------------------------------------------------------------------------------
+def check_output_dir(folder: Union[str, os.PathLike]) -> Path:
+    """Before any work: ``folder`` can take new files, or (when it does not exist yet) its
+    nearest existing parent can take the folder.  Probed by creating and removing a
+    temporary file, because permission bits say nothing to root and nothing about a
+    read-only mount.  Creates nothing that stays; raises :class:`OutputError`."""
+    out = Path(folder)
+    probe_in = out
+    while not probe_in.exists():
+        if probe_in.parent == probe_in:
+            break
+        probe_in = probe_in.parent
+    if probe_in.exists() and not probe_in.is_dir():
+        raise OutputError(f"{probe_in}: exists and is not a folder")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".meteor-anim-probe.", suffix=".tmp", dir=probe_in)
+    except OSError as e:
+        err = OutputError(f"{probe_in}: cannot write here: {e.strerror or e}")
+        err.errno = e.errno
+        raise err from None
+    os.close(fd)
+    try:
+        os.unlink(tmp)
+    except OSError:
+        pass
+    return out
+
+
+def make_output_dir(folder: Union[str, os.PathLike]) -> Path:
+    """Create ``folder`` (and its parents) right before the first file is written into it,
+    i.e. after the inputs were read and found valid, so a failed run leaves no empty
+    folder behind.  Raises :class:`OutputError`."""
+    out = Path(folder)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        err = OutputError(f"{out}: cannot create folder: {e.strerror or e}")
+        err.errno = e.errno
+        raise err from None
+    return out
+
+
+def atomic_write_files(files: Sequence[Tuple[Union[str, os.PathLike], bytes]], *,
+                       overwrite: bool = True) -> List[Path]:
+    """Write several files (e.g. a ``.bvh`` and its ``.bvh.json``) so that either all are
+    new or all are as before.
+
+    Every file's bytes are first written to a temporary file and fsynced: a full disk, a
+    read-only folder or Ctrl-C fails there, before any final name changed.  Then each
+    temporary takes its final name; if one of those renames fails, the ones already
+    made are undone (a replaced file comes back from the hard-link backup taken just
+    before, a new one is removed).  With ``overwrite=False`` an existing name is refused
+    up front and again, race-free, at link time.
+    """
+    items = [(Path(p), bytes(d)) for p, d in files]
+    if not overwrite:
+        for p, _ in items:
+            if os.path.lexists(p):
+                raise _exists_error(p)
+    temps: List[Optional[str]] = []
+    backups: List[Optional[str]] = []
+    done: List[Path] = []
+    try:
+        for p, data in items:
+            folder = p.parent if str(p.parent) else Path(".")
+            mode = _new_mode(p)
+            fd, made = tempfile.mkstemp(prefix=f".{p.name[:_TMP_NAME_CHARS]}.", suffix=".tmp", dir=folder)
+            temps.append(made)
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fchmod(f.fileno(), mode)
+                os.fsync(f.fileno())
+        for i, (p, _) in enumerate(items):
+            tmp = temps[i] or ""
+            backup = None
+            if overwrite and os.path.lexists(p):
+                backup = f"{tmp}.old"
+                os.link(p, backup)          # the old file survives a failed rename below
+            backups.append(backup)
+            if overwrite:
+                os.replace(tmp, p)
+            elif _link_no_clobber(tmp, p):
+                os.unlink(tmp)
+            else:
+                if os.path.lexists(p):
+                    raise _exists_error(p)
+                os.replace(tmp, p)
+            temps[i] = None
+            done.append(p)
+    except BaseException as e:
+        for p, backup in zip(reversed(done), reversed(backups[:len(done)])):
+            try:
+                if backup is not None:
+                    os.replace(backup, p)
+                else:
+                    os.unlink(p)
+            except OSError:
+                pass
+        if isinstance(e, OSError) and not isinstance(e, OutputError):
+            bad = items[len(done)][0] if len(done) < len(items) else items[-1][0]
+            err = OutputError(f"{bad}: cannot write: {e.strerror or e}")
+            err.errno = e.errno
+            raise err from e
+        raise
+    finally:
+        for t in temps + backups:
+            if t is not None and os.path.lexists(t):
+                try:
+                    os.unlink(t)
+                except OSError:
+                    pass
+    for folder in {p.parent if str(p.parent) else Path(".") for p, _ in items}:
+        _fsync_dir(folder)
+    return [p for p, _ in items]

@@ -12,6 +12,10 @@ from typing import Optional, Union
 PathArg = Union[str, "PathLike[str]", None]
 
 
+#: Longest reason a FormatError keeps (its message stays one readable line).
+MAX_REASON_CHARS = 400
+
+
 class MeteorError(Exception):
     """Base class of every error meteor-anim raises on purpose."""
 
@@ -28,6 +32,8 @@ class FormatError(MeteorError, ValueError):
 
     def __init__(self, reason: str, path: PathArg = None, *, line: Optional[int] = None,
                  offset: Optional[int] = None) -> None:
+        if len(reason) > MAX_REASON_CHARS:   # a safety net: quotes use excerpt() already
+            reason = reason[:MAX_REASON_CHARS - 3] + "..."
         self.reason = reason
         self.path = None if path is None else str(path)
         self.line = line

@@ -9,49 +9,107 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-from typing import Any, Callable, List, Optional
+from typing import Any, Callable, List, NoReturn, Optional
 
+from ..errors import excerpt
 from ..model.folder import LODS
 from ..outputs.options import ALPHA_MODES, parse_pose_list
 from ..play.root_motion import ROOT_MOTION_MODES
 
-__all__ = ["number", "positive", "at_least_one", "pose_list", "CHARACTER", "PORT", "add_folder", "add_character",
-           "add_lod", "add_poses", "add_root_motion", "add_alpha", "add_json"]
+__all__ = ["number", "positive", "at_least_one", "pose_list", "CHARACTER", "PORT", "POSE_ID", "FRAME",
+           "Parser", "needs", "excludes", "check_rules",
+           "add_folder", "add_character", "add_lod", "add_poses", "add_root_motion", "add_alpha", "add_json"]
 
 
-def number(kind: type, lo: float, hi: float, what: str) -> Callable[[str], Any]:
-    """An argparse type: a finite ``kind`` in [lo, hi], the range named in the message."""
+def number(kind: type, lo: float, hi: float, what: str = "value", *, lo_open: bool = False) -> Callable[[str], Any]:
+    """An argparse type: a finite ``kind`` (int or float) in [lo, hi] (``lo_open``: lo itself
+    excluded), the range named in the message.  The one numeric check of every command:
+    NaN, inf, a huge or a negative value stop at parse time with one line and exit 2."""
+    f = (lambda x: str(int(x))) if kind is int else (lambda x: f"{x:g}")
+    span = f"greater than {f(lo)} and at most {f(hi)}" if lo_open else f"in {f(lo)}..{f(hi)}"
+    noun = "a whole number" if kind is int else "a number"
+
     def parse(text: str) -> Any:
+        shown = text if (text.isascii() and text.isprintable() and len(text) <= 40) else excerpt(text)
+        t = text.strip()
         try:
-            v = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{what} must be a number in {lo:g}..{hi:g}, not {text!r}") from None
-        if not (math.isfinite(v) and lo <= v <= hi):
-            raise argparse.ArgumentTypeError(f"{what} must be in {lo:g}..{hi:g}, not {text}")
+            if "_" in t:          # int("1_0") == 10: not what anyone means on a command line
+                raise ValueError
+            v = kind(t)
+        except (ValueError, OverflowError):
+            raise argparse.ArgumentTypeError(f"{what} must be {noun} {span}, not {shown}") from None
+        if not (math.isfinite(v) and (lo < v if lo_open else lo <= v) and v <= hi):
+            raise argparse.ArgumentTypeError(f"{what} must be {span}, not {shown}")
         return v
+    parse.__name__ = parse.__qualname__ = f"{kind.__name__}_in_range"
     return parse
 
 
-def positive(text: str) -> float:
-    """A finite number > 0 (scales)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (v > 0 and v < float("inf")):
-        raise argparse.ArgumentTypeError(f"must be a positive number, not {text}")
-    return v
+#: Scales (metres or units per game unit): the game's unit is about a centimetre.
+positive = number(float, 0.0, 1e6, "the scale", lo_open=True)
+#: Worker counts.
+at_least_one = number(int, 1, 256, "the number of workers")
+#: A character number, 0-9999 (the game's are 0..21; file names allow more digits).
+CHARACTER = number(int, 0, 9999, "the character number")
+#: A TCP port, 0-65535 (0: any free one).
+PORT = number(int, 0, 65535, "the port")
+#: A .pos pose id (a non-negative int32).
+POSE_ID = number(int, 0, (1 << 31) - 1, "the pose id")
+#: A raw .amb frame number (int32).
+FRAME = number(int, 0, (1 << 31) - 1, "the frame number")
 
 
-def at_least_one(text: str) -> int:
-    """A whole number >= 1 (worker counts)."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError("must be at least 1")
-    return v
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line error: ``meteor-anim render: error: argument --yaw: ...``
+    (the usage block would make every mistake several lines; ``--help`` shows it)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message.splitlines()[0] if message else message}"
+                     f" (see {self.prog} --help)\n")
+
+
+Rule = Callable[[argparse.Namespace], Optional[str]]
+
+
+def needs(option: str, *others: str, dest: Optional[str] = None) -> Rule:
+    """``option`` (default None when absent) is given only together with one of ``others``
+    (option strings; ``--x=v`` means --x with the value v)."""
+    d = dest or option.lstrip("-").replace("-", "_")
+
+    def rule(args: argparse.Namespace) -> Optional[str]:
+        if getattr(args, d, None) is None or getattr(args, d) is False:
+            return None
+        for o in others:
+            name, _, want = o.partition("=")
+            v = getattr(args, name.lstrip("-").replace("-", "_"), None)
+            if (str(v) == want) if want else (v is not None and v is not False):
+                return None
+        return f"{option} needs {' or '.join(others)}"
+    return rule
+
+
+def excludes(option: str, *others: str) -> Rule:
+    """``option`` and any of ``others`` cannot be given together."""
+    d = option.lstrip("-").replace("-", "_")
+
+    def rule(args: argparse.Namespace) -> Optional[str]:
+        if getattr(args, d, None) is None or getattr(args, d) is False:
+            return None
+        for o in others:
+            v = getattr(args, o.lstrip("-").replace("-", "_"), None)
+            if v is not None and v is not False:
+                return f"{option} cannot be used with {o}"
+        return None
+    return rule
+
+
+def check_rules(args: argparse.Namespace) -> Optional[str]:
+    """The first broken rule of the command's ``rules`` default, as a message, or None."""
+    for rule in getattr(args, "rules", ()) or ():
+        msg = rule(args)
+        if msg:
+            return msg
+    return None
 
 
 def pose_list(text: str) -> List[int]:
@@ -60,28 +118,6 @@ def pose_list(text: str) -> List[int]:
         return parse_pose_list(text)
     except ValueError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
-
-
-def CHARACTER(text: str) -> int:
-    """A character number, 0-9999 (the game's are 0..21; file names allow more digits)."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if not 0 <= n <= 9999:
-        raise argparse.ArgumentTypeError(f"character number {n} is outside 0-9999")
-    return n
-
-
-def PORT(text: str) -> int:
-    """A TCP port, 0-65535 (0: any free one)."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
-    if not 0 <= n <= 65535:
-        raise argparse.ArgumentTypeError(f"port {n} is outside 0-65535")
-    return n
 
 
 def add_folder(p: argparse.ArgumentParser, help: str = "game folder") -> None:

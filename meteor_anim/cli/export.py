@@ -9,7 +9,7 @@ from typing import Any, Dict, List, Optional
 from ..model.folder import GameFolder
 from ..outputs.options import FORMATS, ROOT_MOTION_MODES, ExportOptions
 from ._table import emit
-from .args import add_alpha, add_character, add_lod, add_poses, at_least_one, positive
+from .args import add_alpha, add_character, add_lod, add_poses, at_least_one, needs, positive
 
 
 def register(sub: Any) -> None:
@@ -39,7 +39,7 @@ def register(sub: Any) -> None:
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no warnings on stderr")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.set_defaults(func=run_export)
+    p.set_defaults(func=run_export, rules=[needs("--jobs", "--all")])
 
 
 def _bar(total: int, unit: str, quiet: bool, desc: str) -> Any:

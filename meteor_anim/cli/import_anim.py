@@ -7,30 +7,11 @@ from pathlib import Path
 from typing import Any
 
 from ._table import emit
-
-#: --pose-id range (a .pos id is a non-negative int32)
-MAX_POSE_ID = (1 << 31) - 1
-
-
-def _pose_id(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if not 0 <= v <= MAX_POSE_ID:
-        raise argparse.ArgumentTypeError(f"must be in 0..{MAX_POSE_ID}, not {v}")
-    return v
-
+from .args import POSE_ID, number
 
 def _fps(text: str) -> int:
     from ..formats.amb import MAX_FPS
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number of frames per second: {text!r}") from None
-    if not 1 <= v <= MAX_FPS:
-        raise argparse.ArgumentTypeError(f"must be in 1..{MAX_FPS}, not {v}")
-    return v
+    return int(number(int, 1, MAX_FPS, "--fps")(text))
 
 
 def register(sub: Any) -> None:
@@ -47,7 +28,7 @@ def register(sub: Any) -> None:
     p.add_argument("--pos", type=Path, default=None, metavar="OUT.pos",
                    help="also write a pose table holding the new pose (an existing table, with --force, gets "
                         "the pose added and keeps every other pose byte for byte)")
-    p.add_argument("--pose-id", type=_pose_id, default=None, metavar="N",
+    p.add_argument("--pose-id", type=POSE_ID, default=None, metavar="N",
                    help="id of the new pose (default: one past the highest in OUT.pos, else 0)")
     p.add_argument("--name", default=None, metavar="NAME",
                    help="pose name, written in the table's codec (Big5 unless the table uses GBK)")

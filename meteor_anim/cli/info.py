@@ -75,6 +75,11 @@ def run_info(args: argparse.Namespace) -> int:
         if notes:
             human += "\n\n" + "\n".join(notes)
         emit(info, args.json, human)
+        # nothing usable is a failure (issue 15): an empty folder, or none of its characters loads
+        if not info["characters"]:
+            raise MeteorError(f"{path}: no game files found (p<N>.bnc/.skc/.amb/.pos, character.amb)")
+        if all(c["poses"] is None for c in info["characters"]):
+            raise MeteorError(f"{path}: none of the {len(rows)} character(s) found could be loaded")
         return 0
     if not path.exists():
         raise MeteorError(f"{path}: no such file or folder")

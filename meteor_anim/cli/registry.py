@@ -11,6 +11,7 @@ import argparse
 
 from .. import __version__
 from . import demo, export, import_anim, info, poses, render, sample, simulate, view
+from .args import Parser
 
 __all__ = ["COMMANDS", "build_parser"]
 
@@ -19,7 +20,7 @@ COMMANDS = (info, poses, sample, export, view, render, import_anim, simulate, de
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``meteor-anim`` parser with every command of :data:`COMMANDS`."""
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog="meteor-anim",
         description="Read, inspect, play and export Meteor Blade (流星蝴蝶剑) characters.",
         epilog="Run 'meteor-anim COMMAND --help' for the options of one command.")

@@ -3,11 +3,47 @@ whole move as GIF / WebP / MP4, the format chosen by the output's extension."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
-from typing import Any, Dict, List, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 from ._table import emit as _emit
+from .args import CHARACTER, FRAME, POSE_ID, Rule, excludes, needs
 from .args import number as _number
+
+
+def _animated(args: argparse.Namespace) -> bool:
+    from ..outputs.movie import ANIMATED, render_format
+    return render_format(args.out) in ANIMATED and args.pose is not None and args.sheet is None
+
+
+def _animated_only(option: str) -> Rule:
+    """``option`` applies to a whole move (--pose into .gif/.webp/.mp4) only."""
+    dest = option.lstrip("-")
+
+    def rule(args: argparse.Namespace) -> Optional[str]:
+        if getattr(args, dest) is not None and not _animated(args):
+            return f"{option} needs --pose and a .gif, .webp or .mp4 output (and no --sheet)"
+        return None
+    return rule
+
+
+def _even_mp4(args: argparse.Namespace) -> Optional[str]:
+    from ..outputs.movie import render_format
+    if render_format(args.out) == "mp4" and (args.size[0] % 2 or args.size[1] % 2) and not args.sheet:
+        return f"--size for an .mp4 must be even, not {args.size[0]}x{args.size[1]}"
+    return None
+
+
+def _still_only(option: str) -> Rule:
+    """``option`` applies to a still only (an animated output plays the whole move)."""
+    dest = option.lstrip("-")
+
+    def rule(args: argparse.Namespace) -> Optional[str]:
+        if getattr(args, dest) is not None and _animated(args):
+            return f"{option} is for a still; a .gif, .webp or .mp4 plays the whole move (use --frames)"
+        return None
+    return rule
 
 
 def _size(text: str) -> Tuple[int, int]:
@@ -45,21 +81,22 @@ def register(sub: Any) -> None:
                                    "whole move at --fps, in one framing). With --sheet K, K moments of the pose "
                                    "tiled into one image, each labelled with its time.")
     p.add_argument("folder", type=Path, help="game folder")
-    p.add_argument("-c", "--character", type=_number(int, 0, 9999, "character"), required=True, metavar="N")
+    p.add_argument("-c", "--character", type=CHARACTER, required=True, metavar="N")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--rest", action="store_true", help="the T-pose (default)")
-    g.add_argument("--pose", type=_number(int, 0, 100000, "--pose"), metavar="P", help="pose id")
-    g.add_argument("--frame", type=_number(int, 0, 10_000_000, "--frame"), metavar="F",
+    g.add_argument("--pose", type=POSE_ID, metavar="P", help="pose id")
+    g.add_argument("--frame", type=FRAME, metavar="F",
                    help="raw frame number of --source")
-    p.add_argument("--time", type=_number(float, 0.0, 3600.0, "--time"), default=0.0, metavar="T",
+    p.add_argument("--time", type=_number(float, 0.0, 3600.0, "--time"), default=None, metavar="T",
                    help="seconds into --pose for a still (default 0)")
-    p.add_argument("--source", type=int, choices=(0, 1), default=1, help="frame source for --frame (default 1)")
-    p.add_argument("--sheet", type=_number(int, 1, 256, "--sheet"), default=0, metavar="K",
+    p.add_argument("--source", type=int, choices=(0, 1), default=None, help="frame source for --frame (default 1)")
+    p.add_argument("--sheet", type=_number(int, 1, 256, "--sheet"), default=None, metavar="K",
                    help="with --pose: K moments of the pose, tiled")
-    p.add_argument("--columns", type=_number(int, 1, 64, "--columns"), default=4, help="tiles per row of a --sheet")
+    p.add_argument("--columns", type=_number(int, 1, 64, "--columns"), default=None,
+                   help="tiles per row of a --sheet (default 4)")
     p.add_argument("--size", type=_size, default=(512, 512), metavar="WxH",
                    help="picture (or tile) size in pixels, WxH or N (default 512x512)")
-    p.add_argument("--fps", type=_number(float, 1.0, 120.0, "--fps"), default=30.0,
+    p.add_argument("--fps", type=_number(float, 1.0, 120.0, "--fps"), default=None,
                    help="frames per second of a GIF/WebP/MP4 (default 30)")
     p.add_argument("--frames", type=_number(int, 1, 5000, "--frames"), default=None, metavar="K",
                    help="frames of a GIF/WebP/MP4 (default: one pass of the pose at --fps; loops wrap at the "
@@ -80,52 +117,57 @@ def register(sub: Any) -> None:
                    help="output file: .png, .gif, .webp or .mp4")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
-    p.set_defaults(func=run_render)
+    p.set_defaults(func=run_render, rules=[
+        needs("--sheet", "--pose"), needs("--columns", "--sheet"), needs("--source", "--frame"),
+        needs("--time", "--pose"), excludes("--time", "--sheet"), _still_only("--time"),
+        _animated_only("--fps"), _animated_only("--frames"), excludes("--frames", "--sheet"),
+        needs("--frames", "--pose"), _even_mp4])
 
 
 def run_render(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from .._atomic import check_output_dir, make_output_dir
     from ..errors import MeteorError
     from ..model.character import load_character
     from ..outputs.movie import ANIMATED, render_format, write_render
     from ..outputs.preview import PreviewOptions, contact_sheet, move_times, render, render_frames
     fmt = render_format(args.out)
-    if args.sheet and args.pose is None:
-        raise MeteorError("--sheet needs --pose")
-    if args.frames is not None and (args.pose is None or args.sheet or fmt not in ANIMATED):
-        raise MeteorError("--frames needs --pose and a .gif, .webp or .mp4 output")
-    if fmt == "mp4" and (args.size[0] % 2 or args.size[1] % 2) and not args.sheet:
-        raise MeteorError(f"--size for an .mp4 must be even, not {args.size[0]}x{args.size[1]}")
+    fps = 30.0 if args.fps is None else args.fps
     if not args.force and args.out.exists():
         raise MeteorError(f"{args.out}: exists; use --force to overwrite")
+    check_output_dir(args.out.parent)      # the export rule: checked first, created after the work
     ch = load_character(args.folder, args.character, args.lod)
+    notes_before = len(ch.notes)
     w, h = args.size
     opts = PreviewOptions(width=w, height=h, yaw=args.yaw, pitch=args.pitch, textured=not args.no_texture,
                           alpha=args.alpha, supersample=args.supersample, ground=not args.no_ground)
     mode: Dict[str, Any]
     frames: List[Any]
     if args.sheet:
-        frames = [contact_sheet(ch, args.pose, args.sheet, columns=args.columns, options=opts)]
+        frames = [contact_sheet(ch, args.pose, args.sheet, columns=args.columns or 4, options=opts)]
         mode = {"pose": args.pose, "sheet": args.sheet}
     elif args.pose is not None and fmt in ANIMATED:
-        times = move_times(ch.clip(args.pose).duration, args.fps, args.frames)
+        times = move_times(ch.clip(args.pose).duration, fps, args.frames)
         frames = render_frames(ch, args.pose, times, options=opts)
-        mode = {"pose": args.pose, "duration": round(float(len(times) / args.fps), 6)}
+        mode = {"pose": args.pose, "duration": round(float(len(times) / fps), 6)}
     else:
         if args.pose is not None:
-            mode = {"pose": args.pose, "time": args.time}
+            mode = {"pose": args.pose, "time": 0.0 if args.time is None else args.time}
         elif args.frame is not None:
-            mode = {"frame": args.frame, "source": args.source}
+            mode = {"frame": args.frame, "source": 1 if args.source is None else args.source}
         else:
             mode = {"rest": True}
         frames = [render(ch, options=opts, **mode)]
     if fmt == "mp4" and (frames[0].shape[0] % 2 or frames[0].shape[1] % 2):
         frames = [np.pad(f, ((0, f.shape[0] % 2), (0, f.shape[1] % 2), (0, 0)), mode="edge") for f in frames]
-    write_render(args.out, frames, fps=args.fps, overwrite=args.force)
+    for note in ch.notes[notes_before:]:
+        print(f"meteor-anim: warning: {note}", file=sys.stderr)
+    make_output_dir(args.out.parent)
+    write_render(args.out, frames, fps=fps, overwrite=args.force)
     height, width = frames[0].shape[:2]
     info = {"path": str(args.out), "format": fmt, "width": int(width), "height": int(height),
-            "frames": len(frames), "fps": args.fps, "character": args.character, **mode}
-    what = f"{len(frames)} frames at {args.fps:g} fps" if len(frames) > 1 else "still"
+            "frames": len(frames), "fps": fps, "character": args.character, **mode}
+    what = f"{len(frames)} frames at {fps:g} fps" if len(frames) > 1 else "still"
     _emit(info, args.json, f"{args.out}: {width}x{height} {fmt} ({what}) of character {args.character}")
     return 0

@@ -8,7 +8,7 @@ from ..model.character import load_character
 from ..play.character import sample_world
 from ..spaces import SPACES
 from ._table import emit, render
-from .args import add_character, add_folder, add_json, number, positive
+from .args import FRAME, POSE_ID, add_character, add_folder, add_json, needs, number, positive
 
 __all__ = ["register"]
 
@@ -21,15 +21,18 @@ def register(sub: Any) -> None:
     add_character(p)
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--rest", action="store_true", help="the T-pose of the .bnc")
-    g.add_argument("--pose", type=int, metavar="P", help="pose id (use with --time)")
-    g.add_argument("--frame", type=int, metavar="F", help="raw frame number in a source (use with --source)")
-    p.add_argument("--time", type=number(float, -1e6, 1e6, "--time"), default=0.0, metavar="T", help="seconds into the pose (default 0)")
-    p.add_argument("--source", type=int, choices=(0, 1), default=1,
+    g.add_argument("--pose", type=POSE_ID, metavar="P", help="pose id (use with --time)")
+    g.add_argument("--frame", type=FRAME, metavar="F", help="raw frame number in a source (use with --source)")
+    p.add_argument("--time", type=number(float, 0.0, 3600.0, "--time"), default=None, metavar="T",
+                   help="seconds into the pose (default 0; loops wrap at the game's loop)")
+    p.add_argument("--source", type=int, choices=(0, 1), default=None,
                    help="frame source for --frame: 0 = character.amb, 1 = own .amb (default 1)")
     p.add_argument("--space", choices=SPACES, default="native", help="output space (default native)")
-    p.add_argument("--scale", type=positive, default=None, help="units per game unit for gltf/unity (default per space)")
+    p.add_argument("--scale", type=positive, default=None,
+                   help="units per game unit for --space gltf/unity (default per space)")
     add_json(p)
-    p.set_defaults(func=run_sample)
+    p.set_defaults(func=run_sample, rules=[needs("--time", "--pose"), needs("--source", "--frame"),
+                                           needs("--scale", "--space=gltf", "--space=unity")])
 
 
 def run_sample(args: argparse.Namespace) -> int:
@@ -37,9 +40,9 @@ def run_sample(args: argparse.Namespace) -> int:
     if args.rest:
         mode: Dict[str, Any] = {"rest": True}
     elif args.pose is not None:
-        mode = {"pose": args.pose, "time": args.time}
+        mode = {"pose": args.pose, "time": 0.0 if args.time is None else args.time}
     else:
-        mode = {"frame": args.frame, "source": args.source}
+        mode = {"frame": args.frame, "source": 1 if args.source is None else args.source}
     rot, pos = sample_world(ch, space=args.space, scale=args.scale, **mode)
     sk = ch.skeleton
     nodes: List[Dict[str, Any]] = [{"name": sk.names[i], "kind": sk.kinds[i],

@@ -13,7 +13,7 @@ from array import array
 from collections.abc import Sequence
 from typing import Iterator, List, Optional, Tuple
 
-from ..errors import FormatError, PathArg
+from ..errors import FormatError, PathArg, excerpt
 
 #: A line longer than this is not a game file (guards against a 1 GB single line).
 MAX_LINE_BYTES = 1 << 16
@@ -281,7 +281,7 @@ class TextCursor:
         """Next line must start with ``keyword`` (case-insensitive)."""
         ln = self.next(repr(keyword))
         if ln.tokens[0].lower() != keyword.lower():
-            raise self.error(f"expected {keyword!r}, found {ln.tokens[0]!r}", ln)
+            raise self.error(f"expected {keyword!r}, found {excerpt(ln.tokens[0])}", ln)
         if nargs is not None and len(ln.tokens) - 1 < nargs:
             raise self.error(f"{keyword!r} needs {nargs} values, found {len(ln.tokens) - 1}", ln)
         return ln
@@ -292,7 +292,7 @@ class TextCursor:
                 raise ValueError
             v = float(tok)
         except ValueError:
-            raise self.error(f"expected a {what}, found {tok!r}", ln) from None
+            raise self.error(f"expected a {what}, found {excerpt(tok)}", ln) from None
         if not math.isfinite(v) or abs(v) > MAX_ABS_FLOAT:
             raise self.error(f"{what} {tok!r} is not a finite value within ±{MAX_ABS_FLOAT:g}", ln)
         return v
@@ -303,7 +303,7 @@ class TextCursor:
                 raise ValueError
             v = int(tok)
         except ValueError:
-            raise self.error(f"expected an {what}, found {tok!r}", ln) from None
+            raise self.error(f"expected an {what}, found {excerpt(tok)}", ln) from None
         if not lo <= v <= hi:
             raise self.error(f"{what} {v} is out of range [{lo}, {hi}]", ln)
         return v

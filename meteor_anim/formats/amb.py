@@ -31,7 +31,7 @@ from typing import Optional, Tuple, Union, overload
 import numpy as np
 
 from ._text import MAX_ABS_FLOAT
-from ..errors import FormatError, MeteorError, PathArg, read_error
+from ..errors import FormatError, MeteorError, PathArg, read_error, excerpt
 
 __all__ = ["AmbFile", "FILE_TYPE", "parse", "serialize", "open_mmap", "record_dtype",
            "record_size", "FrameNotFoundError", "MAGIC", "HEADER_SIZE",
@@ -310,7 +310,7 @@ def _read_header(head: bytes, total: int, path: PathArg):
                           path, offset=total)
     magic, bones, dummies, frames, fps = _HEADER.unpack_from(head, 0)
     if magic != MAGIC:
-        raise FormatError(f"expected magic {MAGIC!r}, found {magic!r}", path, offset=0)
+        raise FormatError(f"expected magic {MAGIC!r}, found {excerpt(magic)}", path, offset=0)
     _check_counts(bones, dummies, fps, FormatError, path)
     if frames < 0:
         raise FormatError(f"frame count {frames} is negative", path, offset=13)

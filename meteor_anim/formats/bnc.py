@@ -29,7 +29,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from ._text import Line, TextCursor, detect_newline, format_float
-from ..errors import FormatError, PathArg
+from ..errors import FormatError, PathArg, excerpt
 
 __all__ = ["BncFile", "FILE_TYPE", "parse", "serialize", "resolve_parent",
            "MAX_NODES", "MAX_HEADER_LINES", "ROOT"]
@@ -250,10 +250,10 @@ def _parse_block(cur: TextCursor, tk: _Tokens, is_bone: bool, kw: str, kw_line: 
     kind = "bone" if is_bone else "Dummey"
     name, name_line = tk.next(f"a {kind} name")
     if name in ("{", "}"):
-        raise _error(cur, f"expected a {kind} name after {kw!r}, found {name!r}", name_line)
+        raise _error(cur, f"expected a {kind} name after {kw!r}, found {excerpt(name)}", name_line)
     tok, line = tk.next("'{'")
     if tok != "{":
-        raise _error(cur, f"expected '{{' after {kind} {name!r}, found {tok!r}", line)
+        raise _error(cur, f"expected '{{' after {kind} {name!r}, found {excerpt(tok)}", line)
     fields: Dict[str, object] = {}
     needed = ("parent", "pivot", "quaternion", "children") if is_bone else ("parent", "pivot", "quaternion")
     while True:
@@ -265,13 +265,13 @@ def _parse_block(cur: TextCursor, tk: _Tokens, is_bone: bool, kw: str, kw_line: 
             if key in ("parent", "pivot", "quaternion", "children"):
                 raise _error(cur, f"{tok!r} is not allowed in a {kind} block ({name!r})", line)
             raise _error(cur, f"expected one of {', '.join(needed)} or '}}' in {kind} {name!r}, "
-                              f"found {tok!r}", line)
+                              f"found {excerpt(tok)}", line)
         if key in fields:
             raise _error(cur, f"{kind} {name!r} has a second {tok!r}", line)
         if key == "parent":
             ref, rline = tk.next("a parent reference")
             if ref in ("{", "}"):
-                raise _error(cur, f"expected a parent reference, found {ref!r}", rline)
+                raise _error(cur, f"expected a parent reference, found {excerpt(ref)}", rline)
             fields[key] = (ref, rline)
         elif key in ("pivot", "quaternion"):
             n = 3 if key == "pivot" else 4
@@ -309,7 +309,7 @@ def parse(data: bytes, path: PathArg = None) -> BncFile:
               for ln in data[:head_end].split(b"\n")[:counts.number - 1]]
     m = _COUNTS.match(counts.raw.split(b"#", 1)[0].decode("latin-1"))
     if not m:
-        raise cur.error(f"expected 'Bones: N Dummey: M', found {counts.raw.decode('latin-1').strip()!r}",
+        raise cur.error(f"expected 'Bones: N Dummey: M', found {excerpt(counts.raw.decode('latin-1').strip())}",
                         counts)
     nb = cur.int_(m.group("b"), counts, "bone count", 0, MAX_NODES)
     nd = cur.int_(m.group("d"), counts, "dummy count", 0, MAX_NODES)
@@ -333,7 +333,7 @@ def parse(data: bytes, path: PathArg = None) -> BncFile:
             dummy_kw = dummy_kw or kw
             dummies.append(_parse_block(cur, tk, False, kw, kw_line))
         else:
-            raise _error(cur, f"expected 'bone' or 'Dummey', found {kw!r}", kw_line)
+            raise _error(cur, f"expected 'bone' or 'Dummey', found {excerpt(kw)}", kw_line)
         if len(bones) > nb or len(dummies) > nd:
             break  # reported just below, at the count line
     if len(bones) != nb or len(dummies) != nd or tk.peek() is not None:

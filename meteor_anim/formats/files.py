@@ -19,11 +19,11 @@ __all__ = ["read", "write", "read_bytes", "open_regular", "EXTENSIONS", "MAX_FIL
 EXTENSIONS = {".bnc": "bnc", ".skc": "skc", ".amb": "amb", ".pos": "pos"}
 
 
-def _module(ext: str):
+def _module(ext: str, path: Union[str, os.PathLike, None] = None):
     import importlib
     name = EXTENSIONS.get(ext.lower())
     if name is None:
-        raise FormatError(f"unknown extension {ext!r}; expected one of {', '.join(EXTENSIONS)}")
+        raise FormatError(f"unknown extension {ext!r}; expected one of {', '.join(EXTENSIONS)}", path)
     return importlib.import_module(f"{__package__}.{name}")
 
 
@@ -89,14 +89,21 @@ def read_bytes(path: Union[str, os.PathLike], limit: int) -> bytes:
 def read(path: Union[str, os.PathLike]) -> Any:
     """Read a .bnc, .skc, .amb or .pos file, choosing the reader by extension."""
     p = Path(path)
-    mod = _module(p.suffix)
+    mod = _module(p.suffix, p)
     return mod.parse(read_bytes(p, MAX_FILE_BYTES[EXTENSIONS[p.suffix.lower()]]), p)
 
 
 def write(obj: Any, path: Union[str, os.PathLike], *, overwrite: bool = True) -> Path:
-    """Write a format object to ``path`` atomically (temporary file, then rename)."""
+    """Write a format object to ``path`` atomically (temporary file, then rename).
+
+    **Overwrites an existing file by default** (``overwrite=True``), like ``open(path,
+    "wb")``: a library call says what it means.  The command line is the other way round
+    (it refuses to replace a file unless given ``--force``); pass ``overwrite=False`` to
+    get that behaviour here (race-free: an existing name raises :class:`OutputError`).
+    The folder must exist (commands create theirs with ``_atomic.make_output_dir``).
+    """
     p = Path(path)
-    mod = _module(p.suffix)
+    mod = _module(p.suffix, p)
     if not isinstance(obj, mod.FILE_TYPE):
         raise TypeError(f"{p.suffix} files hold {mod.FILE_TYPE.__name__}, not {type(obj).__name__}")
     return atomic_write_bytes(p, mod.serialize(obj), overwrite=overwrite)

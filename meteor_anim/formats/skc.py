@@ -18,7 +18,7 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple, cast
 import numpy as np
 
 from ._text import ASCII_BLANKS, MAX_ABS_FLOAT, Line, TextCursor, detect_newline, format_float
-from ..errors import FormatError, PathArg
+from ..errors import FormatError, PathArg, excerpt
 
 __all__ = ["Material", "Skin", "SkcFile", "FILE_TYPE", "parse", "serialize", "check_bones",
            "influence_histogram", "MAX_INFLUENCES", "MAX_HEADER_LINES"]
@@ -251,7 +251,7 @@ def _count(cur: TextCursor, keyword: str) -> Tuple[int, Line]:
     ln = cur.next(f"'{keyword}: N'")
     m = re.fullmatch(rf"{keyword}\s*:\s*(\S+)", " ".join(ln.tokens), re.I)
     if m is None:
-        raise cur.error(f"expected '{keyword}: N', found {' '.join(ln.tokens)[:60]!r}", ln)
+        raise cur.error(f"expected '{keyword}: N', found {excerpt(' '.join(ln.tokens))}", ln)
     n = cur.int_(m.group(1), ln, f"integer {keyword} count", lo=0, hi=_INT32_MAX)
     left = len(cur.lines) - cur.i
     if n > left:
@@ -301,7 +301,7 @@ def _parse_material(cur: TextCursor, start: Line) -> Material:
             vals[key] = _floats(cur, ln, tk, 1, "number")[0]
         elif key == "twoside":
             if len(tk) != 2 or tk[1].upper() not in ("TRUE", "FALSE"):
-                raise cur.error(f"TwoSide must be TRUE or FALSE, found {_rest(ln, 1)!r}", ln)
+                raise cur.error(f"TwoSide must be TRUE or FALSE, found {excerpt(_rest(ln, 1))}", ln)
             vals[key] = tk[1].upper() == "TRUE"
         else:
             vals[key] = _floats(cur, ln, tk, 3, "colour")
@@ -321,7 +321,7 @@ def _vertex_line_error(cur: TextCursor, ln: Line) -> FormatError:
     """Slow, precise diagnosis of a ``v`` line the fast path rejected."""
     t = ln.tokens
     if t[0].lower() != "v":
-        return cur.error(f"expected a 'v' line, found {t[0]!r}", ln)
+        return cur.error(f"expected a 'v' line, found {excerpt(t[0])}", ln)
     if len(t) < 9 or t[4].lower() != "vt" or t[7].lower() != "bones":
         return cur.error("expected 'v x y z vt u v Bones k i1 w1 ...'", ln)
     for tok in t[1:4]:
@@ -368,7 +368,7 @@ def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) ->
             if t[0] != "v" or t[4] != "vt" or t[7] != "Bones":   # rare: other case
                 if t[0].lower() != "v":
                     raise cur.error(f"Vertices: {n} (line {head.number}) but only {j} 'v' lines "
-                                    f"follow; found {t[0]!r}", lines[start + j])
+                                    f"follow; found {excerpt(t[0])}", lines[start + j])
                 if t[4].lower() != "vt" or t[7].lower() != "bones":
                     raise ValueError
             k = int(t[8])
@@ -449,7 +449,7 @@ def _parse_triangles(cur: TextCursor, t: int, head: Line, n_verts: int, n_mats: 
         tk = body.split()
         if tk[0] != "f" and tk[0].lower() != "f":
             raise cur.error(f"Triangles: {t} (line {head.number}) but only {j} 'f' lines follow; "
-                            f"found {tk[0]!r}", lines[start + j])
+                            f"found {excerpt(tk[0])}", lines[start + j])
         if len(tk) != 6:
             raise cur.error(f"expected 'f 3 MATERIAL a b c' (6 fields), found {len(tk)}", lines[start + j])
         if tk[1] != "3":
@@ -483,7 +483,7 @@ def _parse_skin(cur: TextCursor, kind: str) -> Skin:
     ln = cur.next(f"'{kind} Skin NAME'")
     t = ln.tokens
     if len(t) < 2 or t[0].lower() != kind.lower() or t[1].lower() != "skin":
-        raise cur.error(f"expected '{kind} Skin NAME', found {' '.join(t)[:60]!r}", ln)
+        raise cur.error(f"expected '{kind} Skin NAME', found {excerpt(' '.join(t))}", ln)
     layout = _SkinLayout()
     name = _rest(ln, 2)
     if name.endswith("{"):
@@ -494,7 +494,7 @@ def _parse_skin(cur: TextCursor, kind: str) -> Skin:
     if not layout.brace_inline:
         b = cur.next("'{'")
         if b.tokens != ["{"]:
-            raise cur.error(f"expected '{{', found {' '.join(b.tokens)[:60]!r}", b)
+            raise cur.error(f"expected '{{', found {excerpt(' '.join(b.tokens))}", b)
 
     k, kln = _count(cur, "Materials")
     materials: List[Material] = []
@@ -502,7 +502,7 @@ def _parse_skin(cur: TextCursor, kind: str) -> Skin:
         m = cur.next("'Material'")
         if m.tokens[0].lower() != "material" or len(m.tokens) != 1:
             raise cur.error(f"Materials: {k} (line {kln.number}) but found {j} Material blocks; "
-                            f"expected 'Material', found {' '.join(m.tokens)[:60]!r}", m)
+                            f"expected 'Material', found {excerpt(' '.join(m.tokens))}", m)
         materials.append(_parse_material(cur, m))
     nxt = cur.peek()
     if nxt is not None and nxt.tokens[0].lower() == "material":
@@ -520,7 +520,7 @@ def _parse_skin(cur: TextCursor, kind: str) -> Skin:
     if end.tokens != ["}"]:
         if end.tokens[0].lower() == "f":
             raise cur.error(f"more 'f' lines than 'Triangles: {tcount}' (line {tln.number})", end)
-        raise cur.error(f"expected '}}' closing skin {name!r}, found {' '.join(end.tokens)[:60]!r}", end)
+        raise cur.error(f"expected '}}' closing skin {name!r}, found {excerpt(' '.join(end.tokens))}", end)
     return Skin(name=name, materials=materials, triangles=tris, triangle_materials=tmats,
                 _layout=layout, **v)
 

@@ -137,6 +137,8 @@ def load_character(folder: Union[str, os.PathLike, GameFolder], number: int, lod
         notes.append(f"character {number}: has no .amb of its own; uses p{cf.amb_from}.amb (as the game does)")
     if poses is None:
         notes.append(f"character {number}: no p{number}.pos pose table found")
+    elif not poses.poses:
+        notes.append(f"character {number}: {cf.pos}: holds no poses")
     mesh = None
     if with_mesh:
         skc_path = cf.skc_for(lod)

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
+import threading
 import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -19,6 +21,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 
+from .._atomic import check_output_dir, make_output_dir
 from ..errors import MeteorError, OutputError
 from .bvh import export_bvh, sidecar_path
 from .gltf import export_gltf
@@ -93,15 +96,6 @@ def check_outputs(out_dir: PathLike, numbers: Sequence[int], fmt: str, force: bo
         raise OutputError(f"{existing[0]}: exists{more}; use --force to overwrite")
 
 
-def _prepare_out_dir(out_dir: PathLike) -> Path:
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"{out}: exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise OutputError(f"{out}: cannot create folder: {e.strerror or e}") from None
-    return out
 
 
 def export_character(folder: Any, number: int, out_dir: PathLike, options: Optional[ExportOptions] = None,
@@ -114,7 +108,7 @@ def export_character(folder: Any, number: int, out_dir: PathLike, options: Optio
     """
     opts = options or ExportOptions()
     t0 = time.perf_counter()
-    out = _prepare_out_dir(out_dir)
+    out = check_output_dir(out_dir)        # writable (or creatable) before any work
     paths = output_paths(out, number, opts.format)
     check_outputs(out, [number], opts.format, opts.force)
     done = [0]
@@ -131,6 +125,7 @@ def export_character(folder: Any, number: int, out_dir: PathLike, options: Optio
     prep = prepare_export(folder, number, opts, with_mesh=opts.format != "bvh", on_selected=selected,
                           progress=step)
     ch, clips, warnings = prep.character, prep.clips, prep.warnings
+    make_output_dir(out)                   # only now: the inputs were read and are usable
     scale = opts.resolved_scale
     if opts.format == "bvh":
         stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion, overwrite=opts.force,
@@ -188,10 +183,39 @@ def _on_sigint(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
 
-def _worker_init() -> None:
+#: How often a worker checks that the process that started it is still there.
+WATCHDOG_SECONDS = 0.5
+
+
+def _die_with_parent(parent: int) -> None:
+    """A worker must not outlive the export that started it (killed with SIGKILL, by the
+    OOM killer, ...): on Linux the kernel sends it SIGTERM when the parent dies
+    (``PR_SET_PDEATHSIG``); everywhere a daemon thread also watches the parent's pid and
+    ends the worker when it changes (the worker is then re-parented)."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGTERM, 0, 0, 0)      # PR_SET_PDEATHSIG = 1
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:          # the parent died before the line above
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(WATCHDOG_SECONDS)
+            if os.getppid() != parent:
+                os._exit(1)
+    threading.Thread(target=watch, name="meteor-anim-parent-watchdog", daemon=True).start()
+
+
+def _worker_init(parent: Optional[int] = None) -> None:
     # The pool's worker loop survives a KeyboardInterrupt raised in a task and would go
     # on with the next one; the flag makes every task still queued a no-op instead.
     signal.signal(signal.SIGINT, _on_sigint)
+    if parent is not None:
+        _die_with_parent(parent)
 
 
 def _remove_temporaries(out_dir: Path, numbers: Sequence[int], fmt: str) -> None:
@@ -221,7 +245,7 @@ def export_folder(folder: PathLike, out_dir: PathLike, options: Optional[ExportO
     nums = sorted(gf.characters) if numbers is None else sorted(set(int(n) for n in numbers))
     if not nums:
         raise MeteorError(f"{gf.path}: no character files found")
-    out = _prepare_out_dir(out_dir)
+    out = check_output_dir(out_dir)        # an unwritable folder fails once, before any work
     check_outputs(out, nums, opts.format, opts.force)
     jobs = default_jobs() if jobs is None else max(1, int(jobs))
     results: List[ExportResult] = []
@@ -242,7 +266,8 @@ def export_folder(folder: PathLike, out_dir: PathLike, options: Optional[ExportO
 
     import multiprocessing as mp
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(nums)), mp_context=ctx, initializer=_worker_init)
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(nums)), mp_context=ctx, initializer=_worker_init,
+                               initargs=(os.getpid(),))
     pending: Dict[Future, int] = {}
     try:
         for n in nums:

@@ -226,9 +226,9 @@ def _end_site(offset: np.ndarray, height: float) -> np.ndarray:
 def export_bvh(character: Any, clips: Sequence[ExportClip], path: os.PathLike, *, scale: float,
                root_motion: str = "keep", overwrite: bool = False, fps: int = BVH_FPS,
                on_built: Optional[Callable[[], None]] = None) -> Dict[str, Any]:
-    """Write ``path`` and its sidecar ``path + ".json"`` atomically; if the second write fails
-    the first is removed again, so a failed export leaves neither.  ``on_built()`` is
-    called between building and writing (progress bars)."""
+    """Write ``path`` and its sidecar ``path + ".json"`` as a pair
+    (:func:`meteor_anim._atomic.atomic_write_files`): after a failure both are the old
+    files (or both absent).  ``on_built()`` is called between building and writing."""
     from .. import _atomic
     path = Path(path)
     side_path = sidecar_path(path)
@@ -236,16 +236,7 @@ def export_bvh(character: Any, clips: Sequence[ExportClip], path: os.PathLike, *
     side = json.dumps(build.sidecar, ensure_ascii=False, indent=1).encode("utf-8")
     if on_built is not None:
         on_built()
-    existed = side_path.exists()
-    _atomic.atomic_write_bytes(side_path, side, overwrite=overwrite)
-    try:
-        _atomic.atomic_write_bytes(path, build.text, overwrite=overwrite)
-    except BaseException:
-        if not existed:
-            try:
-                side_path.unlink()
-            except OSError:
-                pass
-        raise
+    # both new or both old, also when the disk fills up or a rename fails (issue 15)
+    _atomic.atomic_write_files([(side_path, side), (path, build.text)], overwrite=overwrite)
     return {**build.stats, "bytes": len(build.text) + len(side), "warnings": [], "path": str(path),
             "sidecar": str(side_path)}

@@ -86,5 +86,10 @@ def prepare_export(folder: Union[str, "os.PathLike[str]", GameFolder], number: i
                           + (f" ({'; '.join(warnings)})" if warnings else ""))
     if on_selected is not None:
         on_selected(len(poses))
+    if strict and not poses and (not with_mesh or ch.mesh is None):
+        # nothing usable: no animation, and no mesh either (or a BVH, which has no mesh)
+        why = "; ".join(list(ch.notes) + warnings) or "no playable pose"
+        raise MeteorError(f"character {number}: nothing can be {what}: no playable pose"
+                          f"{'' if not with_mesh else ' and no mesh'} ({why})")
     clips = prepare_clips(ch, poses, options.root_motion, progress=progress)
     return Prepared(ch, poses, clips, list(ch.notes) + warnings)

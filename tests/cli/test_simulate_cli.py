@@ -53,4 +53,4 @@ def test_simulate_checks_the_character_number(sample_folder, tmp_path, capsys, v
         main(["simulate", str(sample_folder), "-c", value, "--script", s])
     assert e.value.code == 2
     err = capsys.readouterr().err
-    assert "0-9999" in err or "whole number" in err
+    assert "0..9999" in err or "whole number" in err
