@@ -137,14 +137,17 @@ def test_failed_write_leaves_nothing(data_dir, tmp_path, monkeypatch, exc):
 
 
 def test_failed_bvh_write_removes_its_sidecar(data_dir, tmp_path, monkeypatch):
-    import meteor_anim._atomic as atomic
-    real = atomic.atomic_write_bytes
+    import errno
+    import os
+    real = os.fsync
+    calls = [0]
 
-    def fail_bvh(path, data, **kw):
-        if str(path).endswith(".bvh"):
-            raise OutputError(f"{path}: cannot write: simulated")
-        return real(path, data, **kw)
-    monkeypatch.setattr(atomic, "atomic_write_bytes", fail_bvh)
+    def fail_bvh(fd):   # the pair is written by _atomic.atomic_write_files: the .bvh (second) fails
+        calls[0] += 1
+        if calls[0] == 2:
+            raise OSError(errno.ENOSPC, "simulated")
+        return real(fd)
+    monkeypatch.setattr(os, "fsync", fail_bvh)
     with pytest.raises(OutputError):
         export_character(data_dir, 0, tmp_path, ExportOptions(format="bvh", poses=[0]))
     assert list(tmp_path.iterdir()) == []
