@@ -14,6 +14,14 @@ names the one taken), ``skin_mverts_per_s``
 of one warm batched tick of separate jobs; ``fused_tick_alloc_bytes`` the same for the
 fused job), plus the raw timings behind them.
 
+Start-up (each a fresh interpreter, CPU time of the child, best of several; warm numba
+cache): ``cli_startup_ms`` (``python -m meteor_anim info P0.pos``), ``cli_startup_eager_ms``
+(the same with ``METEOR_ANIM_BACKEND=numba``, which imports numba and the kernels at once:
+how every command started before numba became lazy) and ``cli_startup_speedup`` their
+ratio; ``numba_import_ms`` (importing the kernels), ``first_call_cached_ms`` (import and
+the first call of sample_to_model, local_to_model and skin from the cache) and, without
+``--quick``, ``first_call_cold_ms`` (the same with an empty cache directory: the JIT).
+
 Everything runs on one core: numba and BLAS threads are pinned to 1 before import.
 Real data (``METEOR_DATA``, default ``../shared/meteor-data``) is used when it loads:
 P0's skeleton, every frame of ``p0.amb`` as the clip bank, ``p0.skc`` as the mesh;
@@ -42,7 +50,8 @@ from meteor_anim.runtime import jobs, quat  # noqa: E402
 
 CHARACTERS = 1000
 SKIN_POSES = 256
-TARGETS = {"sample_fk_ms": ("<=", 3.0), "sample_fk_speedup": (">=", 20.0), "skin_mverts_per_s": (">=", 60.0)}
+ROOT = Path(__file__).resolve().parents[1]
+TARGETS = {"cli_startup_ms": ("<=", 250.0), "sample_fk_ms": ("<=", 3.0), "sample_fk_speedup": (">=", 20.0), "skin_mverts_per_s": (">=", 60.0)}
 
 
 # --------------------------------------------------------------------------------------
@@ -234,8 +243,68 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     skin4()
     out["skin_k4_mverts_per_s"] = s * v / best_of(skin4, max(5, repeat // 10), 0.5)[0] / 1e6
 
+    out.update(startup(3 if quick else 7, cold=not quick))
     out["targets_met"] = {key: (out[key] <= lim if op == "<=" else out[key] >= lim)
-                          for key, (op, lim) in TARGETS.items()}
+                          for key, (op, lim) in TARGETS.items() if key in out}
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# start-up: fresh interpreters
+# --------------------------------------------------------------------------------------
+_FIRST_CALL = """
+import numpy as np
+from meteor_anim.runtime import jobs
+{load}
+p = np.array([-1, 0, 1], np.int32); r = np.tile(np.float32([1, 0, 0, 0]), (2, 3, 1)); t = np.zeros((2, 3, 3), np.float32)
+k = np.zeros(16, np.int64); a = np.zeros(16, np.float32)
+jobs.sample_to_model(p, r, t, k, k, a)
+w = jobs.local_to_model(p, r, t, want_matrices=True)
+jobs.skin(np.zeros((4, 3)), np.ones((4, 3)), np.zeros((4, 1), int), np.ones((4, 1)), w.mat)
+"""
+
+
+def child_cpu_s(args: list, env: Optional[Dict[str, str]] = None) -> float:
+    """User + system CPU seconds of one child process (unaffected by other processes' load)."""
+    import resource
+    import subprocess
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(args, check=True, stdout=subprocess.DEVNULL, env={**os.environ, **(env or {})}, cwd=ROOT)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def startup(repeat: int, cold: bool) -> Dict[str, Any]:
+    """Start-up costs, each the best of ``repeat`` fresh interpreters, interleaved."""
+    env = {"PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env.pop("METEOR_ANIM_BACKEND", None)
+    pos = _data_dir() / "characters" / "P0.pos"
+    out: Dict[str, Any] = {}
+    py = sys.executable
+    runs: Dict[str, list] = {}
+    cases: Dict[str, Tuple[list, Dict[str, str]]] = {
+        "python_numpy_ms": ([py, "-c", "import numpy"], env),
+        "numba_import_ms": ([py, "-c", "from meteor_anim.runtime import jobs; jobs.load_kernels()"], env),
+        "first_call_cached_ms": ([py, "-c", _FIRST_CALL.format(load="jobs.set_backend('numba')")], env),
+    }
+    if pos.exists():
+        cases["cli_startup_ms"] = ([py, "-m", "meteor_anim", "info", str(pos)], env)
+        cases["cli_startup_eager_ms"] = ([py, "-m", "meteor_anim", "info", str(pos)],
+                                         {**env, "METEOR_ANIM_BACKEND": "numba"})
+    for name, (args, e) in cases.items():   # warm the caches (numba's, the OS's) once
+        child_cpu_s(args, e)
+    for _ in range(repeat):                 # interleaved, so load drifts hit every case alike
+        for name, (args, e) in cases.items():
+            runs.setdefault(name, []).append(child_cpu_s(args, e))
+    for name, times in runs.items():
+        out[name] = min(times) * 1e3
+    if "cli_startup_ms" in out:
+        out["cli_startup_speedup"] = out["cli_startup_eager_ms"] / out["cli_startup_ms"]
+    if cold:
+        import tempfile
+        with tempfile.TemporaryDirectory() as d:
+            out["first_call_cold_ms"] = child_cpu_s(
+                [py, "-c", _FIRST_CALL.format(load="jobs.set_backend('numba')")], {**env, "NUMBA_CACHE_DIR": d}) * 1e3
     return out
 
 
@@ -256,6 +325,12 @@ def table(r: Dict[str, Any]) -> str:
         ("  positions only", f"{r['skin_positions_only_mverts_per_s']:.1f} M verts/s", ""),
         ("  same mesh, 4 influences", f"{r['skin_k4_mverts_per_s']:.1f} M verts/s", ""),
         ("  vs np.einsum", f"{r['skin_vs_einsum']:.0f}x ({r['einsum_skin_ms']:.0f} ms)", ""),
+        ("cli info P0.pos (CPU)", f"{r.get('cli_startup_ms', float('nan')):.0f} ms", "<= 250 ms"),
+        ("  eager numba import", f"{r.get('cli_startup_eager_ms', float('nan')):.0f} ms "
+         f"({r.get('cli_startup_speedup', float('nan')):.1f}x)", ""),
+        ("  numba + kernels import", f"{r['numba_import_ms']:.0f} ms (python + numpy {r['python_numpy_ms']:.0f})", ""),
+        ("  first calls: cache / cold", f"{r['first_call_cached_ms']:.0f} / "
+         f"{r.get('first_call_cold_ms', float('nan')):.0f} ms", ""),
     ]
     w = max(len(a) for a, _, _ in rows)
     return "\n".join(f"{a:<{w}}  {b:<24} {c}" for a, b, c in rows)

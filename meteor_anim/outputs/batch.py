@@ -265,6 +265,9 @@ def export_folder(folder: PathLike, out_dir: PathLike, options: Optional[ExportO
         return BatchResult(sorted(results, key=lambda r: r.number), time.perf_counter() - t0)
 
     import multiprocessing as mp
+
+    from ..runtime import jobs as _jobs
+    _jobs.load_kernels()  # before forking: the workers inherit numba imported, not pay it each
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     pool = ProcessPoolExecutor(max_workers=min(jobs, len(nums)), mp_context=ctx, initializer=_worker_init,
                                initargs=(os.getpid(),))

@@ -21,16 +21,14 @@ shortest-arc slerp job call with ``key_a = r``, ``key_b = C + r``, and no copies
 """
 from __future__ import annotations
 
-from typing import Optional, Tuple
+from typing import Any, Optional, Tuple
 
 import numpy as np
 
 from ..runtime import jobs, quat
 
-try:
-    from . import _kernels as _K
-except ImportError:  # numba missing or disabled: the numpy code below
-    _K = None  # type: ignore[assignment]
+#: the compiled kernels, imported with the runtime's (numba is loaded lazily, see runtime/_backend.py)
+_K: Any = None  # the module, once imported (ModuleType attributes are untyped anyway)
 
 __all__ = ["pair_blend", "ramp", "Inertialization", "bollo_coefficients", "bollo_eval"]
 
@@ -105,8 +103,18 @@ def bollo_eval(coef: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def _fast() -> bool:
-    """Use the compiled kernels (they follow the runtime's backend choice)."""
-    return _K is not None and jobs.get_backend() == "numba"
+    """Use the compiled kernels: they follow the runtime's backend choice, and are imported
+    once the runtime has loaded numba (until then the numpy code below runs)."""
+    global _K
+    if jobs.get_backend() != "numba" or not jobs.kernels_loaded():
+        return False
+    if _K is None:
+        try:
+            from . import _kernels
+        except ImportError:  # numba missing or disabled: the numpy code below
+            return False
+        _K = _kernels
+    return True
 
 
 class Inertialization:

@@ -6,7 +6,6 @@ from typing import Optional, Tuple
 import numpy as np
 
 from . import _backend as _bk
-from ._backend import K as _K
 from ._checks import JobError, _as_f32, _f32, _pose_out, _shape_error
 
 __all__ = ["blend"]
@@ -49,11 +48,13 @@ def blend(poses_rot: np.ndarray, poses_trans: np.ndarray, weights: np.ndarray, *
         got = w.shape[:1] + w.shape[2:] if single and w.ndim >= 2 else w.shape
         raise _shape_error("weights", want, got)
     o_r, o_t = _pose_out(out_rot, out_trans, c, n, single)
-    if _bk.active == "numba":
+    _K = _bk.kernels(l * c * n)
+    if _K is not None:
         if _K.blend_kernel(poses_rot, poses_trans, w, o_r, o_t):
             raise JobError("weights must be finite and >= 0")
     else:
-        _blend_numpy(poses_rot, poses_trans, w, o_r, o_t)
+        with _bk.numpy_timer():
+            _blend_numpy(poses_rot, poses_trans, w, o_r, o_t)
     return (o_r[0], o_t[0]) if single else (o_r, o_t)
 
 

@@ -7,7 +7,6 @@ import numpy as np
 
 from . import _backend as _bk
 from . import quat
-from ._backend import K as _K
 from ._checks import (F32, _NO_MAT, _f32, _ints, _out, _raise_parents, _root, _scratch, _shape_error)
 
 __all__ = ["ModelPose", "local_to_model"]
@@ -76,7 +75,8 @@ def local_to_model(parents: np.ndarray, local_rot: np.ndarray, local_trans: np.n
         else:
             rr = quat.identity(c, F32)
         has_rr = has_rt = True
-    if _bk.active == "numba":
+    _K = _bk.kernels(c * n)
+    if _K is not None:
         if c >= _K.FK_BLOCK:
             bad = _K.local_to_model_blocked(par, local_rot, local_trans, rr, rt, has_rr, o_r, o_p, o_m, want,
                                             _scratch("fk", (n, 14, _K.FK_BLOCK)))
@@ -85,8 +85,9 @@ def local_to_model(parents: np.ndarray, local_rot: np.ndarray, local_trans: np.n
         if bad:
             _raise_parents(par, bad - 1)
     else:
-        _ltm_numpy(par, local_rot, local_trans, rr if has_rr else None, rt if has_rt else None,
-                   o_r, o_p, o_m if want else None)
+        with _bk.numpy_timer():
+            _ltm_numpy(par, local_rot, local_trans, rr if has_rr else None, rt if has_rt else None,
+                       o_r, o_p, o_m if want else None)
     if single:
         return ModelPose(o_r[0], o_p[0], o_m[0] if want else None)
     return ModelPose(o_r, o_p, o_m if want else None)

@@ -11,7 +11,6 @@ import numpy as np
 
 from . import _backend as _bk
 from . import quat
-from ._backend import K as _K
 from ._checks import F32, JobError, _bank_inputs, _contig, _key_inputs, _pose_out, _scratch
 
 __all__ = ["sample"]
@@ -38,7 +37,8 @@ def sample(rotations: np.ndarray, translations: np.ndarray, key_a: Union[int, np
     ka, kb, al, single = _key_inputs(key_a, key_b, alpha)
     c = ka.shape[0]
     o_r, o_t = _pose_out(out_rot, out_trans, c, n, single)
-    if _bk.active == "numba":
+    _K = _bk.kernels(c * n)
+    if _K is not None:
         # the kernel walks flat rows: strided arrays go through contiguous copies
         t_r = None if o_r.flags.c_contiguous else np.empty(o_r.shape, F32)
         t_t = None if o_t.flags.c_contiguous else np.empty(o_t.shape, F32)
@@ -52,7 +52,8 @@ def sample(rotations: np.ndarray, translations: np.ndarray, key_a: Union[int, np
         if t_t is not None:
             o_t[...] = t_t
     else:
-        _sample_numpy(rotations, translations, ka, kb, al, o_r, o_t)
+        with _bk.numpy_timer():
+            _sample_numpy(rotations, translations, ka, kb, al, o_r, o_t)
     return (o_r[0], o_t[0]) if single else (o_r, o_t)
 
 

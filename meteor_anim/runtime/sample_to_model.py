@@ -6,7 +6,6 @@ from typing import Optional, Union
 import numpy as np
 
 from . import _backend as _bk
-from ._backend import K as _K
 from ._checks import (F32, _bank_inputs, _contig, _ints, _key_inputs, _out, _raise_parents, _root, _scratch,
                       _shape_error)
 from .local_to_model import ModelPose, _ltm_numpy
@@ -70,7 +69,8 @@ def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np
             rr = _scratch("s2m_identity", (c, 4))
             rr[...] = _IDENTITY
         has_rr = has_rt = True
-    if _bk.active == "numba":
+    _K = _bk.kernels(c * n)
+    if _K is not None:
         want_local = l_r is not None or l_t is not None
         if want_local:
             if l_r is None:
@@ -92,8 +92,9 @@ def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np
             _raise_parents(par, int(np.argmax(bad_par)))
         l_r = np.empty((c, n, 4), F32) if l_r is None else l_r
         l_t = np.empty((c, n, 3), F32) if l_t is None else l_t
-        _sample_numpy(rotations, translations, ka, kb, al, l_r, l_t)
-        _ltm_numpy(par, l_r, l_t, rr if has_rr else None, rt if has_rt else None, o_r, o_p, None)
+        with _bk.numpy_timer():
+            _sample_numpy(rotations, translations, ka, kb, al, l_r, l_t)
+            _ltm_numpy(par, l_r, l_t, rr if has_rr else None, rt if has_rt else None, o_r, o_p, None)
     if single:  # the caller's own arrays back, not views of them
         return ModelPose(o_r[0] if out_rot is None else out_rot, o_p[0] if out_pos is None else out_pos, None)
     return ModelPose(o_r, o_p, None)

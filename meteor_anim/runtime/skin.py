@@ -6,7 +6,6 @@ from typing import NamedTuple, Optional, Tuple, Union
 import numpy as np
 
 from . import _backend as _bk
-from ._backend import K as _K
 from ._checks import F32, JobError, _NO_POS, _as_f32, _f32, _ints, _out, _shape_error
 
 __all__ = ["inverse_bind_matrices", "skinning_matrices", "skin", "SkinWeights", "prepare_weights"]
@@ -169,19 +168,16 @@ def skin(positions: np.ndarray, normals: Optional[np.ndarray], bone_indices: Uni
     if single:
         o_p = o_p[None]
         o_n = o_n[None] if o_n is not None else None
-    if _bk.active == "numba":
-        _skin_numba(pos, nrm, idx, w, sm, o_p, o_n)
+    kern = _bk.kernels(c * v)
+    if kern is not None:
+        has_n = nrm is not None
+        kern.skin_kernel(pos, nrm if has_n else _NO_POS, has_n, idx, w, sm, o_p, o_n if has_n else o_p)
     else:
-        _skin_numpy(pos, nrm, idx, w, sm, o_p, o_n)
+        with _bk.numpy_timer():
+            _skin_numpy(pos, nrm, idx, w, sm, o_p, o_n)
     if single:
         return o_p[0], (o_n[0] if o_n is not None else None)
     return o_p, o_n
-
-
-def _skin_numba(pos: np.ndarray, nrm: Optional[np.ndarray], idx: np.ndarray, w: np.ndarray, sm: np.ndarray,
-                o_p: np.ndarray, o_n: Optional[np.ndarray]) -> None:
-    has_n = nrm is not None
-    _K.skin_kernel(pos, nrm if has_n else _NO_POS, has_n, idx, w, sm, o_p, o_n if has_n else o_p)
 
 
 def _skin_numpy(pos: np.ndarray, nrm: Optional[np.ndarray], idx: np.ndarray, w: np.ndarray, sm: np.ndarray,
