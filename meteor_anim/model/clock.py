@@ -21,8 +21,8 @@ from typing import NamedTuple, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from ..formats.errors import MeteorError
-from .timing import (AT_BLEND, AT_END, BLEND_EPSILON, NOW, PoseTiming, current_frame, locate_keys, search_keys,
-                     wrap_time)
+from ..runtime.locate import locate_keys, search_keys
+from .timing import AT_BLEND, AT_END, BLEND_EPSILON, NOW, PoseTiming, current_frame, wrap_time
 
 ArrayLike = Union[float, int, bool, np.ndarray, Sequence[float]]
 

@@ -15,8 +15,8 @@ Two levels:
   as flat arrays, and the per-tick functions a player calls for thousands of characters at
   once (``advance``, ``locate``, ``frame_at``, ``decide``).
 
-The array cores :func:`wrap_time`, :func:`search_keys`, :func:`locate_keys` and
-:func:`current_frame` are the one
+The array cores :func:`wrap_time` and :func:`current_frame` (here) and
+``search_keys``/``locate_keys`` (``runtime/locate.py``, shared with the ``locate`` job) are the one
 implementation of sampling time, key location and the current frame; PoseTiming (one pose)
 and TimingTable / ClipBank (many) both call them.
 """
@@ -30,6 +30,7 @@ import numpy as np
 
 from ..formats.errors import MeteorError
 from ..formats.pos import effective_speed
+from ..runtime.locate import locate_keys, search_keys, wrap_loop
 
 #: Frames per second when the ``.amb`` is not at hand (every ``.amb`` seen declares 30).
 DEFAULT_FPS = 30.0
@@ -127,37 +128,9 @@ def _check_fps(fps: float) -> float:
 def wrap_time(t: np.ndarray, duration: Any, looping: Any, t_loop_start: Any, t_loop_end: Any) -> np.ndarray:
     """Clock time to sample for play time ``t`` (PoseStatus.WrapperTime), element-wise: while
     ``looping``, a time past t(LoopEnd) wraps into t(LoopStart)..t(LoopEnd) (a hold when they
-    are equal); otherwise it is clamped to 0..duration."""
-    t0, t1 = np.asarray(t_loop_start, np.float64), np.asarray(t_loop_end, np.float64)
-    period = t1 - t0
-    wrapped = np.where(period > 0, t0 + np.mod(t - t0, np.where(period > 0, period, 1.0)), t0)
-    return np.where(np.asarray(looping, bool) & (t > t1), wrapped, np.clip(t, 0.0, duration))
-
-
-def search_keys(axis: np.ndarray, g: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """(left, right) insertion points of ``g`` in ``axis`` from one binary search: how many
-    keys lie before / at-or-before each time (``right == left + 1`` on a key exactly)."""
-    left = np.searchsorted(axis, g, side="left")
-    at = np.minimum(left, len(axis) - 1)
-    return left, left + ((left < len(axis)) & (axis[at] == g))
-
-
-def locate_keys(key_times: np.ndarray, axis: np.ndarray, first: Any, last: Any, tt: np.ndarray,
-                base: Any = 0.0, right: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(key_a, key_b, alpha) at clock times ``tt`` (already wrapped): the sample is
-    interp(key_a, key_b, alpha).  ``axis`` is ``key_times`` shifted by each pose's ``base`` onto
-    one increasing axis (the pose's own key times for a single pose); ``first``/``last`` are
-    each time's pose's first and last key; ``right`` a ready :func:`search_keys` result.
-    Loops never interpolate from LoopEnd back to LoopStart: the clock snaps there
-    (wrap_time keeps tt inside the loop)."""
-    if right is None:
-        right = np.searchsorted(axis, tt + base, side="right")
-    k = np.clip(right - 1, first, last)
-    kb = np.minimum(k + 1, last)
-    span = key_times[kb] - key_times[k]
-    alpha = np.where(kb > k, (tt - key_times[k]) / np.where(kb > k, span, 1.0), 0.0)
-    return (np.asarray(k, np.int64), np.asarray(kb, np.int64),
-            np.clip(alpha, 0.0, 1.0).astype(np.float32))
+    are equal; runtime.locate.wrap_loop); otherwise it is clamped to 0..duration."""
+    over = np.asarray(looping, bool) & (t > np.asarray(t_loop_end, np.float64))
+    return np.where(over, wrap_loop(t, t_loop_start, t_loop_end), np.clip(t, 0.0, duration))
 
 
 def current_frame(axis: np.ndarray, offset: Any, count: Any, start: Any, end: Any, tt: np.ndarray,

@@ -231,6 +231,20 @@ def test_tick_keys_and_frame_are_those_of_the_sample_time(real_poses):
     assert np.array_equal(tick.frame, table.frame_at(who, tick.sample_time))
 
 
+@settings(max_examples=60, deadline=None)
+@given(synthetic_poses(), st.lists(st.floats(-1, 5), min_size=1, max_size=20), st.booleans())
+def test_the_locate_job_is_the_same_locator(p, ts, loop):
+    """runtime's locate job and the clock give the same keys: one locator, one loop rule."""
+    from meteor_anim.runtime.jobs import locate
+    if loop:
+        p.loop_start, p.loop_end = p.start, p.start + (p.end - p.start) // 2
+    pt = PoseTiming.from_pose(p)
+    t = np.clip(np.array(ts), 0, None)
+    got = pt.locate(t)
+    want = locate(pt.key_times, t, loop=pt.loop_seconds)
+    assert all(np.array_equal(a, b) for a, b in zip(got, want))
+
+
 def test_advance_refuses_bad_input():
     table = TimingTable.build([PoseTiming.from_pose(pose(0, 9))])
     with pytest.raises(ClockError, match="finite"):
