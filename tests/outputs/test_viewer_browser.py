@@ -141,11 +141,23 @@ def test_pose_list_search_and_timeline_tracks(page: Page, site: Site) -> None:
     assert pg.locator('#tracks .track[data-track="loop"] .span').count() == 1
     # a pose with attack windows shows them with their bones
     table = site.catalogue.pose_table(0) if site.catalogue else {}
-    attack = next(p for p in table["poses"] if p["shown"] and p["attacks"])
+    attack = next(p for p in table["poses"] if p["shown"] and p["windows"]["attack"] and p["windows"]["next_pose"]
+                  and p["windows"]["drag"] and p["windows"]["blend"])
     page.js("id => window.meteorViewer.play(id, {blend: 0})", attack["id"])
+    w, d = attack["windows"], attack["duration"]
+
+    def lefts(track: str) -> list:
+        loc = pg.locator(f'#tracks .track[data-track="{track}"] .span')
+        return [round(float(loc.nth(i).evaluate("e => e.style.left").rstrip("%")) * d / 100, 4)
+                for i in range(loc.count())]
+    # the tracks are the game's windows, at their times (model.timing, sent by the server)
+    assert lefts("attacks") == [round(a[0], 4) for a in w["attack"]]
+    assert lefts("blend") == [round(b[0], 4) for b in w["blend"]]
+    assert lefts("next pose") == [round(w["next_pose"][0], 4)]
+    assert lefts("drag") == [round(w["drag"][0], 4)]
+    assert len(lefts("speed")) == len(attack["segments"])
     spans = pg.locator('#tracks .track[data-track="attacks"] .span')
-    assert spans.count() == len(attack["attacks"])
-    assert attack["attacks"][0]["bones"][0] in spans.first.get_attribute("title")
+    assert w["attack"][0][2][0] in spans.first.get_attribute("title")
     assert page.errors() == []
 
 
@@ -266,3 +278,37 @@ def test_inertialization_is_the_players_and_no_transition_pops(page: Page) -> No
         done = page.js(f"() => {v}.markers()")
         assert max(np.hypot(a["x"] - b["x"], a["y"] - b["y"]) for a, b in zip(done, before)) > 3, mode
     assert page.errors() == []
+
+
+def test_the_generated_sample_plays_without_game_data(browser: Any, sample_folder: Path) -> None:
+    """No game files needed: the sample character's walk loops the game's way and its root
+    motion accumulates over the grid (never steps back at the loop), and its attack shows
+    every track."""
+    site = build_site(sample_folder, 0)
+    srv = make_server(site, "127.0.0.1", 0)
+    srv.start()
+    try:
+        p = Page(browser, srv.url)
+        try:
+            p.ready()
+            v = "window.meteorViewer"
+            assert p.js(f"() => {v}.characters()") == [0]
+            names = {q["id"]: q["name"] for q in p.js(f"() => {v}.poses()")}
+            assert names[140] == "走路" and names[295] == "輕擊右揮"
+            p.js(f"() => {{ {v}.play(140, {{blend: 0}}); {v}.setSpeed(4); }}")
+            seen = []
+            for _ in range(8):                     # 8 x 0.25 s at speed 4: 8 s of walking, 4 cycles
+                p.page.wait_for_timeout(250)
+                seen.append((p.js(f"() => {v}.state()")["time"], p.js(f"() => {v}.overlay()")["position"]))
+            loop = next(q["loop"] for q in p.js(f"() => {v}.poses()") if q["id"] == 140)
+            assert all(loop[0] - 1e-6 <= t <= loop[1] + 1e-6 for t, _ in seen[2:])   # the game's loop
+            dist = [float(np.hypot(pos[0], pos[2])) for _, pos in seen]
+            assert all(b >= a - 1e-6 for a, b in zip(dist, dist[1:])) and dist[-1] > dist[0] + 1.0, dist
+            p.js(f"() => {{ {v}.setSpeed(1); {v}.play(295, {{blend: 0}}); }}")
+            for track in ("speed", "blend", "attacks", "next pose", "drag"):
+                assert p.page.locator(f'#tracks .track[data-track="{track}"] .span').count() >= 1, track
+            assert p.errors() == []
+        finally:
+            p.close()
+    finally:
+        srv.stop()

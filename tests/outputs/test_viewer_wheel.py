@@ -43,7 +43,7 @@ def _clean_checkout(dst: Path) -> Path:
     return dst
 
 
-def test_wheel_in_a_fresh_venv_serves_the_viewer_offline(browser: Any, synth_folder: Path, tmp_path: Path) -> None:
+def test_wheel_in_a_fresh_venv_serves_the_viewer_offline(browser: Any, sample_folder: Path, tmp_path: Path) -> None:
     src = _clean_checkout(tmp_path / "src")
     assert not (src / "tools" / "viewer" / "node_modules").exists()
     dist = tmp_path / "dist"
@@ -78,7 +78,7 @@ def test_wheel_in_a_fresh_venv_serves_the_viewer_offline(browser: Any, synth_fol
                            env=env, capture_output=True, text=True, check=True).stdout.strip()
     assert where.startswith(str(venv)), where
 
-    p = subprocess.Popen([str(venv / "bin" / "meteor-anim"), "view", str(synth_folder), "--port", "0",
+    p = subprocess.Popen([str(venv / "bin" / "meteor-anim"), "view", str(sample_folder), "--port", "0",
                           "--no-browser"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     try:
@@ -105,8 +105,9 @@ def test_wheel_in_a_fresh_venv_serves_the_viewer_offline(browser: Any, synth_fol
         try:
             page.page.reload()
             page.ready()
-            assert page.js("() => window.meteorViewer.characters()") == [0, 1]
-            assert len(page.js("() => window.meteorViewer.poses()")) == 574
+            from meteor_anim.synthetic import POSES
+            assert page.js("() => window.meteorViewer.characters()") == [0]
+            assert sorted(q["id"] for q in page.js("() => window.meteorViewer.poses()")) == sorted(q.id for q in POSES)
             assert any(u.endswith("/vendor/three/build/three.core.js") for u in page.requests)
             assert blocked == [] and all(urlparse(u).hostname == "127.0.0.1" for u in page.requests
                                          if not u.startswith(("data:", "blob:")))

@@ -1,6 +1,6 @@
-// meteor-anim viewer timeline: the tracks of one pose (speed segments, Blend segments,
-// attack windows with their bones, NextPose, drag, loop range) under a scrub bar.
-// All times come in seconds from the server's pose table (the game's clock).
+// meteor-anim viewer timeline: the tracks of one pose (speed segments, Blend windows,
+// attack windows with their bones, the NextPose input window, drag, loop range) under a scrub
+// bar.  All times come in seconds from the server's pose table (the game's clock).
 
 const fmt = (x) => (x == null ? '-' : Number(x).toFixed(3));
 
@@ -38,29 +38,30 @@ export class Timeline {
       this.root.insertBefore(t, this.playhead);
       return t;
     };
+    const w = row.windows || {};
     const seg = add('speed');
+    for (const sg of row.segments || []) {
+      span(seg, sg.kind === 'blend' ? 'blend' : 'seg', sg.start_time, sg.end_time, d, `x${sg.speed || 1}`,
+        `${sg.kind} segment, frames ${sg.start}-${sg.end}, speed ${sg.speed}: ${fmt(sg.start_time)}-${fmt(sg.end_time)} s`);
+    }
+    // the windows as the game applies them (model.timing.PoseTiming.windows, from the server)
     const blend = add('blend');
-    for (const s of row.segments || []) {
-      const tr = s.kind === 'blend' ? blend : seg;
-      span(tr, s.kind === 'blend' ? 'blend' : 'seg', s.start_time, s.end_time, d, `x${s.speed ?? 1}`,
-        `${s.kind} segment, frames ${s.start}-${s.end}, speed ${s.speed}: ${fmt(s.start_time)}-${fmt(s.end_time)} s`);
+    for (const [a, b] of w.blend || []) {
+      span(blend, 'blend', a, b, d, 'cut in', `a queued move cuts in at once: ${fmt(a)}-${fmt(b)} s (Blend segment)`);
     }
     const att = add('attacks');
-    for (const a of row.attacks || []) {
-      span(att, 'attack', a.start_time, a.end_time, d, (a.bones || []).join(' '),
-        `attack, frames ${a.start}-${a.end} (${fmt(a.start_time)}-${fmt(a.end_time)} s), bones: ${(a.bones || []).join(', ')}`);
+    for (const [a, b, bones] of w.attack || []) {
+      span(att, 'attack', a, b, d, (bones || []).join(' '), `attack ${fmt(a)}-${fmt(b)} s, bones: ${(bones || []).join(', ')}`);
     }
     const nx = add('next pose');
-    const np = (row.next_poses || []).slice(-1);   // only the last NextPose block counts
-    for (const n of np) {
-      span(nx, 'next', n.start_time, n.end_time, d, `blend ${n.time ?? '-'} s`,
-        `NextPose window, frames ${n.start}-${n.end} (${fmt(n.start_time)}-${fmt(n.end_time)} s), blend time ${n.time}`);
+    const last = (row.next_poses || []).slice(-1)[0];       // only the last NextPose block counts
+    if (w.next_pose) {
+      span(nx, 'next', w.next_pose[0], w.next_pose[1], d, `input; blend ${last ? last.time : '-'} s`,
+        `NextPose: the next move is accepted ${fmt(w.next_pose[0])}-${fmt(w.next_pose[1])} s`
+        + (last ? ` (frames ${last.start}-${last.end}, blend time ${last.time} s)` : ''));
     }
     const dr = add('drag');
-    for (const g of (row.drags || []).slice(-1)) {
-      span(dr, 'drag', g.start_time, g.end_time, d, 'drag',
-        `Drag (trail), frames ${g.start}-${g.end} (${fmt(g.start_time)}-${fmt(g.end_time)} s)`);
-    }
+    if (w.drag) span(dr, 'drag', w.drag[0], w.drag[1], d, 'trail', `weapon trail (Drag) ${fmt(w.drag[0])}-${fmt(w.drag[1])} s`);
     const lp = add('loop');
     if (row.loop) {
       span(lp, 'loop', row.loop.start_time, row.loop.end_time, d, 'loop',
