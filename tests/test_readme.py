@@ -33,7 +33,7 @@ def test_the_two_fresh_machine_commands():
 
 
 def test_every_command_has_an_example():
-    from meteor_anim.cli.main import _parser
+    from meteor_anim.cli.registry import build_parser as _parser
     sub = next(a for a in _parser()._actions if a.dest == "command")
     for name in sub.choices:
         assert f"meteor-anim {name} " in README, name
