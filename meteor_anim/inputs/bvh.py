@@ -28,8 +28,13 @@ __all__ = ["BvhFile", "parse", "MAX_BVH_BYTES", "MAX_JOINTS", "MAX_FRAMES", "MAX
 
 #: Largest BVH accepted (a long motion-capture take is a few tens of MB).
 MAX_BVH_BYTES = 256 << 20
-#: Most joints one file may declare (motion-capture rigs have < 100; a hand rig < 300).
-MAX_JOINTS = 4096
+#: Most joints one file may declare (motion-capture rigs have < 100, the game's 36).
+MAX_JOINTS = 1024
+#: Most words before MOTION (a joint takes about 21: JOINT, name, braces, OFFSET, CHANNELS,
+#: End Site); each costs ~45 bytes as a Python object, so this also bounds the memory.
+MAX_WORDS = 24 * MAX_JOINTS
+#: Longest line of the hierarchy (its lines are a few dozen bytes).
+MAX_HIERARCHY_LINE = 1 << 16
 #: Most frames one file may declare (an hour at 120 fps).
 MAX_FRAMES = 432_000
 #: Deepest nesting of joints.
@@ -125,6 +130,13 @@ class _Lines:
             if end < 0:
                 end = n
             raw = data[pos:end]
+            if len(raw) > MAX_HIERARCHY_LINE:
+                # only MOTION may start a long line (the motion rows, or a file whose lines end in CR)
+                cut = raw.find(b"MOTION", 0, MAX_HIERARCHY_LINE)
+                if cut < 0:
+                    raise FormatError(f"line of {len(raw)} bytes before MOTION; at most {MAX_HIERARCHY_LINE}",
+                                      path, line=line)
+                raw = raw[:cut + len(b"MOTION")]
             for t in raw.split():
                 if t == b"MOTION":
                     self.toks.append((t, line))
@@ -132,8 +144,8 @@ class _Lines:
                     self.motion_line = line
                     return
                 self.toks.append((t, line))
-                if len(self.toks) > 64 * MAX_JOINTS:
-                    raise FormatError(f"more than {64 * MAX_JOINTS} words before MOTION", path, line=line)
+                if len(self.toks) > MAX_WORDS:
+                    raise FormatError(f"more than {MAX_WORDS} words before MOTION", path, line=line)
             pos = end + 1
             line += 1
 
@@ -321,18 +333,21 @@ def _motion(body: bytes, count: int, path: PathArg, first_line: int) -> np.ndarr
     return vals
 
 
+_TOKEN = re.compile(rb"\S+")
+
+
 def _find_bad(body: bytes, path: PathArg, first_line: int) -> None:
-    for i, ln in enumerate(body.splitlines()):
-        for t in ln.split():
-            if not _NUMBER.match(t):
-                raise FormatError(f"motion data: expected a number, found {_show(t)}", path, line=first_line + i)
+    """The line of the first token that is not a number (tokens are visited one at a time:
+    a 1 MB line must not become half a million objects)."""
+    for m in _TOKEN.finditer(body):
+        if not _NUMBER.match(m.group()):
+            raise FormatError(f"motion data: expected a number, found {_show(m.group())}", path,
+                              line=first_line + body.count(b"\n", 0, m.start()))
 
 
 def _find_index(body: bytes, k: int, path: PathArg, first_line: int, reason: str) -> None:
-    seen = 0
-    for i, ln in enumerate(body.splitlines()):
-        n = len(ln.split())
-        if seen + n > k:
-            raise FormatError(f"motion data: {reason}", path, line=first_line + i)
-        seen += n
+    """The line of the ``k``-th number (0-based), visiting tokens one at a time."""
+    for i, m in enumerate(_TOKEN.finditer(body)):
+        if i == k:
+            raise FormatError(f"motion data: {reason}", path, line=first_line + body.count(b"\n", 0, m.start()))
     raise FormatError(f"motion data: {reason}", path, line=first_line)

@@ -343,7 +343,8 @@ class _Buffers:
             rows = np.frombuffer(data, dtype=np.uint8, count=stride * (count - 1) + elem, offset=start)
             idx = np.arange(count)[:, None] * stride + np.arange(elem)[None, :]
             arr = rows[idx].copy().view(dt).reshape(count, k)
-        out = arr.astype(np.float64)
+        with np.errstate(invalid="ignore"):     # a signalling NaN raises the flag in the cast
+            out = arr.astype(np.float64)
         if not np.all(np.isfinite(out)):
             bad = int(np.argmax(~np.isfinite(out).all(axis=1)))
             raise FormatError(f"{where} ({what}): element {bad} is not a finite number", self.path)

@@ -181,3 +181,31 @@ def test_reads_the_exporters_bvh(data_dir, tmp_path) -> None:
     assert b.names == ref.names and b.parents.tolist() == ref.parents
     assert np.array_equal(b.motion, ref.motion) and b.frame_time == ref.frame_time
     assert [list(c) for c in b.channels] == ref.channels
+
+
+def test_cr_line_endings() -> None:
+    b = bvh.parse(_small().replace("\n", "\r").encode(), "cr.bvh")
+    assert b.names == ["Hips", "Spine"] and b.num_frames == 2
+
+
+@pytest.mark.parametrize("junk", ["12 " * 350_000 + "1e99", "1e99 " + "12 " * 350_000, "12 " * 350_000 + "1e"])
+def test_long_motion_lines_stay_within_the_memory_bound(junk) -> None:
+    """Found by the fuzzer: locating the bad number on a 1 MB line split it into half a
+    million objects (22 MB for 1.1 MB).  The bound is the fuzz harness's: 10x the input + 4 MB."""
+    import tracemalloc
+    data = _small().replace("0 1 0 0 0 0 10 20 30", "0 1 0 0 0 0 10 20 " + junk).encode()
+    tracemalloc.start()
+    try:
+        with pytest.raises(FormatError):
+            bvh.parse(data, "long.bvh")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak <= 10 * len(data) + (4 << 20), peak
+
+
+def test_a_long_hierarchy_line_is_refused() -> None:
+    data = _small().replace("JOINT Spine", "JOINT Spine " + "{ " * 40_000).encode()
+    with pytest.raises(FormatError, match="line of .* bytes before MOTION") as e:
+        bvh.parse(data, "x.bvh")
+    assert e.value.line == 6
