@@ -231,15 +231,9 @@ def _to_native(v: np.ndarray, f: np.ndarray, up: str, scale: float = 1.0) -> Tri
 
 def read_scene(path: PathLike) -> Triangles:
     """Triangles of the JSON scene file at ``path``."""
+    from ..formats.files import read_bytes
     p = str(path)
-    try:
-        size = os.path.getsize(p)
-        if size > MAX_SCENE_BYTES:
-            raise FormatError(f"scene file is {size} bytes; at most {MAX_SCENE_BYTES} accepted", p)
-        with open(p, "rb") as fh:
-            data = fh.read()
-    except OSError as e:
-        raise read_error(p, e) from None
+    data = read_bytes(p, MAX_SCENE_BYTES)    # a regular file (a FIFO would block), size-bounded
     return parse_scene(data, p)
 
 
@@ -268,8 +262,8 @@ def read_mesh(path: PathLike, up: Optional[str] = None, scale: Optional[float] =
     if not (math.isfinite(scale) and scale > 0):
         raise ValueError(f"scale must be finite and > 0, got {scale!r}")
     try:
-        if not p.is_file():
-            raise FileNotFoundError(str(p)) if not p.exists() else IsADirectoryError(str(p))
+        from ..formats.files import open_regular
+        open_regular(p).close()      # a regular file, checked before trimesh opens it (no FIFO hang)
         loaded = trimesh.load(str(p), force="mesh", process=False)
     except OSError as e:
         raise read_error(str(p), e) from None

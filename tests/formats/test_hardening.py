@@ -194,3 +194,28 @@ def test_skc_peak_memory_within_the_stated_bound() -> None:
         tracemalloc.stop()
     assert f.skins[0].num_vertices > 10_000
     assert peak <= 10 * len(data) + (4 << 20), f"peak {peak / len(data):.1f}x of {len(data)} bytes"
+
+
+def test_scene_and_mesh_fifo_are_refused(tmp_path: Path) -> None:
+    """The world files of `simulate --world` go through the same regular-file check."""
+    from meteor_anim.motion.scene import read_mesh, read_scene
+    for name, reader in (("w.json", read_scene), ("w.obj", read_mesh)):
+        p = tmp_path / name
+        with fifo_never_opened(p) as opened:
+            with pytest.raises(FormatError, match="FIFO"):
+                reader(p)
+        assert not opened
+
+
+def test_viewer_content_key_does_not_block_on_a_fifo(tmp_path: Path, sample_folder: Path) -> None:
+    import shutil
+    from meteor_anim.outputs.viewer.models import Catalogue
+    folder = tmp_path / "g"
+    shutil.copytree(sample_folder, folder)
+    (folder / "p0.amb").unlink()
+    with fifo_never_opened(folder / "p0.amb") as opened:
+        from meteor_anim.model.folder import GameFolder
+        cache = Catalogue(GameFolder(folder))
+        with pytest.raises(FormatError, match="FIFO"):
+            cache.content_key(0, None)
+    assert not opened

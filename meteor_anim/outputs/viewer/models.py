@@ -115,7 +115,12 @@ class Catalogue:
         k = (str(path), st.st_mtime_ns, st.st_size)
         h = self._file_hash.get(k)
         if h is None:
-            h = hashlib.sha256(path.read_bytes()).hexdigest()
+            from ...formats.files import open_regular
+            hasher = hashlib.sha256()
+            with open_regular(path) as f:     # a FIFO named like a game file must not block
+                for block in iter(lambda: f.read(1 << 20), b""):
+                    hasher.update(block)
+            h = hasher.hexdigest()
             self._file_hash[k] = h
         return h
 
