@@ -540,3 +540,12 @@ def test_pose_rows_carry_the_games_entry_frames_and_blend_times(synth_folder: Pa
         elif not p.next_poses:
             assert row["blend_out"] == {"cut_in": 0.0, "natural_end": 0.1}
     assert all(checked.values()), checked
+
+
+def test_served_models_use_mask_unless_blend_is_asked(data_dir: Path) -> None:
+    from meteor_anim.outputs.viewer import Catalogue
+    for alpha, want in (("mask", ("MASK", 0.5)), ("blend", ("BLEND", None))):
+        glb = Catalogue(data_dir, alpha=alpha, poses=[0]).glb(0)
+        doc = json.loads(glb[20:20 + struct.unpack("<I", glb[12:16])[0]])
+        modes = {(m.get("alphaMode", "OPAQUE"), m.get("alphaCutoff")) for m in doc["materials"]}
+        assert modes == {want, ("OPAQUE", None)}, (alpha, modes)
