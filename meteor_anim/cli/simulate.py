@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from .._atomic import atomic_write_bytes
+from .._atomic import atomic_write_bytes, check_output_dir, make_output_dir
 from ..errors import OutputError
 from ._table import emit as _emit
 from .args import CHARACTER
@@ -43,8 +43,13 @@ def run_simulate(args: argparse.Namespace) -> int:
     for out_path in (args.csv, args.plot):
         if out_path is not None and out_path.is_dir():
             raise OutputError(f"{out_path}: is a folder, not a file")
+        if out_path is not None:
+            check_output_dir(out_path.parent)      # export's rule: checked first, made after the work
     ch = load_character(args.folder, args.character, with_mesh=False)
     out = simulate_motion(ch, script, world)
+    for out_path in (args.csv, args.plot):
+        if out_path is not None:
+            make_output_dir(out_path.parent)
     if args.csv is not None:
         atomic_write_bytes(args.csv, to_csv(out).encode("utf-8"))
     if args.plot is not None:

@@ -295,29 +295,13 @@ def _rest_frame(sk: Skeleton, fps: int) -> AmbFile:
 
 def _write_both(amb_path: Path, amb_bytes: bytes, pos_path: Optional[Path], pos_bytes: Optional[bytes],
                 force: bool) -> None:
-    """The .amb, then the .pos, each atomically; when the second write fails the .amb is put
-    back as it was (removed if it is new), so an import writes both files or neither."""
+    """The .amb and the .pos as one write (:func:`meteor_anim._atomic.atomic_write_files`):
+    both new or both as before, also on a full disk or a failed rename."""
     from .. import _atomic
     for p in (amb_path, pos_path):
         if p is not None and not (p.parent if str(p.parent) else Path(".")).is_dir():
             raise OutputError(f"{p}: cannot write: folder {p.parent} does not exist")
-    before: Optional[bytes] = None
-    if amb_path.exists():
-        try:
-            before = amb_path.read_bytes()
-        except OSError as e:
-            raise OutputError(f"{amb_path}: cannot read the file it replaces: {e.strerror or e}") from None
-    _atomic.atomic_write_bytes(amb_path, amb_bytes, overwrite=force)
-    if pos_path is None or pos_bytes is None:
-        return
-    try:
-        _atomic.atomic_write_bytes(pos_path, pos_bytes, overwrite=force)
-    except BaseException:
-        try:
-            if before is None:
-                amb_path.unlink()
-            else:
-                _atomic.atomic_write_bytes(amb_path, before, overwrite=True)
-        except OSError:
-            pass
-        raise
+    files = [(amb_path, amb_bytes)]
+    if pos_path is not None and pos_bytes is not None:
+        files.append((pos_path, pos_bytes))
+    _atomic.atomic_write_files(files, overwrite=force)

@@ -107,7 +107,6 @@ def test_issue_errors_from_the_command_line(capsys, case, words, chars_dir, tmp_
 
 def test_a_failed_pos_write_puts_the_amb_back(chars_dir, tmp_path, monkeypatch) -> None:
     """--force over an existing .amb, then the .pos cannot be written: the .amb is as before."""
-    from meteor_anim import _atomic
     from meteor_anim.errors import OutputError
     from meteor_anim.inputs import import_files
     from tests.inputs.test_import import BONE_MAP, OTHER_RIG
@@ -115,13 +114,17 @@ def test_a_failed_pos_write_puts_the_amb_back(chars_dir, tmp_path, monkeypatch) 
     anim.write_text(OTHER_RIG)
     out = tmp_path / "x.amb"
     out.write_bytes(b"old bytes")
-    real = _atomic.atomic_write_bytes
+    import errno
+    import os
+    real = os.fsync
+    calls = [0]
 
-    def failing(path, data, *, overwrite=True):
-        if str(path).endswith(".pos"):
-            raise OutputError(f"{path}: cannot write: disk full (planted)")
-        return real(path, data, overwrite=overwrite)
-    monkeypatch.setattr(_atomic, "atomic_write_bytes", failing)
+    def failing(fd):    # the pair goes through _atomic.atomic_write_files: the .pos (second) fails
+        calls[0] += 1
+        if calls[0] == 2:
+            raise OSError(errno.ENOSPC, "disk full (planted)")
+        return real(fd)
+    monkeypatch.setattr(os, "fsync", failing)
     with pytest.raises(OutputError, match="planted"):
         import_files(chars_dir / "P0.bnc", anim, out, pos=tmp_path / "x.pos", bone_map=BONE_MAP, force=True)
     assert out.read_bytes() == b"old bytes" and not (tmp_path / "x.pos").exists()
