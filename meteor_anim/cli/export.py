@@ -62,7 +62,8 @@ def run_export(args: argparse.Namespace) -> int:
     opts = ExportOptions(format=args.format, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
                          scale=args.scale, force=args.force, alpha=args.alpha)
     if args.all:
-        n_chars = len(GameFolder(args.folder).characters)
+        folder = GameFolder(args.folder)   # scanned once: the workers get this index
+        n_chars = len(folder.characters)
         bars: List[Any] = []
 
         def tick(r: Any) -> None:
@@ -73,7 +74,7 @@ def run_export(args: argparse.Namespace) -> int:
                 bars[0].update(1)
                 bars[0].set_postfix_str(f"p{r.number} {'ok' if r.ok else 'FAILED'}")
         try:
-            batch = export_folder(args.folder, args.out, opts, jobs=args.jobs, progress=tick)
+            batch = export_folder(folder, args.out, opts, jobs=args.jobs, progress=tick)
         finally:
             if bars and bars[0] is not None:
                 bars[0].close()

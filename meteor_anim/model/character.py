@@ -54,6 +54,9 @@ class Character:
     lod: Optional[str] = None
     notes: List[str] = field(default_factory=list)
     _clips: Dict[int, Clip] = field(default_factory=dict, repr=False)
+    # a pose's playability, by what it depends on (an edited pose is checked again): an
+    # export asks while selecting poses and again for every row of its pose table
+    _playable: Dict[tuple, bool] = field(default_factory=dict, repr=False)
 
     # poses ----------------------------------------------------------------------------
     def pose(self, pose_id: int) -> Pose:
@@ -66,7 +69,11 @@ class Character:
 
     def is_playable(self, pose: Union[int, Pose]) -> bool:
         p = pose if isinstance(pose, Pose) else self.pose(pose)
-        return pose_playable(p, self.sources)
+        key = (id(p), p.source, p.start, p.end)
+        ok = self._playable.get(key)
+        if ok is None:
+            ok = self._playable[key] = pose_playable(p, self.sources)
+        return ok
 
     def playable_poses(self) -> List[Pose]:
         return [p for p in (self.poses or []) if self.is_playable(p)]

@@ -23,6 +23,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 
 from .._atomic import check_output_dir, make_output_dir
 from ..errors import MeteorError, OutputError
+from ..model.folder import GameFolder
 from .bvh import export_bvh, sidecar_path
 from .gltf import export_gltf
 from .options import FORMATS, ExportOptions
@@ -98,7 +99,7 @@ def check_outputs(out_dir: PathLike, numbers: Sequence[int], fmt: str, force: bo
 
 
 
-def export_character(folder: Any, number: int, out_dir: PathLike, options: Optional[ExportOptions] = None,
+def export_character(folder: Union[PathLike, GameFolder], number: int, out_dir: PathLike, options: Optional[ExportOptions] = None,
                      progress: Optional[Callable[[int, int], None]] = None) -> ExportResult:
     """Export character ``number`` of ``folder`` (a path or a GameFolder) into ``out_dir``.
 
@@ -158,7 +159,7 @@ _STOPPING = False
 _IN_TASK = False
 
 
-def _safe_export(folder: Any, number: int, out_dir: str, options: ExportOptions) -> ExportResult:
+def _safe_export(folder: Union[PathLike, GameFolder], number: int, out_dir: str, options: ExportOptions) -> ExportResult:
     global _IN_TASK
     t0 = time.perf_counter()
     if _STOPPING:
@@ -229,7 +230,7 @@ def _remove_temporaries(out_dir: Path, numbers: Sequence[int], fmt: str) -> None
                     pass
 
 
-def export_folder(folder: PathLike, out_dir: PathLike, options: Optional[ExportOptions] = None, *,
+def export_folder(folder: Union[PathLike, GameFolder], out_dir: PathLike, options: Optional[ExportOptions] = None, *,
                   numbers: Optional[Sequence[int]] = None, jobs: Optional[int] = None,
                   progress: Optional[Callable[[ExportResult], None]] = None) -> BatchResult:
     """Export every character of ``folder`` (or ``numbers``) into ``out_dir``.
@@ -238,10 +239,9 @@ def export_folder(folder: PathLike, out_dir: PathLike, options: Optional[ExportO
     still exported.  Raises OutputError before any work when a target exists and
     ``options.force`` is off.  ``progress(result)`` is called as each character finishes.
     """
-    from ..model.folder import GameFolder
     opts = options or ExportOptions()
     t0 = time.perf_counter()
-    gf = GameFolder(folder)
+    gf = folder if isinstance(folder, GameFolder) else GameFolder(folder)   # one scan for every character
     nums = sorted(gf.characters) if numbers is None else sorted(set(int(n) for n in numbers))
     if not nums:
         raise MeteorError(f"{gf.path}: no character files found")
@@ -274,7 +274,7 @@ def export_folder(folder: PathLike, out_dir: PathLike, options: Optional[ExportO
     pending: Dict[Future, int] = {}
     try:
         for n in nums:
-            pending[pool.submit(_safe_export, str(gf.path), n, str(out), opts)] = n
+            pending[pool.submit(_safe_export, gf, n, str(out), opts)] = n   # the index, not a rescan
         while pending:
             done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
             for f in done:

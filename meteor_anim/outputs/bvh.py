@@ -25,13 +25,20 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..play.root_motion import root_displacements
-from .pose_table import pose_table
+from .. import _atomic
+from ..runtime import quat
+from ..runtime.sample import sample
+from ..spaces import convert_positions, convert_rotations
+from .pose_table import clips_table
 from .prepare import ExportClip
+from .rest import rest_pose
+
+if TYPE_CHECKING:
+    from ..model.character import Character
 
 __all__ = ["build_bvh", "export_bvh", "BvhBuild", "euler_zxy", "sidecar_path", "BVH_FPS"]
 
@@ -70,7 +77,6 @@ def euler_zxy(m: np.ndarray) -> np.ndarray:
 
 
 def _quat_matrix(q: np.ndarray) -> np.ndarray:
-    from ..runtime import quat
     return np.asarray(quat.to_matrix(np.asarray(q, dtype=np.float64)), dtype=np.float64)
 
 
@@ -86,7 +92,6 @@ class BvhBuild:
 def _sample_clip(c: ExportClip, fps: float) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Local pose of ``c`` at ``j / fps`` for every j with ``j / fps <= duration``: one pass
     on the game's clock (``PoseTiming.locate``), the loop not repeated."""
-    from ..runtime.jobs import sample
     n = int(math.floor(c.duration * fps + 1e-6)) + 1
     t = np.arange(n, dtype=np.float64) / fps
     ka, kb, alpha = c.clip.locate(t, looping=False)
@@ -95,16 +100,14 @@ def _sample_clip(c: ExportClip, fps: float) -> Tuple[np.ndarray, np.ndarray, np.
     return t, np.asarray(rot), np.asarray(trans)
 
 
-def build_bvh(character: Any, clips: Sequence[ExportClip], *, scale: float, root_motion: str = "keep",
+def build_bvh(character: "Character", clips: Sequence[ExportClip], *, scale: float, root_motion: str = "keep",
               fps: int = BVH_FPS, name: Optional[str] = None) -> BvhBuild:
     """The BVH of ``character`` with ``clips`` one after the other (see module doc)."""
-    from ..spaces import convert_positions, convert_rotations
     sk = character.skeleton
     n = sk.num_nodes
-    parents = np.asarray(sk.parents, dtype=np.int64)
-    rest_pos = np.asarray(convert_positions(sk.rest_translations.astype(np.float64), "native", "gltf", scale),
-                          np.float64)
-    rest_rot = np.asarray(convert_rotations(sk.rest_rotations.astype(np.float64), "native", "gltf"), np.float64)
+    rest = rest_pose(sk, scale)
+    rest_pos, rest_rot, height, children, roots = (rest.translations, rest.rotations, rest.height, rest.children,
+                                                   rest.roots)
 
     # frames -----------------------------------------------------------------------
     ranges: List[Tuple[int, int]] = []
@@ -127,11 +130,7 @@ def build_bvh(character: Any, clips: Sequence[ExportClip], *, scale: float, root
     frames = len(rot)
 
     # which joints need position channels ---------------------------------------------
-    from ..runtime.jobs import local_to_model
-    _, world_rest, _ = local_to_model(sk.parents, rest_rot.astype(np.float32)[None], rest_pos.astype(np.float32)[None])
-    height = float(np.ptp(np.asarray(world_rest)[0], axis=0).max()) if n else 1.0
     moves = np.abs(pos - rest_pos[None]).max(axis=(0, 2)) > POS_EPS * max(height, 1e-9)
-    roots = [i for i in range(n) if parents[i] < 0]
     wrapper = len(roots) > 1
     has_pos = moves.copy()
     if not wrapper:
@@ -145,10 +144,6 @@ def build_bvh(character: Any, clips: Sequence[ExportClip], *, scale: float, root
 
     # hierarchy text ----------------------------------------------------------------------
     names = [_joint_name(s, i) for i, s in enumerate(sk.names)]
-    children: List[List[int]] = [[] for _ in range(n)]
-    for i in range(n):
-        if parents[i] >= 0:
-            children[int(parents[i])].append(i)
     lines: List[str] = ["HIERARCHY"]
     column_blocks: List[np.ndarray] = []   # per joint, in channel order (frames, k)
     fmt_parts: List[str] = []
@@ -195,9 +190,7 @@ def build_bvh(character: Any, clips: Sequence[ExportClip], *, scale: float, root
     body = "\n".join([row_fmt % tuple(r) for r in data.tolist()])
     text = ("\n".join(lines) + "\n" + body + "\n").encode("ascii")
 
-    disp = root_displacements([c.clip for c in clips], sk, scale)
-    table = pose_table(character, {c.pose.id: i for i, c in enumerate(clips)}, fmt="bvh", scale=scale,
-                       root_motion=root_motion, displacements=disp)
+    table = clips_table(character, clips, fmt="bvh", scale=scale, root_motion=root_motion)
     side = {"bvh": name, "fps": fps, "frame_time": 1.0 / fps, "frames": frames,
             "channels": int(data.shape[1]), "rotation_order": "ZXY", "angles": "degrees",
             "position_channels": [names[i] for i in range(n) if has_pos[i]],
@@ -223,13 +216,12 @@ def _end_site(offset: np.ndarray, height: float) -> np.ndarray:
     return np.array([0.0, 0.02 * max(height, 1e-3), 0.0])
 
 
-def export_bvh(character: Any, clips: Sequence[ExportClip], path: os.PathLike, *, scale: float,
+def export_bvh(character: "Character", clips: Sequence[ExportClip], path: os.PathLike, *, scale: float,
                root_motion: str = "keep", overwrite: bool = False, fps: int = BVH_FPS,
                on_built: Optional[Callable[[], None]] = None) -> Dict[str, Any]:
     """Write ``path`` and its sidecar ``path + ".json"`` as a pair
     (:func:`meteor_anim._atomic.atomic_write_files`): after a failure both are the old
     files (or both absent).  ``on_built()`` is called between building and writing."""
-    from .. import _atomic
     path = Path(path)
     side_path = sidecar_path(path)
     build = build_bvh(character, clips, scale=scale, root_motion=root_motion, fps=fps, name=path.name)

@@ -32,16 +32,23 @@ import json
 import os
 import struct
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import pygltflib as G
 
 from .. import __version__
 from ..errors import MeteorError
-from ..play.root_motion import root_displacements
-from .pose_table import pose_table
+from .. import _atomic
+from ..formats.texture import read_texture
+from ..spaces import convert_directions, convert_positions, convert_rotations
+from .pose_table import clips_table
 from .prepare import ExportClip
+from .rest import rest_pose
+
+if TYPE_CHECKING:
+    from ..model.character import Character
+    from ..model.mesh import MeshMaterial
 
 __all__ = ["build_gltf", "export_gltf", "gltf_bytes", "document_json", "GltfBuild", "texture_image"]
 
@@ -106,7 +113,6 @@ def texture_image(path: Path) -> Tuple[bytes, str]:
     (after they decoded completely), anything else Pillow reads (the game's TGA, BMP, DDS)
     converted to PNG.  Decoding, bounds and errors (a FormatError naming the file) are
     :func:`meteor_anim.formats.texture.read_texture`'s."""
-    from ..formats.texture import read_texture
     tex = read_texture(path)
     if tex.mime is not None:
         return tex.data, tex.mime
@@ -129,12 +135,6 @@ _PNG_CACHE: Dict[str, Tuple[Any, bytes]] = {}
 # ---------------------------------------------------------------------------------------
 # math helpers (array plumbing only; conversions go through meteor_anim.spaces)
 # ---------------------------------------------------------------------------------------
-def _unit(q: np.ndarray) -> np.ndarray:
-    q = np.asarray(q, dtype=np.float64)
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
-    return q / np.where(n > 0, n, 1.0)
-
-
 def _continuous(q: np.ndarray, starts: np.ndarray) -> np.ndarray:
     """Flip quaternion signs along the key axis (axis 1 of (R,K,4)) so each key is in the
     hemisphere of the previous one within each clip (clips begin at ``starts``): engines
@@ -210,15 +210,12 @@ class GltfBuild:
         self.stats = stats
 
 
-def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, root_motion: str = "keep",
+def build_gltf(character: "Character", clips: Sequence[ExportClip], *, scale: float, root_motion: str = "keep",
                alpha: str = "mask") -> GltfBuild:
     """The glTF document of ``character`` with one animation per clip (see module doc).
     ``alpha``: "mask" writes "ALPHA" materials as ``MASK`` with cutoff 0.5 (their texture
     alpha is 0 or 255, and ``BLEND`` would turn off depth writes, so back faces such as the
     back of the hair would cover the face); "blend" keeps ``BLEND``."""
-    from ..runtime.jobs import local_to_model
-    from ..spaces import convert_positions, convert_rotations
-
     sk = character.skeleton
     n = sk.num_nodes
     warnings: List[str] = []
@@ -226,33 +223,21 @@ def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, roo
     blob = _Blob(gltf)
 
     # skeleton: node i = skeleton node i, local rest transforms converted -------------
-    rest_rot = _unit(convert_rotations(sk.rest_rotations.astype(np.float64), "native", "gltf"))
-    rest_pos = np.asarray(convert_positions(sk.rest_translations.astype(np.float64), "native", "gltf", scale),
-                          np.float64)
-    parents = np.asarray(sk.parents, dtype=np.int64)
-    children: List[List[int]] = [[] for _ in range(n)]
-    for i in range(n):
-        if parents[i] >= 0:
-            children[int(parents[i])].append(i)
+    rest = rest_pose(sk, scale)
+    rest_rot, rest_pos, children, roots = rest.rotations, rest.translations, rest.children, rest.roots
     for i in range(n):
         x, y, z, w = rest_rot[i, 1], rest_rot[i, 2], rest_rot[i, 3], rest_rot[i, 0]
         gltf.nodes.append(G.Node(name=sk.names[i], rotation=[float(x), float(y), float(z), float(w)],
                                  translation=[float(v) for v in rest_pos[i]], children=children[i],
                                  extras={"kind": sk.kinds[i]}))
-    roots = [i for i in range(n) if parents[i] < 0]
     scene_nodes = list(roots)
     skeleton_root: Optional[int] = roots[0] if len(roots) == 1 else None
     if len(roots) > 1:  # joints need one common root
         gltf.nodes.append(G.Node(name="root", children=list(roots)))
         skeleton_root = len(gltf.nodes) - 1
         scene_nodes = [skeleton_root]
-
     # world bind matrices from the converted rest pose (the same FK the runtime uses)
-    _, _, mats = local_to_model(sk.parents, rest_rot.astype(np.float32)[None], rest_pos.astype(np.float32)[None],
-                                want_matrices=True)
-    assert mats is not None    # want_matrices=True
-    bind = np.asarray(mats[0], dtype=np.float64)
-    height = float(np.ptp(bind[:, :3, 3], axis=0).max()) if n else 1.0
+    bind, height = rest.world, rest.height
 
     # mesh ----------------------------------------------------------------------------
     mesh = character.mesh
@@ -272,9 +257,7 @@ def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, roo
     # animations ----------------------------------------------------------------------
     channels = _add_animations(gltf, blob, character, clips, height, scale)
 
-    disp = root_displacements([c.clip for c in clips], sk, scale)
-    table = pose_table(character, {c.pose.id: i for i, c in enumerate(clips)}, fmt="gltf", scale=scale,
-                       root_motion=root_motion, displacements=disp)
+    table = clips_table(character, clips, fmt="gltf", scale=scale, root_motion=root_motion)
     by_id = {e["id"]: e for e in table["poses"]}
     for i, c in enumerate(clips):
         gltf.animations[i].extras = {"meteor_anim": by_id[c.pose.id]}
@@ -291,12 +274,12 @@ def build_gltf(character: Any, clips: Sequence[ExportClip], *, scale: float, roo
     return GltfBuild(gltf, data, warnings, stats)
 
 
-def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: Any, scale: float, warnings: List[str],
+def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: "Character", scale: float, warnings: List[str],
               alpha: str = "mask") -> Optional[int]:
     """Vertex attributes, one primitive per material with triangles, materials and
     textures.  Returns the mesh node's index (the caller adds the skin)."""
-    from ..spaces import convert_directions, convert_positions
     mesh = character.mesh
+    assert mesh is not None    # the caller adds a mesh only when there is one
     v = mesh.num_vertices
     pos = np.asarray(convert_positions(mesh.positions.astype(np.float64), "native", "gltf", scale), np.float32)
     nrm = np.asarray(convert_directions(mesh.normals.astype(np.float64), "native", "gltf"), np.float64)
@@ -327,7 +310,7 @@ def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: Any, scale: float, warnings
     tmat = np.asarray(mesh.triangle_materials, dtype=np.int64)
     itype, idt, isz = (G.UNSIGNED_SHORT, np.uint16, 2) if v < 65535 else (G.UNSIGNED_INT, np.uint32, 4)
     order = np.argsort(tmat, kind="stable")
-    counts = np.bincount(tmat, minlength=len(mesh.materials)) if len(tmat) else np.zeros(len(mesh.materials), int)
+    counts = np.bincount(tmat, minlength=len(mesh.materials)) if len(tmat) else np.zeros(len(mesh.materials), np.int64)
     idx_view = blob.view(np.ascontiguousarray(tri[order].astype(idt)).tobytes(), G.ELEMENT_ARRAY_BUFFER, "indices")
     images: Dict[str, Optional[int]] = {}
     prims = []
@@ -349,7 +332,8 @@ def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: Any, scale: float, warnings
     return len(gltf.nodes) - 1
 
 
-def _material(gltf: G.GLTF2, blob: _Blob, character: Any, index: int, mm: Any, images: Dict[str, Optional[int]],
+def _material(gltf: G.GLTF2, blob: _Blob, character: "Character", index: int, mm: "MeshMaterial",
+              images: Dict[str, Optional[int]],
               warnings: List[str], alpha: str = "mask") -> int:
     m = mm.material
     d = [float(c) for c in m.diffuse]
@@ -432,12 +416,11 @@ def _moving_nodes(rot: np.ndarray, trans: np.ndarray, rest_rot: np.ndarray, rest
     return np.nonzero(dq > ROT_EPS)[0], np.nonzero(dp > POS_EPS * max(height, 1e-9))[0]
 
 
-def _add_animations(gltf: G.GLTF2, blob: _Blob, character: Any, clips: Sequence[ExportClip], height: float,
+def _add_animations(gltf: G.GLTF2, blob: _Blob, character: "Character", clips: Sequence[ExportClip], height: float,
                     scale: float) -> int:
     """All clips' keys gathered node-major into one array (node, key, .), converted in one
     call, and written as two bufferViews in which each (clip, node) channel is one
     contiguous accessor slice.  Returns the channel count."""
-    from ..spaces import convert_positions, convert_rotations
     if not clips:
         return 0
     sk = character.skeleton
@@ -544,12 +527,11 @@ def gltf_bytes(build: GltfBuild, binary: bool = True) -> bytes:
         gltf.buffers[0].uri = None
 
 
-def export_gltf(character: Any, clips: Sequence[ExportClip], path: os.PathLike, *, scale: float,
+def export_gltf(character: "Character", clips: Sequence[ExportClip], path: os.PathLike, *, scale: float,
                 root_motion: str = "keep", binary: Optional[bool] = None, overwrite: bool = False,
                 on_built: Optional[Callable[[], None]] = None, alpha: str = "mask") -> Dict[str, Any]:
     """Build and write ``path`` atomically (GLB unless it ends in ``.gltf``); returns stats.
     ``on_built()`` is called between building and writing (progress bars)."""
-    from .. import _atomic
     path = Path(path)
     if binary is None:
         binary = path.suffix.lower() != ".gltf"

@@ -8,12 +8,15 @@ from typing import TYPE_CHECKING, Any, Dict, Mapping, Optional, Sequence
 
 import numpy as np
 
+from ..play.root_motion import root_displacements
+
 if TYPE_CHECKING:
     from ..formats.pos import Pose
     from ..model.character import Character
     from ..model.timing import PoseTiming
+    from .prepare import ExportClip
 
-__all__ = ["EXTRAS_VERSION", "pose_entry", "pose_table"]
+__all__ = ["EXTRAS_VERSION", "pose_entry", "pose_table", "clips_table"]
 
 #: version of the ``extras["meteor_anim"]`` schema written into the files
 EXTRAS_VERSION = 2
@@ -113,3 +116,12 @@ def pose_table(character: "Character", animations: Mapping[int, int], *, fmt: st
         "exported": len(animations)})
     head["poses"] = poses
     return head
+
+
+def clips_table(character: "Character", clips: Sequence["ExportClip"], *, fmt: str, scale: float,
+                root_motion: str) -> Dict[str, Any]:
+    """:func:`pose_table` of an export: animation ``i`` plays ``clips[i]``, with each clip's
+    root displacement."""
+    disp = root_displacements([c.clip for c in clips], character.skeleton, scale)
+    return pose_table(character, {c.pose.id: i for i, c in enumerate(clips)}, fmt=fmt, scale=scale,
+                      root_motion=root_motion, displacements=disp)
