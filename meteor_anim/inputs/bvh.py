@@ -329,25 +329,31 @@ def _motion(body: bytes, count: int, path: PathArg, first_line: int) -> np.ndarr
     big = ~(np.abs(vals) <= MAX_ABS_VALUE)
     if big.any():
         k = int(np.argmax(big))
-        _find_index(body, k, path, first_line, f"value {vals[k]!r} is beyond ±{MAX_ABS_VALUE:g}")
+        reason = f"value {vals[k]!r} is beyond ±{MAX_ABS_VALUE:g}"
+        del vals, big
+        _find_index(body, k, path, first_line, reason)
     return vals
 
 
-_TOKEN = re.compile(rb"\S+")
+#: a token that is not a number (the regex engine scans; Python never loops over tokens)
+_BAD_TOKEN = re.compile(rb"(?<!\S)(?![-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?(?!\S))\S+")
 
 
 def _find_bad(body: bytes, path: PathArg, first_line: int) -> None:
-    """The line of the first token that is not a number (tokens are visited one at a time:
-    a 1 MB line must not become half a million objects)."""
-    for m in _TOKEN.finditer(body):
-        if not _NUMBER.match(m.group()):
-            raise FormatError(f"motion data: expected a number, found {_show(m.group())}", path,
-                              line=first_line + body.count(b"\n", 0, m.start()))
+    """The line of the first token that is not a number (one regex scan: a 1 MB line must
+    not become half a million Python objects, nor a Python loop)."""
+    m = _BAD_TOKEN.search(body)
+    if m is not None:
+        raise FormatError(f"motion data: expected a number, found {_show(m.group())}", path,
+                          line=first_line + body.count(b"\n", 0, m.start()))
 
 
 def _find_index(body: bytes, k: int, path: PathArg, first_line: int, reason: str) -> None:
-    """The line of the ``k``-th number (0-based), visiting tokens one at a time."""
-    for i, m in enumerate(_TOKEN.finditer(body)):
-        if i == k:
-            raise FormatError(f"motion data: {reason}", path, line=first_line + body.count(b"\n", 0, m.start()))
-    raise FormatError(f"motion data: {reason}", path, line=first_line)
+    """The line of the ``k``-th number (0-based): token starts found with numpy."""
+    a = np.frombuffer(body, np.uint8)
+    ws = (a == 32) | ((a >= 9) & (a <= 13))
+    first = ~ws
+    first[1:] &= ws[:-1]
+    starts = np.flatnonzero(first)
+    at = int(starts[k]) if k < len(starts) else 0
+    raise FormatError(f"motion data: {reason}", path, line=first_line + body.count(b"\n", 0, at))
