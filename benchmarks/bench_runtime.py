@@ -9,7 +9,10 @@ call), ``sample_fk_speedup`` (the same 1,000 characters through the single-chara
 one sample + local_to_model call pair each, over the *faster* of the two batched ticks;
 ``sample_fk_speedup_separate`` / ``_fused`` are the two ratios, and ``sample_fk_speedup_of``
 names the one taken), ``skin_mverts_per_s``
-(the P0 mesh, positions + normals, 256 poses), ``skin_vs_einsum`` (over a plain
+(the P0 mesh, positions + normals, 256 poses, weights prepared once as the mesh does),
+``skin_k4_mverts_per_s`` (the same size, 4 influences everywhere), ``skin_vs_previous`` /
+``skin_k4_vs_previous`` (over the kernel before issue 16, kept in ``_skin_previous.py``,
+timed interleaved in the same run), ``skin_vs_einsum`` (over a plain
 ``np.einsum`` implementation of the same skinning), ``tick_alloc_bytes`` (tracemalloc peak
 of one warm batched tick of separate jobs; ``fused_tick_alloc_bytes`` the same for the
 fused job), plus the raw timings behind them.
@@ -45,13 +48,16 @@ from typing import Any, Callable, Dict, Optional, Tuple  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))      # _skin_previous
 
 from meteor_anim.runtime import jobs, quat  # noqa: E402
 
 CHARACTERS = 1000
 SKIN_POSES = 256
 ROOT = Path(__file__).resolve().parents[1]
-TARGETS = {"cli_startup_ms": ("<=", 250.0), "sample_fk_ms": ("<=", 3.0), "sample_fk_speedup": (">=", 20.0), "skin_mverts_per_s": (">=", 60.0)}
+TARGETS = {"cli_startup_ms": ("<=", 250.0), "sample_fk_ms": ("<=", 3.0), "sample_fk_speedup": (">=", 20.0),
+           "skin_mverts_per_s": (">=", 400.0), "skin_k4_mverts_per_s": (">=", 240.0),
+           "sample_fk_fused_ms": ("<=", 0.18)}
 
 
 # --------------------------------------------------------------------------------------
@@ -220,28 +226,52 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     pos, nrm, idx, w = inp["positions"], inp["normals"], inp["joints"], inp["weights"]
     v = pos.shape[0]
     o_p, o_n = np.empty((s, v, 3), np.float32), np.empty((s, v, 3), np.float32)
-    skin_fn = lambda: jobs.skin(pos, nrm, idx, w, mats, out_pos=o_p, out_nrm=o_n)  # noqa: E731
-    skin_fn()
-    t_skin = best_of(skin_fn, max(5, repeat // 10), 0.5)[0]
-    t_skin_pos = best_of(lambda: jobs.skin(pos, None, idx, w, mats, out_pos=o_p), max(5, repeat // 10), 0.5)[0]
+    q_p, q_n = np.empty((s, v, 3), np.float32), np.empty((s, v, 3), np.float32)
+    sw = jobs.prepare_weights(idx, w, mats.shape[1])   # once, as the mesh does when it is built
+    # the same mesh size with 4 influences everywhere
+    syn = synthetic_inputs(np.random.default_rng(5), nodes=n, keys=2, verts=v, k=4)
+    sw4 = jobs.prepare_weights(syn["joints"], syn["weights"], mats.shape[1])
+    cases: Dict[str, Callable[[], Any]] = {
+        "skin": lambda: jobs.skin(pos, nrm, sw, None, mats, out_pos=o_p, out_nrm=o_n),
+        "skin_k4": lambda: jobs.skin(pos, nrm, sw4, None, mats, out_pos=o_p, out_nrm=o_n),
+        "skin_pos": lambda: jobs.skin(pos, None, sw, None, mats, out_pos=o_p),
+        "skin_raw": lambda: jobs.skin(pos, nrm, idx, w, mats, out_pos=o_p, out_nrm=o_n),
+    }
+    if jobs.get_backend() == "numba":   # the kernel before issue 16, same inputs, same run
+        from _skin_previous import skin_kernel as previous
+        cases["previous"] = lambda: previous(pos, nrm, True, sw.indices, sw.weights, mats, q_p, q_n)
+        cases["previous_k4"] = lambda: previous(pos, nrm, True, sw4.indices, sw4.weights, mats, q_p, q_n)
+    for fn in cases.values():
+        fn()
+    if "previous" in cases:
+        cases["skin"]()
+        cases["previous"]()
+        out["skin_max_abs_diff_vs_previous"] = float(max(np.abs(o_p - q_p).max(), np.abs(o_n - q_n).max()))
+    times: Dict[str, list] = {}
+    for _ in range(max(5, repeat // 10)):      # interleaved: load drifts hit every case alike
+        for name, fn in cases.items():
+            times.setdefault(name, []).append(best_of(fn, 1)[0])
+    t = {name: min(ts) for name, ts in times.items()}
+    cases["skin"]()
     e_p, e_n = einsum_skin(pos, nrm, idx, w, mats)
     t_einsum = best_of(lambda: einsum_skin(pos, nrm, idx, w, mats), 1 if quick else 2)[0]
     out["skin_poses"] = s
     out["skin_vertices"] = int(v)
     out["skin_influences"] = int(idx.shape[1])
-    out["skin_ms"] = t_skin * 1e3
-    out["skin_mverts_per_s"] = s * v / t_skin / 1e6
-    out["skin_positions_only_mverts_per_s"] = s * v / t_skin_pos / 1e6
+    out["skin_influence_groups"] = np.diff(sw.starts).tolist()
+    out["skin_ms"] = t["skin"] * 1e3
+    out["skin_mverts_per_s"] = s * v / t["skin"] / 1e6
+    out["skin_positions_only_mverts_per_s"] = s * v / t["skin_pos"] / 1e6
+    out["skin_raw_weights_mverts_per_s"] = s * v / t["skin_raw"] / 1e6
+    out["skin_k4_mverts_per_s"] = s * v / t["skin_k4"] / 1e6
+    if "previous" in t:
+        out["skin_previous_mverts_per_s"] = s * v / t["previous"] / 1e6
+        out["skin_k4_previous_mverts_per_s"] = s * v / t["previous_k4"] / 1e6
+        out["skin_vs_previous"] = t["previous"] / t["skin"]
+        out["skin_k4_vs_previous"] = t["previous_k4"] / t["skin_k4"]
     out["einsum_skin_ms"] = t_einsum * 1e3
-    out["skin_vs_einsum"] = t_einsum / t_skin
+    out["skin_vs_einsum"] = t_einsum / t["skin"]
     out["skin_max_abs_diff_vs_einsum"] = float(max(np.abs(o_p - e_p).max(), np.abs(o_n - e_n).max()))
-
-    # the same mesh size with 4 influences everywhere
-    syn = synthetic_inputs(np.random.default_rng(5), nodes=n, keys=2, verts=v, k=4)
-    w4, i4 = syn["weights"], syn["joints"]
-    skin4 = lambda: jobs.skin(pos, nrm, i4, w4, mats, out_pos=o_p, out_nrm=o_n)  # noqa: E731
-    skin4()
-    out["skin_k4_mverts_per_s"] = s * v / best_of(skin4, max(5, repeat // 10), 0.5)[0] / 1e6
 
     out.update(startup(3 if quick else 7, cold=not quick))
     out["targets_met"] = {key: (out[key] <= lim if op == "<=" else out[key] >= lim)
@@ -321,9 +351,11 @@ def table(r: Dict[str, Any]) -> str:
         ("  allocated per warm tick", f"{r['tick_alloc_bytes']} B (fused {r['fused_tick_alloc_bytes']} B)",
          "no arrays"),
         (f"skin {r['skin_vertices']} verts x {r['skin_poses']} poses (K={r['skin_influences']})",
-         f"{r['skin_mverts_per_s']:.1f} M verts/s", ">= 60"),
+         f"{r['skin_mverts_per_s']:.1f} M verts/s", ">= 400"),
         ("  positions only", f"{r['skin_positions_only_mverts_per_s']:.1f} M verts/s", ""),
-        ("  same mesh, 4 influences", f"{r['skin_k4_mverts_per_s']:.1f} M verts/s", ""),
+        ("  same mesh, 4 influences", f"{r['skin_k4_mverts_per_s']:.1f} M verts/s", ">= 240"),
+        ("  vs previous kernel (P0 / K=4)", f"{r.get('skin_vs_previous', float('nan')):.2f}x / "
+         f"{r.get('skin_k4_vs_previous', float('nan')):.2f}x", ""),
         ("  vs np.einsum", f"{r['skin_vs_einsum']:.0f}x ({r['einsum_skin_ms']:.0f} ms)", ""),
         ("cli info P0.pos (CPU)", f"{r.get('cli_startup_ms', float('nan')):.0f} ms", "<= 250 ms"),
         ("  eager numba import", f"{r.get('cli_startup_eager_ms', float('nan')):.0f} ms "

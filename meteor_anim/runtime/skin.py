@@ -6,7 +6,7 @@ from typing import NamedTuple, Optional, Tuple, Union
 import numpy as np
 
 from . import _backend as _bk
-from ._checks import F32, JobError, _NO_POS, _as_f32, _f32, _ints, _out, _shape_error
+from ._checks import F32, JobError, _NO_POS, _as_f32, _contig, _f32, _ints, _out, _scratch, _shape_error
 
 __all__ = ["inverse_bind_matrices", "skinning_matrices", "skin", "SkinWeights", "prepare_weights"]
 
@@ -63,11 +63,21 @@ class SkinWeights(NamedTuple):
     ``indices`` (V,K) int32 with unused slots 0, ``weights`` (V,K) float32 whose rows sum
     to 1 (a row without weight binds its vertex to its first index), ``max_index`` the
     largest index a weight uses (-1 for none): the per-call check is then one comparison.
+
+    The partition the compiled kernel runs on (one specialised loop per influence count,
+    vectorised over vertices): ``order`` (V,) int32 the vertices grouped by how many
+    influences they use (1 first), group k being ``order[starts[k-1]:starts[k]]``;
+    ``group_indices``/``group_weights`` (Kmax,V) the used influences of ``order[v]`` in
+    column v (slot-major, so consecutive vertices are contiguous), unused slots 0.
     """
 
     indices: np.ndarray
     weights: np.ndarray
     max_index: int
+    order: np.ndarray
+    starts: np.ndarray
+    group_indices: np.ndarray
+    group_weights: np.ndarray
 
 
 def prepare_weights(bone_indices: np.ndarray, bone_weights: np.ndarray, num_matrices: Optional[int] = None,
@@ -102,12 +112,28 @@ def prepare_weights(bone_indices: np.ndarray, bone_weights: np.ndarray, num_matr
             raise JobError(f"bone_indices[{r}] = {idx[r].tolist()} holds a negative index")
         raise JobError(f"bone_indices[{r}] = {idx[r].tolist()} reaches outside the {b} skinning matrices")
     idx32 = np.where(used, idx, 0).astype(np.int32)
-    return SkinWeights(idx32, w.astype(F32), int(idx32.max(initial=-1)) if idx32.size else -1)
+    w32 = w.astype(F32)
+    return SkinWeights(idx32, w32, int(idx32.max(initial=-1)) if idx32.size else -1,
+                       *_partition(idx32, w32, w32 > 0))
+
+
+def _partition(idx: np.ndarray, w: np.ndarray, used: np.ndarray
+               ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices grouped by influence count, used slots first (in their original order, so
+    the sums run in the same order as over the raw rows): see :class:`SkinWeights`."""
+    count = used.sum(axis=1) if used.size else np.zeros(len(idx), np.int64)
+    order = np.argsort(count, kind="stable").astype(np.int32)
+    kmax = int(count.max(initial=0))
+    starts = np.searchsorted(count[order], np.arange(kmax + 1), side="right").astype(np.int64)
+    slots = np.argsort(~used, axis=1, kind="stable")                  # used slots first
+    gi = np.take_along_axis(idx, slots, axis=1)[order, :kmax]
+    gw = np.take_along_axis(w, slots, axis=1)[order, :kmax]
+    return order, starts, np.ascontiguousarray(gi.T, np.int32), np.ascontiguousarray(gw.T, F32)
 
 
 def _skin_inputs(positions: np.ndarray, normals: Optional[np.ndarray],
                  bone_indices: Union[np.ndarray, SkinWeights], bone_weights: Optional[np.ndarray], b: int
-                 ) -> Tuple[np.ndarray, Optional[np.ndarray], np.ndarray, np.ndarray]:
+                 ) -> Tuple[np.ndarray, Optional[np.ndarray], SkinWeights]:
     """Checked float32 positions/normals and int32 indices with normalised weights
     (prepared here from raw arrays, or taken as they are from a :class:`SkinWeights`)."""
     pos = _as_f32(positions, "positions")
@@ -131,7 +157,7 @@ def _skin_inputs(positions: np.ndarray, normals: Optional[np.ndarray],
         if bone_weights is None:
             raise JobError("bone_weights are needed unless bone_indices is a SkinWeights")
         sw = prepare_weights(bone_indices, bone_weights, b, num_vertices=v)
-    return pos, nrm, sw.indices, sw.weights
+    return pos, nrm, sw
 
 
 def skin(positions: np.ndarray, normals: Optional[np.ndarray], bone_indices: Union[np.ndarray, SkinWeights],
@@ -160,7 +186,7 @@ def skin(positions: np.ndarray, normals: Optional[np.ndarray], bone_indices: Uni
     if sm.ndim != 4 or sm.shape[2:] != (4, 4):
         raise _shape_error("skin_matrices", "(C,B,4,4) or (B,4,4)", sm.shape)
     c, b = sm.shape[0], sm.shape[1]
-    pos, nrm, idx, w = _skin_inputs(positions, normals, bone_indices, bone_weights, b)
+    pos, nrm, sw = _skin_inputs(positions, normals, bone_indices, bone_weights, b)
     v = pos.shape[0]
     shape = (v, 3) if single else (c, v, 3)
     o_p = _out(out_pos, shape, "out_pos")
@@ -171,10 +197,12 @@ def skin(positions: np.ndarray, normals: Optional[np.ndarray], bone_indices: Uni
     kern = _bk.kernels(c * v)
     if kern is not None:
         has_n = nrm is not None
-        kern.skin_kernel(pos, nrm if has_n else _NO_POS, has_n, idx, w, sm, o_p, o_n if has_n else o_p)
+        kern.skin_kernel(pos, nrm if has_n else _NO_POS, has_n, sw.order, sw.starts, sw.group_indices,
+                         sw.group_weights, sm, o_p, o_n if has_n else o_p,
+                         _scratch("skin", (kern.skin_scratch_size(c, b),)))
     else:
         with _bk.numpy_timer():
-            _skin_numpy(pos, nrm, idx, w, sm, o_p, o_n)
+            _skin_numpy(pos, nrm, sw.indices, sw.weights, sm, o_p, o_n)
     if single:
         return o_p[0], (o_n[0] if o_n is not None else None)
     return o_p, o_n

@@ -1,0 +1,48 @@
+"""The influence-count partition :func:`prepare_weights` builds for the skinning kernel."""
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from meteor_anim.runtime import jobs
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), v=st.integers(0, 60), k=st.integers(1, 7))
+def test_partition_groups_vertices_by_used_influences(seed, v, k):
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, 9, (v, k))
+    w = rng.random((v, k)) * (rng.random((v, k)) < 0.6)       # many zero weights, some zero rows
+    sw = jobs.prepare_weights(idx, w, 9)
+    used = sw.weights > 0
+    count = used.sum(axis=1)
+    assert sorted(sw.order.tolist()) == list(range(v))         # a permutation of the vertices
+    assert np.all(np.diff(count[sw.order]) >= 0)               # grouped by count, 1 first
+    kmax = int(count.max(initial=0))
+    assert sw.group_indices.shape == sw.group_weights.shape == (kmax, v)
+    assert sw.starts.shape == (kmax + 1,) and sw.starts[0] == 0 and sw.starts[-1] == v
+    for g in range(1, kmax + 1):                               # group g: exactly the g-influence vertices
+        members = sw.order[sw.starts[g - 1]:sw.starts[g]]
+        assert np.all(count[members] == g)
+    for col, vert in enumerate(sw.order):                      # used slots, in their order, then zeros
+        n = count[vert]
+        assert sw.group_indices[:n, col].tolist() == sw.indices[vert][used[vert]].tolist()
+        assert sw.group_weights[:n, col].tolist() == sw.weights[vert][used[vert]].tolist()
+        assert not sw.group_weights[n:, col].any()
+
+
+def test_prepared_weights_skin_like_raw_arrays():
+    rng = np.random.default_rng(3)
+    v, b = 50, 5
+    pos = rng.normal(size=(v, 3)).astype(np.float32)
+    nrm = rng.normal(size=(v, 3)).astype(np.float32)
+    idx = rng.integers(0, b, (v, 4))
+    w = rng.random((v, 4)) * (rng.random((v, 4)) < 0.5)
+    mats = np.tile(np.eye(4, dtype=np.float32), (37, b, 1, 1))    # 37 poses: two full SIMD blocks and a partial one
+    mats[:, :, :3, :] += rng.normal(scale=0.2, size=(37, b, 3, 4)).astype(np.float32)
+    for backend in jobs.available_backends():
+        with jobs.use_backend(backend):
+            p1, n1 = jobs.skin(pos, nrm, idx, w, mats)
+            p2, n2 = jobs.skin(pos, nrm, jobs.prepare_weights(idx, w, b), None, mats)
+        assert np.array_equal(p1, p2) and np.array_equal(n1, n2)
