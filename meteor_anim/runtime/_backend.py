@@ -33,6 +33,7 @@ BIG_WORK = 100_000
 LOAD_BUDGET_S = 0.3
 
 _K: Optional[ModuleType] = None
+_SK: Optional[ModuleType] = None   # the skinning kernels (their own module)
 _numba_missing = False
 _spent = 0.0            # numpy seconds spent on small work while the kernels were not loaded
 _forced = False          # numba asked for explicitly: no numpy fallback for small work
@@ -56,15 +57,15 @@ active = _env_backend if _env_backend in available_backends() else available_bac
 def load_kernels() -> Optional[ModuleType]:
     """Import the numba kernels now (e.g. before forking workers, which then inherit
     them); None, and the numpy backend from then on, when numba cannot be imported."""
-    global _K, _numba_missing, active
+    global _K, _SK, _numba_missing, active
     if _K is None and not _numba_missing:
         try:
-            from . import _kernels
+            from . import _kernels, _skin_kernels
         except ImportError:  # numba broken or disabled: numpy path for good
             _numba_missing = True
             active = "numpy"
             return None
-        _K = _kernels
+        _K, _SK = _kernels, _skin_kernels
     return _K
 
 
@@ -85,6 +86,11 @@ def kernels(work: int) -> Optional[ModuleType]:
     if _forced or work >= BIG_WORK or _spent >= LOAD_BUDGET_S:
         return load_kernels()
     return None
+
+
+def skin_kernels(work: int) -> Optional[ModuleType]:
+    """:func:`kernels` for the skinning kernels' module."""
+    return _SK if kernels(work) is not None else None
 
 
 class _NumpyTimer:

@@ -558,8 +558,3 @@ def blend_kernel(rot, trans, weights, out_rot, out_trans):
                 out_rot[c, n, 0] = rw; out_rot[c, n, 1] = rx; out_rot[c, n, 2] = ry; out_rot[c, n, 3] = rz
             out_trans[c, n, 0] = tx; out_trans[c, n, 1] = ty; out_trans[c, n, 2] = tz
     return 0
-
-
-# the skinning kernels live in their own module (one job per file); imported here so that
-# loading the kernels loads them too
-from ._skin_kernels import skin_kernel, skin_scratch_size  # noqa: E402,F401

@@ -194,7 +194,7 @@ def skin(positions: np.ndarray, normals: Optional[np.ndarray], bone_indices: Uni
     if single:
         o_p = o_p[None]
         o_n = o_n[None] if o_n is not None else None
-    kern = _bk.kernels(c * v)
+    kern = _bk.skin_kernels(c * v)
     if kern is not None:
         has_n = nrm is not None
         kern.skin_kernel(pos, nrm if has_n else _NO_POS, has_n, sw.order, sw.starts, sw.group_indices,
