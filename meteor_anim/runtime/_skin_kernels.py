@@ -76,12 +76,16 @@ def skin_kernel(pos, nrm, has_nrm, order, starts, gidx, gw, mats, out_pos, out_n
     ``order`` (V,) lists the vertices group by group; group k (k influences) is
     ``order[starts[k-1]:starts[k]]``; ``gidx``/``gw`` (Kmax,V) hold, in that order, each
     vertex's used bone indices and normalised weights.  ``mats`` (C,B,4,4) (rows 0..2
-    read, as 3x4); ``S`` flat float32 scratch of :func:`skin_scratch_size`."""
+    read, as 3x4); ``out_pos``/``out_nrm`` (C,V,3) C-contiguous; ``S`` flat float32
+    scratch of :func:`skin_scratch_size`."""
     L = SKIN_LANES
     C = mats.shape[0]
     B = mats.shape[1]
     K = gidx.shape[0]
     zero = np.float32(0.0)
+    V3 = 3 * out_pos.shape[1]
+    op = out_pos.reshape(C * V3)          # C-contiguous outputs (the job sees to it): flat rows
+    on = out_nrm.reshape(out_nrm.size)
     W = S[S.shape[0] - 18 * L:]
     T = S[:S.shape[0] - 18 * L]
     for c0 in range(0, C, L):
@@ -108,10 +112,12 @@ def skin_kernel(pos, nrm, has_nrm, order, starts, gidx, gw, mats, out_pos, out_n
                     r0 = _E * gidx[j, v]
                     _accumulate(W, Tb[r0:r0 + _E], gw[j, v], j == 0)
                 _apply(W, x, y, z, qx, qy, qz, has_nrm)
+                i = c0 * V3 + 3 * o
                 for l in range(nl):
-                    P = out_pos[c0 + l, o]
-                    P[0] = W[12 * L + l]; P[1] = W[13 * L + l]; P[2] = W[14 * L + l]
+                    op[i] = W[12 * L + l]; op[i + 1] = W[13 * L + l]; op[i + 2] = W[14 * L + l]
+                    i += V3
                 if has_nrm:
+                    i = c0 * V3 + 3 * o
                     for l in range(nl):
-                        Q = out_nrm[c0 + l, o]
-                        Q[0] = W[15 * L + l]; Q[1] = W[16 * L + l]; Q[2] = W[17 * L + l]
+                        on[i] = W[15 * L + l]; on[i + 1] = W[16 * L + l]; on[i + 2] = W[17 * L + l]
+                        i += V3

@@ -197,9 +197,16 @@ def skin(positions: np.ndarray, normals: Optional[np.ndarray], bone_indices: Uni
     kern = _bk.skin_kernels(c * v)
     if kern is not None:
         has_n = nrm is not None
+        # the kernel writes flat rows: strided outputs go through contiguous copies
+        t_p = o_p if o_p.flags.c_contiguous else np.empty(o_p.shape, F32)
+        t_n = o_n if o_n is None or o_n.flags.c_contiguous else np.empty(o_n.shape, F32)
         kern.skin_kernel(pos, nrm if has_n else _NO_POS, has_n, sw.order, sw.starts, sw.group_indices,
-                         sw.group_weights, sm, o_p, o_n if has_n else o_p,
+                         sw.group_weights, sm, t_p, t_n if t_n is not None else t_p,
                          _scratch("skin", (kern.skin_scratch_size(c, b),)))
+        if t_p is not o_p:
+            o_p[...] = t_p
+        if o_n is not None and t_n is not o_n:
+            o_n[...] = t_n
     else:
         with _bk.numpy_timer():
             _skin_numpy(pos, nrm, sw.indices, sw.weights, sm, o_p, o_n)

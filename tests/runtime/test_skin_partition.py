@@ -46,3 +46,20 @@ def test_prepared_weights_skin_like_raw_arrays():
             p1, n1 = jobs.skin(pos, nrm, idx, w, mats)
             p2, n2 = jobs.skin(pos, nrm, jobs.prepare_weights(idx, w, b), None, mats)
         assert np.array_equal(p1, p2) and np.array_equal(n1, n2)
+
+
+def test_strided_outputs_are_filled():
+    rng = np.random.default_rng(1)
+    pos = rng.normal(size=(30, 3)).astype(np.float32)
+    nrm = rng.normal(size=(30, 3)).astype(np.float32)
+    idx, w = rng.integers(0, 4, (30, 2)), rng.random((30, 2))
+    mats = np.tile(np.eye(4, dtype=np.float32), (5, 4, 1, 1))
+    mats[:, :, :3, 3] = rng.normal(size=(5, 4, 3))
+    with jobs.use_backend("numpy"):
+        ref_p, ref_n = jobs.skin(pos, nrm, idx, w, mats)
+    for backend in jobs.available_backends():
+        big_p, big_n = np.zeros((5, 30, 6), np.float32), np.zeros((5, 30, 6), np.float32)
+        with jobs.use_backend(backend):
+            p, n = jobs.skin(pos, nrm, idx, w, mats, out_pos=big_p[:, :, ::2], out_nrm=big_n[:, :, 1::2])
+        assert np.abs(big_p[:, :, ::2] - ref_p).max() < 1e-5 and np.abs(big_n[:, :, 1::2] - ref_n).max() < 1e-5
+        assert not big_p[:, :, 1::2].any() and not big_n[:, :, ::2].any()
