@@ -21,7 +21,9 @@ folder, so they need no game data:
 page cache after the first run, for every contender alike).
 
 ``skc_ms`` / ``pos_ms``: median parse time of the real ``p0.skc`` / ``P0.pos`` (bytes already in
-memory), or null when the reader module or the file is not available.  The data folder is
+memory), or null when the reader module or the file is not available; ``skc_parse_mb_per_s`` /
+``pos_parse_mb_per_s`` the same as megabytes (10^6 bytes) of file parsed per second of this
+thread's CPU time (best run), the per-MB figure issue 16's parser goal is stated in.  The data folder is
 ``$METEOR_DATA``, default ``../shared/meteor-data`` beside the repository.
 
 The script always exits 0: it is a report, not a test.
@@ -118,6 +120,18 @@ def bench_text(module: str, path: Path, runs: int):
     return statistics.median(timeit(lambda: parse(data, path), runs)), None
 
 
+def parse_rate(module: str, path: Path, runs: int) -> float:
+    """MB of ``path`` parsed per second of this thread's CPU time (best of ``runs``)."""
+    parse = importlib.import_module(f"meteor_anim.formats.{module}").parse
+    data = path.read_bytes()
+    best = float("inf")
+    for _ in range(runs):
+        t0 = time.thread_time()
+        parse(data, path)
+        best = min(best, time.thread_time() - t0)
+    return len(data) / 1e6 / max(best, 1e-9)
+
+
 def run(quick: bool = False) -> dict:
     runs, naive_runs = (5, 1) if quick else (25, 3)
     res: dict = {"frames": FRAMES, "bones": BONES, "dummies": DUMMIES}
@@ -155,6 +169,8 @@ def run(quick: bool = False) -> dict:
         res[key] = ms
         if why:
             notes.append(why)
+        else:
+            res[f"{module}_parse_mb_per_s"] = parse_rate(module, chars / name, max(3, runs // 3))
     res["notes"] = notes
     return res
 
@@ -183,7 +199,9 @@ def main(argv=None) -> int:
             ("open_mmap .amb (ms)", res["amb_mmap_ms"]), ("naive struct reader (ms)", res["struct_ms"]),
             ("amb / copy  (target <= 2)", res["amb_vs_copy"]),
             ("struct / amb (target >= 50)", res["amb_vs_struct"]),
-            ("parse p0.skc, median (ms)", res["skc_ms"]), ("parse P0.pos, median (ms)", res["pos_ms"])]
+            ("parse p0.skc, median (ms)", res["skc_ms"]), ("parse P0.pos, median (ms)", res["pos_ms"]),
+            ("parse p0.skc (MB/s, CPU)", res.get("skc_parse_mb_per_s")),
+            ("parse P0.pos (MB/s, CPU)", res.get("pos_parse_mb_per_s"))]
     for label, v in rows:
         print(f"  {label:<30}{fmt(v)}")
     for n in res["notes"]:
