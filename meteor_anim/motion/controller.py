@@ -5,8 +5,14 @@ displacement, returns what was actually made, the collision flags (below, sides,
 the normals of what it touched.  The logic, written here over the world's sweep query:
 
 * **three passes**, as PhysX does: up (the rising part of the move), side (the horizontal part,
-  colliding and sliding), down (the falling part).  Flags come from the pass that met the
-  surface: up -> ``ABOVE``, side -> ``SIDES`` (or ``BELOW`` for a walkable slope), down -> ``BELOW``.
+  colliding and sliding), down (the falling part); each collides and slides.
+* **flags by the contact normal**, whichever pass met it: ``ABOVE`` (a ceiling) only when the
+  normal points down more steeply than the slope limit (``n_z < -cos 45°``: a ceiling is a
+  floor upside down), ``BELOW`` only when it points up by more than :data:`WALL_NZ` (a walkable
+  slope in the side pass), ``SIDES`` for everything between.  A vertical face's contact normal
+  is never exactly horizontal (coal reports e.g. (0, 1, -2.7e-5)), so "which pass met it" alone
+  would call a wall the capsule rises along a ceiling (a jump against a wall stopped dead) and
+  one it falls along the ground (held at -100 units/s like standing).
 * **slopes**: a surface is walkable when both its face normal and the contact normal are within
   the slope limit of +Z.  The side pass slides along walkable surfaces (so it walks up them) and
   only horizontally along the rest (so it cannot climb them); the down pass stops on walkable
@@ -35,6 +41,10 @@ MAX_SLIDES = 4
 #: displacements shorter than this are not attempted
 _MIN_MOVE = 1e-7
 _UP = np.array([0.0, 0.0, 1.0])
+#: a contact normal with |z| up to this (about 2.9 degrees off horizontal) is a wall in every
+#: pass: far above the noise of a vertical face's normal (~1e-4), far below any slope a capsule
+#: stands or slides on; ground (BELOW) needs more, a ceiling (ABOVE) needs -cos(slope limit)
+WALL_NZ = 0.05
 
 
 class CollisionFlags(enum.IntFlag):
@@ -106,6 +116,8 @@ class CharacterController:
         #: distance kept from every surface (a touching capsule has a gap below this)
         self.gap = self.skin_width / 8.0
         self._cos_slope = math.cos(math.radians(self.slope_limit)) - 1e-9
+        #: a contact is a ceiling (ABOVE) only when its normal's z is below this
+        self._ceiling_nz = -max(math.cos(math.radians(self.slope_limit)), WALL_NZ)
         self._shape = capsule_shape(self.radius, self.height)
         self._probe = sphere_shape(K.PROBE_RADIUS)
         self._probe_caps: dict = {}
@@ -197,7 +209,7 @@ class CharacterController:
 
     def _try_step(self, c: np.ndarray, h: np.ndarray, fall: float, plain: _Pass) -> Optional[List[_Pass]]:
         """The blocked side move again, raised by the step offset and lowered after."""
-        up = self._sweep_pass(c, _UP, self.step_offset, _ABOVE)
+        up = self._rise(c, self.step_offset)
         raised = float(up.center[2] - c[2])
         if raised <= self.gap:
             return None
@@ -220,14 +232,35 @@ class CharacterController:
     def _up(self, c: np.ndarray, rise: float) -> _Pass:
         if rise <= _MIN_MOVE:
             return _Pass(c)
-        return self._sweep_pass(c, _UP, rise, _ABOVE)
+        return self._rise(c, rise)
 
-    def _sweep_pass(self, c: np.ndarray, u: np.ndarray, length: float, flag: int) -> _Pass:
-        hit = self.world.sweep(self._shape, c, u, length, self.gap, self._memo)
-        p = _Pass(c + u * hit.travel)
-        if hit.contact is not None:
-            p.flags = flag
-            p.normals.append(hit.contact.normal)
+    def _rise(self, c: np.ndarray, rise: float) -> _Pass:
+        """Raise by ``rise``: a ceiling (see the module docstring) stops it; a wall, even one
+        leaning over by a hair, is slid up along (SIDES), so a jump against it goes its height."""
+        p = _Pass(c.copy())
+        rest = np.array([0.0, 0.0, rise])
+        planes: List[np.ndarray] = []
+        for _ in range(MAX_SLIDES):
+            length = math.sqrt(float(rest[0] * rest[0] + rest[1] * rest[1] + rest[2] * rest[2]))
+            if length <= _MIN_MOVE:
+                break
+            u = rest / length
+            hit = self.world.sweep(self._shape, p.center, u, length, self.gap, self._memo)
+            p.center = p.center + u * hit.travel
+            if hit.contact is None:
+                break
+            roof = [t for t in hit.ties if t.normal[2] < self._ceiling_nz]
+            ct = roof[0] if roof else hit.contact
+            p.normals.append(ct.normal)
+            if roof:
+                p.flags |= _ABOVE
+                break
+            p.flags |= _SIDES
+            clipped = _clip(u * (length - hit.travel), ct.normal, planes)
+            planes.append(ct.normal)
+            if clipped is None:
+                break
+            rest = clipped
         return p
 
     def _walkable(self, ct: Contact) -> bool:
@@ -256,11 +289,13 @@ class CharacterController:
             else:
                 ct = next(t for t in hit.ties if not self._walkable(t))
                 n = ct.normal.copy()
-                if n[2] > 0.0:        # a wall or a steep slope: no climbing it sideways
+                # a wall (overhanging by a hair included) or a steep slope: slid along
+                # horizontally, so pushing into it neither climbs it nor slides down it
+                if n[2] > -WALL_NZ:
                     n[2] = 0.0
                     ln = float(np.linalg.norm(n))
                     n = n / ln if ln > 1e-9 else ct.normal
-                p.flags |= _SIDES if ct.normal[2] > -0.05 else _ABOVE
+                p.flags |= _ABOVE if ct.normal[2] < self._ceiling_nz else _SIDES
                 p.blocked = True
                 # the lower cap touches at height r - r * n_z above the feet; a horizontal normal
                 # means the obstacle reaches the cap's equator (r = 8 > step offset): no step over it
@@ -289,10 +324,11 @@ class CharacterController:
             if hit.contact is None:
                 break
             # standing on the rim of a walkable face (a step's edge) is standing, as in PhysX
-            walk = [t for t in hit.ties if t.face_normal[2] >= self._cos_slope and t.normal[2] > 0.0]
+            # (touched at the cap's equator, nearly sideways, it is not: that is a wall)
+            walk = [t for t in hit.ties if t.face_normal[2] >= self._cos_slope and t.normal[2] > WALL_NZ]
             ct = walk[0] if walk else hit.contact
             p.normals.append(ct.normal)
-            p.flags |= _BELOW if ct.normal[2] > 0.0 else _SIDES
+            p.flags |= _BELOW if ct.normal[2] > WALL_NZ else _SIDES
             if walk:
                 p.landed = ct.normal
                 p.flat = ct.normal[2] > 0.999 and float(np.dot(ct.normal, ct.face_normal)) > 1.0 - 1e-9
@@ -301,7 +337,7 @@ class CharacterController:
                                     - (self.radius + self.gap) * ct.normal[2])
                 p.steep = False
                 break
-            p.steep = ct.normal[2] > 0.0
+            p.steep = ct.normal[2] > WALL_NZ
             clipped = _clip(u * (length - hit.travel), ct.normal, planes)
             planes.append(ct.normal)
             if clipped is None:

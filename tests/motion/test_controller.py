@@ -208,3 +208,72 @@ def test_flat_ground_shortcut_agrees_with_the_probe() -> None:
             flat += 1
             assert c.probe_within(K.PROBE_GROUND)
     assert flat > 500
+
+
+# --- nearly vertical walls: contact normals a hair off horizontal (as coal reports them, e.g.
+# (0, 1, -2.7e-5)) are walls (SIDES), never a ceiling (ABOVE) nor ground (BELOW)
+
+def _leaning_wall(yaw: float, nz: float) -> tuple:
+    """A wall 50 units ahead along ``yaw`` whose face normal has z = ``nz`` (negative: it
+    overhangs by a hair; positive: it leans back), and the unit direction toward it."""
+    a = math.radians(yaw)
+    d = np.array([math.cos(a), math.sin(a), 0.0])
+    tilt = math.degrees(math.asin(nz))          # about Y: the -X face's normal gets z = sin(tilt)
+    w = world({"center": (d * 63.0).tolist(), "size": [10, 4000, 600], "rotation": [0, tilt, yaw]})
+    return w, d
+
+
+@pytest.mark.parametrize("yaw", [0, 37, 90, 200])
+@pytest.mark.parametrize("nz", [0.0, -2.7e-5, -1e-3])
+@pytest.mark.parametrize("hz", [120, 30, 10])
+def test_jump_pressed_against_a_wall_peaks_at_68(yaw: float, nz: float, hz: int) -> None:
+    w, d = _leaning_wall(yaw, nz)
+    b = Body.at(w)
+    push = d * WALK
+    walk(b, push, 0.6, hz, stick=False)             # 87 units of push: pressed against it
+    n = b.step(1 / hz, push / hz, stick=False).contact_normal
+    assert n is not None and n[2] == pytest.approx(nz, abs=2e-4)
+    assert float(np.dot(n[:2], d[:2])) < -0.99
+    b.jump(368.8)
+    ticks = walk(b, push, 1.5, hz, stick=False)      # stick released: no wall run, a plain jump
+    top = max(t.position[2] for t in ticks)
+    assert top == pytest.approx(68.0, abs=0.5)
+    # and the wall changes nothing: the same jump in the open, sampled at the same ticks
+    b_open = Body.at(world())
+    b_open.step(1 / hz)
+    b_open.jump(368.8)
+    assert top == pytest.approx(max(t.position[2] for t in walk(b_open, (0, 0, 0), 1.5, hz)), abs=0.02)
+    rising = [t for t in ticks if t.velocity[2] > 0]
+    assert rising and all(not t.flags & CollisionFlags.ABOVE for t in rising)
+    assert all(t.touching_wall for t in ticks if t.position[2] > 1.0)
+    assert ticks[-1].on_ground and ticks[-1].position[2] < 0.05
+    assert b.controller.distance() >= 0.0
+
+
+@pytest.mark.parametrize("nz", [0.0, -2.7e-5, 2.7e-5, -1e-3, 1e-3])
+def test_moving_along_a_nearly_vertical_wall_is_sides(nz: float) -> None:
+    w, d = _leaning_wall(0, nz)
+    c = CharacterController(w, (49.98, 0, 40.0))     # 0.01 + a hair from the wall, in the air
+    c.move((1.0, 0, 0))                              # pressed against it
+    up = c.move((0, 0, 20.0))
+    assert not up.above and not up.below
+    assert up.sides == (nz < 0)                      # rising only meets an overhanging face
+    assert up.motion[2] == pytest.approx(20.0, abs=0.05)
+    down = c.move((0, 0, -20.0))
+    assert not down.below and not down.above and not c.grounded
+    assert down.sides == (nz > 0)                    # falling only meets a leaning-back face
+    assert down.motion[2] == pytest.approx(-20.0, abs=0.05)
+    assert c.distance() >= 0.0
+
+
+@pytest.mark.parametrize("nz", [2.7e-5, 1e-3])
+def test_fall_along_a_nearly_vertical_wall_is_not_grounded(nz: float) -> None:
+    w, d = _leaning_wall(0, nz)
+    b = Body.at(w, (49.0, 0, 100.0))
+    ticks = walk(b, d * WALK, 1.0, 30, stick=False)
+    air = [t for t in ticks if t.position[2] > 1.0]
+    assert air and all(not t.on_ground and t.touching_wall for t in air[1:])
+    # a free fall from 100 at the start's -100 units/s: 100 t + 500 t^2 = 100, t = 0.358 s
+    # (held at -100 as if grounded it would take a whole second)
+    landed = next(i for i, t in enumerate(ticks) if t.position[2] < 0.05)
+    assert abs((landed + 1) / 30 - (math.sqrt(210_000.0) - 100.0) / 1000.0) < 1.5 / 30

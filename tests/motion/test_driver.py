@@ -177,3 +177,24 @@ def test_a_wall_run_plays_the_climb_pose_then_falls(sample_character) -> None:
     first = poses.index(K.POSE_CLIMB_UP)
     last = len(poses) - 1 - poses[::-1].index(K.POSE_CLIMB_UP)
     assert last > first and poses[last + 1] != K.POSE_CLIMB_UP and m.bodies[0].climb_pose is None
+
+
+@pytest.mark.parametrize("hz", [120, 30])
+def test_a_jump_pressed_against_a_wall_is_not_stopped_by_it(sample_character, hz: float) -> None:
+    """Walk (pose 140) into a wall until pressed against it, then jump: rising along the wall
+    it touches (contact normals like (0, 1, -3e-5)) is a wall, not a ceiling, so the wall run
+    it starts climbs well past a plain jump's 68 (a false ceiling stopped it at z = 76)."""
+    w = world({"min": [-5000, -78, 0], "max": [5000, -58, 200]})
+    cr, m = _crowd(sample_character, w)
+    cr.play(WALK, blend=0)
+    _run(cr, 50.0 / WALK_SPEED + 0.5, hz)
+    assert cr.touching_wall[0]
+    m.jump(0, 368.8)
+    ticks = []
+    for _ in range(int(1.5 * hz)):
+        cr.update(1 / hz)
+        ticks.append(m.last[0])
+    rising = [t for t in ticks if t.velocity[2] > 0]
+    assert rising and not any(t.flags & 2 for t in rising)          # never "above"
+    assert K.POSE_CLIMB_UP in {t.climb_pose for t in ticks}
+    assert max(t.position[2] for t in ticks) > 100.0
