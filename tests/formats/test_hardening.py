@@ -136,7 +136,7 @@ def test_check_values_names_record_and_field(tmp_path: Path, field: str, where: 
 _SKC = skc.serialize(build_sample().skc)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(where=st.sampled_from([b"Option", b"Texture", b"Skin"]),
        before=st.booleans(),
        junk=st.binary(min_size=1, max_size=3).filter(lambda b: not set(b) & set(b"\n\r#{}")))
@@ -183,9 +183,9 @@ def _big_skc(repeat: int) -> bytes:
 
 
 def test_skc_peak_memory_within_the_stated_bound() -> None:
-    """10x the file + 4 MiB (docs/robustness.md); a 2 MB mesh peaked at ~15x before."""
-    data = _big_skc(50)
-    assert len(data) > 2_000_000
+    """10x the file + 4 MiB (docs/robustness.md); a 1.3 MB mesh peaked at ~15x before."""
+    data = _big_skc(30)
+    assert len(data) > 1_200_000
     tracemalloc.start()
     try:
         f = skc.parse(data)

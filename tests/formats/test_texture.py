@@ -59,9 +59,15 @@ def test_truncated_textures_are_caught_here(tmp_path: Path) -> None:
 
 
 def test_huge_texture_is_refused_before_decoding(tmp_path: Path) -> None:
-    """12000 x 12000 (420 KB as PNG, 576 MB as RGBA): refused from its header."""
+    """12000 x 12000 (576 MB as RGBA): refused from its header, before any pixel."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
     p = tmp_path / "big.png"
-    p.write_bytes(_png(12000, 12000))
+    p.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 12000, 12000, 8, 2, 0, 0, 0))
+                  + chunk(b"IDAT", zlib.compress(b"\x00" * 1000)) + chunk(b"IEND", b""))
     tracemalloc.start()
     try:
         with pytest.raises(FormatError, match="12000x12000 pixels"):
