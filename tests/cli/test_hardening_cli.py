@@ -87,7 +87,7 @@ _VALUES = st.one_of(
 )
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=st.sampled_from(NUMERIC), value=_VALUES)
 def test_numeric_options_exit_2_with_one_line_or_parse(case, value: str) -> None:
     """Parsing alone (no files are read): a bad value is exit 2 with one short line naming

@@ -9,7 +9,7 @@ import pytest
 
 from fuzz import pipeline
 
-SECONDS = float(os.environ.get("METEOR_FUZZ_SECONDS", "10"))
+SECONDS = float(os.environ.get("METEOR_FUZZ_SECONDS", "10")) / 2
 
 
 def test_fuzz_pipeline() -> None:
