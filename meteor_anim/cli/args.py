@@ -21,7 +21,7 @@ __all__ = ["number", "positive", "at_least_one", "pose_list", "CHARACTER", "PORT
            "add_folder", "add_character", "add_lod", "add_poses", "add_root_motion", "add_alpha", "add_json"]
 
 
-def number(kind: type, lo: float, hi: float, what: str = "value", *, lo_open: bool = False) -> Callable[[str], Any]:
+def number(kind: type, lo: float, hi: float, what: str = "the value", *, lo_open: bool = False) -> Callable[[str], Any]:
     """An argparse type: a finite ``kind`` (int or float) in [lo, hi] (``lo_open``: lo itself
     excluded), the range named in the message.  The one numeric check of every command:
     NaN, inf, a huge or a negative value stop at parse time with one line and exit 2."""
