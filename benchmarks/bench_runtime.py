@@ -5,7 +5,9 @@
 
 Keys: ``sample_fk_ms`` (1,000 characters x 36 nodes, sample + local_to_model with out=
 arrays, best tick), ``sample_fk_fused_ms`` (the same tick as one fused ``sample_to_model``
-call), ``sample_fk_speedup`` (the same 1,000 characters through the single-character path,
+call), ``sample_fk_matrices_ms`` (the fused call also producing (C,N,4,4) model matrices;
+``sample_fk_matrices_vs_separate`` its ratio to sample + local_to_model(out_mat=), timed
+interleaved), ``sample_fk_speedup`` (the same 1,000 characters through the single-character path,
 one sample + local_to_model call pair each, over the *faster* of the two batched ticks;
 ``sample_fk_speedup_separate`` / ``_fused`` are the two ratios, and ``sample_fk_speedup_of``
 names the one taken), ``skin_mverts_per_s``
@@ -57,7 +59,7 @@ SKIN_POSES = 256
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = {"cli_startup_ms": ("<=", 250.0), "sample_fk_ms": ("<=", 3.0), "sample_fk_speedup": (">=", 20.0),
            "skin_mverts_per_s": (">=", 400.0), "skin_k4_mverts_per_s": (">=", 240.0),
-           "sample_fk_fused_ms": ("<=", 0.18)}
+           "sample_fk_fused_ms": ("<=", 0.18), "sample_fk_matrices_ms": ("<=", 0.3)}
 
 
 # --------------------------------------------------------------------------------------
@@ -158,6 +160,15 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     def fused_tick() -> None:  # the same tick as one job (local poses stay inside the kernel)
         jobs.sample_to_model(parents, rot, trans, ka, kb, alpha, out_rot=fr, out_pos=fp)
 
+    fm, sm4 = np.empty((c, n, 4, 4), np.float32), np.empty((c, n, 4, 4), np.float32)
+
+    def fused_mat_tick() -> None:  # the fused tick producing 4x4 model matrices too
+        jobs.sample_to_model(parents, rot, trans, ka, kb, alpha, out_rot=fr, out_pos=fp, out_mat=fm)
+
+    def separate_mat_tick() -> None:  # the baseline: separate jobs, matrices from local_to_model
+        jobs.sample(rot, trans, ka, kb, alpha, out_rot=lr, out_trans=lt)
+        jobs.local_to_model(parents, lr, lt, out_rot=wr, out_pos=wp, out_mat=sm4)
+
     ka_l, kb_l, al_l = ka.tolist(), kb.tolist(), alpha.tolist()
 
     def single_path(lo: int = 0, hi: int = c) -> None:  # the same work, one character per call
@@ -181,6 +192,16 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     best_fused, med_fused = best_of(fused_tick, repeat)
     out["sample_fk_fused_ms"] = best_fused * 1e3
     out["sample_fk_fused_median_ms"] = med_fused * 1e3
+    fused_mat_tick()
+    separate_mat_tick()
+    out["matrices_max_abs_diff"] = float(np.abs(fm - sm4).max())
+    mt: Dict[str, list] = {}
+    for _ in range(max(5, repeat // 4)):       # interleaved with its baseline
+        mt.setdefault("fused", []).append(best_of(fused_mat_tick, 1)[0])
+        mt.setdefault("separate", []).append(best_of(separate_mat_tick, 1)[0])
+    out["sample_fk_matrices_ms"] = min(mt["fused"]) * 1e3
+    out["sample_fk_matrices_separate_ms"] = min(mt["separate"]) * 1e3
+    out["sample_fk_matrices_vs_separate"] = min(mt["separate"]) / min(mt["fused"])
     # the single path in 10 slices of 100 characters, each timed like the tick (best of
     # several runs), so both sides of the ratio are measured the same way
     step = c // 10
@@ -344,6 +365,8 @@ def table(r: Dict[str, Any]) -> str:
         ("sample + local_to_model, 1000 x 36", f"{r['sample_fk_ms']:.3f} ms", "<= 3 ms"),
         ("  sample / local_to_model", f"{r['sample_ms']:.3f} / {r['fk_ms']:.3f} ms", ""),
         ("  fused sample_to_model", f"{r['sample_fk_fused_ms']:.3f} ms", ""),
+        ("  fused, with 4x4 matrices", f"{r['sample_fk_matrices_ms']:.3f} ms "
+         f"({r['sample_fk_matrices_vs_separate']:.2f}x separate jobs)", "<= 0.3 ms"),
         ("  single-character path x 1000", f"{r['single_path_ms']:.2f} ms", ""),
         ("  batched speedup (faster tick)", f"{r['sample_fk_speedup']:.1f}x ({r['sample_fk_speedup_of']})", ">= 20x"),
         ("    separate / fused", f"{r['sample_fk_speedup_separate']:.1f}x / {r['sample_fk_speedup_fused']:.1f}x", ""),

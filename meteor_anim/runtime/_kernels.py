@@ -341,7 +341,7 @@ FUSED_ROWS = 18
 
 @njit(**_JIT)
 def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot, root_trans, has_root,
-                           wr, wp, lr, lt, want_local, S, lanes):
+                           wr, wp, lr, lt, want_local, S, lanes, wm, want_mat):
     """:func:`sample_kernel` then :func:`local_to_model_blocked` in one pass per block.
 
     Returns 0, ``1 + c`` for the first bad character (key or alpha), or ``-(1 + i)`` for
@@ -351,7 +351,8 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
     the world rotation, 15..17 the world position.  Per node the slerp runs in SIMD lanes
     and its result is at once composed with the parent's world transform (the parent
     comes earlier), so local poses never leave L1; they are written to ``lr``/``lt`` only
-    when ``want_local``.  ``lanes`` (2, FK_BLOCK) holds each lane's half-arc parameter and
+    when ``want_local``; 4x4 model matrices go to ``wm`` (C,N,4,4) when ``want_mat``, from
+    the rows just written (still in L1).  ``lanes`` (2, FK_BLOCK) holds each lane's half-arc parameter and
     half selector.  The arithmetic is that of the two separate kernels, operation for
     operation.
 
@@ -485,6 +486,8 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
                 Sn = S[n]
                 R[n, 0] = Sn[11 * CB + cc]; R[n, 1] = Sn[12 * CB + cc]; R[n, 2] = Sn[13 * CB + cc]; R[n, 3] = Sn[14 * CB + cc]
                 P[n, 0] = Sn[15 * CB + cc]; P[n, 1] = Sn[16 * CB + cc]; P[n, 2] = Sn[17 * CB + cc]
+            if want_mat:
+                _fill_matrices(R, P, wm[c0 + cc])
             if want_local:
                 LR = lr[c0 + cc]
                 LT = lt[c0 + cc]

@@ -16,14 +16,15 @@ __all__ = ["sample_to_model"]
 _IDENTITY = np.array([1, 0, 0, 0], F32)
 _NO_LOCAL_ROT = np.zeros((0, 0, 4), F32)
 _NO_LOCAL_TRANS = np.zeros((0, 0, 3), F32)
+_NO_MAT = np.zeros((0, 0, 4, 4), F32)
 
 
 def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
                     key_a: Union[int, np.ndarray], key_b: Union[int, np.ndarray], alpha: Union[float, np.ndarray],
                     *, root_rot: Optional[np.ndarray] = None, root_trans: Optional[np.ndarray] = None,
                     out_rot: Optional[np.ndarray] = None, out_pos: Optional[np.ndarray] = None,
-                    out_local_rot: Optional[np.ndarray] = None, out_local_trans: Optional[np.ndarray] = None
-                    ) -> ModelPose:
+                    out_local_rot: Optional[np.ndarray] = None, out_local_trans: Optional[np.ndarray] = None,
+                    want_matrices: bool = False, out_mat: Optional[np.ndarray] = None) -> ModelPose:
     """:func:`sample` followed by :func:`local_to_model`, fused: the same results, faster.
 
     On the numba backend one kernel slerps each node of a block of characters and at once
@@ -39,9 +40,13 @@ def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np
         out_rot, out_pos: optional (C,N,4)/(C,N,3) float32 world outputs.
         out_local_rot, out_local_trans: optional (C,N,4)/(C,N,3) float32 arrays that also
             receive the sampled local pose.
+        want_matrices, out_mat: also the (C,N,4,4) model matrices (column vectors, as
+            :func:`local_to_model` makes them), computed inside the fused kernel; into
+            ``out_mat`` when given (which implies ``want_matrices``).
 
     Returns:
-        ModelPose(rot (C,N,4), pos (C,N,3), mat None); without the C axis for one character.
+        ModelPose(rot (C,N,4), pos (C,N,3), mat (C,N,4,4) or None); without the C axis for
+        one character.
     """
     rotations, translations, k, n = _bank_inputs(rotations, translations)
     par = _ints(parents, "parents")
@@ -61,6 +66,10 @@ def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np
         o_p = _out(out_pos, (c, n, 3), "out_pos")
         l_r = None if out_local_rot is None else _out(out_local_rot, (c, n, 4), "out_local_rot")
         l_t = None if out_local_trans is None else _out(out_local_trans, (c, n, 3), "out_local_trans")
+    want = want_matrices or out_mat is not None
+    o_m: Optional[np.ndarray] = None
+    if want:
+        o_m = _out(out_mat, (n, 4, 4), "out_mat")[None] if single else _out(out_mat, (c, n, 4, 4), "out_mat")
     if has_rr != has_rt:  # one given: the other is the identity / origin (reused, not allocated)
         if has_rr:
             rt = _scratch("s2m_origin", (c, 3))
@@ -81,7 +90,8 @@ def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np
                                         has_rr, o_r, o_p, l_r if want_local else _NO_LOCAL_ROT,
                                         l_t if want_local else _NO_LOCAL_TRANS, want_local,
                                         _scratch("s2m", (n, _K.FUSED_ROWS * _K.FK_BLOCK)),
-                                        _scratch("s2m_lanes", (2, _K.FK_BLOCK)))
+                                        _scratch("s2m_lanes", (2, _K.FK_BLOCK)),
+                                        _NO_MAT if o_m is None else o_m, want)
         if bad < 0:
             _raise_parents(par, -bad - 1)
         if bad:
@@ -94,7 +104,8 @@ def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np
         l_t = np.empty((c, n, 3), F32) if l_t is None else l_t
         with _bk.numpy_timer():
             _sample_numpy(rotations, translations, ka, kb, al, l_r, l_t)
-            _ltm_numpy(par, l_r, l_t, rr if has_rr else None, rt if has_rt else None, o_r, o_p, None)
+            _ltm_numpy(par, l_r, l_t, rr if has_rr else None, rt if has_rt else None, o_r, o_p, o_m)
     if single:  # the caller's own arrays back, not views of them
-        return ModelPose(o_r[0] if out_rot is None else out_rot, o_p[0] if out_pos is None else out_pos, None)
-    return ModelPose(o_r, o_p, None)
+        mat = None if o_m is None else (o_m[0] if out_mat is None else out_mat)
+        return ModelPose(o_r[0] if out_rot is None else out_rot, o_p[0] if out_pos is None else out_pos, mat)
+    return ModelPose(o_r, o_p, o_m)
