@@ -43,7 +43,11 @@ MAX_DEPTH = 1024
 MAX_ABS_VALUE = 1e9
 CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 _CHANNEL_LOWER = {c.lower(): c for c in CHANNEL_NAMES}
-_NUMBER = re.compile(rb"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?\Z")
+# unambiguous (one way to match any string), so a long token cannot make the regex backtrack
+_NUMBER = re.compile(rb"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?\Z")
+_WS = re.compile(rb"\s*")
+_BLANK = re.compile(rb"[ \t]*")
+_WORD = re.compile(rb"\S*")
 _MOTION_CHARS = re.compile(rb"[^0-9eE+\-.\s]")
 
 
@@ -170,7 +174,7 @@ class _Lines:
 
     def number(self, what: str) -> float:
         t, line = self.next(what)
-        if not _NUMBER.match(t):
+        if len(t) > 64 or not _NUMBER.match(t):
             raise self.err(f"{what}: expected a number, found {_show(t)}", line)
         v = float(t)
         if not abs(v) <= MAX_ABS_VALUE:
@@ -278,22 +282,22 @@ def parse(data: bytes, path: PathArg = None) -> BvhFile:
     # MOTION ------------------------------------------------------------------------
     rest = data[lx.motion_at:]
     base_line = lx.motion_line
-    m = re.match(rb"\s*Frames:[ \t]*(\S*)\s*Frame[ \t]+Time:[ \t]*(\S*)[ \t]*(\r?\n|\r|\Z)", rest)
-    if m is None:
+    hd = _motion_header(rest)
+    if hd is None:
         raise FormatError("expected 'Frames: N' and 'Frame Time: T' after MOTION", path, line=base_line + 1)
-    header_lines = rest[:m.end()].count(b"\n") + (1 if m.group(3) == b"\r" else 0)
-    ftxt, ttxt = m.group(1), m.group(2)
-    fline = base_line + rest[:m.start(1)].count(b"\n")
+    (f_at, ftxt), (t_at, ttxt), end, eol = hd
+    header_lines = rest[:end].count(b"\n") + (1 if eol == b"\r" else 0)
+    fline = base_line + rest[:f_at].count(b"\n")
     if not re.fullmatch(rb"\d{1,12}", ftxt):
         raise FormatError(f"Frames: expected a whole number, found {_show(ftxt)}", path, line=fline)
     frames = int(ftxt)
     if frames > MAX_FRAMES:
         raise FormatError(f"Frames: {frames} is more than {MAX_FRAMES}", path, line=fline)
-    tline = base_line + rest[:m.start(2)].count(b"\n")
-    if not _NUMBER.match(ttxt) or not (0 < float(ttxt) <= 10.0):
+    tline = base_line + rest[:t_at].count(b"\n")
+    if len(ttxt) > 64 or not _NUMBER.match(ttxt) or not (0 < float(ttxt) <= 10.0):
         raise FormatError(f"Frame Time: expected seconds in (0, 10], found {_show(ttxt)}", path, line=tline)
     frame_time = float(ttxt)
-    body = rest[m.end():]
+    body = rest[end:]
     first_line = base_line + header_lines
     cols = np.cumsum([0] + [len(c) for c in channels])
     width = int(cols[-1])
@@ -303,6 +307,34 @@ def parse(data: bytes, path: PathArg = None) -> BvhFile:
     motion = values.reshape(frames, width)
     return BvhFile(names, np.asarray(parents, np.int64), np.asarray(offsets, np.float64).reshape(-1, 3),
                    channels, cols[:-1].astype(np.int64), end_sites, frame_time, motion, (base_line, first_line))
+
+
+def _motion_header(rest: bytes) -> Optional[Tuple[Tuple[int, bytes], Tuple[int, bytes], int, bytes]]:
+    """``Frames: N`` and ``Frame Time: T`` after MOTION, read with a cursor (each step one
+    greedy scan, no backtracking: a run of a million blanks costs one pass).  Returns
+    ((offset, N text), (offset, T text), end of the Frame Time line, its line break)."""
+    i = _WS.match(rest, 0).end()                       # type: ignore[union-attr]
+    if not rest.startswith(b"Frames:", i):
+        return None
+    i = _BLANK.match(rest, i + 7).end()                # type: ignore[union-attr]
+    f_at, i = i, _WORD.match(rest, i).end()            # type: ignore[union-attr]
+    ftxt = rest[f_at:i]
+    i = _WS.match(rest, i).end()                       # type: ignore[union-attr]
+    if not rest.startswith(b"Frame", i):
+        return None
+    j = _BLANK.match(rest, i + 5).end()                # type: ignore[union-attr]
+    if j == i + 5 or not rest.startswith(b"Time:", j):
+        return None
+    i = _BLANK.match(rest, j + 5).end()                # type: ignore[union-attr]
+    t_at, i = i, _WORD.match(rest, i).end()            # type: ignore[union-attr]
+    ttxt = rest[t_at:i]
+    i = _BLANK.match(rest, i).end()                    # type: ignore[union-attr]
+    for eol in (b"\r\n", b"\n", b"\r"):
+        if rest.startswith(eol, i):
+            return (f_at, ftxt), (t_at, ttxt), i + len(eol), eol
+    if i == len(rest):
+        return (f_at, ftxt), (t_at, ttxt), i, b""
+    return None
 
 
 def _motion(body: bytes, count: int, path: PathArg, first_line: int) -> np.ndarray:
@@ -336,7 +368,7 @@ def _motion(body: bytes, count: int, path: PathArg, first_line: int) -> np.ndarr
 
 
 #: a token that is not a number (the regex engine scans; Python never loops over tokens)
-_BAD_TOKEN = re.compile(rb"(?<!\S)(?![-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?(?!\S))\S+")
+_BAD_TOKEN = re.compile(rb"(?<!\S)(?![-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?(?!\S))\S+")
 
 
 def _find_bad(body: bytes, path: PathArg, first_line: int) -> None:

@@ -209,3 +209,17 @@ def test_a_long_hierarchy_line_is_refused() -> None:
     with pytest.raises(FormatError, match="line of .* bytes before MOTION") as e:
         bvh.parse(data, "x.bvh")
     assert e.value.line == 6
+
+
+@pytest.mark.parametrize("edit, line", [
+    (("Frames: 2", "Frames:" + "\t" * 1_000_000 + "x"), 17),
+    (("Frame Time", " " * 1_000_000 + "Frame  Tim"), 17),
+    (("OFFSET 0 1 0\n    CHANNELS", "OFFSET 0 " + "1" * 60_000 + "x 0\n    CHANNELS"), 8),
+    (("10 20 30", "10 20 " + "1" * 1_000_000 + "e"), 20),
+])
+def test_runs_that_made_the_regexes_backtrack(edit, line) -> None:
+    """Found by fuzzing (3 s of CPU for 1 MB): blanks and digits by the million are read in
+    one pass (the header by a cursor, numbers by unambiguous patterns)."""
+    with pytest.raises(FormatError) as e:
+        bvh.parse(_small().replace(*edit, 1).encode(), "x.bvh")
+    assert e.value.line == line, str(e.value)
