@@ -341,7 +341,7 @@ FUSED_ROWS = 18
 
 @njit(**_JIT)
 def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot, root_trans, has_root,
-                           wr, wp, lr, lt, want_local, S, lanes, wm, want_mat):
+                           wr, wp, lr, lt, want_local, S, lanes, wm, want_mat, mt):
     """:func:`sample_kernel` then :func:`local_to_model_blocked` in one pass per block.
 
     Returns 0, ``1 + c`` for the first bad character (key or alpha), or ``-(1 + i)`` for
@@ -352,7 +352,7 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
     and its result is at once composed with the parent's world transform (the parent
     comes earlier), so local poses never leave L1; they are written to ``lr``/``lt`` only
     when ``want_local``; 4x4 model matrices go to ``wm`` (C,N,4,4) when ``want_mat``, from
-    the rows just written (still in L1).  ``lanes`` (2, FK_BLOCK) holds each lane's half-arc parameter and
+    the lanes still in scratch, in SIMD (``mt``: 9 * FK_BLOCK floats).  ``lanes`` (2, FK_BLOCK) holds each lane's half-arc parameter and
     half selector.  The arithmetic is that of the two separate kernels, operation for
     operation.
 
@@ -486,8 +486,6 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
                 Sn = S[n]
                 R[n, 0] = Sn[11 * CB + cc]; R[n, 1] = Sn[12 * CB + cc]; R[n, 2] = Sn[13 * CB + cc]; R[n, 3] = Sn[14 * CB + cc]
                 P[n, 0] = Sn[15 * CB + cc]; P[n, 1] = Sn[16 * CB + cc]; P[n, 2] = Sn[17 * CB + cc]
-            if want_mat:
-                _fill_matrices(R, P, wm[c0 + cc])
             if want_local:
                 LR = lr[c0 + cc]
                 LT = lt[c0 + cc]
@@ -495,7 +493,38 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
                     Sn = S[n]
                     LR[n, 0] = Sn[0 * CB + cc]; LR[n, 1] = Sn[1 * CB + cc]; LR[n, 2] = Sn[2 * CB + cc]; LR[n, 3] = Sn[3 * CB + cc]
                     LT[n, 0] = Sn[8 * CB + cc]; LT[n, 1] = Sn[9 * CB + cc]; LT[n, 2] = Sn[10 * CB + cc]
+        if want_mat:
+            for n in range(N):
+                _lane_matrices(S[n], mt)
+                for cc in range(nb):
+                    m = wm[c0 + cc, n]
+                    m[0, 0] = mt[cc]; m[0, 1] = mt[CB + cc]; m[0, 2] = mt[2 * CB + cc]
+                    m[1, 0] = mt[3 * CB + cc]; m[1, 1] = mt[4 * CB + cc]; m[1, 2] = mt[5 * CB + cc]
+                    m[2, 0] = mt[6 * CB + cc]; m[2, 1] = mt[7 * CB + cc]; m[2, 2] = mt[8 * CB + cc]
+                    m[0, 3] = wp[c0 + cc, n, 0]; m[1, 3] = wp[c0 + cc, n, 1]; m[2, 3] = wp[c0 + cc, n, 2]
+                    m[3, 0] = zero; m[3, 1] = zero; m[3, 2] = zero; m[3, 3] = one
     return 0
+
+
+@njit(inline="always", **_JIT)
+def _lane_matrices(Sn, mt):  # pragma: no cover - compiled
+    """The 3x3 rotation part of every lane's world matrix (rows 11..14 of a node of the
+    fused scratch) into ``mt`` (9 rows of FK_BLOCK lanes): :func:`_fill_matrices`' formula,
+    in SIMD lanes."""
+    CB = FK_BLOCK
+    two = np.float32(2.0)
+    one = np.float32(1.0)
+    zero = np.float32(0.0)
+    for cc in range(CB):
+        qw = Sn[11 * CB + cc]; qx = Sn[12 * CB + cc]; qy = Sn[13 * CB + cc]; qz = Sn[14 * CB + cc]
+        s = qw * qw + qx * qx + qy * qy + qz * qz
+        s = two / s if s > zero else zero
+        xx = s * qx * qx; yy = s * qy * qy; zz = s * qz * qz
+        xy = s * qx * qy; xz = s * qx * qz; yz = s * qy * qz
+        wx = s * qw * qx; wy = s * qw * qy; wz = s * qw * qz
+        mt[cc] = one - (yy + zz); mt[CB + cc] = xy - wz; mt[2 * CB + cc] = xz + wy
+        mt[3 * CB + cc] = xy + wz; mt[4 * CB + cc] = one - (xx + zz); mt[5 * CB + cc] = yz - wx
+        mt[6 * CB + cc] = xz - wy; mt[7 * CB + cc] = yz + wx; mt[8 * CB + cc] = one - (xx + yy)
 
 
 @njit(inline="always", **_JIT)

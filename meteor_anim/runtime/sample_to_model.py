@@ -91,7 +91,7 @@ def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np
                                         l_t if want_local else _NO_LOCAL_TRANS, want_local,
                                         _scratch("s2m", (n, _K.FUSED_ROWS * _K.FK_BLOCK)),
                                         _scratch("s2m_lanes", (2, _K.FK_BLOCK)),
-                                        _NO_MAT if o_m is None else o_m, want)
+                                        _NO_MAT if o_m is None else o_m, want, _scratch("s2m_mat", (9 * _K.FK_BLOCK,)))
         if bad < 0:
             _raise_parents(par, -bad - 1)
         if bad:
