@@ -16,15 +16,22 @@ import re
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 from ...errors import MeteorError
 from ...model.folder import LODS, GameFolder
+from ...model.timing import CUT_IN, NATURAL_END, NotPlayableError, PoseTiming, blend_time
 from ..gltf import build_gltf, gltf_bytes
 from ..options import ExportOptions
 from ..pose_table import _clean, pose_entry
 from ..prepare import prepare_export
 from .server import Resource
+
+if TYPE_CHECKING:
+    import os
+
+    from ...formats.amb import AmbFile
+    from ...formats.pos import Pose
 
 __all__ = ["Catalogue", "pose_clock", "transition_fields", "why_not_playable", "GLB_TYPE", "JSON_TYPE"]
 
@@ -35,7 +42,7 @@ _CHAR_JSON = re.compile(rf"/api/p{_NUM}\.json")
 _MODEL = re.compile(rf"/models/p{_NUM}(?:_(full|800|300))?\.glb")
 
 
-def why_not_playable(pose: Any, sources: Any) -> Optional[str]:
+def why_not_playable(pose: "Pose", sources: Mapping[int, Optional["AmbFile"]]) -> Optional[str]:
     """None when ``pose`` can play, else a short reason for the pose list."""
     if pose.source is None:
         return "no frame source"
@@ -52,22 +59,20 @@ def why_not_playable(pose: Any, sources: Any) -> Optional[str]:
     return "frames missing from the .amb"
 
 
-def pose_clock(pose: Any, fps: float) -> Optional[Any]:
+def pose_clock(pose: "Pose", fps: float) -> Optional[PoseTiming]:
     """The game's clock of one pose (:class:`meteor_anim.model.timing.PoseTiming`), or None
     for a pose that has none (no frames)."""
-    from ...model.timing import NotPlayableError, PoseTiming
     try:
         return PoseTiming.from_pose(pose, fps=fps)
     except (NotPlayableError, MeteorError, ValueError):
         return None
 
 
-def transition_fields(pose: Any, timeline: Any, fps: float) -> Dict[str, Any]:
+def transition_fields(pose: "Pose", timeline: Optional[PoseTiming], fps: float) -> Dict[str, Any]:
     """What the page needs to enter ``pose`` the game's way, from the game's clock rules
     (:mod:`meteor_anim.model.timing`): the entry frame after a plain pose and after an attack,
     each with its time on the exported clip's clock, whether the pose is an attack, and its
     outgoing blend time for an input that cuts in and at a natural end."""
-    from ...model.timing import CUT_IN, NATURAL_END, blend_time
     pt = pose_clock(pose, fps)
     if pt is None or timeline is None or pose.start is None:
         return {"entry": None, "entry_after_attack": None, "is_attack": bool(pose.attacks),
@@ -94,7 +99,8 @@ class Catalogue:
     ``poses`` (ids), ``root_motion``, ``alpha`` and ``scale`` apply to every model, as for
     ``export``; ``lod`` is the default mesh detail (the page can ask for another)."""
 
-    def __init__(self, folder: Any, *, lod: Optional[str] = None, poses: Optional[Sequence[int]] = None,
+    def __init__(self, folder: Union[str, "os.PathLike[str]", GameFolder], *, lod: Optional[str] = None,
+                 poses: Optional[Sequence[int]] = None,
                  root_motion: str = "keep", alpha: str = "mask", scale: Optional[float] = None) -> None:
         self.folder = folder if isinstance(folder, GameFolder) else GameFolder(folder)
         self.options = ExportOptions(format="glb", lod=lod, poses=poses, root_motion=root_motion, alpha=alpha,

@@ -16,11 +16,15 @@ import json
 import re
 from dataclasses import dataclass, field
 from importlib import resources
-from typing import Any, Dict, List, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Union
 
 from ...errors import MeteorError
+from ...model.folder import GameFolder
 from .models import JSON_TYPE, Catalogue
 from .server import Resource, ViewerServer
+
+if TYPE_CHECKING:
+    import os
 
 __all__ = ["THREE_VERSION", "CDN_ORIGIN", "CDN_BASE", "Site", "vendor_files", "build_site", "make_server",
            "favicon_ico"]
@@ -96,8 +100,8 @@ class Site:
     warnings: List[str] = field(default_factory=list)
 
 
-def build_site(folder: Any, character: Optional[int] = None, *, lod: Optional[str] = None,
-               poses: Optional[Sequence[int]] = None, root_motion: str = "keep", alpha: str = "mask",
+def build_site(folder: Union[str, "os.PathLike[str]", GameFolder], character: Optional[int] = None, *,
+               lod: Optional[str] = None, poses: Optional[Sequence[int]] = None, root_motion: str = "keep", alpha: str = "mask",
                scale: Optional[float] = None, cdn: bool = False) -> Site:
     """The site for every character of ``folder`` (``character``: the one shown first).
     Models are built when the page first asks for them; with ``character`` given, its
