@@ -4,7 +4,8 @@
 
 Pipeline: a 2-key clip bank -> locate/sample (one play time per character) ->
 local_to_model -> skinning_matrices -> skin, then the result converted to glTF space.
-Everything is native space (Z up) until the last step.
+Everything is native space (Z up) until the last step.  Then the per-tick form: weights
+prepared once (grouped by influence count) and the fused sample_to_model with matrices.
 """
 from __future__ import annotations
 
@@ -54,3 +55,13 @@ for i, ti in enumerate(t):
 p_gltf, n_gltf, _ = spaces.convert_mesh(skinned[-1], skinned_normals[-1], None, "native", "gltf")
 print("glTF (Y up, metres): last vertex", p_gltf[-1].round(3), " normal", n_gltf[-1].round(3))
 assert np.allclose(skinned[0], positions, atol=1e-5)         # t = 0 is the bind pose
+
+# the per-tick form: weights normalised and vertices grouped by influence count once
+# (a model Mesh does this when it is built: mesh.influences), and the fused job giving
+# the model matrices directly; same results as above
+influences = jobs.prepare_weights(bone_indices, bone_weights, len(parents))
+print("vertices per influence count:", np.diff(influences.starts).tolist())
+fused = jobs.sample_to_model(parents, bank_rot, bank_trans, key_a, key_b, alpha, want_matrices=True)
+again, _ = jobs.skin(positions, None, influences, None, jobs.skinning_matrices(fused.mat, inv_bind))
+assert np.allclose(again, skinned, atol=1e-5)
+print("numba loaded in this process:", jobs.kernels_loaded(), "(small work runs on numpy until it pays)")
