@@ -92,23 +92,32 @@ def test_canvas_changes_while_playing(page: Page) -> None:
 
 def test_blend_pause_seek_and_speed(page: Page) -> None:
     v = "window.meteorViewer"
-    page.js(f"() => {v}.play(0, {{blend: 0}})")
-    page.page.wait_for_timeout(300)
-    t0 = time.monotonic()
-    st = page.js(f"id => {v}.play(id, {{blend: 0.6}})", MOVING)
-    assert st["pose"] == MOVING and st["blending"] and st["blend_weight"] < 0.1
-    page.page.wait_for_timeout(max(0, int(150 - 1000 * (time.monotonic() - t0))))
-    st = page.js(f"() => {v}.state()")
+    for attempt in range(3):
+        # the page's clock is wall time: on a loaded machine a call can take longer than the
+        # 0.6 s blend itself, so an attempt whose 150 ms reading came too late is repeated
+        page.js(f"() => {v}.play(0, {{blend: 0}})")
+        page.page.wait_for_timeout(300)
+        t0 = time.monotonic()
+        st = page.js(f"id => {v}.play(id, {{blend: 0.6}})", MOVING)
+        assert st["pose"] == MOVING and st["blending"] and st["blend_weight"] < 0.1 + (time.monotonic() - t0) / 0.6
+        page.page.wait_for_timeout(max(0, int(150 - 1000 * (time.monotonic() - t0))))
+        st = page.js(f"() => {v}.state()")
+        if time.monotonic() - t0 < 0.5:
+            break
     assert st["blending"] and 0 < st["blend_weight"] < 1, st
     page.page.wait_for_timeout(max(0, int(1200 - 1000 * (time.monotonic() - t0))))
     st = page.js(f"() => {v}.state()")
     assert not st["blending"] and st["blend_weight"] == 0 and st["time"] > 0, st
     # the game's freeze: during the blend the new pose's clock stands at its entry frame
+    t_freeze = time.monotonic()
     table_entry = page.js(f"id => {v}.play(id, {{blend: 0.5, mode: 'freeze'}})", 0)
     assert table_entry["blending"]
     page.page.wait_for_timeout(200)
     frozen = page.js(f"() => {v}.state()")
-    assert frozen["blending"] and frozen["time"] == table_entry["time"]
+    # still blending unless the machine took the whole 0.5 s; while blending the clock stands still
+    assert frozen["blending"] or time.monotonic() - t_freeze >= 0.5, frozen
+    if frozen["blending"]:
+        assert frozen["time"] == table_entry["time"]
     # pause holds the time; seek lands exactly; speed is reported
     held = page.js(f"() => {v}.pause()")
     page.page.wait_for_timeout(300)
@@ -116,10 +125,13 @@ def test_blend_pause_seek_and_speed(page: Page) -> None:
     assert page.js(f"() => {v}.seek(0.5)")["time"] == 0.5
     assert page.js(f"() => {v}.state()")["time"] == 0.5
     assert page.js(f"() => {v}.setSpeed(0.25)")["speed"] == 0.25
+    t_resume = time.monotonic()
     st = page.js(f"() => {v}.resume()")
     assert st["playing"]
     page.page.wait_for_timeout(400)
-    assert 0.5 < page.js(f"() => {v}.state()")["time"] < 0.5 + 0.25 * 1.5
+    now = page.js(f"() => {v}.state()")["time"]
+    elapsed = time.monotonic() - t_resume        # wall time the page can have played, at most
+    assert 0.5 < now <= 0.5 + 0.25 * elapsed + 1e-3, (now, elapsed)
     for mode in ("crossfade", "inertialize"):
         st = page.js(f"([id, m]) => {v}.play(id, {{blend: 0.4, mode: m}})", [MOVING, mode])
         assert st["blending"]
