@@ -10,7 +10,10 @@ command that poses one character does in total.  So the kernels are imported laz
 :func:`kernels`, and while they are not loaded yet a job with *small* work (fewer than
 :data:`BIG_WORK` elements) runs on numpy instead; once the numpy time spent that way
 reaches :data:`LOAD_BUDGET_S` (about what loading costs: a rent-or-buy rule, never worse
-than twice the better choice) numba is loaded for good.  Asking for numba explicitly
+than twice the better choice) numba is loaded for good.  That time is *counted*, not
+clocked: each small call adds the measured numpy cost of its work
+(:data:`NUMPY_S_PER_CALL` + elements x :data:`NUMPY_S_PER_ELEMENT`), so the switch happens at the same call in every run and the
+same inputs give bit-identical outputs (numba and numpy differ by float32 rounding).  Asking for numba explicitly
 (``METEOR_ANIM_BACKEND=numba``, :func:`set_backend`, :func:`use_backend`) loads it at once
 and never falls back.
 """
@@ -18,24 +21,26 @@ from __future__ import annotations
 
 import importlib.util
 import os
-import time
 from contextlib import contextmanager
 from types import ModuleType
 from typing import Iterator, Optional, Tuple
 
 __all__ = ["active", "available_backends", "get_backend", "set_backend", "use_backend", "kernels",
-           "load_kernels", "kernels_loaded", "BIG_WORK", "LOAD_BUDGET_S"]
+           "load_kernels", "kernels_loaded", "BIG_WORK", "LOAD_BUDGET_S", "NUMPY_S_PER_ELEMENT"]
 
 #: a call with at least this many elements (characters x nodes, poses x vertices) loads
 #: numba at once: numpy needs ~0.4 us per element, so ~40 ms, a tenth of the load cost
 BIG_WORK = 100_000
 #: numpy seconds spent on small calls after which numba is loaded (measured load: 0.3-0.6 s)
 LOAD_BUDGET_S = 0.3
+#: measured numpy cost of small work: per element (~0.4 us) and per call (array set-up, ~30 us)
+NUMPY_S_PER_ELEMENT = 0.4e-6
+NUMPY_S_PER_CALL = 30e-6
 
 _K: Optional[ModuleType] = None
 _SK: Optional[ModuleType] = None   # the skinning kernels (their own module)
 _numba_missing = False
-_spent = 0.0            # numpy seconds spent on small work while the kernels were not loaded
+_spent = 0.0            # numpy seconds (counted by work) spent on small work while the kernels were not loaded
 _forced = False          # numba asked for explicitly: no numpy fallback for small work
 
 
@@ -79,12 +84,14 @@ def kernels(work: int) -> Optional[ModuleType]:
 
     None when the backend is numpy, or while the kernels are not loaded and the work is
     too small to pay for loading them (see the module docstring)."""
+    global _spent
     if active != "numba":
         return None
     if _K is not None:
         return _K
     if _forced or work >= BIG_WORK or _spent >= LOAD_BUDGET_S:
         return load_kernels()
+    _spent += NUMPY_S_PER_CALL + max(int(work), 0) * NUMPY_S_PER_ELEMENT
     return None
 
 
@@ -93,19 +100,6 @@ def skin_kernels(work: int) -> Optional[ModuleType]:
     return _SK if kernels(work) is not None else None
 
 
-class _NumpyTimer:
-    """Counts the numpy time of small work done instead of loading the kernels."""
-
-    def __enter__(self) -> None:
-        self.t0 = time.perf_counter()
-
-    def __exit__(self, *exc: object) -> None:
-        global _spent
-        _spent += time.perf_counter() - self.t0
-
-
-def numpy_timer() -> _NumpyTimer:
-    return _NumpyTimer()
 
 
 def get_backend() -> str:

@@ -53,8 +53,7 @@ def blend(poses_rot: np.ndarray, poses_trans: np.ndarray, weights: np.ndarray, *
         if _K.blend_kernel(poses_rot, poses_trans, w, o_r, o_t):
             raise JobError("weights must be finite and >= 0")
     else:
-        with _bk.numpy_timer():
-            _blend_numpy(poses_rot, poses_trans, w, o_r, o_t)
+        _blend_numpy(poses_rot, poses_trans, w, o_r, o_t)
     return (o_r[0], o_t[0]) if single else (o_r, o_t)
 
 

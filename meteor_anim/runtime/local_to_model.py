@@ -85,9 +85,8 @@ def local_to_model(parents: np.ndarray, local_rot: np.ndarray, local_trans: np.n
         if bad:
             _raise_parents(par, bad - 1)
     else:
-        with _bk.numpy_timer():
-            _ltm_numpy(par, local_rot, local_trans, rr if has_rr else None, rt if has_rt else None,
-                       o_r, o_p, o_m if want else None)
+        _ltm_numpy(par, local_rot, local_trans, rr if has_rr else None, rt if has_rt else None,
+                   o_r, o_p, o_m if want else None)
     if single:
         return ModelPose(o_r[0], o_p[0], o_m[0] if want else None)
     return ModelPose(o_r, o_p, o_m if want else None)

@@ -52,8 +52,7 @@ def sample(rotations: np.ndarray, translations: np.ndarray, key_a: Union[int, np
         if t_t is not None:
             o_t[...] = t_t
     else:
-        with _bk.numpy_timer():
-            _sample_numpy(rotations, translations, ka, kb, al, o_r, o_t)
+        _sample_numpy(rotations, translations, ka, kb, al, o_r, o_t)
     return (o_r[0], o_t[0]) if single else (o_r, o_t)
 
 

@@ -102,9 +102,8 @@ def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np
             _raise_parents(par, int(np.argmax(bad_par)))
         l_r = np.empty((c, n, 4), F32) if l_r is None else l_r
         l_t = np.empty((c, n, 3), F32) if l_t is None else l_t
-        with _bk.numpy_timer():
-            _sample_numpy(rotations, translations, ka, kb, al, l_r, l_t)
-            _ltm_numpy(par, l_r, l_t, rr if has_rr else None, rt if has_rt else None, o_r, o_p, o_m)
+        _sample_numpy(rotations, translations, ka, kb, al, l_r, l_t)
+        _ltm_numpy(par, l_r, l_t, rr if has_rr else None, rt if has_rt else None, o_r, o_p, o_m)
     if single:  # the caller's own arrays back, not views of them
         mat = None if o_m is None else (o_m[0] if out_mat is None else out_mat)
         return ModelPose(o_r[0] if out_rot is None else out_rot, o_p[0] if out_pos is None else out_pos, mat)

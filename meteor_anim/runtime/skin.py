@@ -208,8 +208,7 @@ def skin(positions: np.ndarray, normals: Optional[np.ndarray], bone_indices: Uni
         if o_n is not None and t_n is not o_n:
             o_n[...] = t_n
     else:
-        with _bk.numpy_timer():
-            _skin_numpy(pos, nrm, sw.indices, sw.weights, sm, o_p, o_n)
+        _skin_numpy(pos, nrm, sw.indices, sw.weights, sm, o_p, o_n)
     if single:
         return o_p[0], (o_n[0] if o_n is not None else None)
     return o_p, o_n

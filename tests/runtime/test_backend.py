@@ -70,3 +70,34 @@ def test_explicit_numba_loads_at_once():
     assert "NUMBA False" in _run(code, METEOR_ANIM_BACKEND="numpy").stdout
     code = "import sys; from meteor_anim.runtime import jobs; jobs.set_backend('numba'); print('NUMBA', jobs.kernels_loaded())"
     assert "NUMBA True" in _run(code).stdout
+
+
+_SWITCH = r"""
+import json, sys
+import numpy as np
+from meteor_anim.runtime import jobs
+rng = np.random.default_rng(0)
+q = rng.normal(size=(4, 36, 4)).astype(np.float32); q /= np.linalg.norm(q, axis=-1, keepdims=True)
+t = rng.normal(size=(4, 36, 3)).astype(np.float32)
+par = np.arange(-1, 35, dtype=np.int32)
+ka = np.zeros(8, np.int64)
+switch = None
+for i in range(20000):
+    jobs.sample_to_model(par, q, t, ka, ka + 1, np.full(8, 0.25, np.float32))
+    if jobs.kernels_loaded():
+        switch = i
+        break
+print(json.dumps({"switch": switch}))
+"""
+
+
+def test_the_switch_to_numba_comes_at_the_same_call_in_every_run() -> None:
+    """The rent-or-buy budget is counted from the work, not clocked: a loaded machine
+    must not move the call at which results change from numpy's to numba's rounding."""
+    runs = []
+    for _ in range(2):
+        r = _run(_SWITCH)
+        assert r.returncode == 0, r.stderr[-2000:]
+        runs.append(json.loads(r.stdout.strip().splitlines()[-1])["switch"])
+    assert runs[0] is not None and runs[0] > 0, runs
+    assert runs[0] == runs[1], runs
