@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from pathlib import Path
 from typing import Any, Callable, List, NoReturn, Optional
 
@@ -64,8 +65,10 @@ class Parser(argparse.ArgumentParser):
     (the usage block would make every mistake several lines; ``--help`` shows it)."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message.splitlines()[0] if message else message}"
-                     f" (see {self.prog} --help)\n")
+        line = message.splitlines()[0] if message else message
+        # argparse says "argument --yaw: --yaw must be ..." when the check names its option
+        line = re.sub(r"^argument (\S+): \1 ", r"\1 ", line)
+        self.exit(2, f"{self.prog}: error: {line} (see {self.prog} --help)\n")
 
 
 Rule = Callable[[argparse.Namespace], Optional[str]]
