@@ -52,7 +52,7 @@ def test_fresh_install_runs_the_demo_without_game_data_or_network(tmp_path: Path
                           capture_output=True, text=True, check=True).stdout.strip()
     deps = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
     deps |= {p for p in sys.path if p and Path(p).is_dir() and "site-packages" in p
-             and not Path(p).resolve().is_relative_to(ROOT.resolve())}
+             and not (Path(p) / "meteor_anim").is_dir()}   # a venv inside the checkout (CI) is fine
     Path(site, "_deps.pth").write_text("\n".join(sorted(deps)) + "\n")
     env = {k: v for k, v in os.environ.items()
            if k not in ("PYTHONPATH", "METEOR_DATA", "METEOR_REQUIRE_DATA")}
