@@ -5,7 +5,9 @@ The game's rules (game-behaviour notes section 6; ``MeteorUnit.ProcessVelocity``
 then adds gravity, which overshoots a 68-unit jump by about ``v*dt/2`` (74 at 30 ticks/s).
 Here every tick integrates the motion *exactly* for its constant acceleration (gravity, the
 climbing boost, friction) and its speed caps, so a trajectory does not depend on the tick:
-the full jump (take-off 368.8) peaks at 68 at any frame rate.
+the full jump (take-off 368.8) peaks at 68 at any frame rate, and a wall run (:func:`climb_span`:
+the climb split at every event inside the tick, started when its conditions are met inside
+the tick) peaks and ends the same at any frame rate.
 
 One tick (:meth:`Body.step`), in the game's order:
 
@@ -20,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import List, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -51,6 +53,77 @@ def friction_step(v0: float, dt: float, decel: float) -> Tuple[float, float]:
         return s * abs(v0) * stop * 0.5, 0.0
     v1 = v0 - s * decel * dt
     return (v0 + v1) * 0.5 * dt, v1
+
+
+@dataclass
+class ClimbSpan:
+    """What :func:`climb_span` integrated: the displacement and final speed, how long it ran
+    (shorter than asked when the run ended inside it), the climb clocks, and whether it ended."""
+    motion: np.ndarray
+    velocity: np.ndarray
+    duration: float
+    climb_time: float
+    fall_time: float
+    ended: bool
+
+
+Floats = Union[Sequence[float], np.ndarray]
+
+
+def climb_span(v0: Floats, dt: float, push: Floats, climb_time: float,
+               fall_time: float, wall: Optional[np.ndarray] = None) -> ClimbSpan:
+    """Exact motion on a wall for up to ``dt``: piecewise-constant acceleration (the horizontal
+    ``push``, the 800 boost for the first 2 s of the run against gravity), split at every event
+    inside the tick -- a speed cap reached (upward 180 while boosting, each horizontal axis
+    +-180), the boost running out, the speed toward the ``wall`` (its normal, pointing out)
+    reaching zero (the character leaves the wall), the upward speed dropping under -30 and
+    the 0.5 s of sinking after it (falls off) -- so a wall run does not depend on the tick."""
+    v = [float(x) for x in v0]
+    d = [0.0, 0.0, 0.0]
+    n = None if wall is None else (float(wall[0]), float(wall[1]))
+    t, eps, ended = 0.0, 1e-12, False
+    for _ in range(64):                     # a handful of events at most; the bound is a guard
+        if t >= dt - eps or ended:
+            break
+        boosting = climb_time < K.CLIMB_BOOST_TIME - eps
+        hi_z = K.CLIMB_SPEED_MAX if boosting else K.SPEED_MAX
+        caps = ((-K.CLIMB_SPEED_MAX, K.CLIMB_SPEED_MAX), (-K.CLIMB_SPEED_MAX, K.CLIMB_SPEED_MAX),
+                (-K.SPEED_MAX, hi_z))
+        acc = [float(push[0]), float(push[1]), (K.CLIMB_BOOST if boosting else 0.0) - K.GRAVITY]
+        for i in range(3):
+            lo, hi = caps[i]
+            v[i] = min(max(v[i], lo), hi)
+            if (v[i] >= hi and acc[i] > 0.0) or (v[i] <= lo and acc[i] < 0.0):
+                acc[i] = 0.0
+        h = dt - t
+        for i in range(3):                                  # a cap reached
+            if acc[i] != 0.0:
+                lim = caps[i][1] if acc[i] > 0.0 else caps[i][0]
+                h = min(h, max((lim - v[i]) / acc[i], 0.0))
+        if boosting:
+            h = min(h, K.CLIMB_BOOST_TIME - climb_time)
+        leaves = False
+        if n is not None:
+            vin = v[0] * n[0] + v[1] * n[1]
+            ain = acc[0] * n[0] + acc[1] * n[1]
+            if vin < 0.0 and ain > 0.0 and -vin / ain <= h:
+                h, leaves = -vin / ain, True
+        sinking = v[2] < K.CLIMB_FALL_SPEED or (v[2] <= K.CLIMB_FALL_SPEED + 1e-9 and acc[2] < 0.0)
+        if sinking:
+            left = K.CLIMB_FALL_TIME - fall_time
+            if left <= h:
+                h, ended = max(left, 0.0), True
+        elif acc[2] < 0.0:
+            h = min(h, (K.CLIMB_FALL_SPEED - v[2]) / acc[2])
+        for i in range(3):
+            d[i] += v[i] * h + 0.5 * acc[i] * h * h
+            v[i] += acc[i] * h
+        t += h
+        climb_time += h
+        if sinking:
+            fall_time += h
+        ended = ended or leaves
+    return ClimbSpan(np.array(d), np.array(v), t, climb_time, fall_time, ended)
 
 
 def facing_vector(yaw: float) -> np.ndarray:
@@ -102,6 +175,8 @@ class Body:
     climb_fall_time: float = 0.0
     ignore_gravity: bool = False     # poses flagged IgnoreGravity: no vertical motion
     time: float = 0.0
+    _wall_normal: Optional[np.ndarray] = field(default=None, repr=False)   # of the wall run on
+    _spanned: bool = field(default=False, repr=False)   # climb_span ran this tick's clocks
 
     @classmethod
     def at(cls, world: World, position: Vec = (0.0, 0.0, 0.0), yaw: float = 0.0,
@@ -142,7 +217,8 @@ class Body:
             raise ValueError(f"root_motion must be 3 finite numbers, got {root_motion!r}")
         # 1. clocks (FrameUpdate) and commands
         if self.climbing:
-            self.climb_time += dt
+            if not stick:
+                self.climb_time += dt       # with the stick held climb_span runs the clocks
         else:
             self.climb_time = self.climb_fall_time = 0.0
         if self.jumping:
@@ -152,36 +228,88 @@ class Body:
         if not stick:
             self.can_climb = False
         v = self.velocity
-        boost = 0.0
-        hi = K.SPEED_MAX
-        if self.climbing and stick:
-            front = facing_vector(self.yaw)
-            side = np.array([-front[1], front[0], 0.0])     # the character's left
-            push = front * (K.CLIMB_SIDE_ACCEL / 2.0)
-            if self.climb_pose == K.POSE_CLIMB_RIGHT:
-                push = push - side * K.CLIMB_SIDE_ACCEL
-            elif self.climb_pose == K.POSE_CLIMB_LEFT:
-                push = push + side * K.CLIMB_SIDE_ACCEL
-            v[0] = min(max(v[0] + push[0] * dt, -K.CLIMB_SPEED_MAX), K.CLIMB_SPEED_MAX)
-            v[1] = min(max(v[1] + push[1] * dt, -K.CLIMB_SPEED_MAX), K.CLIMB_SPEED_MAX)
-            if self.climb_time < K.CLIMB_BOOST_TIME:
-                boost = K.CLIMB_BOOST
-                hi = K.CLIMB_SPEED_MAX
+        was_climbing = self.climbing
+        p0, v0 = self.controller.position.copy(), v.copy()
         # 2. one move: root motion + the exact displacement of the velocity
         decel = self._friction() * K.FRICTION
-        v0x, v0y, v0z = v.tolist()
-        dx, vx = friction_step(v0x, dt, decel)
-        dy, vy = friction_step(v0y, dt, decel)
-        if self.ignore_gravity:
-            dz, vz = 0.0, 0.0
+        self._spanned = False
+        if self.climbing and stick and not self.ignore_gravity:
+            (dx, dy, dz), (vx, vy, vz) = self._climb_tick(dt)
         else:
-            dz, vz = vertical_step(v0z, dt, boost - K.GRAVITY, -K.SPEED_MAX, hi)
+            dx, dy, dz, vx, vy, vz = self._free(v0, dt, decel)
         res = self.controller._move(rx + dx, ry + dy, rz + dz)
         v[0], v[1], v[2] = vx, vy, vz
         self.time += dt
         self._after_move(res, dt, stick)
+        if self.climbing and not was_climbing and not self.ignore_gravity:
+            self._start_within_tick(p0, v0, dt, decel)
         return TickResult(self.controller.position.copy(), v.copy(), res.motion, res.flags, res.normals,
                           self.on_ground, self.touching_wall, self.climb_pose, self.probe_ground, self.floating)
+
+    def _free(self, v0: np.ndarray, dt: float, decel: float) -> Tuple[float, ...]:
+        """Exact displacement and final speed off the wall (friction, gravity, the caps)."""
+        dx, vx = friction_step(float(v0[0]), dt, decel)
+        dy, vy = friction_step(float(v0[1]), dt, decel)
+        if self.ignore_gravity:
+            return dx, dy, 0.0, vx, vy, 0.0
+        dz, vz = vertical_step(float(v0[2]), dt, -K.GRAVITY, -K.SPEED_MAX, K.SPEED_MAX)
+        return dx, dy, dz, vx, vy, vz
+
+    def _push(self) -> np.ndarray:
+        """The horizontal push of a wall run: forward, plus sideways for 162/163."""
+        front = facing_vector(self.yaw)
+        side = np.array([-front[1], front[0], 0.0])     # the character's left
+        push = front * (K.CLIMB_SIDE_ACCEL / 2.0)
+        if self.climb_pose == K.POSE_CLIMB_RIGHT:
+            push = push - side * K.CLIMB_SIDE_ACCEL
+        elif self.climb_pose == K.POSE_CLIMB_LEFT:
+            push = push + side * K.CLIMB_SIDE_ACCEL
+        return push
+
+    def _climb_tick(self, dt: float, v0: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray]:
+        """A tick (or its end, from a run's start) on the wall: :func:`climb_span`, and when
+        the run ends inside it, the rest of it in free flight."""
+        v0 = self.velocity if v0 is None else v0
+        span = climb_span(v0, dt, self._push(), self.climb_time, self.climb_fall_time, self._wall_normal)
+        self.climb_time, self.climb_fall_time = span.climb_time, span.fall_time
+        self._spanned = True
+        d, v = span.motion, span.velocity
+        if span.ended:
+            self.climb_pose = None
+            rest = dt - span.duration
+            if rest > 0.0:
+                fx, fy, fz, vx, vy, vz = self._free(v, rest, 0.0)
+                d = d + np.array([fx, fy, fz])
+                v = np.array([vx, vy, vz])
+        return d, v
+
+    def _start_within_tick(self, p0: np.ndarray, v0: np.ndarray, dt: float, decel: float) -> None:
+        """A wall run starts when its conditions are met *inside* the tick (the wall touched,
+        0.15 s into the jump), not at the tick's end: the tick's rest is redone on the wall
+        (the difference moved along the wall), so the run does not depend on the tick."""
+        n = self._wall_normal
+        start = 0.0
+        if n is not None:
+            vin = float(v0[0] * n[0] + v0[1] * n[1])
+            gap = float((self.controller.position[0] - p0[0]) * n[0] + (self.controller.position[1] - p0[1]) * n[1])
+            if vin < 0.0:
+                start = min(max(gap / vin, 0.0), dt)      # when the wall was reached
+        start = max(start, dt - (self.jump_time - K.CLIMB_MIN_JUMP_TIME))
+        start = min(max(start, 0.0), dt)
+        rest = dt - start
+        if rest <= 0.0:
+            return
+        fx, fy, fz, vx, vy, vz = self._free(v0, start, decel)
+        if vz <= K.CLIMB_MIN_RISE:
+            return
+        ex, ey, ez, *_ = self._free(v0, dt, decel)
+        self.climb_time = self.climb_fall_time = 0.0
+        d, v = self._climb_tick(rest, np.array([vx, vy, vz]))
+        delta = d - np.array([ex - fx, ey - fy, ez - fz])
+        if n is not None:                                   # at the wall either way
+            delta[:2] -= float(delta[0] * n[0] + delta[1] * n[1]) * n[:2]
+        self.controller._move(float(delta[0]), float(delta[1]), float(delta[2]))
+        self.velocity[:] = v
 
     def _friction(self) -> float:
         """The friction factor for this tick, from the contacts of the last one."""
@@ -201,6 +329,13 @@ class Body:
         bits = int(res.flags)
         below, sides, above = bool(bits & 4), bool(bits & 1), bool(bits & 2)
         self.touching_wall = sides
+        walls = [nn for nn in res.normals if abs(float(nn[2])) < 0.7]
+        if sides and walls:
+            w = min(walls, key=lambda nn: abs(float(nn[2])))
+            h = math.hypot(float(w[0]), float(w[1]))
+            self._wall_normal = np.array([w[0] / h, w[1] / h, 0.0]) if h > 0.0 else None
+        elif not self.climbing:
+            self._wall_normal = None
         self.ceiling = above
         if res.flat_ground:
             # the move came down inside a level face under the axis: the probe's hit, 1.5 + gap
@@ -213,7 +348,7 @@ class Body:
         if self.climbing:
             if not sides or below or self.probe_ground:
                 self.climb_pose = None          # left the wall or reached the ground: fall
-            elif v[2] < K.CLIMB_FALL_SPEED:
+            elif v[2] < K.CLIMB_FALL_SPEED and not self._spanned:
                 self.climb_fall_time += dt
                 if self.climb_fall_time > K.CLIMB_FALL_TIME:
                     self.climb_pose = None      # sinking for half a second: falls off

@@ -9,7 +9,7 @@ from hypothesis import given, settings, strategies as st
 
 from meteor_anim.motion import Body, World
 from meteor_anim.motion import constants as K
-from meteor_anim.motion.body import friction_step, vertical_step
+from meteor_anim.motion.body import climb_span, friction_step, vertical_step
 from meteor_anim.motion.scene import closed_room
 
 from .helpers import world, walk
@@ -114,6 +114,58 @@ def test_wall_run_rises_then_falls_off() -> None:
     assert ticks[last + 1].position[2] < top                    # it fell off, sinking
     assert (last - first) / 30 < K.CLIMB_BOOST_TIME + K.CLIMB_FALL_TIME + 0.5
     assert ticks[-1].on_ground and ticks[-1].climb_pose is None  # back on the floor, not on the wall
+
+
+def _run_apex_and_end(yaw_deg: float, hz: int):
+    """A jump toward the wall at ``yaw_deg`` from it: (pose, apex, time the run ended).  The
+    apex between ticks is found exactly in free flight (``z + vz^2 / 2g``); on the wall the
+    net deceleration is only 200, so a tick's sample is within 0.25 of it even at 10 Hz."""
+    b = Body.at(world({"min": [-300, -80, 0], "max": [300, -40, 600]}), yaw=math.radians(yaw_deg))
+    b.step(1 / hz)
+    b.jump()
+    b.velocity[1] = -K.JUMP_FORWARD
+    ticks = walk(b, (0, 0, 0), 4.0, hz)
+    pose = next(t.climb_pose for t in ticks if t.climb_pose is not None)
+    apex = max(t.position[2] + (0.0 if t.climb_pose is not None else max(t.velocity[2], 0.0) ** 2
+                                / (2 * K.GRAVITY)) for t in ticks)
+    last = max(i for i, t in enumerate(ticks) if t.climb_pose is not None)
+    return pose, apex, (last + 1) / hz
+
+
+@pytest.mark.parametrize("yaw, pose", [(0.0, K.POSE_CLIMB_UP), (30.0, K.POSE_CLIMB_LEFT),
+                                       (45.0, K.POSE_CLIMB_LEFT), (-45.0, K.POSE_CLIMB_RIGHT),
+                                       (60.0, K.POSE_CLIMB_LEFT)])
+def test_wall_run_does_not_depend_on_the_tick(yaw: float, pose: int) -> None:
+    """The climb (800 boost against 1000 gravity, upward cap 180, each horizontal axis +-180,
+    the start, leaving the wall and falling off all inside a tick) is integrated exactly:
+    the same run at 120, 60, 30 and 10 ticks/s peaks within 0.5 and ends within one tick."""
+    ref_pose, ref_apex, ref_end = _run_apex_and_end(yaw, 120)
+    assert ref_pose == pose and ref_apex > 90.0                 # well above a plain jump's 68
+    for hz in (60, 30, 10):
+        p, apex, end = _run_apex_and_end(yaw, hz)
+        assert p == pose
+        assert apex == pytest.approx(ref_apex, abs=0.5), hz
+        assert abs(end - ref_end) <= 1.0 / hz + 1e-9, hz
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-180, 180), st.floats(-180, 180), st.floats(-200, 180), st.floats(0.0, 2.5),
+       st.floats(0.0, 0.6), st.floats(1e-3, 0.3), st.floats(0.0, 2 * math.pi))
+def test_climb_span_composes(vx: float, vy: float, vz: float, ct: float, ft: float, dt: float,
+                             a: float) -> None:
+    """Two half spans equal one span (when the run does not end inside): no tick dependence."""
+    push = (1250.0 * math.cos(a), 1250.0 * math.sin(a))
+    one = climb_span((vx, vy, vz), dt, push, ct, ft, None)
+    h1 = climb_span((vx, vy, vz), dt / 2, push, ct, ft, None)
+    if one.ended or h1.ended:
+        return
+    h2 = climb_span(h1.velocity, dt / 2, push, h1.climb_time, h1.fall_time, None)
+    if h2.ended:
+        return
+    assert np.allclose(h1.motion + h2.motion, one.motion, atol=1e-7)
+    assert np.allclose(h2.velocity, one.velocity, atol=1e-7)
+    assert h2.fall_time == pytest.approx(one.fall_time, abs=1e-9)
+    assert abs(one.velocity[0]) <= K.CLIMB_SPEED_MAX + 1e-9 and abs(one.velocity[1]) <= K.CLIMB_SPEED_MAX + 1e-9
 
 
 def test_wall_run_pose_follows_the_rays() -> None:
