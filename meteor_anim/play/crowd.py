@@ -29,6 +29,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from ..model import timing as T
+from ..model.action_flags import GAME_FLAGS, ActionFlags, resolve_flags
 from ..model.character import Character
 from ..model.clock import DECIDE_AT_BLEND, DECIDE_NOW
 from ..runtime import jobs
@@ -74,12 +75,15 @@ class Crowd:
         turn_with_root: let ``d_base``'s turn about Z turn the facing (off, as in the game).
         table: a prebuilt :class:`PoseTable` (default: ``PoseTable.of(character, poses)``, built once
             per character and pose list, then shared).
+        flags: the per-pose movement flags (default the game's action table,
+            :data:`~meteor_anim.model.action_flags.GAME_FLAGS`); poses in ``ignore_move`` give no
+            root motion.  ``None`` or an empty :class:`ActionFlags`: every pose moves by its root motion.
     """
 
     def __init__(self, character: Character, count: int = 1, *, poses: Optional[Sequence[int]] = None,
                  idle: int = 0, fall: int = T.FALL_POSE, mode: str = "freeze", loop: str = "game",
                  mover: Optional[Mover] = None, turn_with_root: bool = False,
-                 table: Optional[PoseTable] = None) -> None:
+                 table: Optional[PoseTable] = None, flags: Optional[ActionFlags] = GAME_FLAGS) -> None:
         if not (isinstance(count, (int, np.integer)) and 1 <= int(count) <= MAX_CROWD):
             raise PlayerError(f"count must be an integer in [1, {MAX_CROWD}], got {count!r}")
         if loop not in LOOP_MODES:
@@ -91,6 +95,9 @@ class Crowd:
         self.count, self.loop = c, loop
         self.mover: Mover = mover if mover is not None else PlaneMover()
         self.turn_with_root = bool(turn_with_root)
+        self.flags = resolve_flags(flags)
+        #: by pose index: the pose gives no root motion (the action table's IgnoreMove)
+        self.ignore_move = np.array([int(i) in self.flags.ignore_move for i in tb.pose_ids], bool)
         self.idle = tb.optional_index(idle)
         if self.idle < 0:
             self.idle = 0
@@ -549,7 +556,9 @@ class Crowd:
         self._locate(None)
         d_cur = self._track_now(None)
         delta = rm.tick_delta(self.d_prev, d_cur, wrapped, *self._loop_track(p))
+        delta[self.ignore_move[p]] = 0.0
         if d_old is not None:
+            d_old[self.ignore_move[self.old_pose[cf]]] = 0.0
             w = ramp(self.blend_t[cf], self.blend_len[cf])[:, None]
             delta[cf] = w * delta[cf] + (1.0 - w) * d_old
         delta = np.where(running[:, None], delta, 0.0)

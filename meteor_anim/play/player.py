@@ -22,7 +22,7 @@ class ActionPlayer:
     """Plays a character's poses: :meth:`play`, :meth:`queue`, :meth:`update`.
 
     Keyword arguments are those of :class:`Crowd` (``poses``, ``idle``, ``fall``, ``mode``,
-    ``loop``, ``mover``, ``turn_with_root``, ``table``).
+    ``loop``, ``mover``, ``turn_with_root``, ``table``, ``flags``).
     """
 
     def __init__(self, character: Character, **options: Any) -> None:
