@@ -9,13 +9,13 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, Iterator, List, Optional, Union
+from typing import Any, Dict, Iterator, List, Optional, Tuple, Union
 
 from .. import formats
 from ..formats.amb import AmbFile
 from ..errors import MeteorError, MissingDataError
 from ..formats.pos import Pose, PosFile
-from .clip import SOURCE_OWN, SOURCE_SHARED, Clip, build_clip, pose_playable
+from .clip import SOURCE_OWN, SOURCE_SHARED, Clip, build_clip, pose_frame_indices
 from .folder import SHARED_AMB, GameFolder
 from .mesh import Mesh, build_mesh
 from .skeleton import Skeleton
@@ -54,9 +54,11 @@ class Character:
     lod: Optional[str] = None
     notes: List[str] = field(default_factory=list)
     _clips: Dict[int, Clip] = field(default_factory=dict, repr=False)
-    # a pose's playability, by what it depends on (an edited pose is checked again): an
-    # export asks while selecting poses and again for every row of its pose table
-    _playable: Dict[tuple, bool] = field(default_factory=dict, repr=False)
+    # a pose's record indices (None: not playable) and its clock, by what they depend on (an
+    # edited pose is checked again): an export asks while selecting poses, for every row of
+    # its pose table and for the clip, which takes both from here (one check, one clock)
+    _playable: Dict[tuple, Tuple[Pose, Any]] = field(default_factory=dict, repr=False)
+    _timings: Dict[tuple, Tuple[Pose, Optional[PoseTiming]]] = field(default_factory=dict, repr=False)
 
     # poses ----------------------------------------------------------------------------
     def pose(self, pose_id: int) -> Pose:
@@ -69,11 +71,16 @@ class Character:
 
     def is_playable(self, pose: Union[int, Pose]) -> bool:
         p = pose if isinstance(pose, Pose) else self.pose(pose)
+        return self._frame_indices(p) is not None
+
+    def _frame_indices(self, p: Pose) -> Any:
+        """The pose's record indices in its source, or None when it is not playable (kept;
+        the pose is held with them so its id is not reused while the entry lives)."""
         key = (id(p), p.source, p.start, p.end)
-        ok = self._playable.get(key)
-        if ok is None:
-            ok = self._playable[key] = pose_playable(p, self.sources)
-        return ok
+        hit = self._playable.get(key)
+        if hit is None:
+            hit = self._playable[key] = (p, pose_frame_indices(p, self.sources))
+        return hit[1]
 
     def playable_poses(self) -> List[Pose]:
         return [p for p in (self.poses or []) if self.is_playable(p)]
@@ -82,7 +89,12 @@ class Character:
         """The clip of a pose (built on first use, then kept)."""
         c = self._clips.get(int(pose_id))
         if c is None:
-            c = build_clip(self.skeleton, self.pose(pose_id), self.sources)
+            p = self.pose(pose_id)
+            idx = self._frame_indices(p)
+            if idx is None:   # not playable: build_clip says why
+                c = build_clip(self.skeleton, p, self.sources)
+            else:
+                c = build_clip(self.skeleton, p, self.sources, timing=self.timing(p), indices=idx)
             self._clips[int(pose_id)] = c
         return c
 
@@ -92,12 +104,19 @@ class Character:
 
     def timing(self, pose: Pose) -> Optional[PoseTiming]:
         """The pose's clock even when its frames are absent (fps from a found source, else 30);
-        None when it cannot be timed (empty, inverted, longer than MAX_POSE_FRAMES)."""
+        None when it cannot be timed (empty, inverted, longer than MAX_POSE_FRAMES).  Built
+        once per pose and kept: the pose table, the viewer and the pose's clip share it."""
         amb = self.sources.get(pose.source) if pose.source is not None else None
-        try:
-            return PoseTiming.from_pose(pose, amb.fps if amb is not None else DEFAULT_FPS)
-        except NotPlayableError:
-            return None
+        fps = amb.fps if amb is not None else DEFAULT_FPS
+        key = (id(pose), pose.source, pose.start, pose.end, fps)
+        hit = self._timings.get(key)
+        if hit is None:
+            try:
+                tm: Optional[PoseTiming] = PoseTiming.from_pose(pose, fps)
+            except NotPlayableError:
+                tm = None
+            hit = self._timings[key] = (pose, tm)
+        return hit[1]
 
     # reporting -------------------------------------------------------------------------
     def summary(self) -> Dict[str, object]:

@@ -107,8 +107,13 @@ def _finite(a: np.ndarray) -> bool:
     return bool(np.isfinite(a).all() and (np.abs(a) <= MAX_ABS_FLOAT).all())
 
 
-def build_clip(skeleton: Skeleton, pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> Clip:
-    """Clip for ``pose`` from ``sources`` (source number -> AmbFile or None if not found)."""
+def build_clip(skeleton: Skeleton, pose: Pose, sources: Mapping[int, Optional[AmbFile]], *,
+               timing: Optional[PoseTiming] = None, indices: Optional[np.ndarray] = None) -> Clip:
+    """Clip for ``pose`` from ``sources`` (source number -> AmbFile or None if not found).
+
+    ``timing`` and ``indices`` (the pose's record indices, :func:`pose_frame_indices`) are
+    what a caller already found for the pose (Character keeps both per pose): given, they
+    are used as they are, so the clock is built and the frames checked once per pose."""
     if pose.source is None or pose.start is None or pose.end is None:
         raise ClipError(f"pose {pose.id} is empty (no source/start/end)")
     amb = sources.get(pose.source)
@@ -117,43 +122,46 @@ def build_clip(skeleton: Skeleton, pose: Pose, sources: Mapping[int, Optional[Am
                                " not found")
     if pose.end < pose.start:
         raise ClipError(f"pose {pose.id}: End {pose.end} is before Start {pose.start}")
-    try:   # checked before anything is allocated: End 2147483647 must cost nothing
-        first, last = amb.first_frame, amb.last_frame
-        timing = PoseTiming.from_pose(pose, amb.fps, None if first is None or last is None else (first, last),
-                                      source=SOURCE_FILES.get(pose.source, f"source {pose.source}"))
-    except NotPlayableError as e:
-        raise ClipError(str(e)) from None
+    if timing is None:
+        try:   # checked before anything is allocated: End 2147483647 must cost nothing
+            first, last = amb.first_frame, amb.last_frame
+            timing = PoseTiming.from_pose(pose, amb.fps, None if first is None or last is None else (first, last),
+                                          source=SOURCE_FILES.get(pose.source, f"source {pose.source}"))
+        except NotPlayableError as e:
+            raise ClipError(str(e)) from None
     frames = np.arange(pose.start, pose.end + 1, dtype=np.int64)
-    try:
-        idx = amb.frame_indices(frames)
-    except (KeyError, IndexError, ValueError) as e:
-        raise ClipError(f"pose {pose.id}: frames {pose.start}..{pose.end} not all in "
-                        f"{SOURCE_FILES.get(pose.source)} (frames {amb.first_frame}..{amb.last_frame})") from e
-    rot, trans = frame_pose(skeleton, amb, idx)
+    if indices is None:
+        try:
+            indices = amb.frame_indices(frames)
+        except (KeyError, IndexError, ValueError) as e:
+            raise ClipError(f"pose {pose.id}: frames {pose.start}..{pose.end} not all in "
+                            f"{SOURCE_FILES.get(pose.source)} (frames {amb.first_frame}..{amb.last_frame})") from e
+    rot, trans = frame_pose(skeleton, amb, indices)
     return Clip(pose.id, pose.name or "", pose.source, frames.astype(np.int32), timing, rot, trans,
                 float(amb.fps))
 
 
-def pose_playable(pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> bool:
-    """Whether every frame of ``pose`` is present in the source it names."""
+def pose_frame_indices(pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> Optional[np.ndarray]:
+    """Record indices of every frame of ``pose`` in the source it names, or None when the
+    pose is not playable (empty, inverted, too long, or frames absent)."""
     if pose.source is None or pose.start is None or pose.end is None or pose.end < pose.start:
-        return False
+        return None
     amb = sources.get(pose.source)
     if amb is None or amb.num_frames == 0:
-        return False
+        return None
     first, last = amb.first_frame, amb.last_frame
     if first is None or last is None:   # only without frames, excluded above
-        return False
+        return None
     try:
         check_frames(pose.id, pose.start, pose.end, (first, last))
     except NotPlayableError:
-        return False
-    return _contiguous(amb, pose.start, pose.end)
-
-
-def _contiguous(amb: AmbFile, start: int, end: int) -> bool:
+        return None
     try:
-        amb.frame_indices(np.arange(start, end + 1))
-        return True
+        return amb.frame_indices(np.arange(pose.start, pose.end + 1, dtype=np.int64))
     except (KeyError, IndexError, ValueError, MeteorError):
-        return False
+        return None
+
+
+def pose_playable(pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> bool:
+    """Whether every frame of ``pose`` is present in the source it names."""
+    return pose_frame_indices(pose, sources) is not None

@@ -34,3 +34,26 @@ def test_frames_out_of_range_is_a_clip_error(data_dir: Path):
     pose_bad = dataclasses.replace(pose, start=10_000, end=10_010)
     with pytest.raises(ClipError, match="not all in"):
         build_clip(ch.skeleton, pose_bad, ch.sources)
+
+
+def test_clip_reuses_the_characters_clock_and_frame_check(data_dir: Path):
+    """One clock and one frame check per pose: the clip takes the PoseTiming the pose table
+    reads (Character.timing) and the record indices the playability check found, and the
+    clip equals one built from scratch."""
+    ch = load_character(data_dir, 0, with_mesh=False)
+    for p in ch.playable_poses()[:5]:
+        clip = ch.clip(p.id)
+        assert clip.timing is ch.timing(p)
+        fresh = build_clip(ch.skeleton, p, ch.sources)
+        assert np.array_equal(fresh.timing.key_times, clip.timing.key_times)
+        assert (fresh.timing.loop, fresh.timing.entry_frame) == (clip.timing.loop, clip.timing.entry_frame)
+        assert np.array_equal(fresh.frame_numbers, clip.frame_numbers)
+        assert fresh.rotations.tobytes() == clip.rotations.tobytes()
+        assert fresh.translations.tobytes() == clip.translations.tobytes()
+    # a pose the check refused: the character's clip still says why, as build_clip does
+    ch = load_character(data_dir, 0, with_mesh=False)
+    assert ch.poses is not None
+    ch.poses.poses[0] = dataclasses.replace(ch.poses.poses[0], start=10_000, end=10_010)
+    assert not ch.is_playable(ch.poses.poses[0].id)
+    with pytest.raises(ClipError, match="not all in"):
+        ch.clip(ch.poses.poses[0].id)
