@@ -115,12 +115,14 @@ class WorldMover:
         ground = np.zeros(c, bool)
         wall = np.zeros(c, bool)
         cr = self.crowd
+        started = self._started(cr)
         for i, b in enumerate(self.bodies):
             if not np.array_equal(position[i], b.position):
                 b.controller.position = position[i]        # placed by the player: a teleport
             d = np.array(delta[i], dtype=np.float64)
             if cr is not None:
                 b.yaw = float(cr.facing[i])
+                self._pose_flags(cr, i, b, bool(started[i]))
                 if self.warp and not math.isnan(self.targets[i, 0]):
                     d = self._warp(cr, i, d, dt)
             j = None if math.isnan(self._jump[i]) else float(self._jump[i])
@@ -136,6 +138,26 @@ class WorldMover:
         if cr is not None and self.snap:
             self._snap(cr)
         return Moved(out, ground, wall)
+
+    def _started(self, cr: Optional["Crowd"]) -> np.ndarray:
+        """Which characters began a pose since the last move (read before the snap updates it)."""
+        if cr is None:
+            return np.zeros(len(self.bodies), bool)
+        seen = self._seen_pose
+        return (cr.pose != seen) | cr.fresh if seen is not None else np.ones(cr.count, bool)
+
+    def _pose_flags(self, cr: "Crowd", i: int, b: Body, started: bool) -> None:
+        """The action table's flags of the playing pose (``cr.flags``): IgnoreGravity holds the
+        vertical speed at zero while the pose plays; a pose flagged IgnoreXZVelocity scales the
+        horizontal speed by ``xz_velocity_scale`` once, when it starts (the remake's
+        ResetWorldVelocity at ChangeAction)."""
+        fl = cr.flags
+        pid = int(cr.table.pose_ids[cr.pose[i]])
+        b.ignore_gravity = pid in fl.ignore_gravity
+        if b.ignore_gravity:
+            b.velocity[2] = 0.0
+        if started and pid in fl.ignore_xz_velocity:
+            b.velocity[:2] *= fl.xz_velocity_scale
 
     def _climb_pose(self, cr: "Crowd", i: int, pose: Optional[int]) -> None:
         """A wall run starts its pose (161-163, when the character has it); leaving the wall
