@@ -126,6 +126,10 @@ def climb_span(v0: Floats, dt: float, push: Floats, climb_time: float,
     return ClimbSpan(np.array(d), np.array(v), t, climb_time, fall_time, ended)
 
 
+#: the directions of a jump's horizontal speed (relative to the facing)
+JUMP_DIRECTIONS = ("forward", "back", "left", "right")
+
+
 def facing_vector(yaw: float) -> np.ndarray:
     """The character's front for a facing angle (radians about +Z; 0 faces native -Y)."""
     return np.array([math.sin(yaw), -math.cos(yaw), 0.0])
@@ -191,11 +195,35 @@ class Body:
     def climbing(self) -> bool:
         return self.climb_pose is not None
 
-    def jump(self, speed: float = K.JUMP_SPEED) -> None:
-        """Take off upward at ``speed`` (the full jump is 368.8: apex 68)."""
+    def jump(self, speed: float = K.JUMP_SPEED, direction: Optional[str] = None) -> None:
+        """Take off upward at ``speed`` (the full jump is 368.8: apex 68); with a ``direction``
+        (:data:`JUMP_DIRECTIONS`, relative to the facing) also the game's horizontal jump
+        speed: 180 forward, 100 back, left or right (replacing the horizontal speed)."""
         if not (math.isfinite(speed) and 0.0 <= speed <= K.SPEED_MAX):
             raise ValueError(f"jump speed must be in [0, {K.SPEED_MAX:g}], got {speed!r}")
+        if direction is not None and direction not in JUMP_DIRECTIONS:
+            raise ValueError(f"jump direction must be one of {', '.join(JUMP_DIRECTIONS)}, got {direction!r}")
         self.velocity[2] = speed
+        if direction is not None:
+            front = facing_vector(self.yaw)
+            left = np.array([-front[1], front[0], 0.0])
+            h = {"forward": front * K.JUMP_FORWARD, "back": -front * K.JUMP_OTHER,
+                 "left": left * K.JUMP_OTHER, "right": -left * K.JUMP_OTHER}[direction]
+            self.velocity[0], self.velocity[1] = float(h[0]), float(h[1])
+        self._take_off()
+
+    def wall_kick(self) -> bool:
+        """Kick off the wall of a wall run: 100 away from the wall (along its normal) and
+        447.2 up, a new jump.  Off a wall it does nothing and returns False."""
+        n = self._wall_normal
+        if not self.climbing or n is None:
+            return False
+        self.velocity[:] = (float(n[0]) * K.WALL_KICK_SIDE, float(n[1]) * K.WALL_KICK_SIDE, K.WALL_KICK_UP)
+        self._take_off()
+        return True
+
+    def _take_off(self) -> None:
+        """A jump starts: its clock, one wall run allowed, off the ground and off any wall."""
         self.jumping = True
         self.jump_time = 0.0
         self.can_climb = True
@@ -205,10 +233,11 @@ class Body:
 
     # ------------------------------------------------------------------ the tick
     def step(self, dt: float, root_motion: Vec = (0.0, 0.0, 0.0), *, jump: Optional[float] = None,
-             stick: bool = True) -> TickResult:
+             stick: bool = True, direction: Optional[str] = None, kick: bool = False) -> TickResult:
         """Advance by ``dt`` seconds with this tick's root motion (world space, already turned
-        by the facing).  ``jump``: a take-off speed; ``stick``: the stick is held forward (the
-        game needs it to start and feed a wall run)."""
+        by the facing).  ``jump``: a take-off speed (``direction``: its horizontal speed, see
+        :meth:`jump`); ``kick``: a wall kick (:meth:`wall_kick`); ``stick``: the stick is held
+        forward (the game needs it to start and feed a wall run)."""
         if not (math.isfinite(dt) and 0.0 < dt <= 1.0):
             raise ValueError(f"dt must be in (0, 1] seconds, got {dt!r}")
         rx, ry, rz = (root_motion.tolist() if isinstance(root_motion, np.ndarray)
@@ -224,7 +253,9 @@ class Body:
         if self.jumping:
             self.jump_time += dt
         if jump is not None:
-            self.jump(jump)
+            self.jump(jump, direction)
+        if kick:
+            self.wall_kick()
         if not stick:
             self.can_climb = False
         v = self.velocity

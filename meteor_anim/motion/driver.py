@@ -34,7 +34,7 @@ import numpy as np
 from ..play.mover import Moved
 from ..play import root_motion as rm
 from . import constants as K
-from .body import Body, TickResult
+from .body import JUMP_DIRECTIONS, Body, TickResult
 from .controller import CharacterController
 from .world import Vec, World
 
@@ -69,6 +69,8 @@ class WorldMover:
         self.last: List[Optional[TickResult]] = [None] * int(count)
         self.targets = np.full((int(count), 3), np.nan)
         self._jump = np.full(int(count), np.nan)
+        self._jump_dir: List[Optional[str]] = [None] * int(count)
+        self._kick = np.zeros(int(count), bool)
         self.snap, self.warp = bool(snap), bool(warp)
         self.turn_rate = math.radians(turn_rate_deg)
         self.max_scale, self.reach = float(max_scale), float(reach)
@@ -88,11 +90,19 @@ class WorldMover:
         return self
 
     # commands ---------------------------------------------------------------------------
-    def jump(self, char: int, speed: float = K.JUMP_SPEED) -> None:
-        """Take off at ``speed`` on the next tick (368.8: the full jump, apex 68)."""
+    def jump(self, char: int, speed: float = K.JUMP_SPEED, direction: Optional[str] = None) -> None:
+        """Take off at ``speed`` on the next tick (368.8: the full jump, apex 68); ``direction``
+        (forward/back/left/right) adds the game's horizontal jump speed (180 forward, else 100)."""
         if not (math.isfinite(speed) and 0.0 <= speed <= K.SPEED_MAX):
             raise ValueError(f"jump speed must be in [0, {K.SPEED_MAX:g}], got {speed!r}")
+        if direction is not None and direction not in JUMP_DIRECTIONS:
+            raise ValueError(f"jump direction must be one of {', '.join(JUMP_DIRECTIONS)}, got {direction!r}")
         self._jump[int(char)] = speed
+        self._jump_dir[int(char)] = direction
+
+    def wall_kick(self, char: int) -> None:
+        """Kick off the wall on the next tick (100 away from it, 447.2 up), when on a wall run."""
+        self._kick[int(char)] = True
 
     def set_target(self, char: int, target: Optional[Vec]) -> None:
         """Lock a target point (native space), or drop it with None."""
@@ -126,9 +136,10 @@ class WorldMover:
                 if self.warp and not math.isnan(self.targets[i, 0]):
                     d = self._warp(cr, i, d, dt)
             j = None if math.isnan(self._jump[i]) else float(self._jump[i])
-            self._jump[i] = np.nan
+            jd, kick = self._jump_dir[i], bool(self._kick[i])
+            self._jump[i], self._jump_dir[i], self._kick[i] = np.nan, None, False
             was = b.climb_pose
-            r = b.step(dt, d, jump=j)
+            r = b.step(dt, d, jump=j, direction=jd, kick=kick)
             self.last[i] = r
             if cr is not None and r.climb_pose != was:
                 self._climb_pose(cr, i, r.climb_pose)

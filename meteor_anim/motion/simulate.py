@@ -2,8 +2,10 @@
 
 The player's runner (:func:`meteor_anim.play.simulate.simulate`) with a :class:`WorldMover`
 (the endless floor at z = 0 unless a world is given) and two more script actions:
-``{"t": 1.0, "jump": 368.8}`` (take-off speed) and ``{"t": 2.0, "target": [x, y, z]}`` /
-``{"t": 2.0, "target": null}``.  Each tick gains ``contact_normal``: the normal of the most
+``{"t": 1.0, "jump": 368.8}`` (take-off speed; ``"direction": "forward"`` (or back, left,
+right) adds the game's horizontal jump speed, 180 forward, 100 otherwise),
+``{"t": 1.2, "wall_kick": true}`` (off a wall run: 100 away from the wall, 447.2 up; nothing
+off a wall) and ``{"t": 2.0, "target": [x, y, z]}`` / ``{"t": 2.0, "target": null}``.  Each tick gains ``contact_normal``: the normal of the most
 wall-like surface the character touched in that tick (``[x, y, z]``), or null.
 ``on_ground`` and ``touching_wall`` are the controller's.
 """
@@ -34,7 +36,11 @@ def _mover(crowd: Crowd) -> WorldMover:
 
 
 def _jump(crowd: Crowd, cmd: Command) -> None:
-    _mover(crowd).jump(0, float(cmd.value))
+    _mover(crowd).jump(0, float(cmd.value), cmd.extra.get("direction"))
+
+
+def _wall_kick(crowd: Crowd, cmd: Command) -> None:
+    _mover(crowd).wall_kick(0)
 
 
 def _target(crowd: Crowd, cmd: Command) -> None:
@@ -42,7 +48,7 @@ def _target(crowd: Crowd, cmd: Command) -> None:
 
 
 #: the player's handlers plus character motion's
-MOTION_HANDLERS = {**HANDLERS, "jump": _jump, "target": _target}
+MOTION_HANDLERS = {**HANDLERS, "jump": _jump, "target": _target, "wall_kick": _wall_kick}
 
 
 def simulate(character: Character, script: Script, world: Optional[World] = None, *,

@@ -13,8 +13,9 @@ A command has a time ``t`` and exactly one action (a key of :data:`ACTIONS`); ``
 schema is JSON Schema (checked with the ``jsonschema`` package), strict about unknown keys
 so a misspelt field is named instead of ignored; a bad script raises :class:`ScriptError`
 with one line naming the file and the field (``S.json: commands[1].t: -1 is less than the
-minimum of 0``).  ``jump`` (take-off speed) and ``target`` (``[x, y, z]`` or null) are
-character motion's; :mod:`meteor_anim.motion.simulate` handles them.
+minimum of 0``).  ``jump`` (take-off speed, optional ``direction``: forward, back, left or
+right for the game's horizontal jump speed), ``target`` (``[x, y, z]`` or null) and
+``wall_kick`` (``true``) are character motion's; :mod:`meteor_anim.motion.simulate` handles them.
 """
 from __future__ import annotations
 
@@ -57,8 +58,9 @@ ACTIONS: Dict[str, Tuple[Dict[str, Any], Dict[str, Dict[str, Any]]]] = {
     "play": (_POSE, {"blend": _BLEND, "mode": _MODE}),
     "queue": (_POSE, {"blend": _BLEND, "mode": _MODE}),
     "face_deg": (_ANGLE, {}),
-    "jump": (_SPEED, {}),
+    "jump": (_SPEED, {"direction": {"enum": ["forward", "back", "left", "right"]}}),
     "target": (_TARGET, {}),
+    "wall_kick": ({"const": True}, {}),
 }
 
 

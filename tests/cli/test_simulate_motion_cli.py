@@ -66,6 +66,9 @@ def test_bad_world_exits_2_with_one_line(sample_folder, tmp_path, capsys, world,
     ({"t": 0, "jump": 900}, "commands[0].jump"),
     ({"t": 0, "target": [1, 2]}, "commands[0].target"),
     ({"t": 0, "target": "here"}, "commands[0].target"),
+    ({"t": 0, "jump": 368.8, "direction": "up"}, "commands[0].direction"),
+    ({"t": 0, "wall_kick": False}, "commands[0].wall_kick"),
+    ({"t": 0, "wall_kick": True, "direction": "left"}, "commands[0]"),
 ])
 def test_bad_motion_commands_exit_2(sample_folder, tmp_path, capsys, cmd, msg) -> None:
     s = _write(tmp_path, "s.json", {"dt": 0.1, "duration": 1.0, "commands": [cmd]})
@@ -78,3 +81,21 @@ def test_json_scene_with_up_y_flag_is_refused(sample_folder, tmp_path, capsys) -
     s, w = _write(tmp_path, "s.json", {"dt": 0.1, "duration": 0.2}), _write(tmp_path, "w.json", WORLD)
     assert main(["simulate", str(sample_folder), "-c", "0", "--script", s, "--world", w, "--up", "y"]) == 2
     assert "up" in capsys.readouterr().err
+
+
+def test_jump_direction_and_wall_kick(sample_folder, tmp_path, capsys) -> None:
+    """A forward jump (180 along the facing, native -Y at facing 0) into a wall starts a wall
+    run; the kick then sends the character 100 back off the wall and 447.2 up."""
+    script = {"dt": 1 / 60, "duration": 1.2, "commands": [{"t": 0.1, "jump": 368.8, "direction": "forward"},
+                                                           {"t": 0.5, "wall_kick": True}]}
+    world = {"boxes": [{"min": [-300, -300, -10], "max": [300, 300, 0]},
+                       {"min": [-300, -80, 0], "max": [300, -40, 600]}]}
+    s, w = _write(tmp_path, "s.json", script), _write(tmp_path, "w.json", world)
+    assert main(["simulate", str(sample_folder), "-c", "0", "--script", s, "--world", w, "--json"]) == 0
+    ticks = json.loads(capsys.readouterr().out)["ticks"]
+    flight = [t for t in ticks if 0.1 < t["t"] < 0.15]
+    assert flight and all(t["velocity"][1] == pytest.approx(-180.0, abs=1e-6) for t in flight)
+    assert any(t["touching_wall"] for t in ticks if t["t"] < 0.5)
+    kicked = next(t for t in ticks if t["t"] > 0.5)
+    assert kicked["velocity"][1] > 60.0 and kicked["velocity"][2] > 400.0
+    assert ticks[-1]["position"][1] > -20.0                          # back off the wall

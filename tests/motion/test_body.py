@@ -219,3 +219,52 @@ def test_random_soak_in_closed_room() -> None:
         if b.controller.distance() < -1e-6:
             inside += 1
     assert (escaped, inside) == (0, 0)
+
+
+@pytest.mark.parametrize("direction, speed, along", [("forward", K.JUMP_FORWARD, (1.0, 0.0)),
+                                                     ("back", K.JUMP_OTHER, (-1.0, 0.0)),
+                                                     ("left", K.JUMP_OTHER, (0.0, 1.0)),
+                                                     ("right", K.JUMP_OTHER, (0.0, -1.0))])
+def test_jump_direction_sets_the_games_horizontal_speed(direction: str, speed: float, along) -> None:
+    """180 forward, 100 in the other directions, relative to the facing; the apex stays 68."""
+    yaw = math.radians(30)
+    b = Body.at(world(), yaw=yaw)
+    b.step(1 / 30)
+    ticks = [b.step(1 / 30, jump=K.JUMP_SPEED, direction=direction)] + walk(b, (0, 0, 0), 0.6, 30)
+    front = np.array([math.sin(yaw), -math.cos(yaw)])
+    left = np.array([-front[1], front[0]])
+    want = speed * (along[0] * front + along[1] * left)
+    assert np.allclose(ticks[0].velocity[:2], want, atol=1e-9)
+    top = max(ticks, key=lambda t: t.position[2])
+    assert top.position[2] == pytest.approx(68.0, abs=0.5)
+    flown = ticks[-1].position[:2] - ticks[0].position[:2] + want / 30   # the whole flight, no friction
+    assert ticks[-1].position[2] > 5.0                                   # still in the air
+    assert np.linalg.norm(flown) == pytest.approx(speed * len(ticks) / 30, rel=1e-6)
+    with pytest.raises(ValueError, match="direction must be one of"):
+        b.jump(368.8, "up")
+
+
+def test_wall_kick_pushes_off_the_wall_and_up() -> None:
+    """On a wall run the kick is 100 along the wall's normal and 447.2 up, a new jump that
+    peaks 447.2^2 / 2000 = 100 above the kick; off a wall it does nothing."""
+    free = Body.at(world())
+    free.step(1 / 30)
+    assert free.wall_kick() is False and free.velocity[2] == -K.GROUND_HOLD
+    b = Body.at(world({"min": [-300, -80, 0], "max": [300, -40, 600]}))
+    b.step(1 / 30)
+    b.jump()
+    b.velocity[1] = -K.JUMP_FORWARD
+    while not b.climbing:
+        b.step(1 / 30)
+    walk(b, (0, 0, 0), 0.2, 30)
+    assert b.climbing
+    z0, y0 = float(b.position[2]), float(b.position[1])
+    assert b.wall_kick() is True and not b.climbing
+    assert np.allclose(b.velocity, (0.0, K.WALL_KICK_SIDE, K.WALL_KICK_UP), atol=1e-9)   # wall at y = -40
+    first = b.step(1 / 30)
+    assert first.climb_pose is None and not first.touching_wall
+    assert first.velocity[1] > 0.6 * K.WALL_KICK_SIDE    # minus the first tick's 0.3 wall friction
+    ticks = [first] + walk(b, (0, 0, 0), 0.8, 30)
+    top = max(t.position[2] + max(t.velocity[2], 0.0) ** 2 / (2 * K.GRAVITY) for t in ticks)
+    assert top - z0 == pytest.approx(K.WALL_KICK_UP ** 2 / (2 * K.GRAVITY), abs=0.5)
+    assert ticks[-1].position[1] > y0 + 50.0
