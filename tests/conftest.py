@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -57,3 +59,20 @@ def sample_character(sample_folder: Path):
     """Character 0 of :func:`sample_folder`, loaded (mesh, both frame sources, 13 poses)."""
     from meteor_anim.model import load_character
     return load_character(sample_folder, 0)
+
+
+def clean_checkout(dst: Path) -> Path:
+    """The repository's files copied to ``dst`` as a clone would have them (committed or added,
+    not ignored): what a wheel built from a fresh clone is made of."""
+    root = Path(__file__).resolve().parents[1]
+    git = shutil.which("git")
+    if git is None or not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    out = subprocess.run([git, "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=root,
+                         capture_output=True, check=True).stdout
+    for rel in filter(None, out.decode().split("\0")):
+        src = root / rel
+        if src.is_file():
+            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, dst / rel)
+    return dst

@@ -5,36 +5,20 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import sysconfig
 from pathlib import Path
 
-import pytest
+from tests.conftest import clean_checkout
 
 from ..outputs.helpers import validate
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _clean_checkout(dst: Path) -> Path:
-    """The repository's files as a clone would have them (committed or added, not ignored)."""
-    git = shutil.which("git")
-    if git is None or not (ROOT / ".git").exists():
-        pytest.skip("not a git checkout")
-    out = subprocess.run([git, "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
-                         capture_output=True, check=True).stdout
-    for rel in filter(None, out.decode().split("\0")):
-        src = ROOT / rel
-        if src.is_file():
-            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(src, dst / rel)
-    return dst
-
-
 def test_fresh_install_runs_the_demo_without_game_data_or_network(tmp_path: Path):
-    src = _clean_checkout(tmp_path / "src")
+    src = clean_checkout(tmp_path / "src")
     dist = tmp_path / "dist"
     r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
                         "--no-index", "-w", str(dist), str(src)], capture_output=True, text=True, timeout=300)

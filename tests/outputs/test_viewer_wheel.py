@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import select
-import shutil
 import signal
 import subprocess
 import sys
@@ -18,6 +17,8 @@ from urllib.parse import urlparse
 
 import pytest
 
+from tests.conftest import clean_checkout
+
 from .browser import Page, launch
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -28,23 +29,8 @@ def browser() -> Iterator[Any]:
     yield from launch()
 
 
-def _clean_checkout(dst: Path) -> Path:
-    """The repository's files as a clone would have them (committed or added, not ignored)."""
-    git = shutil.which("git")
-    if git is None or not (ROOT / ".git").exists():
-        pytest.skip("not a git checkout")
-    out = subprocess.run([git, "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
-                         capture_output=True, check=True).stdout
-    for rel in filter(None, out.decode().split("\0")):
-        src = ROOT / rel
-        if src.is_file():
-            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(src, dst / rel)
-    return dst
-
-
 def test_wheel_in_a_fresh_venv_serves_the_viewer_offline(browser: Any, sample_folder: Path, tmp_path: Path) -> None:
-    src = _clean_checkout(tmp_path / "src")
+    src = clean_checkout(tmp_path / "src")
     assert not (src / "tools" / "viewer" / "node_modules").exists()
     dist = tmp_path / "dist"
     r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
