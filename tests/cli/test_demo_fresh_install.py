@@ -7,10 +7,9 @@ import json
 import os
 import subprocess
 import sys
-import sysconfig
 from pathlib import Path
 
-from tests.conftest import clean_checkout
+from tests.conftest import clean_checkout, fresh_venv_with
 
 from ..outputs.helpers import validate
 
@@ -25,19 +24,7 @@ def test_fresh_install_runs_the_demo_without_game_data_or_network(tmp_path: Path
     assert r.returncode == 0, r.stderr[-3000:]
     wheel = next(dist.glob("meteor_anim-*.whl"))
     venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
-    py = venv / "bin" / "python"
-    r = subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q", "--no-index",
-                        "--no-deps", str(wheel)], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-3000:]
-    # dependencies from this environment as plain paths: its site-packages and what its .pth
-    # files add (coal lives in a cmeel prefix), never this checkout (an editable meteor_anim)
-    site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                          capture_output=True, text=True, check=True).stdout.strip()
-    deps = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
-    deps |= {p for p in sys.path if p and Path(p).is_dir() and "site-packages" in p
-             and not (Path(p) / "meteor_anim").is_dir()}   # a venv inside the checkout (CI) is fine
-    Path(site, "_deps.pth").write_text("\n".join(sorted(deps)) + "\n")
+    py = fresh_venv_with(wheel, venv)
     env = {k: v for k, v in os.environ.items()
            if k not in ("PYTHONPATH", "METEOR_DATA", "METEOR_REQUIRE_DATA")}
     env.update(http_proxy="http://127.0.0.1:9", https_proxy="http://127.0.0.1:9", NO_PROXY="127.0.0.1,localhost",

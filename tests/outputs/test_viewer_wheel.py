@@ -8,7 +8,6 @@ import select
 import signal
 import subprocess
 import sys
-import sysconfig
 import time
 import zipfile
 from pathlib import Path
@@ -17,7 +16,7 @@ from urllib.parse import urlparse
 
 import pytest
 
-from tests.conftest import clean_checkout
+from tests.conftest import clean_checkout, fresh_venv_with
 
 from .browser import Page, launch
 
@@ -46,17 +45,7 @@ def test_wheel_in_a_fresh_venv_serves_the_viewer_offline(browser: Any, sample_fo
         assert "meteor_anim/outputs/viewer/static/" + rel in names, rel
 
     venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
-    py = venv / "bin" / "python"
-    r = subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q", "--no-index",
-                        "--no-deps", str(wheel)], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-3000:]
-    # the dependencies (numpy, Pillow, ...) come from this environment's site-packages, as
-    # a plain path: its .pth files (an editable meteor_anim) are not run
-    site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                          capture_output=True, text=True, check=True).stdout.strip()
-    deps = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
-    Path(site, "_deps.pth").write_text("\n".join(sorted(deps)) + "\n")
+    py = fresh_venv_with(wheel, venv)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "METEOR_THREE_DIR")}
     env.update(PYTHONUNBUFFERED="1", http_proxy="http://127.0.0.1:9", https_proxy="http://127.0.0.1:9",
                NO_PROXY="127.0.0.1,localhost")
