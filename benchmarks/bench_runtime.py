@@ -12,7 +12,10 @@ one sample + local_to_model call pair each, over the *faster* of the two batched
 ``sample_fk_speedup_separate`` / ``_fused`` are the two ratios, and ``sample_fk_speedup_of``
 names the one taken), ``skin_mverts_per_s``
 (the P0 mesh, positions + normals, 256 poses, weights prepared once as the mesh does),
-``skin_k4_mverts_per_s`` (the same size, 4 influences everywhere), ``skin_vs_previous`` /
+``skin_k4_mverts_per_s`` (the same size, 4 influences everywhere; ``skin_group_mverts_per_s``
+the same for 1, 2, 3 and 4 influences everywhere), ``skin_output_write_ms`` (only filling the
+two (C,V,3) outputs: the memory floor), ``skin_layout`` (how the kernel works),
+``skin_vs_numpy`` (over the package's numpy path, ``skin_numpy_backend_ms``), ``skin_vs_previous`` /
 ``skin_k4_vs_previous`` (over the kernel before issue 16, kept in ``_skin_previous.py``,
 timed interleaved in the same run), ``skin_vs_einsum`` (over a plain
 ``np.einsum`` implementation of the same skinning), ``tick_alloc_bytes`` (tracemalloc peak
@@ -252,12 +255,18 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     # the same mesh size with 4 influences everywhere
     syn = synthetic_inputs(np.random.default_rng(5), nodes=n, keys=2, verts=v, k=4)
     sw4 = jobs.prepare_weights(syn["joints"], syn["weights"], mats.shape[1])
+    # the same mesh size with 1, 2 or 3 influences everywhere: the rate of each group
+    swk = {kk: jobs.prepare_weights(syn["joints"][:, :kk], syn["weights"][:, :kk], mats.shape[1]) for kk in (1, 2, 3)}
     cases: Dict[str, Callable[[], Any]] = {
         "skin": lambda: jobs.skin(pos, nrm, sw, None, mats, out_pos=o_p, out_nrm=o_n),
         "skin_k4": lambda: jobs.skin(pos, nrm, sw4, None, mats, out_pos=o_p, out_nrm=o_n),
         "skin_pos": lambda: jobs.skin(pos, None, sw, None, mats, out_pos=o_p),
         "skin_raw": lambda: jobs.skin(pos, nrm, idx, w, mats, out_pos=o_p, out_nrm=o_n),
+        # the floor of the output writes alone: 2 x (C,V,3) float32 filled, nothing computed
+        "write": lambda: (o_p.fill(0), o_n.fill(0)),
     }
+    for kk, swx in swk.items():
+        cases[f"skin_k{kk}"] = lambda swx=swx: jobs.skin(pos, nrm, swx, None, mats, out_pos=o_p, out_nrm=o_n)
     if jobs.get_backend() == "numba":   # the kernel before issue 16, same inputs, same run
         from _skin_previous import skin_kernel as previous
         cases["previous"] = lambda: previous(pos, nrm, True, sw.indices, sw.weights, mats, q_p, q_n)
@@ -273,18 +282,31 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
         for name, fn in cases.items():
             times.setdefault(name, []).append(best_of(fn, 1)[0])
     t = {name: min(ts) for name, ts in times.items()}
+    if "numpy" in jobs.available_backends() and jobs.get_backend() != "numpy":
+        with jobs.use_backend("numpy"):                 # the package's own fallback, same inputs
+            t["numpy"] = best_of(lambda: jobs.skin(pos, nrm, sw, None, mats, out_pos=q_p, out_nrm=q_n),
+                                 1 if quick else 3)[0]
     cases["skin"]()
+    if "numpy" in t:
+        out["skin_max_abs_diff_vs_numpy"] = float(max(np.abs(o_p - q_p).max(), np.abs(o_n - q_n).max()))
     e_p, e_n = einsum_skin(pos, nrm, idx, w, mats)
     t_einsum = best_of(lambda: einsum_skin(pos, nrm, idx, w, mats), 1 if quick else 2)[0]
     out["skin_poses"] = s
     out["skin_vertices"] = int(v)
     out["skin_influences"] = int(idx.shape[1])
-    out["skin_influence_groups"] = np.diff(sw.starts).tolist()
+    out["skin_influence_groups"] = np.bincount((sw.weights > 0).sum(axis=1))[1:].tolist()   # vertices with 1, 2, ... influences
     out["skin_ms"] = t["skin"] * 1e3
     out["skin_mverts_per_s"] = s * v / t["skin"] / 1e6
     out["skin_positions_only_mverts_per_s"] = s * v / t["skin_pos"] / 1e6
     out["skin_raw_weights_mverts_per_s"] = s * v / t["skin_raw"] / 1e6
     out["skin_k4_mverts_per_s"] = s * v / t["skin_k4"] / 1e6
+    out["skin_group_mverts_per_s"] = {str(kk): s * v / t[f"skin_k{kk}"] / 1e6 for kk in (1, 2, 3, 4)}
+    out["skin_output_write_ms"] = t["write"] * 1e3
+    out["skin_layout"] = ("SIMD over 16 poses; output tiles of 16 consecutive vertices grouped by influence "
+                          "count; 16x16 register transpose, vector stores, next tile prefetched")
+    if "numpy" in t:
+        out["skin_numpy_backend_ms"] = t["numpy"] * 1e3
+        out["skin_vs_numpy"] = t["numpy"] / t["skin"]
     if "previous" in t:
         out["skin_previous_mverts_per_s"] = s * v / t["previous"] / 1e6
         out["skin_k4_previous_mverts_per_s"] = s * v / t["previous_k4"] / 1e6
@@ -380,6 +402,10 @@ def table(r: Dict[str, Any]) -> str:
         ("  vs previous kernel (P0 / K=4)", f"{r.get('skin_vs_previous', float('nan')):.2f}x / "
          f"{r.get('skin_k4_vs_previous', float('nan')):.2f}x", ""),
         ("  vs np.einsum", f"{r['skin_vs_einsum']:.0f}x ({r['einsum_skin_ms']:.0f} ms)", ""),
+        ("  vs the numpy backend", f"{r.get('skin_vs_numpy', float('nan')):.0f}x", ""),
+        ("  1/2/3/4 influences everywhere", " / ".join(f"{x:.0f}" for x in r["skin_group_mverts_per_s"].values())
+         + " M verts/s", ""),
+        ("  only writing the outputs", f"{r['skin_output_write_ms']:.3f} ms (skin {r['skin_ms']:.3f} ms)", ""),
         ("cli info P0.pos (CPU)", f"{r.get('cli_startup_ms', float('nan')):.0f} ms", "<= 250 ms"),
         ("  eager numba import", f"{r.get('cli_startup_eager_ms', float('nan')):.0f} ms "
          f"({r.get('cli_startup_speedup', float('nan')):.1f}x)", ""),

@@ -56,11 +56,12 @@ p_gltf, n_gltf, _ = spaces.convert_mesh(skinned[-1], skinned_normals[-1], None, 
 print("glTF (Y up, metres): last vertex", p_gltf[-1].round(3), " normal", n_gltf[-1].round(3))
 assert np.allclose(skinned[0], positions, atol=1e-5)         # t = 0 is the bind pose
 
-# the per-tick form: weights normalised and vertices grouped by influence count once
+# the per-tick form: weights normalised and vertices grouped by influence count once, in
+# tiles of 16 consecutive vertices (the compiled kernel writes each tile with vector stores)
 # (a model Mesh does this when it is built: mesh.influences), and the fused job giving
 # the model matrices directly; same results as above
 influences = jobs.prepare_weights(bone_indices, bone_weights, len(parents))
-print("vertices per influence count:", np.diff(influences.starts).tolist())
+print("vertices per influence count:", np.bincount((influences.weights > 0).sum(axis=1))[1:].tolist())
 fused = jobs.sample_to_model(parents, bank_rot, bank_trans, key_a, key_b, alpha, want_matrices=True)
 again, _ = jobs.skin(positions, None, influences, None, jobs.skinning_matrices(fused.mat, inv_bind))
 assert np.allclose(again, skinned, atol=1e-5)

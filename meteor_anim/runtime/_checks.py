@@ -13,6 +13,11 @@ import numpy as np
 from ..errors import MeteorError
 
 F32 = np.float32
+
+#: vertices per output tile of the compiled skinning kernel (shared by ``skin.prepare_weights``,
+#: which sorts each tile's vertices by influence count, and ``_skin_kernels``, which writes
+#: each tile's outputs with vector stores)
+SKIN_TILE = 16
 _DT32 = np.dtype(np.float32)   # comparing against a dtype instance is cheaper than against the type
 
 

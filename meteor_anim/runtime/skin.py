@@ -6,10 +6,9 @@ from typing import NamedTuple, Optional, Tuple, Union
 import numpy as np
 
 from . import _backend as _bk
-from ._checks import F32, JobError, _NO_POS, _as_f32, _contig, _f32, _ints, _out, _scratch, _shape_error
+from ._checks import F32, SKIN_TILE, JobError, _NO_POS, _as_f32, _contig, _f32, _ints, _out, _scratch, _shape_error
 
-__all__ = ["inverse_bind_matrices", "skinning_matrices", "skin", "SkinWeights", "prepare_weights"]
-
+__all__ = ["inverse_bind_matrices", "skinning_matrices", "skin", "SkinWeights", "prepare_weights", "SKIN_TILE"]
 
 def inverse_bind_matrices(world_mats_at_rest: np.ndarray) -> np.ndarray:
     """(B,4,4) float32 inverses of the bones' rest-pose world matrices (in float64)."""
@@ -64,11 +63,15 @@ class SkinWeights(NamedTuple):
     to 1 (a row without weight binds its vertex to its first index), ``max_index`` the
     largest index a weight uses (-1 for none): the per-call check is then one comparison.
 
-    The partition the compiled kernel runs on (one specialised loop per influence count,
-    vectorised over vertices): ``order`` (V,) int32 the vertices grouped by how many
-    influences they use (1 first), group k being ``order[starts[k-1]:starts[k]]``;
-    ``group_indices``/``group_weights`` (Kmax,V) the used influences of ``order[v]`` in
-    column v (slot-major, so consecutive vertices are contiguous), unused slots 0.
+    The partition the compiled kernel runs on: the vertices in tiles of
+    :data:`SKIN_TILE` consecutive vertices (tile t holds vertices ``16t..16t+15``, the
+    kernel writes each tile's outputs with vector stores), inside each tile grouped by
+    how many influences they use (one straight-line loop per count).  ``order`` (V,)
+    int32 lists the vertices tile by tile, group by group (in their original order
+    inside a group); group k of tile t is ``order[starts[t*K + k-1]:starts[t*K + k]]``
+    with K = ``group_indices.shape[0]``, the largest count; ``group_indices`` /
+    ``group_weights`` (K,V) the used influences of ``order[v]`` in column v (slot-major,
+    so consecutive vertices are contiguous), unused slots 0.
     """
 
     indices: np.ndarray
@@ -119,12 +122,16 @@ def prepare_weights(bone_indices: np.ndarray, bone_weights: np.ndarray, num_matr
 
 def _partition(idx: np.ndarray, w: np.ndarray, used: np.ndarray
                ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Vertices grouped by influence count, used slots first (in their original order, so
-    the sums run in the same order as over the raw rows): see :class:`SkinWeights`."""
+    """Vertices in tiles of :data:`SKIN_TILE`, grouped inside each tile by influence
+    count, used slots first (in their original order, so the sums run in the same order
+    as over the raw rows): see :class:`SkinWeights`."""
     count = used.sum(axis=1) if used.size else np.zeros(len(idx), np.int64)
-    order = np.argsort(count, kind="stable").astype(np.int32)
+    v = len(idx)
     kmax = int(count.max(initial=0))
-    starts = np.searchsorted(count[order], np.arange(kmax + 1), side="right").astype(np.int64)
+    tile = np.arange(v) // SKIN_TILE
+    order = np.lexsort((count, tile)).astype(np.int32)               # stable: by tile, then count
+    key = tile[order] * kmax + count[order] - 1                      # (tile, count) as one sorted key
+    starts = np.searchsorted(key, np.arange(-(-v // SKIN_TILE) * kmax + 1), side="left").astype(np.int64)
     slots = np.argsort(~used, axis=1, kind="stable")                  # used slots first
     gi = np.take_along_axis(idx, slots, axis=1)[order, :kmax]
     gw = np.take_along_axis(w, slots, axis=1)[order, :kmax]

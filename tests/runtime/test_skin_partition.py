@@ -6,11 +6,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from meteor_anim.runtime import jobs
+from meteor_anim.runtime.skin import SKIN_TILE
 
 
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), v=st.integers(0, 60), k=st.integers(1, 7))
-def test_partition_groups_vertices_by_used_influences(seed, v, k):
+def test_partition_groups_each_tile_by_used_influences(seed, v, k):
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, 9, (v, k))
     w = rng.random((v, k)) * (rng.random((v, k)) < 0.6)       # many zero weights, some zero rows
@@ -18,13 +19,18 @@ def test_partition_groups_vertices_by_used_influences(seed, v, k):
     used = sw.weights > 0
     count = used.sum(axis=1)
     assert sorted(sw.order.tolist()) == list(range(v))         # a permutation of the vertices
-    assert np.all(np.diff(count[sw.order]) >= 0)               # grouped by count, 1 first
     kmax = int(count.max(initial=0))
+    tiles = -(-v // SKIN_TILE)
     assert sw.group_indices.shape == sw.group_weights.shape == (kmax, v)
-    assert sw.starts.shape == (kmax + 1,) and sw.starts[0] == 0 and sw.starts[-1] == v
-    for g in range(1, kmax + 1):                               # group g: exactly the g-influence vertices
-        members = sw.order[sw.starts[g - 1]:sw.starts[g]]
-        assert np.all(count[members] == g)
+    assert sw.starts.shape == (tiles * kmax + 1,) and sw.starts[0] == 0 and sw.starts[-1] == v
+    assert np.all(np.diff(sw.starts) >= 0)
+    for t in range(tiles):                                     # tile t: its own 16 vertices, by count
+        lo, hi = sw.starts[t * kmax], sw.starts[(t + 1) * kmax]
+        members = sw.order[lo:hi]
+        assert sorted(members.tolist()) == list(range(SKIN_TILE * t, min(v, SKIN_TILE * (t + 1))))
+        for g in range(1, kmax + 1):                           # group g: exactly the g-influence vertices
+            grp = sw.order[sw.starts[t * kmax + g - 1]:sw.starts[t * kmax + g]]
+            assert np.all(count[grp] == g) and np.all(np.diff(grp) > 0)   # in their original order
     for col, vert in enumerate(sw.order):                      # used slots, in their order, then zeros
         n = count[vert]
         assert sw.group_indices[:n, col].tolist() == sw.indices[vert][used[vert]].tolist()
