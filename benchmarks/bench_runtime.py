@@ -160,13 +160,18 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
         jobs.sample(rot, trans, ka, kb, alpha, out_rot=lr, out_trans=lt)
         jobs.local_to_model(parents, lr, lt, out_rot=wr, out_pos=wp)
 
+    key_bank = jobs.prepare_bank(rot, trans)     # packed once, as a bank is when it is built
+
     def fused_tick() -> None:  # the same tick as one job (local poses stay inside the kernel)
+        jobs.sample_to_model(parents, key_bank, None, ka, kb, alpha, out_rot=fr, out_pos=fp)
+
+    def fused_raw_tick() -> None:  # the same, from the plain (K,N,4)/(K,N,3) arrays
         jobs.sample_to_model(parents, rot, trans, ka, kb, alpha, out_rot=fr, out_pos=fp)
 
     fm, sm4 = np.empty((c, n, 4, 4), np.float32), np.empty((c, n, 4, 4), np.float32)
 
     def fused_mat_tick() -> None:  # the fused tick producing 4x4 model matrices too
-        jobs.sample_to_model(parents, rot, trans, ka, kb, alpha, out_rot=fr, out_pos=fp, out_mat=fm)
+        jobs.sample_to_model(parents, key_bank, None, ka, kb, alpha, out_rot=fr, out_pos=fp, out_mat=fm)
 
     def separate_mat_tick() -> None:  # the baseline: separate jobs, matrices from local_to_model
         jobs.sample(rot, trans, ka, kb, alpha, out_rot=lr, out_trans=lt)
@@ -195,6 +200,21 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     best_fused, med_fused = best_of(fused_tick, repeat)
     out["sample_fk_fused_ms"] = best_fused * 1e3
     out["sample_fk_fused_median_ms"] = med_fused * 1e3
+    from _fused_previous import run as previous_fused   # the kernel before issue 16, same run
+
+    def previous_tick() -> None:
+        previous_fused(parents, rot, trans, ka, kb, alpha, fr, fp)
+
+    def previous_mat_tick() -> None:
+        previous_fused(parents, rot, trans, ka, kb, alpha, fr, fp, sm4)
+
+    previous_tick()
+    out["fused_previous_max_abs_diff"] = float(max(np.abs(fr - wr).max(), np.abs(fp - wp).max()))
+    out["sample_fk_fused_previous_ms"] = best_of(previous_tick, repeat)[0] * 1e3
+    out["sample_fk_fused_vs_previous"] = out["sample_fk_fused_previous_ms"] / out["sample_fk_fused_ms"]
+    fused_raw_tick()
+    out["fused_raw_max_abs_diff"] = float(max(np.abs(fr - wr).max(), np.abs(fp - wp).max()))
+    out["sample_fk_fused_raw_ms"] = best_of(fused_raw_tick, repeat)[0] * 1e3
     fused_mat_tick()
     separate_mat_tick()
     out["matrices_max_abs_diff"] = float(np.abs(fm - sm4).max())
@@ -205,6 +225,9 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     out["sample_fk_matrices_ms"] = min(mt["fused"]) * 1e3
     out["sample_fk_matrices_separate_ms"] = min(mt["separate"]) * 1e3
     out["sample_fk_matrices_vs_separate"] = min(mt["separate"]) / min(mt["fused"])
+    previous_mat_tick()
+    out["sample_fk_matrices_previous_ms"] = best_of(previous_mat_tick, repeat)[0] * 1e3
+    out["sample_fk_matrices_vs_previous"] = out["sample_fk_matrices_previous_ms"] / out["sample_fk_matrices_ms"]
     # the single path in 10 slices of 100 characters, each timed like the tick (best of
     # several runs), so both sides of the ratio are measured the same way
     step = c // 10

@@ -21,6 +21,8 @@ import numba
 import numpy as np
 from numba import njit
 
+from ._simd import gather_packed, gather_split, scatter_lanes
+
 # numba.config fills its settings in from the environment at run time: not in its stubs
 if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # pure-Python kernels would be slower than numpy
     raise ImportError("numba JIT disabled (NUMBA_DISABLE_JIT=1)")
@@ -340,21 +342,29 @@ FUSED_ROWS = 18
 
 
 @njit(**_JIT)
-def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot, root_trans, has_root,
-                           wr, wp, lr, lt, want_local, S, lanes, wm, want_mat, mt):
+def sample_to_model_kernel(parents, rot3, trans3, packed, bank3, key_a, key_b, alpha, root_rot, root_trans, has_root,
+                           wr3, wp3, lr3, lt3, want_local, S, lanes, offs, wm4, want_mat, M):
     """:func:`sample_kernel` then :func:`local_to_model_blocked` in one pass per block.
 
     Returns 0, ``1 + c`` for the first bad character (key or alpha), or ``-(1 + i)`` for
     the first bad parent.  Blocks of FK_BLOCK characters go through ``S`` (N, 18 * FK_BLOCK),
-    one lane per character, row j of node n at ``S[n, j * FK_BLOCK + lane]``: rows 0..3 key a's rotation (then the local
-    rotation), 4..7 key b's, 8..10 the local translation (lerped while gathering), 11..14
-    the world rotation, 15..17 the world position.  Per node the slerp runs in SIMD lanes
-    and its result is at once composed with the parent's world transform (the parent
-    comes earlier), so local poses never leave L1; they are written to ``lr``/``lt`` only
-    when ``want_local``; 4x4 model matrices go to ``wm`` (C,N,4,4) when ``want_mat``, from
-    the lanes still in scratch, in SIMD (``mt``: 9 * FK_BLOCK floats).  ``lanes`` (2, FK_BLOCK) holds each lane's half-arc parameter and
-    half selector.  The arithmetic is that of the two separate kernels, operation for
-    operation.
+    one lane per character, row j of node n at ``S[n, j * FK_BLOCK + lane]``: rows 0..3 key
+    a's rotation (then the local rotation), 4..7 key b's, 8..10 the local translation
+    (lerped while gathering), 11..14 the world rotation, 15..17 the world position.
+
+    Keys come into the lanes through :mod:`._simd` (one vector load per lane and a
+    shuffle tree, not a scalar load and store per float): from the packed (K,N,8) bank of
+    a :class:`~meteor_anim.runtime.key_bank.KeyBank` when ``packed`` (one 32-byte row per
+    lane, node and key), else from ``rot3``/``trans3``.  A block's lanes past the last
+    character repeat the last one (their results are not written).  Per node the slerp
+    runs in SIMD lanes and its result is at once composed with the parent's world
+    transform (the parent comes earlier), so local poses never leave L1; results go back
+    to the (C-contiguous) outputs through :func:`._simd.scatter_lanes`: world rotations
+    and positions, the local pose when ``want_local``, and (C,N,4,4) model matrices when
+    ``want_mat``, staged in ``M`` (16 rows of FK_BLOCK lanes, matrix elements row-major).
+    ``lanes`` (3, FK_BLOCK) holds each lane's half-arc parameter, half selector and alpha,
+    ``offs`` (4, FK_BLOCK) int64 its key rows' offsets.  The arithmetic is that of the two
+    separate kernels, operation for operation.
 
     Rows are flat offsets from the compile-time constant FK_BLOCK (not ``S[n, j, lane]``,
     whose runtime strides leave LLVM unable to prove that rows do not overlap): so the
@@ -362,11 +372,17 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
     bad = check_parents(parents)
     if bad:
         return -bad
-    K = rot3.shape[0]
-    N = rot3.shape[1]
+    K = bank3.shape[0] if packed else rot3.shape[0]
+    N = bank3.shape[1] if packed else rot3.shape[1]
     C = key_a.shape[0]
-    rot = rot3.reshape((K, 4 * N))
-    trans = trans3.reshape((K, 3 * N))
+    rot = rot3.reshape(rot3.size)
+    trans = trans3.reshape(trans3.size)
+    bank = bank3.reshape(bank3.size)
+    wr = wr3.reshape(wr3.size)
+    wp = wp3.reshape(wp3.size)
+    lr = lr3.reshape(lr3.size)
+    lt = lt3.reshape(lt3.size)
+    wm = wm4.reshape(wm4.size)
     CB = FK_BLOCK
     one = np.float32(1.0)
     two = np.float32(2.0)
@@ -378,37 +394,33 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
         return bad
     l_t = lanes[0]
     l_sa = lanes[1]
+    l_al = lanes[2]
+    o_ka = offs[0]     # packed: key a / b rows; split: rows 0..3 of offs hold rot a, rot b, trans a, trans b
+    o_kb = offs[1]
+    of_split = offs[:4].reshape(4 * CB)
+    if want_mat:
+        for cc in range(CB):                    # the matrices' constant last row
+            M[12 * CB + cc] = zero; M[13 * CB + cc] = zero; M[14 * CB + cc] = zero; M[15 * CB + cc] = one
     for c0 in range(0, C, CB):
         nb = min(CB, C - c0)
         for cc in range(CB):
-            t = alpha[c0 + cc] if cc < nb else zero
+            c = min(c0 + cc, C - 1)
+            t = alpha[c]
             lo = t <= half
+            l_al[cc] = t
             l_t[cc] = two * t if lo else two * t - one
             l_sa[cc] = one if lo else zero
-        for n in range(N):                      # lanes past the last character: identity
-            Sn = S[n]
-            for cc in range(nb, CB):
-                Sn[0 * CB + cc] = one
-                Sn[4 * CB + cc] = one
-                for j in (1, 2, 3, 5, 6, 7, 8, 9, 10):
-                    Sn[(j) * CB + cc] = zero
-        for cc in range(nb):                    # gather both keys into lanes, lerp translations
-            c = c0 + cc
-            ra = rot[key_a[c]]
-            rb = rot[key_b[c]]
-            ta = trans[key_a[c]]
-            tb = trans[key_b[c]]
-            t = alpha[c]
-            for n in range(N):
-                Sn = S[n]
-                i = 4 * n
-                Sn[0 * CB + cc] = ra[i]; Sn[1 * CB + cc] = ra[i + 1]; Sn[2 * CB + cc] = ra[i + 2]; Sn[3 * CB + cc] = ra[i + 3]
-                Sn[4 * CB + cc] = rb[i]; Sn[5 * CB + cc] = rb[i + 1]; Sn[6 * CB + cc] = rb[i + 2]; Sn[7 * CB + cc] = rb[i + 3]
-                j = 3 * n
-                va = ta[j]; vb = ta[j + 1]; vc = ta[j + 2]
-                Sn[8 * CB + cc] = va + t * (tb[j] - va)
-                Sn[9 * CB + cc] = vb + t * (tb[j + 1] - vb)
-                Sn[10 * CB + cc] = vc + t * (tb[j + 2] - vc)
+            a = key_a[c]
+            b = key_b[c]
+            if packed:
+                o_ka[cc] = a * 8 * N; o_kb[cc] = b * 8 * N
+            else:
+                offs[0, cc] = a * 4 * N; offs[1, cc] = b * 4 * N; offs[2, cc] = a * 3 * N; offs[3, cc] = b * 3 * N
+        for n in range(N):                      # both keys into lanes, translations lerped
+            if packed:
+                gather_packed(bank, o_ka, o_kb, l_al, n, S[n])
+            else:
+                gather_split(rot, trans, of_split, l_al, n, S[n])
         for n in range(N):
             Sn = S[n]
             for cc in range(CB):                # slerp, as sample_kernel computes it
@@ -438,8 +450,8 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
             p = parents[n]
             if p < 0:
                 if has_root:
-                    for cc in range(nb):     # rare: roots compose with the placement, lane by lane
-                        c = c0 + cc
+                    for cc in range(CB):     # rare: roots compose with the placement, lane by lane
+                        c = min(c0 + cc, C - 1)
                         aw = root_rot[c, 0]; ax = root_rot[c, 1]; ay = root_rot[c, 2]; az = root_rot[c, 3]
                         bw = Sn[0 * CB + cc]; bx = Sn[1 * CB + cc]; by = Sn[2 * CB + cc]; bz = Sn[3 * CB + cc]
                         vx = Sn[8 * CB + cc]; vy = Sn[9 * CB + cc]; vz = Sn[10 * CB + cc]
@@ -453,11 +465,6 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
                         Sn[15 * CB + cc] = root_trans[c, 0] + vx + aw * tx + (ay * tz - az * ty)
                         Sn[16 * CB + cc] = root_trans[c, 1] + vy + aw * ty + (az * tx - ax * tz)
                         Sn[17 * CB + cc] = root_trans[c, 2] + vz + aw * tz + (ax * ty - ay * tx)
-                    for cc in range(nb, CB):
-                        for j in range(4):
-                            Sn[(11 + j) * CB + cc] = Sn[(j) * CB + cc]
-                        for j in range(3):
-                            Sn[(15 + j) * CB + cc] = Sn[(8 + j) * CB + cc]
                 else:
                     for cc in range(CB):
                         Sn[11 * CB + cc] = Sn[0 * CB + cc]; Sn[12 * CB + cc] = Sn[1 * CB + cc]; Sn[13 * CB + cc] = Sn[2 * CB + cc]
@@ -479,38 +486,31 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
                 Sn[15 * CB + cc] = Sp[15 * CB + cc] + vx + aw * tx + (ay * tz - az * ty)
                 Sn[16 * CB + cc] = Sp[16 * CB + cc] + vy + aw * ty + (az * tx - ax * tz)
                 Sn[17 * CB + cc] = Sp[17 * CB + cc] + vz + aw * tz + (ax * ty - ay * tx)
-        for cc in range(nb):
-            R = wr[c0 + cc]
-            P = wp[c0 + cc]
+        # in node order (see scatter_lanes' width 3); one loop per output, so the rare
+        # ones do not weigh on the common loop's code (measured: a branch to the inlined
+        # matrix code inside it doubled its time)
+        for n in range(N):
+            Sn = S[n]
+            scatter_lanes(Sn[11 * CB:], 4, wr, c0 * 4 * N, 4 * N, n, 4, nb, n == N - 1)
+            scatter_lanes(Sn[15 * CB:], 3, wp, c0 * 3 * N, 3 * N, n, 3, nb, n == N - 1)
+        if want_local:
             for n in range(N):
                 Sn = S[n]
-                R[n, 0] = Sn[11 * CB + cc]; R[n, 1] = Sn[12 * CB + cc]; R[n, 2] = Sn[13 * CB + cc]; R[n, 3] = Sn[14 * CB + cc]
-                P[n, 0] = Sn[15 * CB + cc]; P[n, 1] = Sn[16 * CB + cc]; P[n, 2] = Sn[17 * CB + cc]
-            if want_local:
-                LR = lr[c0 + cc]
-                LT = lt[c0 + cc]
-                for n in range(N):
-                    Sn = S[n]
-                    LR[n, 0] = Sn[0 * CB + cc]; LR[n, 1] = Sn[1 * CB + cc]; LR[n, 2] = Sn[2 * CB + cc]; LR[n, 3] = Sn[3 * CB + cc]
-                    LT[n, 0] = Sn[8 * CB + cc]; LT[n, 1] = Sn[9 * CB + cc]; LT[n, 2] = Sn[10 * CB + cc]
+                scatter_lanes(Sn, 4, lr, c0 * 4 * N, 4 * N, n, 4, nb, n == N - 1)
+                scatter_lanes(Sn[8 * CB:], 3, lt, c0 * 3 * N, 3 * N, n, 3, nb, n == N - 1)
         if want_mat:
-            for n in range(N):
-                _lane_matrices(S[n], mt)
-                for cc in range(nb):
-                    m = wm[c0 + cc, n]
-                    m[0, 0] = mt[cc]; m[0, 1] = mt[CB + cc]; m[0, 2] = mt[2 * CB + cc]
-                    m[1, 0] = mt[3 * CB + cc]; m[1, 1] = mt[4 * CB + cc]; m[1, 2] = mt[5 * CB + cc]
-                    m[2, 0] = mt[6 * CB + cc]; m[2, 1] = mt[7 * CB + cc]; m[2, 2] = mt[8 * CB + cc]
-                    m[0, 3] = wp[c0 + cc, n, 0]; m[1, 3] = wp[c0 + cc, n, 1]; m[2, 3] = wp[c0 + cc, n, 2]
-                    m[3, 0] = zero; m[3, 1] = zero; m[3, 2] = zero; m[3, 3] = one
+            for n in range(N):                  # a matrix row (4 floats) at a time: 4x4 transposes
+                _lane_matrices(S[n], M)
+                for r in range(4):
+                    scatter_lanes(M[4 * r * CB:], 4, wm, c0 * 16 * N + 4 * r, 16 * N, n, 16, nb, False)
     return 0
 
 
 @njit(inline="always", **_JIT)
-def _lane_matrices(Sn, mt):  # pragma: no cover - compiled
-    """The 3x3 rotation part of every lane's world matrix (rows 11..14 of a node of the
-    fused scratch) into ``mt`` (9 rows of FK_BLOCK lanes): :func:`_fill_matrices`' formula,
-    in SIMD lanes."""
+def _lane_matrices(Sn, M):  # pragma: no cover - compiled
+    """Every lane's world matrix (rows 11..17 of a node of the fused scratch) into ``M``:
+    16 rows of FK_BLOCK lanes, the matrix elements row-major (rows 12..15, the constant
+    last row, are the caller's); :func:`_fill_matrices`' formula, in SIMD lanes."""
     CB = FK_BLOCK
     two = np.float32(2.0)
     one = np.float32(1.0)
@@ -522,9 +522,11 @@ def _lane_matrices(Sn, mt):  # pragma: no cover - compiled
         xx = s * qx * qx; yy = s * qy * qy; zz = s * qz * qz
         xy = s * qx * qy; xz = s * qx * qz; yz = s * qy * qz
         wx = s * qw * qx; wy = s * qw * qy; wz = s * qw * qz
-        mt[cc] = one - (yy + zz); mt[CB + cc] = xy - wz; mt[2 * CB + cc] = xz + wy
-        mt[3 * CB + cc] = xy + wz; mt[4 * CB + cc] = one - (xx + zz); mt[5 * CB + cc] = yz - wx
-        mt[6 * CB + cc] = xz - wy; mt[7 * CB + cc] = yz + wx; mt[8 * CB + cc] = one - (xx + yy)
+        M[cc] = one - (yy + zz); M[CB + cc] = xy - wz; M[2 * CB + cc] = xz + wy; M[3 * CB + cc] = Sn[15 * CB + cc]
+        M[4 * CB + cc] = xy + wz; M[5 * CB + cc] = one - (xx + zz); M[6 * CB + cc] = yz - wx
+        M[7 * CB + cc] = Sn[16 * CB + cc]
+        M[8 * CB + cc] = xz - wy; M[9 * CB + cc] = yz + wx; M[10 * CB + cc] = one - (xx + yy)
+        M[11 * CB + cc] = Sn[17 * CB + cc]
 
 
 @njit(inline="always", **_JIT)

@@ -1,0 +1,219 @@
+"""Lane transposes for the fused kernel, written as LLVM vector IR (numba intrinsics).
+
+The fused ``sample_to_model`` kernel runs :data:`LANES` characters in SIMD lanes, so each
+node's keys must go from the bank's rows (one character's node: 4 or 8 contiguous floats)
+into lane rows (one component of 16 characters), and the results back.  Written as
+numba loops that is one scalar load and one scalar store per float -- measured, 60% of
+the tick -- because LLVM neither vectorises a gather from 16 unrelated rows nor turns
+the loops into shuffles.  Here each lane's row is one vector load and the transpose is a
+tree of ``shufflevector``: LLVM lowers it to ``vpermt2ps``/``vinsertf`` on AVX-512 (or
+the equivalent on AVX2/SSE/NEON), the same source everywhere.  The arithmetic is
+unchanged: loads and stores move bits, and the one computation here (the translation
+lerp ``a + t (b - a)``) uses ``llvm.fma`` exactly as LLVM contracts the scalar code.
+
+Every offset is an element index the caller has checked (keys inside the bank), so the
+vector loads and stores stay inside their arrays.
+"""
+from __future__ import annotations
+
+from typing import Any, List, Sequence, Tuple
+
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+#: characters per SIMD block (the fused kernel's FK_BLOCK)
+LANES = 16
+
+_I32 = ir.IntType(32)
+_I64 = ir.IntType(64)
+_F32 = ir.FloatType()
+
+
+def _mask(values: Sequence[int]) -> ir.Constant:
+    return ir.Constant(ir.VectorType(_I32, len(values)), list(values))
+
+
+def _concat(builder: ir.IRBuilder, vecs: List[Any]) -> Tuple[Any, Any]:
+    """Equal-width vectors joined pairwise until two halves remain (element order kept)."""
+    while len(vecs) > 2:
+        w = vecs[0].type.count
+        vecs = [builder.shuffle_vector(a, b, _mask(range(2 * w))) for a, b in zip(vecs[0::2], vecs[1::2])]
+    return vecs[0], vecs[1]
+
+
+def _lanes_to_rows(builder: ir.IRBuilder, vecs: List[Any], width: int, rows: Sequence[int]) -> List[Any]:
+    """16 lane vectors of ``width`` -> the component rows ``rows`` (16 floats each)."""
+    a, b = _concat(builder, vecs)
+    return [builder.shuffle_vector(a, b, _mask([width * cc + j for cc in range(LANES)])) for j in rows]
+
+
+def _vptr(builder: ir.IRBuilder, data: Any, offset: Any, vt: ir.VectorType) -> Any:
+    return builder.bitcast(builder.gep(data, [offset]), vt.as_pointer())
+
+
+def _load_i64(builder: ir.IRBuilder, data: Any, i: int) -> Any:
+    return builder.load(builder.gep(data, [ir.Constant(_I64, i)]))
+
+
+def _data(context: Any, builder: ir.IRBuilder, ty: Any, val: Any) -> Any:
+    return context.make_array(ty)(context, builder, val).data
+
+
+@intrinsic
+def gather_packed(typingctx: Any, bank: Any, off_a: Any, off_b: Any, alpha: Any, n: Any, dst: Any) -> Any:
+    """Node ``n`` of 16 characters from a packed bank into lane rows.
+
+    ``bank`` flat float32 (K*N*8): per key and node rotation (4), translation (3), pad.
+    ``off_a``/``off_b`` (16,) int64: each lane's key row start (key * N * 8); ``alpha``
+    (16,) float32.  Writes ``dst[j*16 + lane]`` for rows 0..3 key a's rotation, 4..7 key
+    b's, 8..10 the translation lerped at alpha: one 32-byte load per lane and key."""
+    sig = types.void(bank, off_a, off_b, alpha, n, dst)
+
+    def codegen(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> None:
+        bk, oa, ob, al, nv, ds = (_data(context, builder, t, v) if i != 4 else v
+                                  for i, (t, v) in enumerate(zip(signature.args, args)))
+        v8 = ir.VectorType(_F32, 8)
+        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(v8, [v8, v8, v8]), "llvm.fma.v8f32")
+        node = builder.mul(nv, ir.Constant(_I64, 8))
+        qa, qb, lerp = [], [], []
+        for cc in range(LANES):
+            x = builder.load(_vptr(builder, bk, builder.add(_load_i64(builder, oa, cc), node), v8), align=4)
+            y = builder.load(_vptr(builder, bk, builder.add(_load_i64(builder, ob, cc), node), v8), align=4)
+            t = builder.load(builder.gep(al, [ir.Constant(_I64, cc)]))
+            tv = builder.shuffle_vector(builder.insert_element(ir.Constant(v8, None), t, ir.Constant(_I32, 0)),
+                                        ir.Constant(v8, None), _mask([0] * 8))
+            qa.append(x)
+            qb.append(y)
+            lerp.append(builder.call(fma, [tv, builder.fsub(y, x), x]))
+        rows = (_lanes_to_rows(builder, qa, 8, range(4)) + _lanes_to_rows(builder, qb, 8, range(4))
+                + _lanes_to_rows(builder, lerp, 8, range(4, 7)))
+        v16 = ir.VectorType(_F32, LANES)
+        for j, row in enumerate(rows):
+            builder.store(row, _vptr(builder, ds, ir.Constant(_I64, j * LANES), v16), align=4)
+    return sig, codegen
+
+
+@intrinsic
+def gather_split(typingctx: Any, rot: Any, trans: Any, off: Any, alpha: Any, n: Any, dst: Any) -> Any:
+    """:func:`gather_packed` from the plain (K,N,4)/(K,N,3) bank (flattened).
+
+    ``off`` (4,16) int64: rows 0/1 each lane's rotation row start for key a/b (key * N * 4),
+    rows 2/3 its translation row start (key * N * 3)."""
+    sig = types.void(rot, trans, off, alpha, n, dst)
+
+    def codegen(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> None:
+        rt, tr, of, al, nv, ds = (_data(context, builder, t, v) if i != 4 else v
+                                  for i, (t, v) in enumerate(zip(signature.args, args)))
+        v4 = ir.VectorType(_F32, 4)
+        v3 = ir.VectorType(_F32, 3)
+        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(v3, [v3, v3, v3]), "llvm.fma.v3f32")
+        n4 = builder.mul(nv, ir.Constant(_I64, 4))
+        n3 = builder.mul(nv, ir.Constant(_I64, 3))
+        qa, qb, lerp = [], [], []
+        for cc in range(LANES):
+            qa.append(builder.load(_vptr(builder, rt, builder.add(_load_i64(builder, of, cc), n4), v4), align=4))
+            qb.append(builder.load(_vptr(builder, rt, builder.add(_load_i64(builder, of, LANES + cc), n4), v4),
+                                   align=4))
+            x = builder.load(_vptr(builder, tr, builder.add(_load_i64(builder, of, 2 * LANES + cc), n3), v3), align=4)
+            y = builder.load(_vptr(builder, tr, builder.add(_load_i64(builder, of, 3 * LANES + cc), n3), v3), align=4)
+            t = builder.load(builder.gep(al, [ir.Constant(_I64, cc)]))
+            tv = builder.shuffle_vector(builder.insert_element(ir.Constant(v3, None), t, ir.Constant(_I32, 0)),
+                                        ir.Constant(v3, None), _mask([0] * 3))
+            lerp.append(builder.call(fma, [tv, builder.fsub(y, x), x]))
+        rows = (_lanes_to_rows(builder, qa, 4, range(4)) + _lanes_to_rows(builder, qb, 4, range(4))
+                + _lanes_to_rows(builder, lerp, 3, range(3)))
+        v16 = ir.VectorType(_F32, LANES)
+        for j, row in enumerate(rows):
+            builder.store(row, _vptr(builder, ds, ir.Constant(_I64, j * LANES), v16), align=4)
+    return sig, codegen
+
+
+def _butterfly(builder: ir.IRBuilder, rows: List[Any], b: int, size: int) -> List[Any]:
+    """One transpose stage: in every ``size``-element group of each pair of rows (i, i | b),
+    swap the off-diagonal b-wide blocks -- one two-source shuffle per output row."""
+    n = rows[0].type.count
+    hi = [n + j if (j % size) & b else j + b for j in range(n)]
+    lo = [n + j - b if (j % size) & b else j for j in range(n)]
+    out = list(rows)
+    for i in range(len(rows)):
+        if i & b == 0:
+            out[i] = builder.shuffle_vector(rows[i], rows[i | b], _mask(lo))
+            out[i | b] = builder.shuffle_vector(rows[i], rows[i | b], _mask(hi))
+    return out
+
+
+def _transpose_groups(builder: ir.IRBuilder, rows: List[Any], size: int) -> List[Any]:
+    """Transpose every ``size``x``size`` block of ``size`` rows (log2(size) stages)."""
+    b = size // 2
+    while b >= 1:
+        rows = _butterfly(builder, rows, b, size)
+        b //= 2
+    return rows
+
+
+@intrinsic
+def scatter_lanes(typingctx: Any, src: Any, width: Any, out: Any, base: Any, stride: Any, n: Any, step: Any,
+                  count: Any, last: Any) -> Any:
+    """Lane rows back into per-character rows:
+    ``out[base + lane*stride + n*step + j] = src[j*16 + lane]`` for ``j < width`` (a literal,
+    3 or 4) and the first ``count`` lanes (a block's characters are consecutive rows).
+
+    The rows are read in 32-byte halves, the width the compiled lane loops store them in:
+    a 64-byte load of two 32-byte stores cannot be forwarded from the store buffer and
+    waits for both to reach the cache (measured: it doubled the matrices' time).  Each
+    half's rows get a 4x4 transpose inside every 128-bit group, then each lane's row is
+    one 16-byte store.  Width 3 adds a fourth, unused row; its 16-byte store runs one float
+    into what follows (the character's next node, written after this one: ``step`` must
+    be 3), except for the last node (``last`` true), which stores 12 bytes.  A full block
+    (``count`` 16) stores without a test per lane."""
+    if not isinstance(width, types.IntegerLiteral):
+        return None
+    w = int(width.literal_value)
+    if w not in (3, 4):
+        return None
+    sig = types.void(src, width, out, base, stride, n, step, count, last)
+
+    def codegen(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> None:
+        sv, _, ov, bv, stv, nv, sp, cv, lv = args
+        s = _data(context, builder, signature.args[0], sv)
+        o = _data(context, builder, signature.args[2], ov)
+        v8 = ir.VectorType(_F32, 8)
+        v4 = ir.VectorType(_F32, 4)
+        v3 = ir.VectorType(_F32, 3)
+        lanes = []
+        for h in range(2):
+            rows = [builder.load(_vptr(builder, s, ir.Constant(_I64, j * LANES + 8 * h), v8), align=4)
+                    for j in range(w)]
+            if w == 3:
+                rows.append(ir.Constant(v8, None))
+            t = _transpose_groups(builder, rows, 4)        # t[k], group m: lane 8h + 4m + k
+            lanes += [(8 * h + 4 * m + k, builder.shuffle_vector(t[k], ir.Constant(v8, None),
+                                                                 _mask(range(4 * m, 4 * m + 4))))
+                      for m in range(2) for k in range(4)]
+        start = builder.add(bv, builder.mul(nv, sp))
+        tail = builder.icmp_unsigned("!=", lv, ir.Constant(lv.type, 0)) if w == 3 else None
+
+        def store(cc: int, vec: Any) -> None:
+            at = _vptr(builder, o, builder.add(start, builder.mul(stv, ir.Constant(_I64, cc))), v4)
+            if tail is None:
+                builder.store(vec, at, align=4)
+                return
+            with builder.if_else(tail) as (short, full):
+                with short:
+                    part = builder.shuffle_vector(vec, ir.Constant(v4, None), _mask(range(3)))
+                    builder.store(part, builder.bitcast(at, v3.as_pointer()), align=4)
+                with full:
+                    builder.store(vec, at, align=4)
+
+        full_block = builder.icmp_signed(">=", cv, ir.Constant(cv.type, LANES))
+        with builder.if_else(full_block, likely=True) as (whole, part):
+            with whole:
+                for cc, vec in lanes:
+                    store(cc, vec)
+            with part:
+                for cc, vec in lanes:
+                    with builder.if_then(builder.icmp_signed("<", ir.Constant(cv.type, cc), cv)):
+                        store(cc, vec)
+    return sig, codegen

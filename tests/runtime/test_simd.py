@@ -1,0 +1,80 @@
+"""The lane transposes of the fused kernel (LLVM vector IR) against plain numpy indexing."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+numba = pytest.importorskip("numba")
+if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
+    pytest.skip("numba JIT disabled", allow_module_level=True)
+
+from numba import njit  # noqa: E402
+
+from meteor_anim.runtime._simd import LANES, gather_packed, gather_split, scatter_lanes  # noqa: E402
+
+
+@njit(cache=False)
+def _gather_packed(bank, oa, ob, alpha, n, dst):  # type: ignore[no-untyped-def]
+    gather_packed(bank, oa, ob, alpha, n, dst)
+
+
+@njit(cache=False)
+def _gather_split(rot, trans, off, alpha, n, dst):  # type: ignore[no-untyped-def]
+    gather_split(rot, trans, off, alpha, n, dst)
+
+
+@njit(cache=False)
+def _scatter(src, width, out, base, stride, n, count, last):  # type: ignore[no-untyped-def]
+    if width == 3:
+        scatter_lanes(src, 3, out, base, stride, n, 3, count, last)
+    else:
+        scatter_lanes(src, 4, out, base, stride, n, 4, count, last)
+
+
+def _expected_rows(qa: np.ndarray, qb: np.ndarray, ta: np.ndarray, tb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """(11, 16): key a's rotation, key b's, the lerped translation, one lane per column."""
+    t = (ta.astype(np.float64) + alpha[:, None].astype(np.float64) * (tb - ta).astype(np.float64)).astype(np.float32)
+    return np.concatenate([qa.T, qb.T, t.T]).astype(np.float32)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 40), st.integers(1, 30), st.integers(0, 2**32 - 1))
+def test_gathers_put_each_lanes_keys_in_rows(k: int, n_nodes: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    rot = rng.normal(size=(k, n_nodes, 4)).astype(np.float32)
+    trans = (rng.normal(size=(k, n_nodes, 3)) * 50).astype(np.float32)
+    packed = np.zeros((k, n_nodes, 8), np.float32)
+    packed[..., :4], packed[..., 4:7] = rot, trans
+    ka, kb = rng.integers(0, k, LANES), rng.integers(0, k, LANES)
+    alpha = rng.random(LANES).astype(np.float32)
+    n = int(rng.integers(0, n_nodes))
+    want = _expected_rows(rot[ka, n], rot[kb, n], trans[ka, n], trans[kb, n], alpha)
+    got = np.full(11 * LANES + 5, np.nan, np.float32)
+    _gather_packed(packed.reshape(-1), (ka * 8 * n_nodes).astype(np.int64), (kb * 8 * n_nodes).astype(np.int64),
+                   alpha, n, got)
+    off = np.stack([ka * 4 * n_nodes, kb * 4 * n_nodes, ka * 3 * n_nodes, kb * 3 * n_nodes]).astype(np.int64)
+    got2 = np.full(11 * LANES + 5, np.nan, np.float32)
+    _gather_split(rot.reshape(-1), trans.reshape(-1), off.reshape(-1), alpha, n, got2)
+    for g in (got, got2):
+        assert np.array_equal(g[:8 * LANES].reshape(8, LANES), want[:8])          # moved bits, exactly
+        # the lerp is one fused multiply-add: within one float32 rounding of the exact value
+        assert np.allclose(g[8 * LANES:11 * LANES].reshape(3, LANES), want[8:], rtol=1e-6, atol=1e-5)
+        assert np.isnan(g[11 * LANES:]).all()                                       # nothing past the rows
+    assert np.array_equal(got, got2, equal_nan=True)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from([3, 4]), st.integers(1, LANES), st.integers(1, 6), st.integers(0, 2**32 - 1))
+def test_scatter_writes_each_lanes_row_and_nothing_else(width: int, count: int, n_nodes: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    chars = count + int(rng.integers(0, 3))          # rows after the block must stay untouched
+    out = np.full((chars + 1, n_nodes, width), -7.0, np.float32)
+    want = out.copy()
+    for n in range(n_nodes):                           # node order, as the kernel stores
+        src = rng.normal(size=(width, LANES)).astype(np.float32)
+        _scatter(src.reshape(-1), width, out.reshape(-1), 1 * n_nodes * width, n_nodes * width, n, count,
+                 n == n_nodes - 1)
+        want[1:1 + count, n] = src[:, :count].T
+    assert np.array_equal(out, want)
