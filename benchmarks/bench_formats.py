@@ -21,9 +21,14 @@ folder, so they need no game data:
 page cache after the first run, for every contender alike).
 
 ``skc_ms`` / ``pos_ms``: median parse time of the real ``p0.skc`` / ``P0.pos`` (bytes already in
-memory), or null when the reader module or the file is not available; ``skc_parse_mb_per_s`` /
-``pos_parse_mb_per_s`` the same as megabytes (10^6 bytes) of file parsed per second of this
-thread's CPU time (best run), the per-MB figure issue 16's parser goal is stated in.  The data folder is
+memory), or null when the reader module or the file is not available.  ``skc_parse_mb_per_s`` /
+``pos_parse_mb_per_s``: megabytes (10^6 bytes) of file parsed per second of this thread's CPU
+time (best run), the per-MB figure issue 16's parser goal is stated in;
+``*_parse_previous_mb_per_s`` the same for the parsers before issue 16 (frozen in
+``_pos_previous.py`` / ``_skc_previous.py``), measured alternately in the same run, and
+``*_parse_vs_previous`` new / previous (target >= 3, in ``targets_met``).  ``parse_data`` says
+which files were parsed: the real ones, or the sample character written by the project's
+writers when there is no game data (:func:`parse_rates`).  The data folder is
 ``$METEOR_DATA``, default ``../shared/meteor-data`` beside the repository.
 
 The script always exits 0: it is a report, not a test.
@@ -132,6 +137,54 @@ def parse_rate(module: str, path: Path, runs: int) -> float:
     return len(data) / 1e6 / max(best, 1e-9)
 
 
+#: Issue 16: the text parsers at least this many times the previous ones, per MB.
+PARSE_TARGET = 3.0
+
+
+def _parse_inputs() -> tuple:
+    """{"pos": bytes, "skc": bytes} of P0.pos and p0.skc from the data folder, or (when it is
+    absent) of the sample character written by the project's own writers; and which."""
+    chars = data_dir() / "characters"
+    if (chars / "P0.pos").is_file() and (chars / "p0.skc").is_file():
+        return {"pos": (chars / "P0.pos").read_bytes(), "skc": (chars / "p0.skc").read_bytes()}, "real P0.pos, p0.skc"
+    from meteor_anim.synthetic import build_sample
+    files = build_sample(0).files()
+    return {"pos": files["P0.pos"], "skc": files["p0.skc"]}, "synthetic sample P0.pos, p0.skc (no game data)"
+
+
+def parse_rates(runs: int = 9) -> dict:
+    """The ``.pos`` and ``.skc`` parsers against the ones before issue 16 (frozen in
+    benchmarks/_pos_previous.py and _skc_previous.py), measured in the same run,
+    alternating, as MB (10^6 bytes) per second of this thread's CPU time, best of ``runs``:
+    ``{fmt}_parse_mb_per_s``, ``{fmt}_parse_previous_mb_per_s``, ``{fmt}_parse_vs_previous``
+    (new rate / previous rate), ``parse_data`` (which files) and
+    ``parse_targets_met`` ({fmt}_parse_vs_previous >= PARSE_TARGET).  Both readers are
+    first checked to agree on the input, or the ratio would mean nothing."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import _pos_previous
+    import _skc_previous
+    from meteor_anim.formats import pos, skc
+    inputs, which = _parse_inputs()
+    out: dict = {"parse_data": which}
+    met = {}
+    for fmt, new, old in (("pos", pos.parse, _pos_previous.parse), ("skc", skc.parse, _skc_previous.parse)):
+        data = inputs[fmt]
+        assert new(data) == old(data), f"{fmt}: the new and previous parsers disagree"
+        best = {"new": float("inf"), "old": float("inf")}
+        for _ in range(runs):
+            for key, fn in (("new", new), ("old", old)):
+                t0 = time.thread_time()
+                fn(data)
+                best[key] = min(best[key], time.thread_time() - t0)
+        mb = len(data) / 1e6
+        out[f"{fmt}_parse_mb_per_s"] = mb / max(best["new"], 1e-9)
+        out[f"{fmt}_parse_previous_mb_per_s"] = mb / max(best["old"], 1e-9)
+        out[f"{fmt}_parse_vs_previous"] = best["old"] / max(best["new"], 1e-9)
+        met[f"{fmt}_parse_vs_previous"] = out[f"{fmt}_parse_vs_previous"] >= PARSE_TARGET
+    out["parse_targets_met"] = met
+    return out
+
+
 def run(quick: bool = False) -> dict:
     runs, naive_runs = (5, 1) if quick else (25, 3)
     res: dict = {"frames": FRAMES, "bones": BONES, "dummies": DUMMIES}
@@ -169,8 +222,11 @@ def run(quick: bool = False) -> dict:
         res[key] = ms
         if why:
             notes.append(why)
-        else:
-            res[f"{module}_parse_mb_per_s"] = parse_rate(module, chars / name, max(3, runs // 3))
+    rates = parse_rates(5 if quick else 15)
+    met = rates.pop("parse_targets_met")
+    res.update(rates)
+    res["targets_met"] = {"amb_vs_copy": res["amb_vs_copy"] <= 2, "amb_vs_struct": res["amb_vs_struct"] >= 50,
+                          **met}
     res["notes"] = notes
     return res
 
@@ -201,7 +257,11 @@ def main(argv=None) -> int:
             ("struct / amb (target >= 50)", res["amb_vs_struct"]),
             ("parse p0.skc, median (ms)", res["skc_ms"]), ("parse P0.pos, median (ms)", res["pos_ms"]),
             ("parse p0.skc (MB/s, CPU)", res.get("skc_parse_mb_per_s")),
-            ("parse P0.pos (MB/s, CPU)", res.get("pos_parse_mb_per_s"))]
+            ("  previous parser (MB/s)", res.get("skc_parse_previous_mb_per_s")),
+            ("  new / previous (target >= 3)", res.get("skc_parse_vs_previous")),
+            ("parse P0.pos (MB/s, CPU)", res.get("pos_parse_mb_per_s")),
+            ("  previous parser (MB/s)", res.get("pos_parse_previous_mb_per_s")),
+            ("  new / previous (target >= 3)", res.get("pos_parse_vs_previous"))]
     for label, v in rows:
         print(f"  {label:<30}{fmt(v)}")
     for n in res["notes"]:

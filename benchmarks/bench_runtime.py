@@ -20,7 +20,9 @@ two (C,V,3) outputs: the memory floor), ``skin_layout`` (how the kernel works),
 timed interleaved in the same run), ``skin_vs_einsum`` (over a plain
 ``np.einsum`` implementation of the same skinning), ``tick_alloc_bytes`` (tracemalloc peak
 of one warm batched tick of separate jobs; ``fused_tick_alloc_bytes`` the same for the
-fused job), plus the raw timings behind them.
+fused job), plus the raw timings behind them.  The ``.pos``/``.skc`` parse rates and their
+ratios to the parsers before issue 16 (``pos_parse_mb_per_s``, ...) come from
+``bench_formats.parse_rates``.
 
 Start-up (each a fresh interpreter, CPU time of the child, best of several; warm numba
 cache): ``cli_startup_ms`` (``python -m meteor_anim info P0.pos``), ``cli_startup_eager_ms``
@@ -340,8 +342,13 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     out["skin_max_abs_diff_vs_einsum"] = float(max(np.abs(o_p - e_p).max(), np.abs(o_n - e_n).max()))
 
     out.update(startup(3 if quick else 7, cold=not quick))
+    from bench_formats import parse_rates     # pos/skc_parse_mb_per_s, *_previous_*, *_vs_previous
+    parse = parse_rates(5 if quick else 15)
+    parse_met = parse.pop("parse_targets_met")
+    out.update(parse)
     out["targets_met"] = {key: (out[key] <= lim if op == "<=" else out[key] >= lim)
                           for key, (op, lim) in TARGETS.items() if key in out}
+    out["targets_met"].update(parse_met)
     return out
 
 

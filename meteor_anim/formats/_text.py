@@ -13,6 +13,8 @@ from array import array
 from collections.abc import Sequence
 from typing import Iterator, List, Optional, Tuple
 
+import numpy as np
+
 from ..errors import FormatError, PathArg, excerpt
 
 #: A line longer than this is not a game file (guards against a 1 GB single line).
@@ -194,6 +196,302 @@ def _nonblank_line_re(comment: Optional[bytes]) -> "re.Pattern[bytes]":
     return rx
 
 
+#: ``_WS_LUT[b]``: byte ``b`` is whitespace for the line index (WHITESPACE_BYTES).
+_WS_LUT = np.zeros(256, dtype=bool)
+_WS_LUT[list(WHITESPACE_BYTES)] = True
+
+
+#: Bytes indexed per numpy pass: bounds the temporaries (8-byte offsets, about 4 bytes per
+#: byte of lines averaging 16 bytes or more; shorter ones take the loop) near 1 MB whatever
+#: the file's size, so the index costs about the 16 bytes a line of the loop it replaced.
+_INDEX_CHUNK = 1 << 18
+#: Indentation stepped over byte by byte before searching the solid runs instead.
+_INDENT_STEPS = 12
+
+
+def _index_chunk_loop(data: bytes, p: int, q: int, cm: int, path: PathArg, limit: int,
+                      out: Tuple["array[int]", ...], first_no: int) -> None:
+    """:func:`_index_lines` for the whole lines in ``data[p:q]``, one regex match per line
+    (what every line cost before issue 16); used where lines average under 16 bytes, so
+    the index of a hostile file of empty lines stays within its 16 bytes a line."""
+    numbers, starts, body_ends, ends = out
+    find, count = data.find, data.count
+    no, counted = first_no, p
+    pos = p
+    while pos < q:                                       # the line lengths first
+        e = find(b"\n", pos, q)
+        e = q if e < 0 else e
+        length = e - pos - (1 if e > pos and data[e - 1] == 13 else 0)
+        if length > limit:
+            raise FormatError(f"line is {length} bytes long (limit {limit})", path,
+                              line=first_no + count(b"\n", p, pos))
+        pos = e + 1
+    for m in _nonblank_line_re(bytes((cm,)) if cm >= 0 else None).finditer(data, p, q):
+        a, b = m.span()
+        no += count(b"\n", counted, a)
+        counted = a
+        if b < q and data[b] == cm:       # comment: the line goes on to its end
+            c = find(b"\n", b, q)
+            if c < 0:
+                c = q
+        else:
+            c = b
+        if c > a and data[c - 1] == 13:   # drop one \r of a \r\n ending
+            c -= 1
+        numbers.append(no)
+        starts.append(a)
+        body_ends.append(b)
+        ends.append(c)
+
+
+def _index_lines(data: bytes, cm: int, path: PathArg = None, limit: int = MAX_LINE_BYTES
+                 ) -> Tuple["array[int]", "array[int]", "array[int]", "array[int]"]:
+    """The non-blank lines of ``data`` as four int32 arrays (1-based number, start, end of the
+    text before the comment byte ``cm`` (-1: none), end without one ``\\r``): a line is kept
+    when its first non-whitespace byte is not ``cm``.  Raises the error of
+    :func:`check_line_length` for the first line longer than ``limit`` (checked before any
+    array is made for it, so a 100 MB line costs no copy).
+
+    Computed with numpy, a chunk of whole lines at a time; the per-line regex loop it replaced
+    (a third of a ``.skc`` parse, issue 16) did the same one line at a time, and
+    tests/formats/test_text_index.py checks that they agree."""
+    out = (array("i"), array("i"), array("i"), array("i"))
+    n = len(data)
+    whole = np.frombuffer(data, dtype=np.uint8)
+    p, first_no = 0, 1
+    while p < n:
+        q = data.rfind(b"\n", p, p + _INDEX_CHUNK) + 1
+        if q <= p:                                        # one line longer than the chunk
+            q = data.find(b"\n", p) + 1 or n
+            e = q - 1 if data[q - 1:q] == b"\n" else q
+            length = e - p - (1 if data[e - 1:e] == b"\r" else 0)
+            if length > limit:
+                raise FormatError(f"line is {length} bytes long (limit {limit})", path, line=first_no)
+        nlines = data.count(b"\n", p, q)
+        if nlines > (q - p) >> 4:                         # short lines: 8-byte temporaries
+            _index_chunk_loop(data, p, q, cm, path, limit, out, first_no)   # would outweigh them
+            first_no += nlines
+            p = q
+            continue
+        a = whole[p:q]
+        m = len(a)
+        nl = np.flatnonzero(a == 10)
+        ls = np.zeros(len(nl) + (q == n and data[-1:] != b"\n"), dtype=np.int64)
+        ls[1:] = nl[:len(ls) - 1] + 1                     # line starts (chunk offsets)
+        le = np.full(len(ls), m, dtype=np.int64)
+        le[:len(nl)] = nl[:len(ls)]                       # line ends (at the \n or the end)
+        pad = np.append(a, np.uint8(0))
+        ends = le - ((pad[np.maximum(le - 1, 0)] == 13) & (le > ls))
+        if len(ls) and int((ends - ls).max()) > limit:
+            j = int(np.argmax(ends - ls > limit))
+            raise FormatError(f"line is {int(ends[j] - ls[j])} bytes long (limit {limit})", path,
+                              line=first_no + j)
+        first = ls.copy()                                 # first solid byte of each line:
+        for _ in range(_INDENT_STEPS):                    # step over the indentation ...
+            alive = np.take(_WS_LUT, pad[first])          # (a \n is whitespace, the pad 0 not)
+            alive &= first < le
+            if not alive.any():
+                break
+            first += alive
+        else:                                             # ... or find it among the runs
+            solid = ~np.take(_WS_LUT, a)
+            runs = np.flatnonzero(solid[1:] > solid[:-1]) + 1   # where solid runs start
+            if m and solid[0]:
+                runs = np.append(0, runs)
+            first = np.append(runs, m)[np.searchsorted(runs, ls)]
+        keep = first < le
+        if cm >= 0:
+            keep &= pad[first] != cm
+        idx = np.flatnonzero(keep)
+        ls, ends, first = ls[idx], ends[idx], first[idx]
+        if cm >= 0:
+            hs = np.flatnonzero(a == cm)
+            body = np.minimum(np.append(hs, m)[np.searchsorted(hs, first)], le[idx])
+        else:
+            body = le[idx]
+        for arr, vals in zip(out, (idx + first_no, ls + p, body + p, ends + p)):
+            arr.frombytes(vals.astype(np.int32).tobytes())
+        first_no += len(nl)
+        p = q
+    return out
+
+
+#: Powers of ten as doubles (all exact up to 1e22).
+_P10 = 10.0 ** np.arange(23)
+#: Longest mantissa :func:`decimal_tokens` reads: below 2**53, so it is an exact double.
+MAX_FAST_DIGITS = 15
+
+
+def tokens(a: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """(starts, ends) of the runs of bytes above 32 in ``a``: the tokens of a buffer whose
+    only whitespace is ASCII (callers check that first), found without a Python loop."""
+    solid = np.zeros(len(a) + 2, dtype=bool)
+    np.greater(a, 32, out=solid[1:-1])
+    edge = np.flatnonzero(solid[1:] != solid[:-1])
+    return edge[0::2], edge[1::2]
+
+
+def decimal_tokens(a: np.ndarray, st: np.ndarray, en: np.ndarray
+                   ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Read the tokens ``a[st:en]`` as ``[+-]digits[.digits]`` numbers (``5.`` and ``.5``
+    too) all at once: (float64 values, ok mask, digits after the point or -1).  A token is
+    ok when it has that form and at most :data:`MAX_FAST_DIGITS` digits; its value is then
+    exactly ``float(token)`` (the integer mantissa and ``10**k`` are exact doubles, and one
+    division rounds correctly), and ``int(token)`` when it has no point.  Callers hand the
+    other tokens to the exact per-token code.
+
+    Tokens of at most 8 bytes after the sign (all of a game file's) are read 8 bytes at a
+    time as one 64-bit word (SWAR: the point squeezed out, then the classic three multiply
+    steps); longer ones one byte column at a time."""
+    val, ok, frac, short = _swar_decimals(a, st, en)
+    if not short.all():
+        rest = np.flatnonzero(~short)
+        val[rest], ok[rest], frac[rest] = _column_decimals(a, st[rest], en[rest])
+    return val, ok, frac
+
+
+_U = np.uint64
+
+
+def _swar_decimals(a: np.ndarray, st: np.ndarray, en: np.ndarray
+                   ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`decimal_tokens` for tokens of at most 8 bytes after the sign, plus the mask
+    of those tokens (the others come back not ok).  In-place steps on a few word arrays:
+    numpy temporaries, not arithmetic, are what such a pass costs."""
+    U = _U
+    n = len(st)
+    pad = np.zeros(len(a) + 16, dtype=np.uint8)
+    pad[8:8 + len(a)] = a
+    words = np.ndarray((len(pad) - 7,), dtype="<u8", buffer=pad, strides=(1,))
+    first = pad[st + 8]
+    neg = first == 45
+    signed = neg | (first == 43)
+    k = np.subtract(en, st, dtype=np.int64)
+    k -= signed
+    short = k <= 8
+    np.minimum(k, 8, out=k)
+    kk = k.view(np.uint64)                              # 1..8: same bits
+    w = np.take(words, en)                              # the 8 bytes ending at the token's end
+    m1 = np.empty(n, dtype=np.uint64)
+    m2 = np.empty(n, dtype=np.uint64)
+    np.subtract(U(8), kk, out=m1)                       # bytes before the token: made '0'
+    m1 <<= U(3)
+    np.left_shift(U(1), m1, out=m1)
+    m1 -= U(1)
+    np.bitwise_and(m1, U(0x3030303030303030), out=m2)
+    np.invert(m1, out=m1)
+    w &= m1
+    w |= m2
+    points = bool((a == 46).any())
+    if not points:                                      # integers only: no point to find
+        hasdot = np.zeros(n, dtype=bool)
+        p = np.zeros(n, dtype=np.int64)
+    else:
+        hasdot, p = _swar_squeeze_point(w, m1, m2)
+    np.add(w, U(0x4646464646464646), out=m1)           # all eight bytes digits?
+    np.subtract(w, U(0x3030303030303030), out=m2)
+    m1 |= m2
+    m1 &= U(0x8080808080808080)
+    ok = m1 == 0
+    v = m2                                              # 8 digits -> their value
+    np.right_shift(v, U(8), out=m1)
+    v *= U(10)
+    v += m1
+    v &= U(0x00FF00FF00FF00FF)
+    np.right_shift(v, U(16), out=m1)
+    v *= U(100)
+    v += m1
+    v &= U(0x0000FFFF0000FFFF)
+    np.right_shift(v, U(32), out=m1)
+    v *= U(10000)
+    v += m1
+    v &= U(0xFFFFFFFF)
+    k -= hasdot
+    ok &= short
+    ok &= k >= 1
+    val = v.astype(np.float64)
+    if points:
+        frac = np.subtract(7, p)
+        frac[~hasdot] = -1
+        val /= _P10[np.maximum(frac, 0)]
+    else:
+        frac = np.full(n, -1, dtype=np.int64)
+    if neg.any():
+        np.negative(val, out=val, where=neg)
+    return val, ok, frac, short
+
+
+def _swar_squeeze_point(w: np.ndarray, m1: np.ndarray, m2: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Remove the first ``.`` of each word in place (the bytes before it move up one, a
+    '0' comes in front); (has a point, its byte index).  ``m1``, ``m2``: scratch words."""
+    U = _U
+    np.bitwise_xor(w, U(0x2E2E2E2E2E2E2E2E), out=m1)   # a zero byte where w has '.'
+    np.subtract(m1, U(0x0101010101010101), out=m2)
+    np.invert(m1, out=m1)
+    m2 &= m1
+    m2 &= U(0x8080808080808080)
+    np.negative(m2, out=m1)                             # lowest set bit: the first point's
+    m2 &= m1
+    hasdot = m2 != 0
+    f64 = m2.astype(np.float64)                         # a power of two: exact
+    p = np.frexp(f64)[1].astype(np.int64)
+    p -= 8
+    p >>= 3                                             # the point's byte index, 0..7
+    p[~hasdot] = 0
+    pu = p.view(np.uint64)
+    np.left_shift(pu, U(3), out=m1)
+    np.left_shift(U(1), m1, out=m1)
+    m1 -= U(1)                                          # bytes before the point
+    np.bitwise_and(w, m1, out=m2)
+    m2 <<= U(8)                                         # ... moved up over it
+    np.invert(m1, out=m1)
+    m1 <<= U(8)                                         # bytes after the point
+    m1 &= w
+    m1 |= m2
+    m1 |= U(0x30)
+    np.copyto(w, m1, where=hasdot)
+    return hasdot, p
+
+
+def _column_decimals(a: np.ndarray, st: np.ndarray, en: np.ndarray
+                     ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`decimal_tokens` one byte column at a time (any length)."""
+    n = len(st)
+    ln = en - st
+    w = int(ln.max()) if n else 0
+    pad = np.zeros(len(a) + w, dtype=np.uint8)
+    pad[:len(a)] = a
+    m = np.zeros(n)
+    tmp = np.empty(n)
+    isd = np.empty(n, dtype=bool)
+    isdot = np.empty(n, dtype=bool)
+    frac = np.zeros(n, dtype=np.int64)
+    ndot = np.zeros(n, dtype=np.int64)
+    first = pad[st]
+    neg = first == 45
+    ok = (first - np.uint8(48) < 10) | (first == 46) | neg | (first == 43)
+    for j in range(w):
+        c = pad[st + j]
+        inside = ln > j
+        np.equal(c, 46, out=isdot)
+        isdot &= inside
+        c -= np.uint8(48)
+        np.less(c, 10, out=isd)
+        isd &= inside
+        np.multiply(m, 10.0, out=tmp)
+        np.add(tmp, c, out=tmp)
+        np.copyto(m, tmp, where=isd)
+        if j:
+            ok &= isd | isdot | ~inside
+            frac += isd & (ndot > 0)
+        ndot += isdot
+    signed = (first == 45) | (first == 43)
+    ok &= (ndot <= 1) & (ln - signed - ndot >= 1) & (ln - signed - ndot <= MAX_FAST_DIGITS)
+    val = m / _P10[np.minimum(frac, 22)]
+    np.negative(val, out=val, where=neg)
+    return val, ok, np.where(ndot > 0, frac, -1)
+
+
 class TextCursor:
     """Walk the non-blank lines of a text file with error helpers bound to the file.
 
@@ -210,30 +508,14 @@ class TextCursor:
         if len(data) > MAX_TEXT_BYTES:
             raise FormatError(f"file is {len(data)} bytes; a text file of the game is at most "
                               f"{MAX_TEXT_BYTES}", path)
-        check_line_length(data, path)
-        numbers, starts, body_ends, ends = array("i"), array("i"), array("i"), array("i")
-        n = len(data)
-        find, count = data.find, data.count
-        no, counted = 1, 0          # line number of offset `counted`
         if comment is None or len(comment) == 1:
-            cm = comment[0] if comment else -1
-            for m in _nonblank_line_re(comment).finditer(data):
-                a, b = m.span()
-                no += count(b"\n", counted, a)
-                counted = a
-                if b < n and data[b] == cm:       # comment: the line goes on to its end
-                    c = find(b"\n", b)
-                    if c < 0:
-                        c = n
-                else:
-                    c = b
-                if c > a and data[c - 1] == 13:   # drop one \r of a \r\n ending
-                    c -= 1
-                numbers.append(no)
-                starts.append(a)
-                body_ends.append(b)
-                ends.append(c)
+            numbers, starts, body_ends, ends = _index_lines(data, comment[0] if comment else -1, path)
         else:  # a longer comment marker: one Python step per line
+            check_line_length(data, path)
+            numbers, starts, body_ends, ends = array("i"), array("i"), array("i"), array("i")
+            n = len(data)
+            find, count = data.find, data.count
+            no, counted = 1, 0          # line number of offset `counted`
             pos = 0
             while pos <= n:
                 e = find(b"\n", pos)

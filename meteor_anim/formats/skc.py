@@ -17,7 +17,8 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple, cast
 
 import numpy as np
 
-from ._text import ASCII_BLANKS, MAX_ABS_FLOAT, Line, TextCursor, detect_newline, format_float
+from ._text import (ASCII_BLANKS, MAX_ABS_FLOAT, Line, TextCursor, _Lines, decimal_tokens, detect_newline,
+                    format_float, tokens)
 from ..errors import FormatError, PathArg, excerpt
 
 __all__ = ["Material", "Skin", "SkcFile", "FILE_TYPE", "parse", "serialize", "check_bones",
@@ -271,21 +272,23 @@ def _parse_material(cur: TextCursor, start: Line) -> Material:
     seen: Dict[str, Line] = {}
     vals: Dict[str, object] = {}
     extra: Dict[str, str] = {}
-    while True:
-        nxt = cur.peek()
-        if nxt is None:
-            break
-        key = nxt.tokens[0].lower()
+    extra_keys = set()                          # extra's keys in lower case
+    lines = cur.lines
+    nlines = len(lines)
+    while cur.i < nlines:
+        ln = lines[cur.i]
+        tk = ln.tokens
+        key = tk[0].lower()
         if key in _RESERVED or key.startswith("vertices"):
             break
-        ln = cur.next()
-        tk = ln.tokens
-        if key in seen or key in (k.lower() for k in extra):
+        cur.i += 1
+        if key in seen or key in extra_keys:
             first = seen[key].number if key in seen else None
             raise cur.error(f"duplicate {tk[0]!r} in Material"
                             + (f" (first at line {first})" if first else ""), ln)
         if key not in _KNOWN_KEYS:
             extra[tk[0]] = _rest(ln, 1)
+            extra_keys.add(key)
             continue
         seen[key] = ln
         if key in ("texture", "option"):
@@ -348,11 +351,101 @@ def _vertex_line_error(cur: TextCursor, ln: Line) -> FormatError:
     return cur.error("malformed vertex line", ln)
 
 
-def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) -> dict:
-    """Fast path: one Python pass over the ``v`` lines into flat C arrays, checks
-    vectorised afterwards.  No per-line object is kept (a Line or a token list costs
-    ~3x its bytes), so the peak stays near 2x the block: the values as float64 plus
-    the one latin-1 copy of the text the cursor holds."""
+def _vertex_block_np(cur: TextCursor, n: int, layout: _SkinLayout) -> Optional[tuple]:
+    """The ``v`` lines read with numpy (issue 16: 3x the per-line loop), ``_NP_LINES`` at a
+    time so the temporaries stay small, or None when the block holds anything but the
+    exporter's plain layout (lower-case ``v``/``vt``, ``Bones``, ``[+-]digits[.digits]``
+    numbers of at most 15 digits, ASCII blanks, no comment): the exact per-line loop then
+    reads it and makes the errors."""
+    if n == 0:
+        return None
+    parts = []
+    for c0 in range(0, n, _NP_LINES):
+        got = _vertex_chunk_np(cur.lines, cur.i + c0, min(n - c0, _NP_LINES), layout if c0 == 0 else None)
+        if got is None:
+            return None
+        parts.append(got)
+    cur.i += n
+    if len(parts) == 1:
+        return parts[0]
+    return tuple(np.concatenate(x) for x in zip(*parts))
+
+
+#: Lines one numpy pass of a ``v`` or ``f`` block reads (bounds its temporaries near 1 MB).
+_NP_LINES = 2048
+
+
+def _vertex_chunk_np(lines: _Lines, i: int, n: int, layout: Optional[_SkinLayout]) -> Optional[tuple]:
+    """Lines ``i..i+n-1`` of a ``v`` block as (verts, uvs, counts, bones, weights), or None;
+    with ``layout`` also learn the decimals from its first lines."""
+    a0, b1 = lines._a[i], lines._b[i + n - 1]
+    blk = lines._src[a0:b1]
+    if blk.translate(None, _V_BYTES):
+        return None
+    a = np.frombuffer(blk, dtype=np.uint8)
+    st, en = tokens(a)
+    first = np.searchsorted(st, np.frombuffer(lines._a[i:i + n], dtype=np.int32) - a0)
+    ntok = np.diff(np.append(first, len(st)))
+    if int(ntok.min()) < 9:
+        return None
+    ln = en - st
+    kw = np.zeros(len(st), dtype=bool)          # the keyword tokens v, vt, Bones
+    kw[first] = kw[first + 4] = kw[first + 7] = True
+    pad = np.zeros(len(a) + 8, dtype=np.uint8)
+    pad[:len(a)] = a
+    words = np.ndarray((len(a) + 1,), dtype="<u8", buffer=pad, strides=(1,))
+    for col, word in ((0, b"v"), (4, b"vt"), (7, b"Bones")):
+        t = first + col
+        if not ((ln[t] == len(word)).all()
+                and (words[st[t]] & ((1 << 8 * len(word)) - 1) == int.from_bytes(word, "little")).all()):
+            return None                         # V, VT, bones, ...: the loop reads those
+    num = ~kw                                   # letters in a number: decimal_tokens refuses it
+    val, ok, frac = decimal_tokens(a, st[num], en[num])
+    if not ok.all():
+        return None
+    vals = np.zeros(len(st))
+    vals[num] = val
+    fr = np.full(len(st), -1, dtype=np.int64)
+    fr[num] = frac
+    kcol = first + 8
+    kval = vals[kcol]
+    if (fr[kcol] >= 0).any() or not ((kval >= 1) & (kval <= MAX_INFLUENCES)).all():
+        return None
+    cnt = kval.astype(np.int32)
+    if not (ntok == 9 + 2 * cnt).all():
+        return None
+    rows = first[:, None]
+    verts = vals[rows + np.arange(1, 4)]
+    uvs = vals[rows + np.arange(5, 7)]
+    starts = np.cumsum(cnt) - cnt
+    bcol = np.repeat(first + 9 - 2 * starts, cnt) + 2 * np.arange(int(cnt.sum()))
+    if (fr[bcol] >= 0).any():
+        return None                             # a bone index with a point
+    bflat = vals[bcol].astype(np.int64)
+    wflat = vals[bcol + 1]
+    if layout is not None:
+        s = min(n, _LAYOUT_SAMPLE)
+        layout.position_decimals = _min_decimals(fr[rows[:s] + np.arange(1, 4)], 5)
+        layout.uv_decimals = _min_decimals(fr[rows[:s] + np.arange(5, 7)], 3)
+        layout.weight_decimals = _min_decimals(fr[bcol[:int(cnt[:s].sum())] + 1], 5)
+    return verts, uvs, cnt, bflat, wflat
+
+
+#: The bytes of a plain ``v`` block (anything else: the per-line loop).
+_V_BYTES = b"0123456789.+-vtBones \t\r\n"
+#: The bytes of a plain ``f`` block.
+_F_BYTES = b"0123456789+-f \t\r\n"
+
+
+def _min_decimals(frac: np.ndarray, default: int) -> int:
+    """:func:`_decimals` over digit counts after the point (-1: no point)."""
+    f = frac[frac >= 0]
+    return default if not len(f) else min(int(f.min()), 17)
+
+
+def _vertex_block_loop(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) -> tuple:
+    """One Python pass over the ``v`` lines into flat C arrays: the exact reader of any
+    layout, and the one that names the line of a bad value."""
     start = cur.i
     lines = cur.lines
     pos, uv, weights = array("d"), array("d"), array("d")
@@ -391,7 +484,6 @@ def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) ->
         except (ValueError, IndexError, OverflowError):
             raise _vertex_line_error(cur, lines[start + j]) from None
     cur.i += n
-    line_no = np.array(lines.numbers(start, start + n), dtype=np.int32)
     layout.position_decimals = _decimals((x for t in sample for x in t[1:4]), 5)
     layout.uv_decimals = _decimals((x for t in sample for x in t[5:7]), 3)
     layout.weight_decimals = _decimals((x for t in sample for x in t[10::2]), 5)
@@ -402,6 +494,20 @@ def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) ->
     uvs = np.frombuffer(uv, dtype=np.float64).reshape(n, 2).copy() if n else np.zeros((0, 2))
     del uv
     cnt = np.frombuffer(counts, dtype=np.int32).copy() if n else np.zeros(0, np.int32)
+    bflat = np.frombuffer(bones, dtype=np.int64) if len(bones) else np.zeros(0, np.int64)
+    wflat = np.frombuffer(weights, dtype=np.float64) if len(weights) else np.zeros(0)
+    return verts, uvs, cnt, bflat, wflat
+
+
+def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) -> dict:
+    """The ``v`` block as arrays, value checks vectorised.  No per-line object is kept (a
+    Line or a token list costs ~3x its bytes), so the peak stays near 2x the block: the
+    values as float64 plus the one latin-1 copy of the text the cursor holds."""
+    start = cur.i
+    lines = cur.lines
+    got = _vertex_block_np(cur, n, layout)
+    verts, uvs, cnt, bflat, wflat = got if got is not None else _vertex_block_loop(cur, n, head, layout)
+    line_no = np.array(lines.numbers(start, start + n), dtype=np.int32)
     for arr, what in ((verts, "vertex coordinate"), (uvs, "uv coordinate")):
         bad = ~(np.isfinite(arr) & (np.abs(arr) <= MAX_ABS_FLOAT)).all(axis=1)
         if bad.any():
@@ -410,7 +516,6 @@ def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) ->
             raise cur.error(f"{what} {val!r} is not a finite value within ±{MAX_ABS_FLOAT:g}",
                             int(line_no[r]))
 
-    bflat = np.frombuffer(bones, dtype=np.int64) if len(bones) else np.zeros(0, np.int64)
     owner = np.repeat(np.arange(n), cnt)
     if ((bflat < 0) | (bflat > _INT32_MAX)).any():
         for r in np.unique(owner[(bflat < 0) | (bflat > _INT32_MAX)]):
@@ -420,7 +525,6 @@ def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) ->
                 if b < 0:
                     raise cur.error(f"bone index {b} is negative", ln)
         raise AssertionError("unreachable: bone check found no bad line")  # pragma: no cover
-    wflat = np.frombuffer(weights, dtype=np.float64) if len(weights) else np.zeros(0)
     badw = ~(np.isfinite(wflat) & (wflat >= 0) & (wflat <= MAX_ABS_FLOAT))
     if badw.any():
         r = int(owner[int(np.argmax(badw))])
@@ -440,10 +544,51 @@ def _parse_vertices(cur: TextCursor, n: int, head: Line, layout: _SkinLayout) ->
                 influence_weights=iw, vertex_lines=line_no)
 
 
+def _triangle_block_np(cur: TextCursor, t: int) -> Optional[np.ndarray]:
+    """The ``f`` lines as a (t, 4) int64 array read with numpy, ``_NP_LINES`` at a time, or
+    None unless every line is ``f 3 m a b c`` with plain integers (the per-line loop reads
+    the rest)."""
+    if t == 0:
+        return None
+    parts = []
+    for c0 in range(0, t, _NP_LINES):
+        got = _triangle_chunk_np(cur.lines, cur.i + c0, min(t - c0, _NP_LINES))
+        if got is None:
+            return None
+        parts.append(got)
+    cur.i += t
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+def _triangle_chunk_np(lines: _Lines, i: int, t: int) -> Optional[np.ndarray]:
+    a0, b1 = lines._a[i], lines._b[i + t - 1]
+    blk = lines._src[a0:b1]
+    if blk.translate(None, _F_BYTES):
+        return None
+    a = np.frombuffer(blk, dtype=np.uint8)
+    st, en = tokens(a)
+    if len(st) != 6 * t:
+        return None
+    st6, en6 = st.reshape(t, 6), en.reshape(t, 6)
+    if not ((en6[:, :2] - st6[:, :2] == 1).all() and (a[st6[:, 0]] == 102).all()
+            and (a[st6[:, 1]] == 51).all()):
+        return None
+    if not (np.searchsorted(st, np.frombuffer(lines._a[i:i + t], dtype=np.int32) - a0)
+            == np.arange(0, 6 * t, 6)).all():
+        return None                              # not six tokens on every line
+    val, ok, _ = decimal_tokens(a, st6[:, 2:].ravel(), en6[:, 2:].ravel())
+    if not ok.all():
+        return None
+    return val.astype(np.int64).reshape(t, 4)
+
+
 def _parse_triangles(cur: TextCursor, t: int, head: Line, n_verts: int, n_mats: int
                      ) -> Tuple[np.ndarray, np.ndarray]:
     start = cur.i
     lines = cur.lines
+    got = _triangle_block_np(cur, t)
+    if got is not None:
+        return _check_triangles(cur, got, start, n_verts, n_mats)
     flat = array("q")
     for j, body in enumerate(lines.bodies(start, start + t)):
         tk = body.split()
@@ -465,8 +610,15 @@ def _parse_triangles(cur: TextCursor, t: int, head: Line, n_verts: int, n_mats: 
             raise AssertionError("unreachable") from None  # pragma: no cover
     cur.i += t
     arr = np.frombuffer(flat, dtype=np.int64).reshape(t, 4) if t else np.zeros((0, 4), np.int64)
-    bad = (arr < 0).any(axis=1) | (arr[:, 0] >= n_mats) | (arr[:, 1:] >= n_verts).any(axis=1)
-    if bad.any():
+    return _check_triangles(cur, arr, start, n_verts, n_mats)
+
+
+def _check_triangles(cur: TextCursor, arr: np.ndarray, start: int, n_verts: int, n_mats: int
+                     ) -> Tuple[np.ndarray, np.ndarray]:
+    """Indices in range, else the error naming the first bad line; (corners, materials)."""
+    lines = cur.lines
+    if len(arr) and (arr.min() < 0 or arr[:, 0].max() >= n_mats or arr[:, 1:].max() >= n_verts):
+        bad = (arr < 0).any(axis=1) | (arr[:, 0] >= n_mats) | (arr[:, 1:] >= n_verts).any(axis=1)
         r = int(np.argmax(bad))
         ln = lines[start + r]
         m, a, b, c = (int(x) for x in arr[r])
