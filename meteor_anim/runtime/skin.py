@@ -6,7 +6,7 @@ from typing import NamedTuple, Optional, Tuple, Union
 import numpy as np
 
 from . import _backend as _bk
-from ._checks import F32, SKIN_TILE, JobError, _NO_POS, _as_f32, _contig, _f32, _ints, _out, _scratch, _shape_error
+from ._checks import F32, SKIN_TILE, JobError, _NO_POS, _as_f32, _contig, _f32, _ints, _out, _scratch_lines, _shape_error
 
 __all__ = ["inverse_bind_matrices", "skinning_matrices", "skin", "SkinWeights", "prepare_weights", "SKIN_TILE"]
 
@@ -209,7 +209,7 @@ def skin(positions: np.ndarray, normals: Optional[np.ndarray], bone_indices: Uni
         t_n = o_n if o_n is None or o_n.flags.c_contiguous else np.empty(o_n.shape, F32)
         kern.skin_kernel(pos, nrm if has_n else _NO_POS, has_n, sw.order, sw.starts, sw.group_indices,
                          sw.group_weights, sm, t_p, t_n if t_n is not None else t_p,
-                         _scratch("skin", (kern.skin_scratch_size(c, b),)))
+                         _scratch_lines("skin", kern.skin_scratch_size(c, b)))
         if t_p is not o_p:
             o_p[...] = t_p
         if o_n is not None and t_n is not o_n:
