@@ -98,3 +98,12 @@ def test_zero_length_normal_stays_zero():
     with jobs.use_backend("numba"):
         p, n = jobs.skin(pos, nrm, idx, np.ones((20, 1)), mats)
     assert np.array_equal(n, np.zeros_like(n)) and np.all(np.isfinite(p))
+
+
+def test_scratch_lines_start_on_a_cache_line_and_are_reused():
+    from meteor_anim.runtime._checks import _scratch_lines
+    a = _scratch_lines("test-lines", 1000)
+    assert a.shape == (1000,) and a.dtype == np.float32 and a.ctypes.data % 64 == 0
+    assert _scratch_lines("test-lines", 1000) is a                     # allocated once
+    b = _scratch_lines("test-lines", 77)
+    assert b.shape == (77,) and b.ctypes.data % 64 == 0
