@@ -42,6 +42,7 @@ from numba.extending import intrinsic
 
 from ._kernels import _JIT
 from ._checks import SKIN_TILE
+from ._simd import _transpose_groups
 
 #: poses per SIMD block (one AVX-512 register of float32)
 SKIN_LANES = 16
@@ -153,22 +154,6 @@ def _vertex_lanes(typingctx, T, bones, weights, S, j, x, y, z, qx, qy, qz, has_n
     return sig, codegen
 
 
-def _transpose16(builder: Any, rows: Sequence[Any]) -> List[Any]:
-    """The transpose of 16 vectors of 16 lanes: swap the off-diagonal blocks of size 8,
-    4, 2, 1 in turn, one two-input shuffle per row each (64 shuffles)."""
-    a = list(rows)
-    for d in (8, 4, 2, 1):
-        lo = ir.Constant(ir.VectorType(_I32, L), [i if not i & d else L + i - d for i in range(L)])
-        hi = ir.Constant(ir.VectorType(_I32, L), [i + d if not i & d else L + i for i in range(L)])
-        b = list(a)
-        for i in range(L):
-            if not i & d:
-                b[i] = builder.shuffle_vector(a[i], a[i + d], lo)
-                b[i + d] = builder.shuffle_vector(a[i], a[i + d], hi)
-        a = b
-    return a
-
-
 @intrinsic
 def _store_tile(typingctx, S, row0, out, base, stride, nl):
     """Rows ``row0..row0+47`` of the scratch tile (a full tile's 48 output floats, one
@@ -188,7 +173,7 @@ def _store_tile(typingctx, S, row0, out, base, stride, nl):
         for q in range(3):                       # three 16x16 blocks
             rows = [builder.load(_vptr(builder, s_data, builder.mul(builder.add(r0, _c(16 * q + i)), _c(L))), align=4)
                     for i in range(L)]
-            cols = _transpose16(builder, rows)
+            cols = _transpose_groups(builder, rows, L)     # 64 two-source shuffles
             for lane in range(L):
                 with builder.if_then(builder.icmp_signed("<", _c(lane), nlv), likely=True):
                     off = builder.add(builder.add(bs, builder.mul(_c(lane), st)), _c(16 * q))
