@@ -184,6 +184,39 @@ def _store_tile(typingctx, S, row0, out, base, stride, nl):
 
 
 @intrinsic
+def _load_block(typingctx, mats, base, stride, nl, T, toff):
+    """One bone of a block of poses into the transposed layout: the 16 floats of each
+    pose's 4x4 matrix (``mats`` flat from ``base``, ``stride`` floats apart, the first
+    ``nl`` poses; zeros for the rest) transposed in registers, rows 0..11 (the 3x4 part)
+    stored at ``T[toff + e*16 + lane]``.  ``mats`` must be C-contiguous."""
+    if not (isinstance(mats, types.Array) and mats.layout == "C"):
+        return None
+    sig = types.void(mats, base, stride, nl, T, toff)
+
+    def codegen(context, builder, signature, args):
+        am, abase, astride, anl, aT, atoff = args
+        _wide(builder)
+        m_data = context.make_array(signature.args[0])(context, builder, am).data
+        t_data = context.make_array(signature.args[4])(context, builder, aT).data
+        bs = _i64(context, builder, abase, signature.args[1])
+        st = _i64(context, builder, astride, signature.args[2])
+        nlv = _i64(context, builder, anl, signature.args[3])
+        to = _i64(context, builder, atoff, signature.args[5])
+        zero = ir.Constant(_V, [0.0] * L)
+        rows = []
+        for lane in range(L):                  # lanes past nl read pose 0 and are zeroed
+            inside = builder.icmp_signed("<", _c(lane), nlv)
+            at = builder.add(bs, builder.mul(builder.select(inside, _c(lane), _c(0)), st))
+            rows.append(builder.select(inside, builder.load(_vptr(builder, m_data, at), align=4), zero))
+        cols = _transpose_groups(builder, rows, L)
+        for e in range(12):
+            builder.store(cols[e], _vptr(builder, t_data, builder.add(to, _c(e * L))), align=4)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
 def _prefetch_row(typingctx, out, off):
     """Prefetch for writing the cache lines of ``out[off:off + 48]`` (a hint: no fault,
     no effect on results)."""
@@ -253,7 +286,7 @@ def skin_kernel(pos, nrm, has_nrm, order, starts, gidx, gw, mats, out_pos, out_n
     inside a tile grouped by influence count; group k of tile t is
     ``order[starts[t*K + k-1]:starts[t*K + k]]`` (K = ``gidx.shape[0]``); ``gidx``/``gw``
     (K,V) hold, in that order, each vertex's used bone indices and normalised weights.
-    ``mats`` (C,B,4,4) (rows 0..2 read, as 3x4); ``out_pos``/``out_nrm`` (C,V,3)
+    ``mats`` (C,B,4,4) C-contiguous (rows 0..2 used, as 3x4); ``out_pos``/``out_nrm`` (C,V,3)
     C-contiguous; ``scratch`` flat float32 of :func:`skin_scratch_size`."""
     C = mats.shape[0]
     B = mats.shape[1]
@@ -270,14 +303,7 @@ def skin_kernel(pos, nrm, has_nrm, order, starts, gidx, gw, mats, out_pos, out_n
     for c0 in range(0, C, L):
         nl = min(L, C - c0)
         for b in range(B):                      # transpose: (pose, bone, row, col) -> (bone, 12, lane)
-            tb = b * _E
-            for lane in range(L):
-                if lane < nl:
-                    for e in range(12):
-                        T[tb + e * L + lane] = mats[c0 + lane, b, e // 4, e % 4]
-                else:
-                    for e in range(12):
-                        T[tb + e * L + lane] = zero
+            _load_block(mats, (c0 * B + b) * 16, B * 16, nl, T, b * _E)
         for t in range(nt):
             v0 = t * TV
             # the next tile's output lines, one pose per vertex of this tile (when it is full)

@@ -186,7 +186,7 @@ def skin(positions: np.ndarray, normals: Optional[np.ndarray], bone_indices: Uni
         (positions (C,V,3), normals (C,V,3) or None): normals go through the same blended
         matrix's 3x3 part and are renormalised.
     """
-    sm = _f32(skin_matrices, "skin_matrices", "(C,B,4,4)")
+    sm = _contig(_f32(skin_matrices, "skin_matrices", "(C,B,4,4)"))     # the kernel reads flat rows
     single = sm.ndim == 3
     if single:
         sm = sm[None]

@@ -85,6 +85,11 @@ def test_single_pose_and_strided_outputs(v):
         jobs.skin(pos, nrm, idx, w, mats, out_pos=big_p[:, :, ::2], out_nrm=big_n[:, :, 1::2])
     assert np.array_equal(big_p[:, :, ::2], p) and np.array_equal(big_n[:, :, 1::2], n)
     assert not big_p[:, :, 1::2].any() and not big_n[:, :, ::2].any()
+    strided = np.repeat(mats, 2, axis=1)[:, ::2]                      # non-contiguous matrices
+    assert not strided.flags.c_contiguous
+    with jobs.use_backend("numba"):
+        ps, ns = jobs.skin(pos, nrm, idx, w, strided)
+    assert np.array_equal(ps, p) and np.array_equal(ns, n)
 
 
 @needs_numba
