@@ -5,7 +5,10 @@
 
 Keys: ``sample_fk_ms`` (1,000 characters x 36 nodes, sample + local_to_model with out=
 arrays, best tick), ``sample_fk_fused_ms`` (the same tick as one fused ``sample_to_model``
-call), ``sample_fk_matrices_ms`` (the fused call also producing (C,N,4,4) model matrices;
+call; ``sample_fk_fused_previous_ms`` the kernel before issue 16's lane
+transposes, kept in ``_fused_previous.py`` and timed in the same run, and
+``sample_fk_fused_vs_previous`` the ratio), ``sample_fk_matrices_ms`` (the fused call also
+producing (C,N,4,4) model matrices, ``sample_fk_matrices_vs_previous`` against the previous kernel;
 ``sample_fk_matrices_vs_separate`` its ratio to sample + local_to_model(out_mat=), timed
 interleaved), ``sample_fk_speedup`` (the same 1,000 characters through the single-character path,
 one sample + local_to_model call pair each, over the *faster* of the two batched ticks;
@@ -162,18 +165,13 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
         jobs.sample(rot, trans, ka, kb, alpha, out_rot=lr, out_trans=lt)
         jobs.local_to_model(parents, lr, lt, out_rot=wr, out_pos=wp)
 
-    key_bank = jobs.prepare_bank(rot, trans)     # packed once, as a bank is when it is built
-
     def fused_tick() -> None:  # the same tick as one job (local poses stay inside the kernel)
-        jobs.sample_to_model(parents, key_bank, None, ka, kb, alpha, out_rot=fr, out_pos=fp)
-
-    def fused_raw_tick() -> None:  # the same, from the plain (K,N,4)/(K,N,3) arrays
         jobs.sample_to_model(parents, rot, trans, ka, kb, alpha, out_rot=fr, out_pos=fp)
 
     fm, sm4 = np.empty((c, n, 4, 4), np.float32), np.empty((c, n, 4, 4), np.float32)
 
     def fused_mat_tick() -> None:  # the fused tick producing 4x4 model matrices too
-        jobs.sample_to_model(parents, key_bank, None, ka, kb, alpha, out_rot=fr, out_pos=fp, out_mat=fm)
+        jobs.sample_to_model(parents, rot, trans, ka, kb, alpha, out_rot=fr, out_pos=fp, out_mat=fm)
 
     def separate_mat_tick() -> None:  # the baseline: separate jobs, matrices from local_to_model
         jobs.sample(rot, trans, ka, kb, alpha, out_rot=lr, out_trans=lt)
@@ -214,9 +212,6 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     out["fused_previous_max_abs_diff"] = float(max(np.abs(fr - wr).max(), np.abs(fp - wp).max()))
     out["sample_fk_fused_previous_ms"] = best_of(previous_tick, repeat)[0] * 1e3
     out["sample_fk_fused_vs_previous"] = out["sample_fk_fused_previous_ms"] / out["sample_fk_fused_ms"]
-    fused_raw_tick()
-    out["fused_raw_max_abs_diff"] = float(max(np.abs(fr - wr).max(), np.abs(fp - wp).max()))
-    out["sample_fk_fused_raw_ms"] = best_of(fused_raw_tick, repeat)[0] * 1e3
     fused_mat_tick()
     separate_mat_tick()
     out["matrices_max_abs_diff"] = float(np.abs(fm - sm4).max())
@@ -416,9 +411,12 @@ def table(r: Dict[str, Any]) -> str:
         ("data", r["data"], ""), ("backend", f"{r['backend']} ({r['numba_threads']} thread)", ""),
         ("sample + local_to_model, 1000 x 36", f"{r['sample_fk_ms']:.3f} ms", "<= 3 ms"),
         ("  sample / local_to_model", f"{r['sample_ms']:.3f} / {r['fk_ms']:.3f} ms", ""),
-        ("  fused sample_to_model", f"{r['sample_fk_fused_ms']:.3f} ms", ""),
+        ("  fused sample_to_model", f"{r['sample_fk_fused_ms']:.3f} ms "
+         f"({r['sample_fk_fused_vs_previous']:.2f}x the previous "
+         f"kernel's {r['sample_fk_fused_previous_ms']:.3f})", "<= 0.18 ms"),
         ("  fused, with 4x4 matrices", f"{r['sample_fk_matrices_ms']:.3f} ms "
-         f"({r['sample_fk_matrices_vs_separate']:.2f}x separate jobs)", "<= 0.3 ms"),
+         f"({r['sample_fk_matrices_vs_separate']:.2f}x separate jobs, "
+         f"{r['sample_fk_matrices_vs_previous']:.2f}x the previous kernel)", "<= 0.3 ms"),
         ("  single-character path x 1000", f"{r['single_path_ms']:.2f} ms", ""),
         ("  batched speedup (faster tick)", f"{r['sample_fk_speedup']:.1f}x ({r['sample_fk_speedup_of']})", ">= 20x"),
         ("    separate / fused", f"{r['sample_fk_speedup_separate']:.1f}x / {r['sample_fk_speedup_fused']:.1f}x", ""),

@@ -10,7 +10,6 @@ from . import quat
 from ._backend import available_backends, get_backend, kernels_loaded, load_kernels, set_backend, use_backend
 from ._checks import JobError
 from .blend import blend
-from .key_bank import KeyBank, prepare_bank
 from .local_to_model import ModelPose, local_to_model
 from .locate import locate
 from .sample import sample
@@ -19,5 +18,4 @@ from .skin import SkinWeights, inverse_bind_matrices, prepare_weights, skin, ski
 
 __all__ = ["quat", "JobError", "ModelPose", "sample", "locate", "blend", "local_to_model", "sample_to_model", "skin",
            "skinning_matrices", "inverse_bind_matrices", "get_backend", "set_backend", "use_backend",
-           "available_backends", "kernels_loaded", "load_kernels", "SkinWeights", "prepare_weights",
-           "KeyBank", "prepare_bank"]
+           "available_backends", "kernels_loaded", "load_kernels", "SkinWeights", "prepare_weights"]

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 from numba import njit
 
-from ._simd import gather_packed, gather_split, scatter_lanes
+from ._simd import gather_keys, scatter_lanes
 
 # numba.config fills its settings in from the environment at run time: not in its stubs
 if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # pure-Python kernels would be slower than numpy
@@ -342,8 +342,8 @@ FUSED_ROWS = 18
 
 
 @njit(**_JIT)
-def sample_to_model_kernel(parents, rot3, trans3, packed, bank3, key_a, key_b, alpha, root_rot, root_trans, has_root,
-                           wr3, wp3, lr3, lt3, want_local, S, lanes, offs, wm4, want_mat, M):
+def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot, root_trans, has_root,
+                           wr3, wp3, lr3, lt3, want_local, S, lanes, offs, wm4, want_mat):
     """:func:`sample_kernel` then :func:`local_to_model_blocked` in one pass per block.
 
     Returns 0, ``1 + c`` for the first bad character (key or alpha), or ``-(1 + i)`` for
@@ -352,17 +352,16 @@ def sample_to_model_kernel(parents, rot3, trans3, packed, bank3, key_a, key_b, a
     a's rotation (then the local rotation), 4..7 key b's, 8..10 the local translation
     (lerped while gathering), 11..14 the world rotation, 15..17 the world position.
 
-    Keys come into the lanes through :mod:`._simd` (one vector load per lane and a
-    shuffle tree, not a scalar load and store per float): from the packed (K,N,8) bank of
-    a :class:`~meteor_anim.runtime.key_bank.KeyBank` when ``packed`` (one 32-byte row per
-    lane, node and key), else from ``rot3``/``trans3``.  A block's lanes past the last
+    Keys come into the lanes through :mod:`._simd` (one vector load per lane, key and
+    array, and a shuffle tree, not a scalar load and store per float).  A block's lanes past the last
     character repeat the last one (their results are not written).  Per node the slerp
     runs in SIMD lanes and its result is at once composed with the parent's world
     transform (the parent comes earlier), so local poses never leave L1; results go back
     to the (C-contiguous) outputs through :func:`._simd.scatter_lanes`: world rotations
     and positions, the local pose when ``want_local``, and (C,N,4,4) model matrices when
-    ``want_mat``, staged in ``M`` (16 rows of FK_BLOCK lanes, matrix elements row-major).
-    ``lanes`` (3, FK_BLOCK) holds each lane's half-arc parameter, half selector and alpha,
+    ``want_mat``, staged in rows 3..18 of ``lanes`` (16 rows of FK_BLOCK lanes, matrix
+    elements row-major).  ``lanes`` (19, FK_BLOCK): rows 0..2 each lane's half-arc
+    parameter, half selector and alpha,
     ``offs`` (4, FK_BLOCK) int64 its key rows' offsets.  The arithmetic is that of the two
     separate kernels, operation for operation.
 
@@ -372,12 +371,11 @@ def sample_to_model_kernel(parents, rot3, trans3, packed, bank3, key_a, key_b, a
     bad = check_parents(parents)
     if bad:
         return -bad
-    K = bank3.shape[0] if packed else rot3.shape[0]
-    N = bank3.shape[1] if packed else rot3.shape[1]
+    K = rot3.shape[0]
+    N = rot3.shape[1]
     C = key_a.shape[0]
     rot = rot3.reshape(rot3.size)
     trans = trans3.reshape(trans3.size)
-    bank = bank3.reshape(bank3.size)
     wr = wr3.reshape(wr3.size)
     wp = wp3.reshape(wp3.size)
     lr = lr3.reshape(lr3.size)
@@ -395,9 +393,9 @@ def sample_to_model_kernel(parents, rot3, trans3, packed, bank3, key_a, key_b, a
     l_t = lanes[0]
     l_sa = lanes[1]
     l_al = lanes[2]
-    o_ka = offs[0]     # packed: key a / b rows; split: rows 0..3 of offs hold rot a, rot b, trans a, trans b
-    o_kb = offs[1]
-    of_split = offs[:4].reshape(4 * CB)
+    M = lanes[3:].reshape(16 * CB)   # one scratch argument, not two: numba 0.68's dispatcher
+    #                                  leaks ~400 B a call for exactly 20 arguments (measured)
+    of = offs.reshape(4 * CB)      # each lane's rows: rotation of key a, of key b, translation of a, of b
     if want_mat:
         for cc in range(CB):                    # the matrices' constant last row
             M[12 * CB + cc] = zero; M[13 * CB + cc] = zero; M[14 * CB + cc] = zero; M[15 * CB + cc] = one
@@ -412,15 +410,9 @@ def sample_to_model_kernel(parents, rot3, trans3, packed, bank3, key_a, key_b, a
             l_sa[cc] = one if lo else zero
             a = key_a[c]
             b = key_b[c]
-            if packed:
-                o_ka[cc] = a * 8 * N; o_kb[cc] = b * 8 * N
-            else:
-                offs[0, cc] = a * 4 * N; offs[1, cc] = b * 4 * N; offs[2, cc] = a * 3 * N; offs[3, cc] = b * 3 * N
+            of[cc] = a * 4 * N; of[CB + cc] = b * 4 * N; of[2 * CB + cc] = a * 3 * N; of[3 * CB + cc] = b * 3 * N
         for n in range(N):                      # both keys into lanes, translations lerped
-            if packed:
-                gather_packed(bank, o_ka, o_kb, l_al, n, S[n])
-            else:
-                gather_split(rot, trans, of_split, l_al, n, S[n])
+            gather_keys(rot, trans, of, l_al, n, S[n])
         for n in range(N):
             Sn = S[n]
             for cc in range(CB):                # slerp, as sample_kernel computes it

@@ -62,45 +62,13 @@ def _data(context: Any, builder: ir.IRBuilder, ty: Any, val: Any) -> Any:
 
 
 @intrinsic
-def gather_packed(typingctx: Any, bank: Any, off_a: Any, off_b: Any, alpha: Any, n: Any, dst: Any) -> Any:
-    """Node ``n`` of 16 characters from a packed bank into lane rows.
+def gather_keys(typingctx: Any, rot: Any, trans: Any, off: Any, alpha: Any, n: Any, dst: Any) -> Any:
+    """Node ``n`` of 16 characters from the (K,N,4)/(K,N,3) bank (flattened) into lane rows.
 
-    ``bank`` flat float32 (K*N*8): per key and node rotation (4), translation (3), pad.
-    ``off_a``/``off_b`` (16,) int64: each lane's key row start (key * N * 8); ``alpha``
-    (16,) float32.  Writes ``dst[j*16 + lane]`` for rows 0..3 key a's rotation, 4..7 key
-    b's, 8..10 the translation lerped at alpha: one 32-byte load per lane and key."""
-    sig = types.void(bank, off_a, off_b, alpha, n, dst)
-
-    def codegen(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> None:
-        bk, oa, ob, al, nv, ds = (_data(context, builder, t, v) if i != 4 else v
-                                  for i, (t, v) in enumerate(zip(signature.args, args)))
-        v8 = ir.VectorType(_F32, 8)
-        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(v8, [v8, v8, v8]), "llvm.fma.v8f32")
-        node = builder.mul(nv, ir.Constant(_I64, 8))
-        qa, qb, lerp = [], [], []
-        for cc in range(LANES):
-            x = builder.load(_vptr(builder, bk, builder.add(_load_i64(builder, oa, cc), node), v8), align=4)
-            y = builder.load(_vptr(builder, bk, builder.add(_load_i64(builder, ob, cc), node), v8), align=4)
-            t = builder.load(builder.gep(al, [ir.Constant(_I64, cc)]))
-            tv = builder.shuffle_vector(builder.insert_element(ir.Constant(v8, None), t, ir.Constant(_I32, 0)),
-                                        ir.Constant(v8, None), _mask([0] * 8))
-            qa.append(x)
-            qb.append(y)
-            lerp.append(builder.call(fma, [tv, builder.fsub(y, x), x]))
-        rows = (_lanes_to_rows(builder, qa, 8, range(4)) + _lanes_to_rows(builder, qb, 8, range(4))
-                + _lanes_to_rows(builder, lerp, 8, range(4, 7)))
-        v16 = ir.VectorType(_F32, LANES)
-        for j, row in enumerate(rows):
-            builder.store(row, _vptr(builder, ds, ir.Constant(_I64, j * LANES), v16), align=4)
-    return sig, codegen
-
-
-@intrinsic
-def gather_split(typingctx: Any, rot: Any, trans: Any, off: Any, alpha: Any, n: Any, dst: Any) -> Any:
-    """:func:`gather_packed` from the plain (K,N,4)/(K,N,3) bank (flattened).
-
-    ``off`` (4,16) int64: rows 0/1 each lane's rotation row start for key a/b (key * N * 4),
-    rows 2/3 its translation row start (key * N * 3)."""
+    ``off`` (4*16,) int64: each lane's rotation row start for key a, then for key b
+    (key * N * 4), then its translation row starts (key * N * 3); ``alpha`` (16,) float32.
+    Writes ``dst[j*16 + lane]`` for rows 0..3 key a's rotation, 4..7 key b's, 8..10 the
+    translation lerped at alpha: one 16-byte and one 12-byte load per lane and key."""
     sig = types.void(rot, trans, off, alpha, n, dst)
 
     def codegen(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> None:

@@ -6,9 +6,8 @@ from typing import Optional, Union
 import numpy as np
 
 from . import _backend as _bk
-from ._checks import (F32, JobError, _bank_inputs, _contig, _ints, _key_inputs, _out, _raise_parents, _root, _scratch,
+from ._checks import (F32, _bank_inputs, _contig, _ints, _key_inputs, _out, _raise_parents, _root, _scratch,
                       _shape_error)
-from .key_bank import KeyBank
 from .local_to_model import ModelPose, _ltm_numpy
 from .sample import _raise_sample, _sample_numpy
 
@@ -18,13 +17,9 @@ _IDENTITY = np.array([1, 0, 0, 0], F32)
 _NO_LOCAL_ROT = np.zeros((0, 0, 4), F32)
 _NO_LOCAL_TRANS = np.zeros((0, 0, 3), F32)
 _NO_MAT = np.zeros((0, 0, 4, 4), F32)
-_NO_BANK_ROT = np.zeros((0, 0, 4), F32)      # the arrays the kernel is not given (same types either way,
-_NO_BANK_TRANS = np.zeros((0, 0, 3), F32)    # so both bank layouts run one compiled kernel)
-_NO_PACKED = np.zeros((0, 0, 8), F32)
-_NO_PACKED.flags.writeable = False
 
 
-def sample_to_model(parents: np.ndarray, rotations: Union[np.ndarray, KeyBank], translations: Optional[np.ndarray],
+def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
                     key_a: Union[int, np.ndarray], key_b: Union[int, np.ndarray], alpha: Union[float, np.ndarray],
                     *, root_rot: Optional[np.ndarray] = None, root_trans: Optional[np.ndarray] = None,
                     out_rot: Optional[np.ndarray] = None, out_pos: Optional[np.ndarray] = None,
@@ -40,11 +35,7 @@ def sample_to_model(parents: np.ndarray, rotations: Union[np.ndarray, KeyBank], 
     Args:
         parents: (N,) ints with ``-1 <= parents[i] < i``.
         rotations, translations, key_a, key_b, alpha: as for :func:`sample` ((C,) keys and
-            alphas, or scalars for one character).  Or ``rotations`` a
-            :class:`~meteor_anim.runtime.key_bank.KeyBank` made once by
-            :func:`~meteor_anim.runtime.key_bank.prepare_bank` and ``translations`` None:
-            the kernel then reads each key's node as one contiguous row (faster; the
-            results are the same bits).
+            alphas, or scalars for one character).
         root_rot, root_trans: as for :func:`local_to_model`.
         out_rot, out_pos: optional (C,N,4)/(C,N,3) float32 world outputs.
         out_local_rot, out_local_trans: optional (C,N,4)/(C,N,3) float32 arrays that also
@@ -57,16 +48,7 @@ def sample_to_model(parents: np.ndarray, rotations: Union[np.ndarray, KeyBank], 
         ModelPose(rot (C,N,4), pos (C,N,3), mat (C,N,4,4) or None); without the C axis for
         one character.
     """
-    packed: Optional[np.ndarray] = None
-    if isinstance(rotations, KeyBank):
-        if translations is not None:
-            raise JobError("translations must be None when rotations is a KeyBank")
-        key_bank = rotations
-        packed = key_bank.packed
-        rotations, translations = key_bank.rotations, key_bank.translations
-        k, n = key_bank.num_keys, key_bank.num_nodes
-    else:
-        rotations, translations, k, n = _bank_inputs(rotations, translations)
+    rotations, translations, k, n = _bank_inputs(rotations, translations)
     par = _ints(parents, "parents")
     if par.shape != (n,):
         raise _shape_error("parents", f"(N,) = ({n},) to match the bank", par.shape)
@@ -105,7 +87,6 @@ def sample_to_model(parents: np.ndarray, rotations: Union[np.ndarray, KeyBank], 
             if l_t is None:
                 l_t = _scratch("s2m_local_trans", (c, n, 3))
         cb = _K.FK_BLOCK
-        is_packed = packed is not None
         # the kernel writes flat rows: strided outputs go through contiguous scratch copies
         f_r = o_r if o_r.flags.c_contiguous else _scratch("s2m_flat_r", o_r.shape)
         f_p = o_p if o_p.flags.c_contiguous else _scratch("s2m_flat_p", o_p.shape)
@@ -113,12 +94,10 @@ def sample_to_model(parents: np.ndarray, rotations: Union[np.ndarray, KeyBank], 
         f_lt = l_t if l_t is None or l_t.flags.c_contiguous else _scratch("s2m_flat_lt", l_t.shape)
         f_m = o_m if o_m is None or o_m.flags.c_contiguous else _scratch("s2m_flat_m", o_m.shape)
         bad = _K.sample_to_model_kernel(
-            par, _NO_BANK_ROT if is_packed else _contig(rotations), _NO_BANK_TRANS if is_packed else _contig(translations),
-            is_packed, packed if is_packed else _NO_PACKED, ka, kb, al, rr, rt, has_rr, f_r, f_p,
+            par, _contig(rotations), _contig(translations), ka, kb, al, rr, rt, has_rr, f_r, f_p,
             f_lr if want_local else _NO_LOCAL_ROT, f_lt if want_local else _NO_LOCAL_TRANS, want_local,
-            _scratch("s2m", (n, _K.FUSED_ROWS * cb)), _scratch("s2m_lanes", (3, cb)),
-            _scratch("s2m_offs", (4, cb), np.int64), _NO_MAT if f_m is None else f_m, want,
-            _scratch("s2m_mat", (16 * cb,)))
+            _scratch("s2m", (n, _K.FUSED_ROWS * cb)), _scratch("s2m_lanes", (19, cb)),
+            _scratch("s2m_offs", (4, cb), np.int64), _NO_MAT if f_m is None else f_m, want)
         if bad < 0:
             _raise_parents(par, -bad - 1)
         if bad:

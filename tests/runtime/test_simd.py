@@ -12,17 +12,12 @@ if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
 
 from numba import njit  # noqa: E402
 
-from meteor_anim.runtime._simd import LANES, gather_packed, gather_split, scatter_lanes  # noqa: E402
+from meteor_anim.runtime._simd import LANES, gather_keys, scatter_lanes  # noqa: E402
 
 
 @njit(cache=False)
-def _gather_packed(bank, oa, ob, alpha, n, dst):  # type: ignore[no-untyped-def]
-    gather_packed(bank, oa, ob, alpha, n, dst)
-
-
-@njit(cache=False)
-def _gather_split(rot, trans, off, alpha, n, dst):  # type: ignore[no-untyped-def]
-    gather_split(rot, trans, off, alpha, n, dst)
+def _gather(rot, trans, off, alpha, n, dst):  # type: ignore[no-untyped-def]
+    gather_keys(rot, trans, off, alpha, n, dst)
 
 
 @njit(cache=False)
@@ -41,28 +36,21 @@ def _expected_rows(qa: np.ndarray, qb: np.ndarray, ta: np.ndarray, tb: np.ndarra
 
 @settings(max_examples=40, deadline=None)
 @given(st.integers(1, 40), st.integers(1, 30), st.integers(0, 2**32 - 1))
-def test_gathers_put_each_lanes_keys_in_rows(k: int, n_nodes: int, seed: int) -> None:
+def test_gather_puts_each_lanes_keys_in_rows(k: int, n_nodes: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
     rot = rng.normal(size=(k, n_nodes, 4)).astype(np.float32)
     trans = (rng.normal(size=(k, n_nodes, 3)) * 50).astype(np.float32)
-    packed = np.zeros((k, n_nodes, 8), np.float32)
-    packed[..., :4], packed[..., 4:7] = rot, trans
     ka, kb = rng.integers(0, k, LANES), rng.integers(0, k, LANES)
     alpha = rng.random(LANES).astype(np.float32)
     n = int(rng.integers(0, n_nodes))
     want = _expected_rows(rot[ka, n], rot[kb, n], trans[ka, n], trans[kb, n], alpha)
-    got = np.full(11 * LANES + 5, np.nan, np.float32)
-    _gather_packed(packed.reshape(-1), (ka * 8 * n_nodes).astype(np.int64), (kb * 8 * n_nodes).astype(np.int64),
-                   alpha, n, got)
     off = np.stack([ka * 4 * n_nodes, kb * 4 * n_nodes, ka * 3 * n_nodes, kb * 3 * n_nodes]).astype(np.int64)
-    got2 = np.full(11 * LANES + 5, np.nan, np.float32)
-    _gather_split(rot.reshape(-1), trans.reshape(-1), off.reshape(-1), alpha, n, got2)
-    for g in (got, got2):
-        assert np.array_equal(g[:8 * LANES].reshape(8, LANES), want[:8])          # moved bits, exactly
-        # the lerp is one fused multiply-add: within one float32 rounding of the exact value
-        assert np.allclose(g[8 * LANES:11 * LANES].reshape(3, LANES), want[8:], rtol=1e-6, atol=1e-5)
-        assert np.isnan(g[11 * LANES:]).all()                                       # nothing past the rows
-    assert np.array_equal(got, got2, equal_nan=True)
+    got = np.full(11 * LANES + 5, np.nan, np.float32)
+    _gather(rot.reshape(-1), trans.reshape(-1), off.reshape(-1), alpha, n, got)
+    assert np.array_equal(got[:8 * LANES].reshape(8, LANES), want[:8])          # moved bits, exactly
+    # the lerp is one fused multiply-add: within one float32 rounding of the exact value
+    assert np.allclose(got[8 * LANES:11 * LANES].reshape(3, LANES), want[8:], rtol=1e-6, atol=1e-5)
+    assert np.isnan(got[11 * LANES:]).all()                                       # nothing past the rows
 
 
 @settings(max_examples=60, deadline=None)
