@@ -18,7 +18,8 @@ names the one taken), ``skin_mverts_per_s``
 ``skin_k4_mverts_per_s`` (the same size, 4 influences everywhere; ``skin_group_mverts_per_s``
 the same for 1, 2, 3 and 4 influences everywhere), ``skin_output_write_ms`` (only filling the
 two (C,V,3) outputs: the memory floor), ``skin_layout`` (how the kernel works),
-``skin_vs_numpy`` (over the package's numpy path, ``skin_numpy_backend_ms``), ``skin_vs_previous`` /
+``skin_vs_numpy`` (over the package's numpy path, ``skin_numpy_backend_ms``),
+``skin_alloc_bytes`` (tracemalloc peak of one warm skin call with out= arrays), ``skin_vs_previous`` /
 ``skin_k4_vs_previous`` (over the kernel before issue 16, kept in ``_skin_previous.py``,
 timed interleaved in the same run), ``skin_vs_einsum`` (over a plain
 ``np.einsum`` implementation of the same skinning), ``tick_alloc_bytes`` (tracemalloc peak
@@ -322,6 +323,15 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     out["skin_k4_mverts_per_s"] = s * v / t["skin_k4"] / 1e6
     out["skin_group_mverts_per_s"] = {str(kk): s * v / t[f"skin_k{kk}"] / 1e6 for kk in (1, 2, 3, 4)}
     out["skin_output_write_ms"] = t["write"] * 1e3
+    tracemalloc.start()                     # a warm call with out= arrays allocates no array
+    try:
+        cases["skin"]()
+        tracemalloc.reset_peak()
+        before = tracemalloc.get_traced_memory()[0]
+        cases["skin"]()
+        out["skin_alloc_bytes"] = tracemalloc.get_traced_memory()[1] - before
+    finally:
+        tracemalloc.stop()
     out["skin_layout"] = ("SIMD over 16 poses; output tiles of 16 consecutive vertices grouped by influence "
                           "count; 16x16 register transpose, vector stores, next tile prefetched")
     if "numpy" in t:
