@@ -17,8 +17,12 @@ Layout (measured on the P0 mesh; see docs/runtime.md, "Skinning"):
 
 numba's loop vectoriser does not manage this body (the 16-lane loop needs more run-time
 overlap checks than it allows, and the output transpose is shuffles it never emits), so
-the three hot pieces are written as numba *intrinsics* emitting LLVM IR on explicit
-``<16 x float>`` vectors: :func:`_vertex_lanes`, :func:`_store_tile`, :func:`_prefetch_row`.
+the hot pieces are written as numba *intrinsics* emitting LLVM IR on explicit
+``<16 x float>`` vectors: :func:`_vertex_lanes`, :func:`_store_tile`, :func:`_prefetch_row`
+and :func:`_load_block` (the matrices' transpose).  They live in this file because numba's
+on-disk cache checks only the source file of the kernel: an edit to the butterfly they
+borrow from :mod:`._simd` (``_transpose_groups``) needs this file touched (or the cache
+cleared) to take effect here.
 Their arithmetic is the previous kernel's, operation for operation (``w0*R0``, then
 ``fma(w, R, acc)``; ``fma(m02, z, fma(m00, x, m01*y)) + m03``; ``n * (1/sqrt(|n|^2))``),
 so the results are bit-identical to it.  The kernel functions get the
