@@ -331,8 +331,8 @@ def tokens(a: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     return edge[0::2], edge[1::2]
 
 
-def decimal_tokens(a: np.ndarray, st: np.ndarray, en: np.ndarray
-                   ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+def decimal_tokens(a: np.ndarray, st: np.ndarray, en: np.ndarray, padw: Optional[np.ndarray] = None,
+                   points: Optional[bool] = None) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Read the tokens ``a[st:en]`` as ``[+-]digits[.digits]`` numbers (``5.`` and ``.5``
     too) all at once: (float64 values, ok mask, digits after the point or -1).  A token is
     ok when it has that form and at most :data:`MAX_FAST_DIGITS` digits; its value is then
@@ -342,27 +342,52 @@ def decimal_tokens(a: np.ndarray, st: np.ndarray, en: np.ndarray
 
     Tokens of at most 8 bytes after the sign (all of a game file's) are read 8 bytes at a
     time as one 64-bit word (SWAR: the point squeezed out, then the classic three multiply
-    steps); longer ones one byte column at a time."""
-    val, ok, frac, short = _swar_decimals(a, st, en)
+    steps); longer ones one byte column at a time.  ``padw``: ``padded_words(a, 8, 16)``
+    when the caller has it (saves the copy); ``points``: whether ``a`` holds a ``.``."""
+    val, ok, frac, short = _swar_decimals(a, st, en, padw, points)
     if not short.all():
         rest = np.flatnonzero(~short)
-        val[rest], ok[rest], frac[rest] = _column_decimals(a, st[rest], en[rest])
+        with np.errstate(over="ignore", invalid="ignore"):     # 400-digit tokens: inf, refused
+            val[rest], ok[rest], frac[rest] = _column_decimals(a, st[rest], en[rest])
     return val, ok, frac
 
 
 _U = np.uint64
 
 
-def _swar_decimals(a: np.ndarray, st: np.ndarray, en: np.ndarray
-                   ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def padded_words(a: np.ndarray, front: int = 0, extra: int = 16) -> np.ndarray:
+    """``a`` copied into zero-padded, 8-byte-aligned memory (``front`` zero bytes before it,
+    at least ``extra`` after), as little-endian 64-bit words for :func:`words_at`."""
+    pad = np.zeros((front + len(a) + extra + 15) // 8 * 8, dtype=np.uint8)
+    pad[front:front + len(a)] = a
+    return pad.view("<u8")
+
+
+def words_at(words: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """The 8 bytes starting at each byte offset ``pos`` as one little-endian word, from two
+    aligned loads (numpy gathers from an unaligned view at half the speed)."""
+    U = _U
+    q = pos >> 3
+    r = (pos & 7).astype(np.uint64) << U(3)
+    lo = np.take(words, q)
+    lo >>= r
+    hi = np.take(words, q + 1)
+    hi <<= U(1)
+    hi <<= U(63) - r                  # two steps: a shift by 64 is undefined
+    lo |= hi
+    return lo
+
+
+def _swar_decimals(a: np.ndarray, st: np.ndarray, en: np.ndarray, padw: Optional[np.ndarray] = None,
+                   points: Optional[bool] = None) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`decimal_tokens` for tokens of at most 8 bytes after the sign, plus the mask
     of those tokens (the others come back not ok).  In-place steps on a few word arrays:
     numpy temporaries, not arithmetic, are what such a pass costs."""
     U = _U
     n = len(st)
-    pad = np.zeros(len(a) + 16, dtype=np.uint8)
-    pad[8:8 + len(a)] = a
-    words = np.ndarray((len(pad) - 7,), dtype="<u8", buffer=pad, strides=(1,))
+    if padw is None:
+        padw = padded_words(a, 8, 16)
+    pad = padw.view(np.uint8)
     first = pad[st + 8]
     neg = first == 45
     signed = neg | (first == 43)
@@ -371,7 +396,7 @@ def _swar_decimals(a: np.ndarray, st: np.ndarray, en: np.ndarray
     short = k <= 8
     np.minimum(k, 8, out=k)
     kk = k.view(np.uint64)                              # 1..8: same bits
-    w = np.take(words, en)                              # the 8 bytes ending at the token's end
+    w = words_at(padw, en)                              # the 8 bytes ending at the token's end
     m1 = np.empty(n, dtype=np.uint64)
     m2 = np.empty(n, dtype=np.uint64)
     np.subtract(U(8), kk, out=m1)                       # bytes before the token: made '0'
@@ -382,7 +407,8 @@ def _swar_decimals(a: np.ndarray, st: np.ndarray, en: np.ndarray
     np.invert(m1, out=m1)
     w &= m1
     w |= m2
-    points = bool((a == 46).any())
+    if points is None:
+        points = bool((a == 46).any())
     if not points:                                      # integers only: no point to find
         hasdot = np.zeros(n, dtype=bool)
         p = np.zeros(n, dtype=np.int64)

@@ -18,7 +18,7 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple, cast
 import numpy as np
 
 from ._text import (ASCII_BLANKS, MAX_ABS_FLOAT, Line, TextCursor, _Lines, decimal_tokens, detect_newline,
-                    format_float, tokens)
+                    format_float, padded_words, tokens, words_at)
 from ..errors import FormatError, PathArg, excerpt
 
 __all__ = ["Material", "Skin", "SkcFile", "FILE_TYPE", "parse", "serialize", "check_bones",
@@ -391,13 +391,12 @@ def _vertex_chunk_np(lines: _Lines, i: int, n: int, layout: Optional[_SkinLayout
     ln = en - st
     kw = np.zeros(len(st), dtype=bool)          # the keyword tokens v, vt, Bones
     kw[first] = kw[first + 4] = kw[first + 7] = True
-    pad = np.zeros(len(a) + 8, dtype=np.uint8)
-    pad[:len(a)] = a
-    words = np.ndarray((len(a) + 1,), dtype="<u8", buffer=pad, strides=(1,))
+    padw = padded_words(a)
     for col, word in ((0, b"v"), (4, b"vt"), (7, b"Bones")):
         t = first + col
         if not ((ln[t] == len(word)).all()
-                and (words[st[t]] & ((1 << 8 * len(word)) - 1) == int.from_bytes(word, "little")).all()):
+                and (words_at(padw, st[t]) & np.uint64((1 << 8 * len(word)) - 1)
+                     == np.uint64(int.from_bytes(word, "little"))).all()):
             return None                         # V, VT, bones, ...: the loop reads those
     num = ~kw                                   # letters in a number: decimal_tokens refuses it
     val, ok, frac = decimal_tokens(a, st[num], en[num])

@@ -79,10 +79,19 @@ def _decode(raw: bytes, vocab: Optional[frozenset] = None) -> Tuple[str, Optiona
         hit = _name_cache.get(raw)
         if hit is not None:
             return hit
+    else:      # an ambiguous name with its file's vocabulary: the same file read again
+        hit = _context_cache.get((raw, vocab))
+        if hit is not None:
+            return hit
     res = _decode_uncached(raw, vocab)
     if vocab is None and len(_name_cache) < 20_000 and len(raw) < 256:
         _name_cache[raw] = res
+    elif vocab is not None and len(_context_cache) < 4096 and len(raw) < 256 and len(vocab) < 4096:
+        _context_cache[(raw, vocab)] = res
     return res
+
+
+_context_cache: Dict[Tuple[bytes, frozenset], Tuple[str, Optional[str], bool]] = {}
 
 
 def _score(text: str, vocab: Optional[frozenset]) -> float:

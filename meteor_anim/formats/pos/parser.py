@@ -719,8 +719,8 @@ def _newline(data: bytes) -> str:
 def _resolve_names(poses: List["Pose"], ambiguous: List[int]) -> None:
     """Re-decide ambiguous names with the characters of the file's clear names."""
     amb = set(ambiguous)
-    vocab = frozenset(ch for k, p in enumerate(poses) if k not in amb and p.name
-                      for ch in p.name if ord(ch) >= 0x80)
+    clear = "".join([p.name for k, p in enumerate(poses) if k not in amb and p.name])
+    vocab = frozenset(ch for ch in set(clear) if ord(ch) >= 0x80)   # one pass over the text in C
     if not vocab:
         return
     for k in ambiguous:
