@@ -108,9 +108,11 @@ def _run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.P
         frames = render_sequence(ch, rot, trans, positions=pos, facing_deg=face,
                                  options=PreviewOptions(size=GIF_SIZE, yaw=90.0))
         path = out / f"p{character}_walk_attack.gif"
-        atomic_write_bytes(path, gif_bytes(frames, GIF_FPS), overwrite=True)
+        data = gif_bytes(frames, GIF_FPS)
+        atomic_write_bytes(path, data, overwrite=True)
         what = f"pose {walk} into {attack}" if attack is not None else f"pose {walk} (no playable attack)"
-        done(f"GIF of {what}, {len(frames)} frames at {GIF_FPS} fps", path)
+        done(f"GIF of {what}, {len(frames)} ticks at {GIF_FPS} fps ({_gif_frames(data)} frames in the file: "
+             "equal consecutive ticks are merged)", path)
 
     if "simulate" in steps:
         n += 1
@@ -180,6 +182,15 @@ def _simulate_step(ch: Any, out: Path, character: int) -> Tuple[Path, str]:
     return path, f"simulate: walk (pose {walk}) {wall}; jump apex z = {apex:.1f}; plot {plot}"
 
 
+def _gif_frames(data: bytes) -> int:
+    """Frames in a GIF as written (Pillow merges equal consecutive frames into one longer one)."""
+    import io
+
+    from PIL import Image
+    with Image.open(io.BytesIO(data)) as im:
+        return int(getattr(im, "n_frames", 1))
+
+
 def _quote(p: Path) -> str:
     import shlex
     return shlex.quote(str(p))
@@ -196,7 +207,9 @@ def register(sub: Any) -> None:
     p.add_argument("folder", type=Path, nargs="?", default=None,
                    help="a game folder (default: the generated sample character)")
     p.add_argument("--out", type=Path, default=Path("meteor-demo"), metavar="DIR",
-                   help="where everything is written (default ./meteor-demo)")
+                   help="where everything is written (default ./meteor-demo; a folder of a previous demo is "
+                        "written over, any other non-empty folder only with --force)")
+    p.add_argument("--force", action="store_true", help="write into a non-empty folder that is not a demo's")
     p.set_defaults(func=run_demo_command)
 
 
@@ -204,6 +217,10 @@ def run_demo_command(args: argparse.Namespace) -> int:
     from ..errors import MeteorError
     if args.out.exists() and not args.out.is_dir():
         raise MeteorError(f"{args.out}: exists and is not a folder")
+    if (not args.force and args.out.is_dir() and not (args.out / "demo.json").exists()
+            and any(args.out.iterdir())):
+        raise MeteorError(f"{args.out}: a non-empty folder that holds no earlier demo (no demo.json); "
+                          "choose another --out, or use --force to write into it")
     if args.folder is not None and not args.folder.is_dir():
         raise MeteorError(f"{args.folder}: not a folder")
     r = run_demo(args.out, args.folder, 0, progress=lambda line: print(line, flush=True))

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,7 @@ def register(sub: Any) -> None:
     p.add_argument("--csv", type=Path, metavar="OUT.csv", help="also write the trajectory as CSV (one row a tick)")
     p.add_argument("--plot", type=Path, metavar="OUT.png",
                    help="also draw the path over the world seen from above and z over time (PNG)")
+    p.add_argument("--force", action="store_true", help="overwrite existing --csv / --plot files")
     p.add_argument("--json", action="store_true", help="print JSON for scripts")
     p.set_defaults(func=run_simulate)
 
@@ -43,6 +45,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     for out_path in (args.csv, args.plot):
         if out_path is not None and out_path.is_dir():
             raise OutputError(f"{out_path}: is a folder, not a file")
+        if out_path is not None and not args.force and os.path.lexists(out_path):
+            raise OutputError(f"{out_path}: exists; use --force to overwrite")
         if out_path is not None:
             check_output_dir(out_path.parent)      # export's rule: checked first, made after the work
     ch = load_character(args.folder, args.character, with_mesh=False)
@@ -51,11 +55,11 @@ def run_simulate(args: argparse.Namespace) -> int:
         if out_path is not None:
             make_output_dir(out_path.parent)
     if args.csv is not None:
-        atomic_write_bytes(args.csv, to_csv(out).encode("utf-8"))
+        atomic_write_bytes(args.csv, to_csv(out).encode("utf-8"), overwrite=args.force)
     if args.plot is not None:
         from ..outputs.trajectory_plot import write_plot
         write_plot(args.plot, out, world if world is not None else World.endless_floor(),
-                   title=f"{args.script.name}: character {args.character}")
+                   title=f"{args.script.name}: character {args.character}", overwrite=args.force)
     rows = [{"t": f"{r['t']:.3f}", "x": f"{r['position'][0]:.2f}", "y": f"{r['position'][1]:.2f}",
              "z": f"{r['position'][2]:.2f}", "facing": f"{r['facing_deg']:.1f}", "pose": r["pose"],
              "frame": r["frame"], "blending": r["blending"],

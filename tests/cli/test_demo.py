@@ -90,3 +90,24 @@ def test_demo_simulate_shows_the_wall_stop_and_the_jump(demo_run):
     with Image.open(out / "p0_wall_jump.png") as im:
         assert im.format == "PNG" and im.size[0] > 200
     assert "stopped at the wall" in text
+
+
+def test_demo_refuses_a_non_empty_folder_that_is_no_demo_unless_forced(tmp_path: Path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    assert main(["demo", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(out) in err[0] and "--force" in err[0]
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]         # nothing written
+    assert main(["demo", "--out", str(out), "--force"]) == 0
+    assert (out / "notes.txt").read_text() == "keep me" and (out / "demo.json").exists()
+
+
+def test_demo_says_how_many_frames_the_gif_holds(demo_run):
+    from PIL import Image
+    _, text, out = demo_run
+    with Image.open(out / "p0_walk_attack.gif") as im:
+        n = im.n_frames
+    line = next(ln for ln in text.splitlines() if "GIF of" in ln)
+    assert f"({n} frames in the file" in line

@@ -99,3 +99,19 @@ def test_jump_direction_and_wall_kick(sample_folder, tmp_path, capsys) -> None:
     kicked = next(t for t in ticks if t["t"] > 0.5)
     assert kicked["velocity"][1] > 60.0 and kicked["velocity"][2] > 400.0
     assert ticks[-1]["position"][1] > -20.0                          # back off the wall
+
+
+def test_csv_and_plot_are_not_overwritten_without_force(sample_folder, tmp_path, capsys) -> None:
+    s = _write(tmp_path, "s.json", {"dt": 0.1, "duration": 0.5, "commands": [{"t": 0, "play": 140}]})
+    c, png = tmp_path / "old.csv", tmp_path / "old.png"
+    c.write_text("mine")
+    png.write_bytes(b"mine")
+    for flag, path in (("--csv", c), ("--plot", png)):
+        assert main(["simulate", str(sample_folder), "-c", "0", "--script", s, flag, str(path)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and str(path) in err[0] and "--force" in err[0]
+    assert c.read_text() == "mine" and png.read_bytes() == b"mine"
+    assert main(["simulate", str(sample_folder), "-c", "0", "--script", s, "--csv", str(c), "--plot", str(png),
+                 "--force", "--json"]) == 0
+    capsys.readouterr()
+    assert c.read_text().startswith("t,") and png.read_bytes()[:4] == b"\x89PNG"
