@@ -20,7 +20,10 @@ def register(sub: Any) -> None:
         description="Read one animation of ANIM (glTF/GLB or BVH), move the skeleton of SKELETON.bnc with it "
                     "(joints matched by name, or by --bone-map), sample it at the .amb's frame rate and write "
                     "the frames to OUT.amb, and with --pos a pose that plays them.",
-        epilog="Conventions (axes, scale, rest poses, root motion) are in docs/authoring.md.")
+        epilog="A file exported by meteor-anim carries its pose's timing table (loop, Blend/Action speeds, "
+               "Attack, NextPose and Drag windows, link, effect) into the new pose, every frame number moved by "
+               "the same offset; --name and --fps override the file. Conventions (axes, scale, rest poses, "
+               "root motion) are in docs/authoring.md.")
     p.add_argument("skeleton", type=Path, metavar="SKELETON.bnc", help="the character's skeleton")
     p.add_argument("animation_file", type=Path, metavar="ANIM", help="a .glb, .gltf or .bvh file")
     p.add_argument("-o", "--out", type=Path, required=True, metavar="OUT.amb",
@@ -62,6 +65,11 @@ def run_import_anim(args: argparse.Namespace) -> int:
         name = f" #{r['name']}" if r["name"] else ""
         lines.append(f"{r['pos']}: pose {r['pose']}{name}, source {r['source']}, frames {r['start']}..{r['end']}"
                      f"{loop}" + (" (replaced)" if r["replaced_pose"] else ""))
+    if r["frame_offset"] is not None:
+        lines.append(f"carried from the pose table (version {r['table_version']}): {', '.join(r['carried'])}; "
+                     f"frames moved by {r['frame_offset']:+d}")
+    elif r["carried"]:
+        lines.append(f"from the file's markers: {', '.join(r['carried'])}")
     lines.append(f"{r['mapped']} nodes moved; " + (f"{len(r['unmapped'])} keep their rest pose: "
                                                   f"{', '.join(r['unmapped'])}" if r["unmapped"] else "none at rest"))
     if r["unused"]:

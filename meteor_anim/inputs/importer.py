@@ -30,6 +30,7 @@ from ..model.clip import SOURCE_OWN, SOURCE_SHARED
 from ..model.skeleton import Skeleton
 from .retarget import BoneMapArg, map_joints, retarget
 from .source import read_source
+from .table import carry as carry_table
 
 __all__ = ["ImportedAnimation", "import_animation", "import_files", "dummy_tags", "DEFAULT_FPS",
            "FRAME_COUNT_OFFSET"]
@@ -58,6 +59,12 @@ class ImportedAnimation:
     unmapped: List[str]           # skeleton nodes left at their rest pose
     unused: List[str]             # source joints that move nothing
     warnings: List[str] = field(default_factory=list)
+    #: fields of the pose taken from the file's pose table (export markers), e.g. "loop", "attacks"
+    carried: List[str] = field(default_factory=list)
+    #: new frame number - the file's frame number, when the table's frames were carried
+    frame_offset: Optional[int] = None
+    #: version of the export's pose table read (None: the file has no markers)
+    table_version: Optional[int] = None
 
     @property
     def num_frames(self) -> int:
@@ -70,7 +77,8 @@ class ImportedAnimation:
                 "frames": self.num_frames, "fps": self.frames.fps, "animation": self.animation,
                 "format": self.format, "mode": self.mode, "scale": self.unit_scale,
                 "root_motion": self.root_motion, "mapped": len(self.mapped), "unmapped": list(self.unmapped),
-                "unused": list(self.unused), "warnings": list(self.warnings)}
+                "unused": list(self.unused), "warnings": list(self.warnings), "carried": list(self.carried),
+                "frame_offset": self.frame_offset, "table_version": self.table_version}
 
 
 def _skeleton(arg: SkeletonArg) -> Skeleton:
@@ -136,10 +144,16 @@ def import_animation(skeleton: SkeletonArg, animation_file: Union[str, "os.PathL
                      animation: Union[None, int, str] = None, bone_map: BoneMapArg = None,
                      fps: int = DEFAULT_FPS, first_frame: int = 1, pose_id: int = 0, name: Optional[str] = None,
                      source: int = SOURCE_OWN, name_codec: str = "big5",
-                     dummy_parents: Optional[np.ndarray] = None) -> ImportedAnimation:
+                     dummy_parents: Optional[np.ndarray] = None, carry: bool = True) -> ImportedAnimation:
     """Frames for ``skeleton`` from one animation of a ``.glb``/``.gltf``/``.bvh`` file,
     sampled every ``1/fps`` s and numbered from ``first_frame``, and the Pose ``pose_id``
     (``source``, Start/End on those numbers, the loop when the file's markers have one).
+
+    When the file is this project's export (its markers are present) at this fps and
+    ``carry`` is set, the pose's timing table is carried instead: the frames are sampled at
+    the pose's own keys (one per frame of the original) and the loop, segments, attack,
+    NextPose and Drag windows, link and effect are the original's moved by the same frame
+    offset (:mod:`meteor_anim.inputs.table`); :attr:`ImportedAnimation.carried` lists them.
 
     ``animation``: a name, or an index (default the first); ``bone_map``: JSON path or
     mapping ``{source joint: skeleton node or None}``; ``name``: the pose name (default:
@@ -149,7 +163,7 @@ def import_animation(skeleton: SkeletonArg, animation_file: Union[str, "os.PathL
     fps = _fps(fps)
     if not 0 <= int(first_frame) <= (1 << 31) - 1 - amb_mod.MAX_FPS * 600:
         raise MeteorError(f"first frame {first_frame} is out of range")
-    src = read_source(animation_file, fps, animation)
+    src = read_source(animation_file, fps, animation, carry=carry)
     jm = map_joints(sk, src, bone_map)
     rt = retarget(sk, src, jm)
     frames = _records(sk, rt.rotations, rt.translations, fps, int(first_frame), dummy_parents)
@@ -157,28 +171,46 @@ def import_animation(skeleton: SkeletonArg, animation_file: Union[str, "os.PathL
     n = frames.num_frames
     start, end = int(first_frame), int(first_frame) + n - 1
     entry = src.marker if isinstance(src.marker, dict) else None
+    carried: List[str] = []
     if name is None:
         name = (entry.get("name") if isinstance(entry.get("name"), str) else None) if entry is not None \
             else src.animation
+        if entry is not None and name is not None:
+            carried.append("name")
     pname = _check_name(name, name_codec)
-    loop = _loop(entry, fps, start, end)
-    pose = Pose(int(pose_id), name=pname, name_codec=name_codec if pname is not None else None,
-                source=int(source), start=start, end=end,
-                loop_start=None if loop is None else loop[0], loop_end=None if loop is None else loop[1])
+    codec = name_codec if pname is not None else None
+    warns = src.warnings + jm.warnings + rt.warnings
+    offset = None
+    if src.carried is not None:
+        pose, offset, more = carry_table(src.carried, pose_id=int(pose_id), first_frame=start, name=pname,
+                                         name_codec=codec, source=int(source))
+        assert pose.end == end, (pose.end, end)
+        carried += src.carried.fields
+        warns += more
+    else:
+        loop = _loop(entry, fps, start, end, src.table_version)
+        if loop is not None:
+            carried.append("loop")
+        pose = Pose(int(pose_id), name=pname, name_codec=codec, source=int(source), start=start, end=end,
+                    loop_start=None if loop is None else loop[0], loop_end=None if loop is None else loop[1])
     return ImportedAnimation(frames, pose, src.animation, src.format, rt.mode, rt.unit_scale, rt.root_motion,
-                             jm.pairs(sk, src), jm.unmapped, jm.unused, src.warnings + jm.warnings + rt.warnings)
+                             jm.pairs(sk, src), jm.unmapped, jm.unused, warns, carried, offset, src.table_version)
 
 
-def _loop(entry: Optional[Dict[str, Any]], fps: int, start: int, end: int) -> Optional[tuple]:
-    """The pose's loop from the export's entry (seconds -> the new frame numbers)."""
+def _loop(entry: Optional[Dict[str, Any]], fps: int, start: int, end: int,
+          version: Optional[int] = None) -> Optional[tuple]:
+    """The pose's loop from the export's entry (seconds -> the new frame numbers).  Its
+    ``end_time`` is t(LoopEnd) in pose tables of version 2, the end of frame LoopEnd (one
+    frame later) in version 1."""
     lp = entry.get("loop") if entry is not None else None
     if not isinstance(lp, dict):
         return None
     a, b = lp.get("start_time"), lp.get("end_time")
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in (a, b)):
         return None
-    ls = min(max(start + int(round(float(a) * fps)), start), end)   # type: ignore[arg-type]
-    le = min(max(start + int(round(float(b) * fps)), ls), end)      # type: ignore[arg-type]  # t(LoopEnd)
+    held = 1 if version == 1 else 0
+    ls = min(max(start + int(round(float(a) * fps)), start), end)          # type: ignore[arg-type]
+    le = min(max(start + int(round(float(b) * fps)) - held, ls), end)      # type: ignore[arg-type]
     return ls, le
 
 
@@ -196,8 +228,13 @@ def import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: 
                  out_amb: Union[str, "os.PathLike[str]"], *, pos: Optional[Union[str, "os.PathLike[str]"]] = None,
                  pose_id: Optional[int] = None, name: Optional[str] = None,
                  animation: Union[None, int, str] = None, append_to: Optional[Union[str, "os.PathLike[str]"]] = None,
-                 bone_map: BoneMapArg = None, fps: Optional[int] = None, force: bool = False) -> Dict[str, Any]:
+                 bone_map: BoneMapArg = None, fps: Optional[int] = None, force: bool = False,
+                 carry: bool = True) -> Dict[str, Any]:
     """Import and write ``out_amb`` (and the pose table ``pos``); returns the summary.
+
+    - The export's pose table is carried into the new pose when the file has one
+      (:func:`import_animation`); ``name`` and ``fps`` given here override the file's name
+      and frame rate (a rate other than the table's leaves its frame numbers behind).
 
     - ``append_to``: an existing ``.amb``; the output is that file, byte for byte, with the
       frame count raised and the new frames (numbered after its last) appended.  Without
@@ -251,7 +288,7 @@ def import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: 
         raise MeteorError(f"pose id {pose_id} is outside 0..{(1 << 31) - 1}")
     imp = import_animation(sk, animation_file, animation=animation, bone_map=bone_map, fps=use_fps,
                            first_frame=first, pose_id=int(pose_id), name=name, source=source, name_codec=codec,
-                           dummy_parents=tags)
+                           dummy_parents=tags, carry=carry)
     # bytes -------------------------------------------------------------------------
     new = imp.frames.records.tobytes()
     if base is not None:
@@ -279,11 +316,24 @@ def import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: 
                 k = next((i for i, p in enumerate(table.poses) if p.id > imp.pose.id), len(table.poses))
                 table.poses.insert(k, imp.pose)
         pos_bytes = pos_mod.serialize(table)
+        back = pos_mod.parse(pos_bytes, pos_path).get(imp.pose.id)
+        if back != imp.pose:       # what the file carried must read back as it was carried
+            raise FormatError(f"pose {imp.pose.id} does not read back as imported from {animation_file}", pos_path)
+        imp.warnings.extend(_dangling(imp.pose, table, pos_path))
     _write_both(out_amb, amb_bytes, pos_path, pos_bytes, force)
     out = {"amb": str(out_amb), "pos": None if pos_path is None else str(pos_path),
            "appended_to": None if append_to is None else str(append_to), **imp.summary(),
            "replaced_pose": replaced}
     return out
+
+
+def _dangling(pose: Pose, table: PosFile, pos_path: Path) -> List[str]:
+    """A warning when the new pose links to a pose the written table does not hold (the
+    link was carried from the file's own table; an attack's target poses are the hit
+    character's and are not looked up)."""
+    if pose.link is None or table.get(pose.link) is not None:
+        return []
+    return [f"{pos_path}: pose {pose.id} links to pose {pose.link}, which this table does not have"]
 
 
 def _rest_frame(sk: Skeleton, fps: int) -> AmbFile:

@@ -3,7 +3,9 @@ pose at every frame of the ``.amb`` clock (``j / fps``), still in the file's own
 
 This is where the file's own markers are read: the export's ``extras.meteor_anim``
 (glTF) or sidecar ``NAME.bvh.json`` (BVH) give the scale, the pose's duration and its
-loop; without them a glTF is glTF's metres and a BVH's unit is found from its rig.
+loop; without them a glTF is glTF's metres and a BVH's unit is found from its rig.  When
+the marker's pose table is carried (:mod:`.table`), the animation is sampled at the
+pose's own key times, so the frames are the pose's frames again, one per key.
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 import numpy as np
 
 from ..errors import FormatError, MeteorError
+from .table import CarriedPose, read_entry, table_version
 
 __all__ = ["SourceMotion", "read_source", "MAX_SECONDS", "MAX_IMPORT_FRAMES", "ANIM_EXTENSIONS"]
 
@@ -64,6 +67,10 @@ class SourceMotion:
     root_motion_mode: Optional[str] = None      # the export's --root-motion, from its markers
     space: str = "gltf"
     warnings: List[str] = field(default_factory=list)
+    #: version of the export's pose table the marker comes from (None: no marker)
+    table_version: Optional[int] = None
+    #: the marker's pose, checked, when it is carried: then ``times`` are its keys' times
+    carried: Optional[CarriedPose] = None
 
     @property
     def num_frames(self) -> int:
@@ -131,7 +138,8 @@ def _pick(items: List[Tuple[str, Any]], wanted: Union[None, int, str], path: str
 # ---------------------------------------------------------------------------------------
 # glTF
 # ---------------------------------------------------------------------------------------
-def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int, str]) -> SourceMotion:
+def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int, str],
+                 carry: bool = True) -> SourceMotion:
     from . import gltf as G
     def select(names: List[str]) -> List[int]:
         if not names:
@@ -143,26 +151,35 @@ def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int
         raise MeteorError(f"{path}: animation {an.name!r} has no translation or rotation channels")
     table = scene.marker()
     entry = an.extras.get(G.MARKER) if isinstance(an.extras.get(G.MARKER), dict) else None
+    where = f"animations[{an.index}].extras.{G.MARKER}"
     if entry is None and table is not None:
         # the scene's table (Blender keeps scene extras, not animation ones): its entry only
         # when it names this animation, since a re-export renumbers and renames animations
-        entry = next((e for e in table.get("poses", []) if isinstance(e, dict) and e.get("animation") == an.index
-                      and an.name == " ".join(str(v) for v in (e.get("id"), e.get("name")) if v not in (None, ""))),
-                     None)
+        poses: List[Any] = table["poses"] if isinstance(table.get("poses"), list) else []
+        at = next((k for k, e in enumerate(poses) if isinstance(e, dict) and e.get("animation") == an.index
+                   and an.name == " ".join(str(v) for v in (e.get("id"), e.get("name")) if v not in (None, ""))),
+                  None)
+        if at is not None:
+            entry, where = poses[at], f"extras.{G.MARKER}.poses[{at}]"
     unit = _marker_scale(table)
     start = an.start
-    dur = _marker_duration(entry)
-    # the export's last key is a pose of its own, at the pose's duration (the game's clock ends
-    # at the key time of End; pose table version 2)
-    n = _frame_count(an.end - start if dur is None else dur, fps, True, str(path))
-    _check_work(n, scene.num_nodes, str(path))
-    times = np.arange(n, dtype=np.float64) / fps
+    version = None if entry is None else table_version(table, str(path), f"extras.{G.MARKER}")
+    warns = list(scene.warnings)
+    carried = _carried(entry, version, table, fps, carry, str(path), where, an.end - start, None, warns)
+    if carried is not None:
+        times = carried.key_times
+    else:
+        dur = _marker_duration(entry)
+        # version 2: the export's last key is a pose of its own, at the key time of End;
+        # version 1 held End one frame (a closing key at the duration, not a frame of its own)
+        n = _frame_count(an.end - start if dur is None else dur, fps, version != 1 or dur is None, str(path))
+        times = np.arange(n, dtype=np.float64) / fps
+    _check_work(len(times), scene.num_nodes, str(path))
     rot, tr, sc, moves = G.sample_locals(scene, an, (start + times).tolist())
     order = _topological(scene.parents)
     inv = np.empty_like(order)
     inv[order] = np.arange(len(order))
     parents = np.where(scene.parents[order] < 0, -1, inv[np.maximum(scene.parents[order], 0)])
-    warns = list(scene.warnings)
     uni, bad = _uniform(sc[:, order])
     rest_uni, rest_bad = _uniform(scene.scales[order][None])
     for j in sorted(set(np.nonzero(bad | rest_bad[0])[0].tolist()))[:5]:
@@ -171,7 +188,47 @@ def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int
                         scene.rotations[order], scene.translations[order], rest_uni[0], times,
                         rot[:, order], tr[:, order], uni, moves[order], scene.joints[order], False,
                         unit_scale=unit, marker=entry, root_motion_mode=_marker_mode(table), space="gltf",
-                        warnings=warns)
+                        warnings=warns, table_version=version, carried=carried)
+
+
+def _carried(entry: Optional[Dict[str, Any]], version: Optional[int], table: Optional[Dict[str, Any]], fps: float,
+             carry: bool, path: str, where: str, length: Optional[float], clip_frames: Optional[Tuple[int, float]],
+             warns: List[str]) -> Optional[CarriedPose]:
+    """The marker's pose, checked (bad extras are errors), when its table can be carried:
+    the file's table is at the ``.amb``'s fps and the animation still lasts what the entry
+    says (``length`` s for glTF; ``clip_frames`` = (BVH frames, frame time) for a BVH clip).
+    Otherwise None, with a warning saying why (the frames are then sampled every 1/fps)."""
+    if entry is None or version is None or not carry:
+        return None
+    tfps = table.get("fps") if isinstance(table, dict) else None
+    if isinstance(tfps, bool) or not isinstance(tfps, (int, float)) or not (math.isfinite(tfps) and 0 < tfps <= 1000):
+        warns.append(f"{path}: {where}: the pose table gives no frame rate; its timing is not carried")
+        return None
+    ids = None
+    if isinstance(table, dict) and isinstance(table.get("poses"), list):
+        ids = {e["id"] for e in table["poses"] if isinstance(e, dict) and isinstance(e.get("id"), int)
+               and not isinstance(e.get("id"), bool)}
+    c = read_entry(entry, version=version, fps=float(tfps), path=path, where=where, pose_ids=ids,
+                   max_frames=MAX_IMPORT_FRAMES)
+    if c.duration > MAX_SECONDS:
+        raise MeteorError(f"{path}: the animation lasts {c.duration:.1f} s; at most {MAX_SECONDS:g} s are imported")
+    if abs(float(tfps) - float(fps)) > 1e-9:
+        warns.append(f"{path}: the pose table is at {tfps:g} fps and the .amb at {fps:g}: its frame numbers do not "
+                     "carry over; the animation is resampled (only the name and the loop's seconds are kept)")
+        return None
+    if length is not None and abs(length - c.duration) > 1e-3:
+        warns.append(f"{path}: the animation lasts {length:.4f} s, its entry {where} says {c.duration:.4f} s "
+                     "(edited after export?): its timing is not carried, the animation is resampled")
+        return None
+    if clip_frames is not None:
+        count, ft = clip_frames
+        x = c.duration / ft
+        want = int(math.floor(x + 1e-3)) + 1 if version >= 2 else max(1, int(math.ceil(x - 1e-3)))
+        if count != want:
+            warns.append(f"{path}: the clip has {count} frames, its entry {where} lasts {c.duration:.4f} s "
+                         f"({want} frames): its timing is not carried, the clip is resampled")
+            return None
+    return c
 
 
 def _uniform(s: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
@@ -228,14 +285,15 @@ def _bvh_sidecar(path: Path, warns: List[str]) -> Optional[Dict[str, Any]]:
     return doc
 
 
-def _bvh_source(data: bytes, path: Path, fps: float, animation: Union[None, int, str]) -> SourceMotion:
+def _bvh_source(data: bytes, path: Path, fps: float, animation: Union[None, int, str],
+                carry: bool = True) -> SourceMotion:
     from . import bvh as B
     bv = B.parse(data, str(path))
     warns: List[str] = []
     side = _bvh_sidecar(path, warns)
     if bv.num_frames == 0:
         raise MeteorError(f"{path}: the motion has no frames")
-    first, count, entry, unit = 0, bv.num_frames, None, None
+    first, count, entry, unit, table, where = 0, bv.num_frames, None, None, None, "pose_table"
     clips = side.get("clips") if side else None
     if side is not None and isinstance(clips, list) and clips:
         items = [(" ".join(str(v) for v in (c.get("id"), c.get("name")) if v not in (None, "")), c)
@@ -251,16 +309,26 @@ def _bvh_source(data: bytes, path: Path, fps: float, animation: Union[None, int,
                               str(sidecar_of(path)))
         table = side["pose_table"]
         unit = _marker_scale(table)
-        entry = next((e for e in table.get("poses", []) if isinstance(e, dict) and e.get("id") == c.get("id")), None)
+        poses: List[Any] = table["poses"] if isinstance(table.get("poses"), list) else []
+        at = next((k for k, e in enumerate(poses) if isinstance(e, dict) and e.get("id") == c.get("id")), None)
+        if at is not None:
+            entry, where = poses[at], f"pose_table.poses[{at}]"
         animation_name = items[[i for i, (_, cc) in enumerate(items) if cc is c][0]][0]
     else:
         if animation is not None and str(animation) not in ("0", path.stem):
             raise MeteorError(f"{path}: a BVH holds one animation (0 {path.stem!r}); no animation {animation!r}")
         animation_name = path.stem
     ft = bv.frame_time
-    n = _frame_count((count - 1) * ft, fps, True, str(path))   # frames up to and including the last
+    side_path = str(sidecar_of(path))
+    version = None if entry is None else table_version(table, side_path, "pose_table")
+    carried = _carried(entry, version, table, fps, carry, side_path, where, None, (count, ft), warns)
+    if carried is not None:
+        times = carried.key_times        # the pose's keys, on the clip's frames (1/30 s apart)
+    else:
+        n = _frame_count((count - 1) * ft, fps, True, str(path))   # frames up to and including the last
+        times = np.arange(n, dtype=np.float64) / fps
+    n = len(times)
     _check_work(max(n, count), bv.num_joints, str(path))
-    times = np.arange(n, dtype=np.float64) / fps
     rot_f, pos_f = bv.local_transforms(first, count)
     # resample: frame k of the clip is shown at k * ft
     x = np.clip(times / ft, 0, count - 1)
@@ -278,7 +346,7 @@ def _bvh_source(data: bytes, path: Path, fps: float, animation: Union[None, int,
                         rest_pos, np.ones(j), times, rot, pos, np.ones((n, j)), moves, np.ones(j, bool),
                         True, unit_scale=unit, rest_height=height, marker=entry,
                         root_motion_mode=_marker_mode(side.get("pose_table") if side else None), space="gltf",
-                        warnings=warns)
+                        warnings=warns, table_version=version, carried=carried)
 
 
 def _grounded_rest(bv: Any, moves: np.ndarray) -> Tuple[np.ndarray, float]:
@@ -306,8 +374,10 @@ def _root_of(parents: np.ndarray, k: int) -> int:
     return k
 
 
-def read_source(path: Union[str, "os.PathLike[str]"], fps: float, animation: Union[None, int, str] = None) -> SourceMotion:
-    """The chosen animation of a ``.glb``/``.gltf``/``.bvh`` file sampled at ``j / fps``."""
+def read_source(path: Union[str, "os.PathLike[str]"], fps: float, animation: Union[None, int, str] = None,
+                carry: bool = True) -> SourceMotion:
+    """The chosen animation of a ``.glb``/``.gltf``/``.bvh`` file sampled at ``j / fps``, or,
+    when ``carry`` and the file is this project's export at that fps, at its pose's keys."""
     from ..formats import read_bytes
     p = Path(path)
     ext = p.suffix.lower()
@@ -316,6 +386,6 @@ def read_source(path: Union[str, "os.PathLike[str]"], fps: float, animation: Uni
                           f"{', '.join(ANIM_EXTENSIONS)}")
     if ext == ".bvh":
         from .bvh import MAX_BVH_BYTES
-        return _bvh_source(read_bytes(p, MAX_BVH_BYTES), p, fps, animation)
+        return _bvh_source(read_bytes(p, MAX_BVH_BYTES), p, fps, animation, carry)
     from .gltf import MAX_GLTF_BYTES
-    return _gltf_source(read_bytes(p, MAX_GLTF_BYTES), p, fps, animation)
+    return _gltf_source(read_bytes(p, MAX_GLTF_BYTES), p, fps, animation, carry)

@@ -446,8 +446,9 @@ def test_append_in_place_needs_force(p0_exports, p0_bnc, p0_amb, tmp_path) -> No
     assert formats.read(amb).num_frames == 650 + 65
 
 
+@pytest.mark.parametrize("carry", [True, False])
 @pytest.mark.parametrize("mode", ["keep", "bake"])
-def test_root_motion_ends_on_d_base(mode, synth_folder, tmp_path) -> None:
+def test_root_motion_ends_on_d_base(mode, carry, synth_folder, tmp_path) -> None:
     """A pose whose d_base walks (synthetic character.amb): exported with its root motion
     kept, or baked onto the hips with d_base held still, it comes back with d_base carrying
     the walk over the ground and the hips where they were."""
@@ -457,14 +458,18 @@ def test_root_motion_ends_on_d_base(mode, synth_folder, tmp_path) -> None:
     ch = load_character(synth_folder, 0, with_mesh=False)
     pid = 295
     path = export_character(synth_folder, 0, tmp_path, ExportOptions(poses=[pid], root_motion=mode)).paths[0]
-    imp = import_animation(ch.skeleton, path, animation=str(pid))
+    imp = import_animation(ch.skeleton, path, animation=str(pid), carry=carry)
     assert imp.root_motion
     sk = ch.skeleton
     db, hips = sk.index("d_base"), sk.index("b")
     wr, wp, clip = _world(sk, imp.frames)
-    ref = ch.clip(pid)                     # the game's keys; the import is every 1/30 s of it
+    ref = ch.clip(pid)
     n = len(wp)
-    rp = np.asarray(_clip_samples(sk, ref, np.arange(n) / 30.0)[1], float)
+    # carried: the import is the game's keys again (the pose's table came along); without
+    # the table, every 1/30 s of the pose
+    assert (n == ref.num_keys) == carry
+    times = ref.timing.key_times if carry else np.arange(n) / 30.0
+    rp = np.asarray(_clip_samples(sk, ref, times)[1], float)
     walk = rp[:n, db] - rp[:1, db]
     got = wp[:n, db] - wp[:1, db]
     assert np.abs(got[:, :2] - walk[:, :2]).max() < 1e-3 and np.abs(got[:, 2]).max() < 1e-6
