@@ -299,7 +299,9 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
         cases["previous"]()
         out["skin_max_abs_diff_vs_previous"] = float(max(np.abs(o_p - q_p).max(), np.abs(o_n - q_n).max()))
     times: Dict[str, list] = {}
-    for _ in range(max(5, repeat // 10)):      # interleaved: load drifts hit every case alike
+    # interleaved, so load drifts hit every case alike; many rounds, because the output
+    # writes (7.9 MB a call) follow the memory bus, which other processes load in bursts
+    for _ in range(max(10, repeat // 4)):
         for name, fn in cases.items():
             times.setdefault(name, []).append(best_of(fn, 1)[0])
     t = {name: min(ts) for name, ts in times.items()}
