@@ -57,6 +57,20 @@ def _load_i64(builder: ir.IRBuilder, data: Any, i: int) -> Any:
     return builder.load(builder.gep(data, [ir.Constant(_I64, i)]))
 
 
+#: function attributes that let LLVM use 512-bit registers where the CPU's tuning would
+#: split every vector in two (Sapphire Rapids and other AVX-512 parts); elsewhere LLVM
+#: lowers the same code to what the CPU has
+_WIDE = ('"min-legal-vector-width"="512"', '"prefer-vector-width"="512"')
+
+
+def _wide(builder: ir.IRBuilder) -> None:
+    """Mark the function an intrinsic is inlined into (the kernel) with :data:`_WIDE`:
+    its own lane loops then vectorise 16 wide too.  llvmlite's attribute set knows only
+    enum attributes, so the string attributes are added to the set directly."""
+    for a in _WIDE:
+        set.add(builder.function.attributes, a)
+
+
 def _data(context: Any, builder: ir.IRBuilder, ty: Any, val: Any) -> Any:
     return context.make_array(ty)(context, builder, val).data
 
@@ -72,6 +86,7 @@ def gather_keys(typingctx: Any, rot: Any, trans: Any, off: Any, alpha: Any, n: A
     sig = types.void(rot, trans, off, alpha, n, dst)
 
     def codegen(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> None:
+        _wide(builder)
         rt, tr, of, al, nv, ds = (_data(context, builder, t, v) if i != 4 else v
                                   for i, (t, v) in enumerate(zip(signature.args, args)))
         v4 = ir.VectorType(_F32, 4)
