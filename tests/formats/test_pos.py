@@ -811,3 +811,42 @@ def test_hypothesis_mutated_real_text(p0_head, data):
         return
     assert pos.serialize(f) == text
     assert pos.parse(pos.serialize(f)) == f
+
+
+# --------------------------------------------------------------------------------------
+# the fast path's value cache (issue 16)
+# --------------------------------------------------------------------------------------
+
+def test_value_cache_keeps_types_per_converter():
+    """The same token is an int under an integer key and a float under a number key, in
+    any order across parses (the cache is per converter)."""
+    a = pos.parse(b"Pose 0\n{\n  Blend\n  {\n    Start 2\n    End 3\n    Speed 2\n  }\n}\n")
+    b = pos.parse(b"Pose 0\n{\n  Start 2\n  Blend\n  {\n    Start 3\n    End 2\n    Speed 3\n  }\n}\n")
+    s = a.poses[0].segments[0]
+    assert (s.start, s.end, s.speed) == (2, 3, 2.0) and type(s.speed) is float and type(s.start) is int
+    t = b.poses[0].segments[0]
+    assert (b.poses[0].start, t.start, t.end, t.speed) == (2, 3, 2, 3.0)
+    assert type(b.poses[0].start) is int and type(t.end) is int and type(t.speed) is float
+
+
+def test_value_cache_never_takes_refused_tokens():
+    """A token the checks refuse is not remembered: it is refused again, with its line."""
+    for _ in range(2):
+        e = _err(b"Pose 0\n{\n  Start 1_0\n}\n")
+        assert e.line == 3 and "1_0" in str(e)
+        e = _err(b"Pose 0\n{\n  Start 99999999999\n}\n")
+        assert e.line == 3 and "out of range" in str(e)
+    for _ in range(2):
+        e = _err(b"Pose 0\n{\n  Drag\n  {\n    Color 1,2,300\n  }\n}\n")
+        assert e.line == 5
+
+
+def test_value_cache_is_bounded():
+    """Thousands of distinct values (and long tokens) leave the cache within its bounds."""
+    body = b"".join(b"Pose %d\n{\n  Start %d\n  End %d\n  EffectID %s%d\n}\n" % (i, 10**6 + i, 10**6 + i, b"x" * 20, i)
+                    for i in range(5000))
+    pf = pos.parse(body)
+    assert pf.poses[4999].start == 10**6 + 4999
+    for cache in pos_parser._VALUE_CACHE:
+        assert len(cache) <= pos_parser._VALUE_CACHE_MAX
+        assert all(len(k) <= pos_parser._VALUE_TOKEN_MAX for k in cache)
