@@ -489,12 +489,17 @@ def _read_bvh(data: bytes) -> object:
 
 
 def _read_gltf(data: bytes) -> object:
-    """The importer's glTF reader and sampler (five times across each of the first animations)."""
+    """The importer's glTF reader and sampler (five times across each of the first
+    animations), and the check of each one's pose-table entry (the export's extras)."""
     import numpy as np
-    from meteor_anim.inputs import gltf
+    from meteor_anim.inputs import gltf, table
     s = gltf.parse(data, "fuzz.glb")
     for a in s.animations[:4]:
         gltf.sample_locals(s, a, np.linspace(a.start, a.end, 5).tolist())
+        entry = a.extras.get(gltf.MARKER)
+        if isinstance(entry, dict):
+            version = table.table_version(s.marker(), "fuzz.glb", "extras")
+            table.read_entry(entry, version=version, fps=30.0, path="fuzz.glb", where="entry", pose_ids=None)
     return s
 
 

@@ -417,3 +417,45 @@ def test_the_two_clocks(n, fps, speeds) -> None:
     if not speeds:
         assert math.isclose(d2, (n - 1) / fps, abs_tol=1e-12) and math.isclose(d1, n / fps, abs_tol=1e-12)
     assert np.array_equal(k2, PoseTiming.from_pose(Pose(0, source=0, start=10, end=9 + n, segments=segs), fps).key_times)
+
+
+JSON = st.recursive(st.none() | st.booleans() | st.integers(-(10 ** 12), 10 ** 12)
+                    | st.floats(allow_nan=True, allow_infinity=True) | st.text(max_size=8),
+                    lambda c: st.lists(c, max_size=3) | st.dictionaries(st.text(max_size=5), c, max_size=3),
+                    max_leaves=6)
+
+
+@pytest.fixture(scope="module")
+def sample_entries(sample_exports) -> List[Dict[str, Any]]:
+    doc, _ = _glb_json(sample_exports["glb"])
+    return [a["extras"]["meteor_anim"] for a in doc["animations"]]
+
+
+@settings(max_examples=300, deadline=None)
+@given(data=st.data())
+def test_mutated_entries_are_format_errors(sample_entries, data) -> None:
+    """Any value anywhere in an entry (or a key gone): the entry reads, or a FormatError
+    names the field; never another exception."""
+    e = json.loads(json.dumps(data.draw(st.sampled_from(sample_entries))))
+    for _ in range(data.draw(st.integers(1, 3))):
+        obj = e
+        blocks = [k for k in ("segments", "attacks", "next_poses", "drags")
+                  if isinstance(e.get(k), list) and e[k] and all(isinstance(x, dict) and x for x in e[k])]
+        if blocks and data.draw(st.booleans()):
+            obj = data.draw(st.sampled_from(e[data.draw(st.sampled_from(blocks))]))
+        elif isinstance(e.get("loop"), dict) and e["loop"] and data.draw(st.booleans()):
+            obj = e["loop"]
+        key = data.draw(st.sampled_from(sorted(obj)))
+        if data.draw(st.integers(0, 4)) == 0:
+            del obj[key]
+        else:
+            obj[key] = data.draw(JSON)
+    try:
+        c = read_entry(e, version=data.draw(st.sampled_from([1, 2])), fps=30, path="m.glb", where="e",
+                       pose_ids=set(range(600)))
+    except FormatError as err:
+        assert str(err).startswith("m.glb: e") and "\n" not in str(err)
+        return
+    new, _, _ = carry(c, pose_id=1, first_frame=data.draw(st.integers(0, 1000)), name=None, name_codec=None,
+                      source=1)
+    assert new.end - new.start + 1 == c.num_frames
