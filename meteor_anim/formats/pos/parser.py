@@ -42,50 +42,14 @@ _SPECS = {"pose": _POSE_SPEC, "blend": _BLEND_SPEC, "action": _ACTION_SPEC,
           "attack": _ATTACK_SPEC, "drag": _DRAG_SPEC, "nextpose": _NEXT_SPEC}
 # raw key token as spelled -> (attribute, converter kind, converter) or False, per block
 # kind.  Shared by all parses (bounded), so the hot loop does one lookup per line.
-_FastEntry = Union[Tuple[str, int, Callable[[bytes], Any], Dict[bytes, Any]], Literal[False]]
+_FastEntry = Union[Tuple[str, int, Callable[[bytes], Any]], Literal[False]]
 _FAST_SPECS: Dict[str, Dict[bytes, _FastEntry]] = {k: {} for k in _SPECS}
 _BLOCK_WORDS: Dict[bytes, Union[str, Literal[False]]] = {}   # raw token -> canonical block keyword or False
 
 
-# value token -> value, per converter kind: the fast path's conversions (with their checks)
-# remembered, because the same few thousand numbers recur all over a file and a lookup costs
-# a third of int() with its range checks.  Bounded: short tokens, a few thousand of them.
-_VALUE_CACHE: Tuple[Dict[bytes, Any], ...] = ({}, {}, {}, {})
-_VALUE_CACHE_MAX = 4096
-_VALUE_TOKEN_MAX = 16
-
-
-def _convert(ck: int, conv: Callable[[bytes], Any], tok: bytes) -> Union[int, float, str, None]:
-    """The fast path's reading of a value token, None when the general path must look at it
-    (which then reads it or names the error)."""
-    if ck == _K_INT:
-        try:
-            v = int(tok)   # also takes "+5", "-5"; "1_0" is refused below
-        except ValueError:
-            return None
-        return None if v > MAX_INT or v < -MAX_INT or 95 in tok else v   # 95: "_"
-    if ck == _K_FLOAT:
-        try:
-            f = float(tok)
-        except ValueError:
-            return None
-        return None if not abs(f) <= MAX_ABS_FLOAT or 95 in tok else f
-    if ck == _K_TEXT:
-        if 35 in tok or 123 in tok or 125 in tok or 34 in tok:   # # { } "
-            return None
-        return tok.decode("latin-1")
-    try:
-        return conv(tok)
-    except _Bad:
-        return None
-
-
 def _fast_entry(kind: str, tok: bytes) -> _FastEntry:
     ent = _SPECS[kind].get(tok.decode("latin-1").lower())
-    val: _FastEntry = False
-    if ent is not None:
-        ck = _CONV_KIND[ent[1]]
-        val = (ent[0], ck, ent[1], _VALUE_CACHE[ck])
+    val: _FastEntry = (ent[0], _CONV_KIND[ent[1]], ent[1]) if ent is not None else False
     cache = _FAST_SPECS[kind]
     if len(cache) < 512:
         cache[tok] = val
@@ -252,8 +216,9 @@ class _Parser:
                         self.careful(line, idx)
             return self.finish()
         block_words = _BLOCK_WORDS
-        value_cache_max, value_token_max = _VALUE_CACHE_MAX, _VALUE_TOKEN_MAX
-        convert = _convert
+        K_INT, K_FLOAT, K_TEXT = _K_INT, _K_FLOAT, _K_TEXT
+        max_int, min_int, max_float = MAX_INT, -MAX_INT, MAX_ABS_FLOAT
+        bad = _Bad
         Ctx = _Ctx
         build = self.build
         state = self.state
@@ -273,13 +238,33 @@ class _Parser:
                     if ent is None:
                         ent = _fast_entry(ctx.kind, t0)
                     if ent:
-                        attr, ck, conv, cache = ent
+                        attr, ck, conv = ent
                         tok = toks[1]
-                        v: Union[int, float, str, None] = cache.get(tok)
-                        if v is None:
-                            v = convert(ck, conv, tok)
-                            if v is not None and len(tok) <= value_token_max and len(cache) < value_cache_max:
-                                cache[tok] = v
+                        v: Union[int, float, str, None] = None
+                        if ck == K_INT:
+                            try:
+                                v = int(tok)   # also takes "+5", "-5"; "1_0" is refused below
+                            except ValueError:
+                                pass
+                            else:
+                                if v > max_int or v < min_int or 95 in tok:   # 95: "_"
+                                    v = None
+                        elif ck == K_FLOAT:
+                            try:
+                                v = float(tok)
+                            except ValueError:
+                                pass
+                            else:
+                                if not abs(v) <= max_float or 95 in tok:
+                                    v = None
+                        elif ck == K_TEXT:
+                            if not (35 in tok or 123 in tok or 125 in tok or 34 in tok):   # # { } "
+                                v = tok.decode("latin-1")
+                        else:
+                            try:
+                                v = conv(tok)
+                            except bad:
+                                pass
                         if v is not None:
                             if attr in vals:
                                 self.ctx = ctx
