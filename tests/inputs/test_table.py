@@ -459,3 +459,36 @@ def test_mutated_entries_are_format_errors(sample_entries, data) -> None:
     new, _, _ = carry(c, pose_id=1, first_frame=data.draw(st.integers(0, 1000)), name=None, name_codec=None,
                       source=1)
     assert new.end - new.start + 1 == c.num_frames
+
+
+def test_carried_attack_plays_like_the_original(sample_folder, sample_exports, tmp_path) -> None:
+    """In a game folder holding both, the action player plays the imported attack as the
+    original: the same events at the same times (attack on/off with bones, trail, input
+    window, the queued combo cutting in), the same pose at every tick."""
+    from meteor_anim.model.character import load_character
+    from meteor_anim.play import ActionPlayer
+    game = tmp_path / "game"
+    shutil.copytree(sample_folder, game)
+    r = import_files(game / "P0.bnc", sample_exports["glb"], game / "p0.amb", pos=game / "P0.pos",
+                     append_to=game / "p0.amb", animation="295", force=True)
+    ch = load_character(game, 0, with_mesh=False)
+    runs = []
+    for pid in (295, r["pose"]):
+        pl = ActionPlayer(ch, loop="forever")
+        pl.play(pid, blend=0.0)
+        events, frames, rots = [], [], []
+        for tick in range(70):
+            if tick == 26:
+                assert pl.queue(296)               # inside the NextPose window (frames 254..270)
+            events += [(round(e.t, 6), e.kind, "self" if e.pose == pid else e.pose,
+                        {k: v for k, v in e.info.items() if k != "from"})
+                       for e in pl.update(1 / 60)]
+            frames.append(pl.frame - (r["frame_offset"] if pl.pose == r["pose"] else 0))
+            rots.append(pl.local_rot.copy())
+        runs.append((events, frames, rots))
+    (e1, f1, r1), (e2, f2, r2) = runs
+    kinds = {k for _, k, _, _ in e1}
+    assert {"attack_on", "attack_off", "drag_on", "next_pose_open"} <= kinds
+    assert any(k == "pose_started" and p == 296 for _, k, p, _ in e1)          # the combo cut in
+    assert e1 == e2 and f1 == f2
+    assert _same_rot(np.array(r1), np.array(r2)) < 1e-4
