@@ -177,7 +177,12 @@ def import_animation(skeleton: SkeletonArg, animation_file: Union[str, "os.PathL
             else src.animation
         if entry is not None and name is not None:
             carried.append("name")
-    pname = _check_name(name, name_codec)
+    try:
+        pname = _check_name(name, name_codec)
+    except MeteorError as e:
+        if "name" not in carried:
+            raise
+        raise FormatError(f"{src.marker_where}.name: {e}", src.marker_file) from None
     codec = name_codec if pname is not None else None
     warns = src.warnings + jm.warnings + rt.warnings
     offset = None

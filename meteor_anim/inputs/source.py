@@ -71,6 +71,9 @@ class SourceMotion:
     table_version: Optional[int] = None
     #: the marker's pose, checked, when it is carried: then ``times`` are its keys' times
     carried: Optional[CarriedPose] = None
+    #: the file holding the marker (the BVH's sidecar) and the marker's place in it
+    marker_file: Optional[str] = None
+    marker_where: Optional[str] = None
 
     @property
     def num_frames(self) -> int:
@@ -188,7 +191,8 @@ def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int
                         scene.rotations[order], scene.translations[order], rest_uni[0], times,
                         rot[:, order], tr[:, order], uni, moves[order], scene.joints[order], False,
                         unit_scale=unit, marker=entry, root_motion_mode=_marker_mode(table), space="gltf",
-                        warnings=warns, table_version=version, carried=carried)
+                        warnings=warns, table_version=version, carried=carried, marker_file=str(path),
+                        marker_where=where)
 
 
 def _carried(entry: Optional[Dict[str, Any]], version: Optional[int], table: Optional[Dict[str, Any]], fps: float,
@@ -346,7 +350,8 @@ def _bvh_source(data: bytes, path: Path, fps: float, animation: Union[None, int,
                         rest_pos, np.ones(j), times, rot, pos, np.ones((n, j)), moves, np.ones(j, bool),
                         True, unit_scale=unit, rest_height=height, marker=entry,
                         root_motion_mode=_marker_mode(side.get("pose_table") if side else None), space="gltf",
-                        warnings=warns, table_version=version, carried=carried)
+                        warnings=warns, table_version=version, carried=carried, marker_file=side_path,
+                        marker_where=where)
 
 
 def _grounded_rest(bv: Any, moves: np.ndarray) -> Tuple[np.ndarray, float]:

@@ -237,6 +237,7 @@ BAD = [
     ("bone name", 295, lambda e: e["attacks"][0].update(bones=['bau"R']), r"attacks\[0\]\.bones"),
     ("text frame", 295, lambda e: e.update(start="one"), r"start: expected a frame number"),
     ("segment kind", 295, lambda e: e["segments"][1].update(kind="hold"), r"segments\[1\]\.kind"),
+    ("name", 295, lambda e: e.update(name="a{b}"), r"name: pose name 'a\{b\}': no control characters or braces"),
 ]
 
 
