@@ -10,12 +10,12 @@ import argparse
 import math
 import re
 from pathlib import Path
-from typing import Any, Callable, List, NoReturn, Optional
+from typing import Any, Callable, List, NoReturn, Optional, Sequence, Tuple
 
 from ..errors import excerpt
 from ..model.folder import LODS
 from ..outputs.options import ALPHA_MODES, parse_pose_list
-from ..play.root_motion import ROOT_MOTION_MODES
+from ..play.modes import ROOT_MOTION_MODES
 
 __all__ = ["number", "positive", "at_least_one", "pose_list", "CHARACTER", "PORT", "POSE_ID", "FRAME",
            "Parser", "needs", "excludes", "check_rules",
@@ -58,6 +58,40 @@ PORT = number(int, 0, 65535, "the port")
 POSE_ID = number(int, 0, (1 << 31) - 1, "the pose id")
 #: A raw .amb frame number (int32).
 FRAME = number(int, 0, (1 << 31) - 1, "the frame number")
+
+
+class LazyChoices(Sequence[str]):
+    """``choices=`` for an option whose valid values live in a module that imports numpy:
+    they are read on first use (when the option is parsed or its help shown), so building
+    the parser for every command costs no import (``meteor-anim info FILE.pos`` starts
+    without numpy)."""
+
+    def __init__(self, load: Callable[[], Sequence[str]]) -> None:
+        self._load = load
+        self._values: Optional[Tuple[str, ...]] = None
+
+    def _all(self) -> Tuple[str, ...]:
+        if self._values is None:
+            self._values = tuple(self._load())
+        return self._values
+
+    def __getitem__(self, i: Any) -> Any:
+        return self._all()[i]
+
+    def __len__(self) -> int:
+        return len(self._all())
+
+    def __contains__(self, value: object) -> bool:
+        return value in self._all()
+
+
+def _space_names() -> Sequence[str]:
+    from ..spaces import SPACES
+    return SPACES
+
+
+#: the output spaces (``spaces.SPACES``), read when first needed
+SPACE_CHOICES = LazyChoices(_space_names)
 
 
 class Parser(argparse.ArgumentParser):

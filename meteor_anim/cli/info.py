@@ -7,7 +7,6 @@ from typing import Any, Dict
 
 from .. import formats
 from ..errors import MeteorError
-from ..model.character import load_character
 from ..model.folder import GameFolder
 from ._table import emit, render
 from .args import add_json
@@ -48,6 +47,7 @@ def file_info(path: Path) -> Dict[str, Any]:
 
 
 def folder_info(path: Path) -> Dict[str, Any]:
+    from ..model.character import load_character
     gf = GameFolder(path)
     chars = []
     for num, cf in gf.characters.items():

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, Optional
 
 from ..errors import MeteorError
-from ..model.character import load_character
-from ..model.timing import DEFAULT_FPS, NotPlayableError, PoseTiming
 from ._table import emit, render
 from .args import add_character, add_json
+
+if TYPE_CHECKING:
+    from ..model.timing import PoseTiming
 
 __all__ = ["register", "pose_rows"]
 
@@ -45,6 +46,7 @@ def _row(p: Any, tm: Optional[PoseTiming], playable: bool, timeline: bool) -> Di
 
 def pose_rows(path: Path, number: Optional[int] = None, timeline: bool = False) -> List[Dict[str, Any]]:
     """The rows of `poses` (public JSON contract) for a .pos file or character ``number`` of a folder."""
+    from ..model.timing import DEFAULT_FPS, NotPlayableError, PoseTiming
     if not path.is_dir():
         from .. import formats
         if path.suffix.lower() != ".pos":
@@ -59,6 +61,7 @@ def pose_rows(path: Path, number: Optional[int] = None, timeline: bool = False) 
         return rows
     if number is None:
         raise MeteorError(f"{path} is a folder: say which character with -c N")
+    from ..model.character import load_character
     ch = load_character(path, number, with_mesh=False)
     if ch.poses is None:
         raise MeteorError(f"character {number}: no pose table (.pos) in {path}")

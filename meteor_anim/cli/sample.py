@@ -4,11 +4,8 @@ from __future__ import annotations
 import argparse
 from typing import Any, Dict, List
 
-from ..model.character import load_character
-from ..play.character import sample_world
-from ..spaces import SPACES
 from ._table import emit, render
-from .args import FRAME, POSE_ID, add_character, add_folder, add_json, needs, number, positive
+from .args import FRAME, POSE_ID, SPACE_CHOICES, add_character, add_folder, add_json, needs, number, positive
 
 __all__ = ["register"]
 
@@ -27,7 +24,8 @@ def register(sub: Any) -> None:
                    help="seconds into the pose (default 0; loops wrap at the game's loop)")
     p.add_argument("--source", type=int, choices=(0, 1), default=None,
                    help="frame source for --frame: 0 = character.amb, 1 = own .amb (default 1)")
-    p.add_argument("--space", choices=SPACES, default="native", help="output space (default native)")
+    p.add_argument("--space", choices=SPACE_CHOICES, default="native", metavar="SPACE",
+                   help="output space: %(choices)s (default native)")
     p.add_argument("--scale", type=positive, default=None,
                    help="units per game unit for --space gltf/unity (default per space)")
     add_json(p)
@@ -36,6 +34,8 @@ def register(sub: Any) -> None:
 
 
 def run_sample(args: argparse.Namespace) -> int:
+    from ..model.character import load_character
+    from ..play.character import sample_world
     ch = load_character(args.folder, args.character, with_mesh=False)
     if args.rest:
         mode: Dict[str, Any] = {"rest": True}

@@ -16,12 +16,8 @@ from typing import Iterator, List, Optional, Tuple
 import numpy as np
 
 from ..errors import FormatError, PathArg, excerpt
+from ._limits import MAX_ABS_FLOAT, MAX_INT, MAX_LINE_BYTES  # re-exported: their home is _limits
 
-#: A line longer than this is not a game file (guards against a 1 GB single line).
-MAX_LINE_BYTES = 1 << 16
-#: Absolute values beyond this are not coordinates or weights of any real file.
-MAX_ABS_FLOAT = 1e12
-MAX_INT = 1 << 31
 #: A text file bigger than this is refused outright (the game's largest is 274 KB; line
 #: offsets are kept as int32).
 MAX_TEXT_BYTES = 256 << 20

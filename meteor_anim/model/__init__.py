@@ -1,11 +1,22 @@
 """What the runtime needs, built once from format objects: skeleton, mesh, clips, characters."""
-from .character import Character, load_character
-from .clock import TimingTable
-from .clip import Clip, ClipError, build_clip
-from .folder import GameFolder
-from .mesh import Mesh
-from .skeleton import Skeleton
-from .timing import NotPlayableError, PoseTiming, Timeline
+from __future__ import annotations
+
+from typing import Any
 
 __all__ = ["Character", "load_character", "Clip", "ClipError", "build_clip", "GameFolder", "Mesh",
            "Skeleton", "Timeline", "PoseTiming", "TimingTable", "NotPlayableError"]
+
+# Lazy, so that importing one light module of the package (``model.folder`` for the CLI's
+# option tables) does not import numpy and every model module: measured, that was most
+# of a ``meteor-anim info FILE.pos`` start-up.
+_LAZY = {"Character": "character", "load_character": "character", "TimingTable": "clock", "Clip": "clip",
+         "ClipError": "clip", "build_clip": "clip", "GameFolder": "folder", "Mesh": "mesh", "Skeleton": "skeleton",
+         "NotPlayableError": "timing", "PoseTiming": "timing", "Timeline": "timing"}
+
+
+def __getattr__(name: str) -> Any:
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(name)
+    import importlib
+    return getattr(importlib.import_module(f"{__name__}.{mod}"), name)

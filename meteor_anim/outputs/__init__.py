@@ -11,10 +11,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..play.root_motion import apply_root_motion, root_displacements
-from .options import ALPHA_MODES, FORMATS, MAX_POSE_IDS, ROOT_MOTION_MODES, ExportOptions, parse_pose_list, select_poses
-from .pose_table import EXTRAS_VERSION, _clean, pose_entry, pose_table
-from .prepare import ExportClip, Prepared, prepare_clips, prepare_export
 
 __all__ = ["FORMATS", "ROOT_MOTION_MODES", "ALPHA_MODES", "ExportOptions", "ExportClip", "parse_pose_list",
            "select_poses", "prepare_clips", "prepare_export", "Prepared", "pose_table", "pose_entry",
@@ -23,8 +19,14 @@ __all__ = ["FORMATS", "ROOT_MOTION_MODES", "ALPHA_MODES", "ExportOptions", "Expo
            "export_character", "export_folder", "ExportResult", "BatchResult", "output_paths"]
 
 # Lazy: the writers pull in pygltflib and the batch machinery, which adds ~300 ms (measured:
-# 0.48 s -> 0.78 s) to every CLI start, since the CLI reads the option tables above.
-_LAZY = {"build_gltf": "gltf", "export_gltf": "gltf", "build_bvh": "bvh", "export_bvh": "bvh",
+# 0.48 s -> 0.78 s) to every CLI start, since the CLI reads the option tables; and the
+# rest pulls in numpy and the model, which a command reading one .pos file never needs.
+_LAZY = {"ALPHA_MODES": "options", "FORMATS": "options", "MAX_POSE_IDS": "options", "ROOT_MOTION_MODES": "options",
+         "ExportOptions": "options", "parse_pose_list": "options", "select_poses": "options",
+         "EXTRAS_VERSION": "pose_table", "_clean": "pose_table", "pose_entry": "pose_table", "pose_table": "pose_table",
+         "ExportClip": "prepare", "Prepared": "prepare", "prepare_clips": "prepare", "prepare_export": "prepare",
+         "apply_root_motion": "root_motion", "root_displacements": "root_motion",
+         "build_gltf": "gltf", "export_gltf": "gltf", "build_bvh": "bvh", "export_bvh": "bvh",
          "export_character": "batch", "export_folder": "batch", "ExportResult": "batch",
          "BatchResult": "batch", "output_paths": "batch"}
 
@@ -34,4 +36,5 @@ def __getattr__(name: str) -> Any:
     if mod is None:
         raise AttributeError(name)
     import importlib
-    return getattr(importlib.import_module(f"{__name__}.{mod}"), name)
+    where = "meteor_anim.play.root_motion" if mod == "root_motion" else f"{__name__}.{mod}"
+    return getattr(importlib.import_module(where), name)

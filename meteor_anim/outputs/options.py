@@ -6,15 +6,13 @@ says which requested ones cannot be exported.
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
 
-import numpy as np
-
 from ..errors import MeteorError
-from ..play.root_motion import ROOT_MOTION_MODES
-from ..spaces import DEFAULT_GLTF_SCALE
+from ..play.modes import ROOT_MOTION_MODES
 
 if TYPE_CHECKING:
     from ..formats.pos import Pose
@@ -51,11 +49,12 @@ class ExportOptions:
                               f"{', '.join(ROOT_MOTION_MODES)}")
         if self.alpha not in ALPHA_MODES:
             raise MeteorError(f"unknown alpha mode {self.alpha!r}; expected one of {', '.join(ALPHA_MODES)}")
-        if self.scale is not None and not (np.isfinite(self.scale) and self.scale > 0):
+        if self.scale is not None and not (math.isfinite(self.scale) and self.scale > 0):
             raise MeteorError(f"scale must be a positive number, not {self.scale!r}")
 
     @property
     def resolved_scale(self) -> float:
+        from ..spaces import DEFAULT_GLTF_SCALE
         return float(DEFAULT_GLTF_SCALE if self.scale is None else self.scale)
 
 

@@ -3,17 +3,26 @@ action player (one character or a crowd), its blends and events, and the ``simul
 script.  Sits above ``model``; ``outputs`` and ``cli`` use it."""
 from __future__ import annotations
 
-from .character import local_pose, sample_world, skin_pose
-from .crowd import LOOP_MODES, MODES, Crowd
-from .events import EVENT_DTYPE, KINDS, Event
-from .mover import Moved, Mover, PlaneMover
-from .player import ActionPlayer
-from .root_motion import ROOT_MOTION_MODES, apply_root_motion, root_displacements
-from .script import Script, ScriptError, parse_script, read_script
-from .simulate import simulate
-from .table import PlayerError, PoseTable
+from typing import Any
 
 __all__ = ["local_pose", "sample_world", "skin_pose", "ROOT_MOTION_MODES", "apply_root_motion",
            "root_displacements", "ActionPlayer", "Crowd", "MODES", "LOOP_MODES", "Event", "EVENT_DTYPE", "KINDS",
            "Moved", "Mover", "PlaneMover", "Script", "ScriptError", "parse_script", "read_script", "simulate",
            "PlayerError", "PoseTable"]
+
+# Lazy, like the model package's root: importing ``play.modes`` for the CLI's option
+# tables must not import the player.
+_LAZY = {"local_pose": "character", "sample_world": "character", "skin_pose": "character",
+         "LOOP_MODES": "crowd", "MODES": "crowd", "Crowd": "crowd", "EVENT_DTYPE": "events", "KINDS": "events",
+         "Event": "events", "Moved": "mover", "Mover": "mover", "PlaneMover": "mover", "ActionPlayer": "player",
+         "ROOT_MOTION_MODES": "modes", "apply_root_motion": "root_motion", "root_displacements": "root_motion",
+         "Script": "script", "ScriptError": "script", "parse_script": "script", "read_script": "script",
+         "simulate": "simulate", "PlayerError": "table", "PoseTable": "table"}
+
+
+def __getattr__(name: str) -> Any:
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(name)
+    import importlib
+    return getattr(importlib.import_module(f"{__name__}.{mod}"), name)

@@ -21,12 +21,12 @@ from ..model.clip import Clip
 from ..model.skeleton import Skeleton
 from ..runtime import quat
 from ..spaces import convert_positions
+from .modes import ROOT_MOTION_MODES
 
 __all__ = ["ROOT_MOTION_MODES", "apply_root_motion", "root_displacements", "track", "twist_z", "sample_track",
            "tick_delta", "to_world"]
 
 #: what to do with the motion of the ``d_base`` dummy (see :func:`apply_root_motion`)
-ROOT_MOTION_MODES = ("keep", "bake", "drop")
 
 
 def apply_root_motion(skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray, mode: str

@@ -49,6 +49,17 @@ def test_cli_info_does_not_import_numba():
     assert "NUMBA False 0" in out
 
 
+def test_cli_info_of_a_pos_file_does_not_import_numpy():
+    """Building the parser (every command's options) and reading one .pos file need neither
+    numpy nor the model: the package roots re-export lazily (half of the start-up before)."""
+    pos = real_file("P0.pos")
+    code = ("import sys; from meteor_anim.cli.main import main; rc = main(['info', %r]); "
+            "print('HEAVY', sorted(m for m in ('numpy', 'meteor_anim.model.character', 'meteor_anim.play.crowd') "
+            "if m in sys.modules), rc)" % str(pos))
+    out = _run(code).stdout
+    assert "HEAVY [] 0" in out
+
+
 @pytest.mark.skipif("numba" not in jobs.available_backends(), reason="numba not installed")
 def test_small_work_runs_numpy_until_big_work_loads_the_kernels():
     r = json.loads(_run(_PROBE).stdout.strip().splitlines()[-1])

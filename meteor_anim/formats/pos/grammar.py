@@ -6,7 +6,7 @@ import math
 import re
 from typing import Callable, Dict, Tuple
 
-from .._text import MAX_ABS_FLOAT, MAX_INT
+from .._limits import MAX_ABS_FLOAT, MAX_INT
 
 __all__ = ["MAX_FILE_BYTES", "MAX_DEPTH", "MAX_BONES"]
 

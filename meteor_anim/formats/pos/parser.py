@@ -6,7 +6,7 @@ from array import array
 from itertools import accumulate, islice
 from typing import Any, Callable, Dict, List, Literal, Optional, Tuple, Union
 
-from .._text import MAX_ABS_FLOAT, MAX_INT, MAX_LINE_BYTES
+from .._limits import MAX_ABS_FLOAT, MAX_INT, MAX_LINE_BYTES
 from ...errors import FormatError, PathArg
 from .data import Attack, Drag, NextPose, Pose, PosFile, Segment
 from .grammar import (_ACTION_SPEC, _ATTACK_SPEC, _BLEND_SPEC, _BLOCKS, _CAREFUL, _DRAG_SPEC, _NEXT_SPEC,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Dict, List, Optional, Sequence
 
-from .._text import MAX_ABS_FLOAT, MAX_INT
+from .._limits import MAX_ABS_FLOAT, MAX_INT
 from ...errors import FormatError
 from .data import Attack, Drag, NextPose, Pose, _POSE_ATTRS, PosFile, Segment
 from .grammar import _ATTACK_WIDE, _BLOCKS, _color, _float, _int, _POSE_REFS, _POSE_SPEC, _Spec, _text, _WIDTH
