@@ -30,8 +30,9 @@ ratios to the parsers before issue 16 (``pos_parse_mb_per_s``, ...) come from
 
 Start-up (each a fresh interpreter, CPU time of the child, best of several; warm numba
 cache): ``cli_startup_ms`` (``python -m meteor_anim info P0.pos``), ``cli_startup_eager_ms``
-(the same with ``METEOR_ANIM_BACKEND=numba``, which imports numba and the kernels at once:
-how every command started before numba became lazy) and ``cli_startup_speedup`` their
+(the same command after importing numba, the kernels and the model, player and export
+packages up front: how every command started before start-up was made lazy) and
+``cli_startup_speedup`` their
 ratio; ``numba_import_ms`` (importing the kernels), ``first_call_cached_ms`` (import and
 the first call of sample_to_model, local_to_model and skin from the cache) and, without
 ``--quick``, ``first_call_cold_ms`` (the same with an empty cache directory: the JIT).
@@ -399,8 +400,12 @@ def startup(repeat: int, cold: bool) -> Dict[str, Any]:
     }
     if pos.exists():
         cases["cli_startup_ms"] = ([py, "-m", "meteor_anim", "info", str(pos)], env)
-        cases["cli_startup_eager_ms"] = ([py, "-m", "meteor_anim", "info", str(pos)],
-                                         {**env, "METEOR_ANIM_BACKEND": "numba"})
+        # the baseline: how `info` started before start-up was made lazy -- numba, its
+        # kernels and the model/player/outputs packages all imported up front
+        eager = ("import meteor_anim.model.character, meteor_anim.play.crowd, meteor_anim.outputs.prepare; "
+                 "from meteor_anim.runtime import jobs; jobs.load_kernels(); "
+                 "from meteor_anim.cli.main import main; main(['info', %r])" % str(pos))
+        cases["cli_startup_eager_ms"] = ([py, "-c", eager], env)
     for name, (args, e) in cases.items():   # warm the caches (numba's, the OS's) once
         child_cpu_s(args, e)
     for _ in range(repeat):                 # interleaved, so load drifts hit every case alike
@@ -447,7 +452,7 @@ def table(r: Dict[str, Any]) -> str:
          + " M verts/s", ""),
         ("  only writing the outputs", f"{r['skin_output_write_ms']:.3f} ms (skin {r['skin_ms']:.3f} ms)", ""),
         ("cli info P0.pos (CPU)", f"{r.get('cli_startup_ms', float('nan')):.0f} ms", "<= 250 ms"),
-        ("  eager numba import", f"{r.get('cli_startup_eager_ms', float('nan')):.0f} ms "
+        ("  all imported up front", f"{r.get('cli_startup_eager_ms', float('nan')):.0f} ms "
          f"({r.get('cli_startup_speedup', float('nan')):.1f}x)", ""),
         ("  numba + kernels import", f"{r['numba_import_ms']:.0f} ms (python + numpy {r['python_numpy_ms']:.0f})", ""),
         ("  first calls: cache / cold", f"{r['first_call_cached_ms']:.0f} / "
