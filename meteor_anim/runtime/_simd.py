@@ -1,7 +1,7 @@
 """Lane transposes for the fused kernel, written as LLVM vector IR (numba intrinsics).
 
 The fused ``sample_to_model`` kernel runs :data:`LANES` characters in SIMD lanes, so each
-node's keys must go from the bank's rows (one character's node: 4 or 8 contiguous floats)
+node's keys must go from the bank's rows (one character's node: 4 rotation or 3 translation floats)
 into lane rows (one component of 16 characters), and the results back.  Written as
 numba loops that is one scalar load and one scalar store per float -- measured, 60% of
 the tick -- because LLVM neither vectorises a gather from 16 unrelated rows nor turns
