@@ -15,7 +15,7 @@ Pose indices are positions in the table (``table.poses[i]``), not ``.pos`` ids.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -78,6 +78,19 @@ class TimingTable:
     blend_valid: np.ndarray    # (M,B) bool
     attack_times: np.ndarray   # (M,A,2) float64 Attack windows t0/t1, file order, padded
     attack_valid: np.ndarray   # (M,A) bool
+    # contiguous copies of columns above, gathered by the unchecked cores (set in __post_init__)
+    _loop_t0: np.ndarray = field(init=False, repr=False)
+    _loop_t1: np.ndarray = field(init=False, repr=False)
+    _next_f0: np.ndarray = field(init=False, repr=False)
+    _next_f1: np.ndarray = field(init=False, repr=False)
+    _has_attack: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        cols = {"_loop_t0": self.loop_times[:, 0], "_loop_t1": self.loop_times[:, 1],
+                "_next_f0": self.next_frames[:, 0], "_next_f1": self.next_frames[:, 1],
+                "_has_attack": self.attack_valid.any(axis=1)}
+        for name, col in cols.items():
+            object.__setattr__(self, name, np.ascontiguousarray(col))
 
     @classmethod
     def build(cls, timings: Sequence[PoseTiming]) -> "TimingTable":
@@ -152,19 +165,30 @@ class TimingTable:
             raise ClockError(f"a flag of shape {np.shape(v)} does not match the poses' shape {shape}") from None
 
     # the clock -----------------------------------------------------------------------
+    # Each public method is the argument checks + its ``_..._unchecked`` core, which holds
+    # the one implementation.  The cores take what the checks produce (``p`` int64 table
+    # indices in range, times finite float64 and flags bool, of ``p``'s shape or scalars) and
+    # check nothing: only callers that own valid arrays (the action player's state) use them.
     def wrap(self, pose: ArrayLike, t: ArrayLike, looping: Optional[ArrayLike] = None) -> np.ndarray:
         """Clock time to sample for play time ``t`` (PoseStatus.WrapperTime): a looping pose
         past t(LoopEnd) wraps into t(LoopStart)..t(LoopEnd) (a hold when they are equal);
         otherwise the time is clamped to 0..duration.  ``looping`` defaults to the pose's loop."""
         p = self._pose(pose)
         tt = self._time(t, p.shape)
-        lp = self._flag(looping, p.shape, self.has_loop[p]) & self.has_loop[p]
-        return wrap_time(tt, self.duration[p], lp, self.loop_times[p, 0], self.loop_times[p, 1])
+        return self._wrap_unchecked(p, tt, None if looping is None else self._flag(looping, p.shape, False))
+
+    def _wrap_unchecked(self, p: np.ndarray, t: np.ndarray, looping: Optional[np.ndarray] = None) -> np.ndarray:
+        hl = self.has_loop[p]
+        lp = hl if looping is None else looping & hl
+        return wrap_time(t, self.duration[p], lp, self._loop_t0[p], self._loop_t1[p])
 
     def frame_at(self, pose: ArrayLike, t: ArrayLike) -> np.ndarray:
         """The game's current frame at clock time ``t`` (already wrapped; timing.current_frame)."""
         p = self._pose(pose)
-        tt = np.clip(self._time(t, p.shape), 0.0, self.duration[p])
+        return self._frame_at_unchecked(p, self._time(t, p.shape))
+
+    def _frame_at_unchecked(self, p: np.ndarray, t: np.ndarray) -> np.ndarray:
+        tt = np.clip(t, 0.0, self.duration[p])
         return current_frame(self.axis, self.offsets[p], self.counts[p], self.start[p], self.end[p], tt, self.base[p])
 
     def locate(self, pose: ArrayLike, t: ArrayLike, looping: Optional[ArrayLike] = None
@@ -174,9 +198,26 @@ class TimingTable:
         index :attr:`key_times` (pose by pose).  ``looping`` defaults to each pose's loop
         (wrapped per :meth:`wrap`); the search is timing.locate_keys, shared with PoseTiming."""
         p = self._pose(pose)
+        tt = self._time(t, p.shape)
+        return self._locate_unchecked(p, tt, None if looping is None else self._flag(looping, p.shape, False))
+
+    def _locate_unchecked(self, p: np.ndarray, t: np.ndarray, looping: Optional[np.ndarray] = None
+                          ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         first = self.offsets[p]
-        return locate_keys(self.key_times, self.axis, first, first + self.counts[p] - 1, self.wrap(p, t, looping),
-                           self.base[p])
+        return locate_keys(self.key_times, self.axis, first, first + self.counts[p] - 1,
+                           self._wrap_unchecked(p, t, looping), self.base[p])
+
+    def _locate_frame_unchecked(self, p: np.ndarray, t: np.ndarray, looping: Optional[np.ndarray] = None
+                                ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`locate` and :meth:`frame_at` of the same poses and times, each pose's
+        columns gathered once (the same arithmetic as the two calls)."""
+        first, count, dur, base = self.offsets[p], self.counts[p], self.duration[p], self.base[p]
+        hl = self.has_loop[p]
+        lp = hl if looping is None else looping & hl
+        ka, kb, al = locate_keys(self.key_times, self.axis, first, first + count - 1,
+                                 wrap_time(t, dur, lp, self._loop_t0[p], self._loop_t1[p]), base)
+        frame = current_frame(self.axis, first, count, self.start[p], self.end[p], np.clip(t, 0.0, dur), base)
+        return ka, kb, al, frame
 
     def advance(self, pose: ArrayLike, t: ArrayLike, dt: ArrayLike, looping: ArrayLike,
                 leave: Optional[ArrayLike] = None, exit_now: Optional[ArrayLike] = None) -> Tick:
@@ -193,34 +234,57 @@ class TimingTable:
         d = self._time(dt, p.shape, "dt")
         if np.any(d < 0):
             raise ClockError("dt must be >= 0")
-        lp = self._flag(looping, p.shape, False) & self.has_loop[p]
-        lv = self._flag(leave, p.shape, False)
-        ex = self._flag(exit_now, p.shape, False) & lp
-        sample = wrap_time(t, self.duration[p], lp, self.loop_times[p, 0], self.loop_times[p, 1])
+        lv = None if leave is None else self._flag(leave, p.shape, False)
+        ex = None if exit_now is None else self._flag(exit_now, p.shape, False)
+        return self._advance_unchecked(p, t, d, self._flag(looping, p.shape, False), lv, ex)
+
+    def _advance_unchecked(self, p: np.ndarray, t: np.ndarray, d: ArrayLike, looping: np.ndarray,
+                           leave: Optional[np.ndarray] = None, exit_now: Optional[np.ndarray] = None) -> Tick:
+        lp = looping & self.has_loop[p]
+        sample = wrap_time(t, self.duration[p], lp, self._loop_t0[p], self._loop_t1[p])
         left, right = search_keys(self.axis, sample + self.base[p])      # one search for both
         first = self.offsets[p]
         frame = current_frame(self.axis, first, self.counts[p], self.start[p], self.end[p], sample, left=left)
         ka, kb, alpha = locate_keys(self.key_times, self.axis, first, first + self.counts[p] - 1, sample,
                                     right=right)
-        t_ls, t_le = self.loop_times[p, 0], self.loop_times[p, 1]
+        t2, still, finished, reach = self._step_unchecked(p, t, d, looping, leave, exit_now)
+        return Tick(sample, frame, t2, still, finished, reach, ka, kb, alpha)
+
+    def _step_unchecked(self, p: np.ndarray, t: np.ndarray, d: ArrayLike, looping: np.ndarray,
+                        leave: Optional[np.ndarray] = None, exit_now: Optional[np.ndarray] = None
+                        ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The clock step of :meth:`advance` alone, without the shown pose's keys:
+        (time, looping, finished, loop_end) after the tick."""
+        lp = looping & self.has_loop[p]
+        t_le = self._loop_t1[p]
         t2 = t + d
-        reach = lp & ~ex & (t2 >= t_le - _EPS)
-        gone = ex | (reach & lv)
-        t2 = np.where(gone, t_le, np.where(reach, t_ls, t2))
+        if exit_now is None:
+            reach = lp & (t2 >= t_le - _EPS)
+            gone = reach & leave if leave is not None else np.zeros_like(reach)
+        else:
+            ex = exit_now & lp
+            reach = lp & ~ex & (t2 >= t_le - _EPS)
+            gone = ex | (reach & leave) if leave is not None else ex
+        t2 = np.where(gone, t_le, np.where(reach, self._loop_t0[p], t2))
         finished = ~lp & (t2 >= self.duration[p] - _EPS)
-        return Tick(sample, frame, t2, lp & ~gone, finished, reach, ka, kb, alpha)
+        return t2, lp & ~gone, finished, reach
 
     # windows and pose changes ----------------------------------------------------------
     def input_open(self, pose: ArrayLike, frame: ArrayLike) -> np.ndarray:
         """NextPose accepts an input: ``start < frame < end`` (False without NextPose)."""
         p = self._pose(pose)
-        f = np.broadcast_to(np.asarray(frame, dtype=np.int64), p.shape)
-        return self.has_next[p] & (self.next_frames[p, 0] < f) & (f < self.next_frames[p, 1])
+        return self._input_open_unchecked(p, np.broadcast_to(np.asarray(frame, dtype=np.int64), p.shape))
+
+    def _input_open_unchecked(self, p: np.ndarray, f: np.ndarray) -> np.ndarray:
+        return self.has_next[p] & (self._next_f0[p] < f) & (f < self._next_f1[p])
 
     def decide(self, pose: ArrayLike, frame: ArrayLike) -> np.ndarray:
         """:data:`DECISIONS` code for a queued move at ``frame`` (see PoseTiming.decide)."""
         p = self._pose(pose)
-        f = np.broadcast_to(np.asarray(frame, dtype=np.int64), p.shape)[..., None]
+        return self._decide_unchecked(p, np.broadcast_to(np.asarray(frame, dtype=np.int64), p.shape))
+
+    def _decide_unchecked(self, p: np.ndarray, frame: np.ndarray) -> np.ndarray:
+        f = frame[..., None]
         a, b, ok = self.blend_frames[p, :, 0], self.blend_frames[p, :, 1], self.blend_valid[p]
         inside = ok & (a <= f) & (f <= b)
         hit = inside | (ok & (f < a))
@@ -233,20 +297,33 @@ class TimingTable:
     def attack_at(self, pose: ArrayLike, t: ArrayLike) -> np.ndarray:
         """Index of the active Attack block at clock time ``t`` (first in file order), or -1."""
         p = self._pose(pose)
-        tt = self._time(t, p.shape)[..., None]
-        on = self.attack_valid[p] & (self.attack_times[p, :, 0] <= tt) & (tt <= self.attack_times[p, :, 1])
-        return np.where(on.any(axis=-1), np.argmax(on, axis=-1), -1).astype(np.int64)
+        return self._attack_at_unchecked(p, self._time(t, p.shape))
+
+    def _attack_at_unchecked(self, p: np.ndarray, t: np.ndarray) -> np.ndarray:
+        out = np.full(p.shape, -1, np.int64)
+        has = self._has_attack[p]                 # only poses with Attack blocks can answer >= 0
+        if has.any():
+            q = p[has]
+            tt = (t[has] if np.shape(t) == p.shape else np.broadcast_to(t, p.shape)[has])[..., None]
+            on = self.attack_valid[q] & (self.attack_times[q, :, 0] <= tt) & (tt <= self.attack_times[q, :, 1])
+            out[has] = np.where(on.any(axis=-1), np.argmax(on, axis=-1), -1)
+        return out
 
     def entry(self, pose: ArrayLike, after_attack: ArrayLike) -> np.ndarray:
         """Entry frame of each pose given whether the previous pose was an attack."""
         p = self._pose(pose)
-        aa = self._flag(after_attack, p.shape, False)
-        return self.entry_frames[p, aa.astype(np.int64)]
+        return self._entry_unchecked(p, self._flag(after_attack, p.shape, False))
+
+    def _entry_unchecked(self, p: np.ndarray, after_attack: np.ndarray) -> np.ndarray:
+        return self.entry_frames[p, after_attack.astype(np.int64)]
 
     def start_time(self, pose: ArrayLike, after_attack: ArrayLike, blend: ArrayLike) -> np.ndarray:
         """Clock value each new pose starts from: the entry frame's key time for a real blend
         (> 0.01 s, the clock frozen there while it lasts), else 0 (ChangeActionCore)."""
         p = self._pose(pose)
-        b = self._time(blend, p.shape, "blend")
-        k = self.offsets[p] + self.entry(p, after_attack) - self.start[p]
-        return np.where(b > BLEND_EPSILON, self.key_times[k], 0.0)
+        return self._start_time_unchecked(p, self._flag(after_attack, p.shape, False),
+                                          self._time(blend, p.shape, "blend"))
+
+    def _start_time_unchecked(self, p: np.ndarray, after_attack: np.ndarray, blend: np.ndarray) -> np.ndarray:
+        k = self.offsets[p] + self._entry_unchecked(p, after_attack) - self.start[p]
+        return np.where(blend > BLEND_EPSILON, self.key_times[k], 0.0)

@@ -233,6 +233,8 @@ class Crowd:
         """(rows, table index per row): one pose for every character, or one per character."""
         p = np.asarray(pose)
         if p.ndim == 0:
+            if p.dtype.kind not in "iu":
+                raise PlayerError(f"pose must be a .pos pose id (an integer), got {pose!r}")
             rows = self._rows(chars)
             return rows, np.full(rows.size, self.table.index_of(int(p)), np.int64)
         r = np.arange(self.count) if chars is None else np.atleast_1d(np.asarray(chars))
@@ -250,6 +252,9 @@ class Crowd:
         """Start ``pose`` now (one id, or one per character of ``chars``).  ``blend=None``
         takes the game's time for an input that cuts in (the playing pose's NextPose Time,
         else 0; 0 when replaying the pose that plays)."""
+        if blend is not None:
+            self._check_blend(blend)
+        self._mode_arg(mode, 0)                 # a bad mode is refused even with no character to start
         rows, new = self._targets(pose, chars)
         b = self._blend_arg(blend, rows, new, self.table.blend_cut)
         self._start(rows, new, b, self._mode_arg(mode, rows.size), self.time)
@@ -263,15 +268,18 @@ class Crowd:
         takes it at any time: the game's action table, not in the files, decides there).  It
         then cuts in at once inside a Blend segment, waits before one, and after the last one
         waits for the end of the pose."""
+        if blend is not None:
+            self._check_blend(blend)
+        self._mode_arg(mode, 0)
         rows, q = self._targets(pose, chars)
         ck, ids = self.table.clock, self.table.pose_ids
         p = self.pose[rows]
-        ok = ck.input_open(p, self.frame[rows]) | ~ck.has_next[p]
+        ok = ck._input_open_unchecked(p, self.frame[rows]) | ~ck.has_next[p]
         self._log.add("queue_refused", rows[~ok], self.time, ids[p[~ok]], ids[q[~ok]])
         rows, q = rows[ok], q[ok]
         if not rows.size:
             return ok
-        decision = ck.decide(self.pose[rows], self.frame[rows])
+        decision = ck._decide_unchecked(self.pose[rows], self.frame[rows])
         now = decision == DECIDE_NOW
         wait = rows[~now]
         self.q_pose[wait] = q[~now]
@@ -336,7 +344,7 @@ class Crowd:
         prev_ok = self._prev_valid
         self._flush(rows)                    # the pose shown now is the blend's source
         after_attack = ck.is_attack[old]
-        start = ck.start_time(new, after_attack, blend)
+        start = ck._start_time_unchecked(new, after_attack, blend)
         real = blend > T.BLEND_EPSILON
         code = np.where(real, mode, _NONE).astype(np.int8)
         c = self.count
@@ -357,7 +365,7 @@ class Crowd:
             h = r[held]
             self._pair_rot[h] = self._pair_rot[c + h]
             self._pair_trans[h] = self._pair_trans[c + h]
-        ka, kb, al = ck.locate(new, start, ck.has_loop[new])
+        ka, kb, al, frame = ck._locate_frame_unchecked(new, start, ck.has_loop[new])
         ii = code == _INERTIALIZE
         if ii.any():
             r = rows[ii]
@@ -377,7 +385,7 @@ class Crowd:
         # what the tick needs at once (the frame for queued moves, the root-motion reference);
         # the pose itself is computed with the next tick or read (_flush)
         self._ka[rows], self._kb[rows], self._alpha[rows] = ka, kb, al
-        self.frame[rows] = ck.frame_at(new, start)
+        self.frame[rows] = frame
         self.d_prev[rows] = rm.sample_track(tb.track, ka, kb, al)
         self._dirty[rows] = True
         # a cut (code 0) is reported with the mode that was asked for
@@ -390,8 +398,8 @@ class Crowd:
         ck = self.table.clock
         sel = slice(None) if rows is None else rows
         p, t = self.pose[sel], self.clock[sel]
-        self._ka[sel], self._kb[sel], self._alpha[sel] = ck.locate(p, t, self.looping[sel])
-        self.frame[sel] = ck.frame_at(p, t)
+        self._ka[sel], self._kb[sel], self._alpha[sel], self.frame[sel] = ck._locate_frame_unchecked(
+            p, t, self.looping[sel])
 
     def _sample(self, rows: Optional[np.ndarray], locate: bool = True) -> None:
         """Shown local pose of ``rows`` (all when None) at their clocks, blends applied
@@ -418,7 +426,7 @@ class Crowd:
         cf = base[mode == _CROSSFADE]
         live = cf[~self.old_held[cf]]
         if live.size:
-            oka, okb, oal = ck.locate(self.old_pose[live], self.old_clock[live], self.old_looping[live])
+            oka, okb, oal = ck._locate_unchecked(self.old_pose[live], self.old_clock[live], self.old_looping[live])
             self._pair_rot[live], self._pair_trans[live] = jobs.sample(tb.rotations, tb.translations, oka, okb, oal)
         both = np.concatenate([fr, cf])
         if both.size:
@@ -451,8 +459,8 @@ class Crowd:
     def _window_state(self, sel: Union[slice, np.ndarray]) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         ck, tb = self.table.clock, self.table
         p, t = self.pose[sel], self.clock[sel]
-        attack = np.where(self.blend_mode[sel] == _FREEZE, -1, ck.attack_at(p, t))
-        nxt = ck.input_open(p, self.frame[sel])
+        attack = np.where(self.blend_mode[sel] == _FREEZE, -1, ck._attack_at_unchecked(p, t))
+        nxt = ck._input_open_unchecked(p, self.frame[sel])
         drag = (tb.drag_times[p, 0] <= t) & (t <= tb.drag_times[p, 1])
         return attack, nxt, drag
 
@@ -533,22 +541,24 @@ class Crowd:
             leave = T.leaves_loop(self._leaves[p], self.on_ground)
         else:
             leave = np.zeros(c, bool)
-        tick = ck.advance(p, self.clock, np.where(running, dt, 0.0), self.looping, leave)
-        finished = running & tick.finished
-        reach = running & tick.loop_end
-        wrapped = reach & tick.looping
-        self.clock = np.where(running, np.where(finished, ck.duration[p], tick.time), self.clock)
-        self.looping = np.where(running, tick.looping, self.looping)
+        # the clock step alone (the crowd shows the pose at the new clock, step 3)
+        t_new, lp_new, fin_new, end_new = ck._step_unchecked(p, self.clock, np.where(running, dt, 0.0),
+                                                             self.looping, leave)
+        finished = running & fin_new
+        reach = running & end_new
+        wrapped = reach & lp_new
+        self.clock = np.where(running, np.where(finished, ck.duration[p], t_new), self.clock)
+        self.looping = np.where(running, lp_new, self.looping)
         cf = np.nonzero(self.blend_mode == _CROSSFADE)[0]
         d_old = None
         if cf.size:
             op = self.old_pose[cf]
-            ot = ck.advance(op, self.old_clock[cf], dt, self.old_looping[cf], np.zeros(cf.size, bool))
-            self.old_clock[cf] = np.where(ot.finished, ck.duration[op], ot.time)
-            self.old_looping[cf] = ot.looping
-            oka, okb, oal = ck.locate(op, self.old_clock[cf], self.old_looping[cf])
+            o_t, o_lp, o_fin, o_end = ck._step_unchecked(op, self.old_clock[cf], dt, self.old_looping[cf])
+            self.old_clock[cf] = np.where(o_fin, ck.duration[op], o_t)
+            self.old_looping[cf] = o_lp
+            oka, okb, oal = ck._locate_unchecked(op, self.old_clock[cf], self.old_looping[cf])
             o_cur = rm.sample_track(tb.track, oka, okb, oal)
-            o_wrap = ot.loop_end & ot.looping
+            o_wrap = o_end & o_lp
             d_old = rm.tick_delta(self.old_prev[cf], o_cur, o_wrap, *self._loop_track(op))
             d_old[self.old_held[cf]] = 0.0
             self.old_prev[cf] = o_cur
@@ -640,7 +650,7 @@ class Crowd:
         ck = self.table.clock
         f = frame[:, None]
         inside = (ck.blend_valid[p] & (ck.blend_frames[p, :, 0] <= f) & (f <= ck.blend_frames[p, :, 1])).any(axis=1)
-        return inside & (ck.decide(p, frame) == DECIDE_NOW)
+        return inside & (ck._decide_unchecked(p, frame) == DECIDE_NOW)
 
     # reading events ------------------------------------------------------------------------
     def take_events(self) -> np.ndarray:

@@ -457,3 +457,54 @@ def test_whole_pos_matches_independent_reimplementation(real_poses, name):
     tt = np.clip(t, 0, table.duration[idx])
     got = (1 - alpha) * table.key_times[ka] + alpha * table.key_times[kb]
     assert np.allclose(got, tt, atol=1e-5)
+
+
+def test_unchecked_cores_answer_as_the_checked_methods(real_poses):
+    """The action player calls the ``_..._unchecked`` cores on arrays it owns; they must give
+    the public methods' answers bit for bit (the public method is checks + the core)."""
+    timings = [PoseTiming.from_pose(p) for p in real_poses["P0"] if not p.empty]
+    table = TimingTable.build(timings)
+    rng = np.random.default_rng(11)
+    n = 4000
+    who = rng.integers(0, table.num_poses, n).astype(np.int64)
+    t = rng.uniform(-0.05, 1.2, n) * table.duration[who]
+    t[::5] = table.key_times[table.offsets[who[::5]]]                 # exactly on keys
+    t[1::9] = table.loop_times[who[1::9], 1]                          # exactly at LoopEnd
+    lp = table.has_loop[who] & (rng.random(n) < 0.8)
+    lv, ex = rng.random(n) < 0.5, rng.random(n) < 0.1
+    same = lambda a, b: all(np.array_equal(x, y) and x.dtype == y.dtype for x, y in zip(a, b))  # noqa: E731
+    assert same(table._locate_unchecked(who, t, lp), table.locate(who, t, lp))
+    assert same(table._locate_unchecked(who, t), table.locate(who, t))
+    assert same(table._locate_frame_unchecked(who, np.clip(t, 0, None), lp),
+                (*table.locate(who, np.clip(t, 0, None), lp), table.frame_at(who, np.clip(t, 0, None))))
+    for leave, exit_now in ((None, None), (lv, None), (None, ex), (lv, ex)):
+        tick = table.advance(who, t, 1 / 30, lp, leave, exit_now)
+        step = table._step_unchecked(who, t, 1 / 30, lp, leave, exit_now)
+        assert same(step, (tick.time, tick.looping, tick.finished, tick.loop_end))
+    # attack_at's core looks only at poses with Attack blocks: the whole-array rule agrees
+    tt = t[:, None]
+    on = table.attack_valid[who] & (table.attack_times[who, :, 0] <= tt) & (tt <= table.attack_times[who, :, 1])
+    assert np.array_equal(table.attack_at(who, t), np.where(on.any(axis=-1), np.argmax(on, axis=-1), -1))
+    assert table.attack_at(int(who[0]), float(t[0])) == table.attack_at(who[:1], t[:1])[0]   # scalars too
+    f = table.frame_at(who, np.clip(t, 0, None))
+    assert np.array_equal(table._input_open_unchecked(who, f), table.input_open(who, f))
+    assert np.array_equal(table._decide_unchecked(who, f), table.decide(who, f))
+    aa, blend = rng.random(n) < 0.5, rng.choice([0.0, 0.005, 0.1, 0.3], n)
+    assert np.array_equal(table._start_time_unchecked(who, aa, blend), table.start_time(who, aa, blend))
+    assert np.array_equal(table._entry_unchecked(who, aa), table.entry(who, aa))
+
+
+def test_checked_methods_keep_refusing_what_the_cores_do_not_check():
+    table = TimingTable.build([PoseTiming.from_pose(pose(0, 9, loop=(2, 5)))])
+    for call in (lambda: table.wrap([0], [np.inf]), lambda: table.frame_at([0], [np.nan]),
+                 lambda: table.attack_at([0], [np.nan]), lambda: table.start_time([0], [False], [np.nan])):
+        with pytest.raises(ClockError, match="finite"):
+            call()
+    for call in (lambda: table.locate([-1], [0.0]), lambda: table.input_open([1], [3]),
+                 lambda: table.decide([5], [3]), lambda: table.entry([2], [False])):
+        with pytest.raises(ClockError, match=r"\[0, 1\)"):
+            call()
+    with pytest.raises(ClockError, match="integers"):
+        table.advance([0.5], [0.0], 1 / 30, [False])
+    with pytest.raises(ClockError, match="does not match"):
+        table.advance([0, 0], [0.0, 0.1, 0.2], 1 / 30, [False])

@@ -401,3 +401,50 @@ def test_a_crossfade_from_a_blending_character_does_not_pop(sample, sample_table
     pl.update(DT)
     bound = max(float(np.max(_per_tick_motion(sample, 144))), float(np.max(_per_tick_motion(sample, 295))))
     assert np.max(quat.angle_between(before, pl.local_rot)) < bound + np.pi / 4
+
+
+def _crowd_state(crowd: Crowd) -> List[np.ndarray]:
+    return [np.array(getattr(crowd, a)) for a in ("pose", "clock", "looping", "frame", "blend_mode", "blend_len",
+                                                   "q_pose", "q_wait", "q_blend", "facing", "position")]
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda c: c.play(140.0), "pose id"),
+    (lambda c: c.play(True), "pose id"),
+    (lambda c: c.play("140"), "pose id"),
+    (lambda c: c.play(999, chars=[0]), "pose 999"),
+    (lambda c: c.play(np.array([140.0, 144.0]), chars=[0, 1]), "one pose id per character"),
+    (lambda c: c.play(140, chars=[4]), r"character indices must be in \[0, 4\)"),
+    (lambda c: c.play(140, chars=[-1]), r"character indices must be in \[0, 4\)"),
+    (lambda c: c.play(140, chars=[0.5]), "chars must be character indices"),
+    (lambda c: c.play(140, blend=float("nan")), r"blend must be a number of seconds in \[0, 60\]"),
+    (lambda c: c.play(140, blend=float("inf")), r"blend must be"),
+    (lambda c: c.play(140, blend=-0.1), r"blend must be"),
+    (lambda c: c.play(140, chars=[], blend=float("nan")), r"blend must be"),     # no row started: still refused
+    (lambda c: c.play(140, chars=[], mode="fade"), "unknown blend mode 'fade'"),
+    (lambda c: c.queue(999), "pose 999"),
+    (lambda c: c.queue(296.0), "pose id"),
+    (lambda c: c.queue(296, blend=float("nan")), r"blend must be"),
+    (lambda c: c.queue(296, chars=[], blend=61.0), r"blend must be"),             # none took it: still refused
+    (lambda c: c.queue(296, chars=[], mode="fade"), "unknown blend mode"),
+    (lambda c: c.update(float("nan")), r"dt must be a number of seconds in \(0, 1\]"),
+    (lambda c: c.update(float("inf")), r"dt must be"),
+    (lambda c: c.update(-1 / 30), r"dt must be"),
+    (lambda c: c.update(0.0), r"dt must be"),
+    (lambda c: c.update(1.5), r"dt must be"),
+    (lambda c: c.set_facing(float("nan")), "facing must be finite"),
+    (lambda c: c.place((0.0, float("inf"), 0.0)), "position must be finite"),
+])
+def test_bad_input_to_the_crowd_raises_before_reaching_the_clock(sample, sample_table, call, match) -> None:
+    """The crowd feeds the clock's unchecked cores from its own arrays, so every request is
+    checked at the crowd's boundary: the project's error, a clear message, the state untouched."""
+    crowd = Crowd(sample, 4, table=sample_table)
+    crowd.play(140, blend=0)
+    crowd.update(DT)
+    before = _crowd_state(crowd)
+    with pytest.raises(PlayerError, match=match):
+        call(crowd)
+    assert all(np.array_equal(a, b, equal_nan=a.dtype.kind == "f") for a, b in zip(before, _crowd_state(crowd)))
+    for _ in range(3):
+        crowd.update(DT)
+    assert np.isfinite(crowd.world_mat).all() and np.isfinite(crowd.clock).all()
