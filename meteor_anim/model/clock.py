@@ -33,6 +33,8 @@ DECIDE_NOW, DECIDE_AT_BLEND, DECIDE_AT_END = 0, 1, 2
 #: slack when comparing an accumulated clock with a key time (the sum of n ticks of 1/30 s
 #: and the key time of frame n differ in the last bits; the game compares float32 values)
 _EPS = 1e-9
+#: from this many queries on, key searches sort them first (TimingTable._search)
+_SORTED_SEARCH = 256
 
 
 class ClockError(MeteorError, ValueError):
@@ -104,6 +106,8 @@ class TimingTable:
         base = np.concatenate([[0.0], np.cumsum(dur + 1.0)[:-1]])     # a 1 s gap keeps poses apart
         kt = np.concatenate([p.key_times for p in poses]).astype(np.float64)
         axis = kt + np.repeat(base, counts)
+        if not np.all(np.diff(axis) > 0):    # search_keys' right side relies on it
+            raise ClockError("the poses' key times must be finite and strictly increasing")
         has_loop = np.array([p.loop is not None for p in poses], dtype=bool)
         loop_frames = np.array([p.loop or (0, 0) for p in poses], dtype=np.int64).reshape(m, 2)
         loop_times = np.array([p.loop_seconds or (0.0, 0.0) for p in poses], dtype=np.float64).reshape(m, 2)
@@ -164,6 +168,18 @@ class TimingTable:
         except ValueError:
             raise ClockError(f"a flag of shape {np.shape(v)} does not match the poses' shape {shape}") from None
 
+    def _search(self, g: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """runtime.locate.search_keys(axis, g), with many queries sorted first: a binary
+        search per query costs about half on sorted queries (the bounds carry over), and
+        the insertion points do not depend on the queries' order."""
+        if g.ndim != 1 or g.size < _SORTED_SEARCH:
+            return search_keys(self.axis, g)
+        order = np.argsort(g)
+        ls, rs = search_keys(self.axis, g[order])
+        left, right = np.empty_like(ls), np.empty_like(rs)
+        left[order], right[order] = ls, rs
+        return left, right
+
     # the clock -----------------------------------------------------------------------
     # Each public method is the argument checks + its ``_..._unchecked`` core, which holds
     # the one implementation.  The cores take what the checks produce (``p`` int64 table
@@ -214,9 +230,13 @@ class TimingTable:
         first, count, dur, base = self.offsets[p], self.counts[p], self.duration[p], self.base[p]
         hl = self.has_loop[p]
         lp = hl if looping is None else looping & hl
-        ka, kb, al = locate_keys(self.key_times, self.axis, first, first + count - 1,
-                                 wrap_time(t, dur, lp, self._loop_t0[p], self._loop_t1[p]), base)
-        frame = current_frame(self.axis, first, count, self.start[p], self.end[p], np.clip(t, 0.0, dur), base)
+        sample = wrap_time(t, dur, lp, self._loop_t0[p], self._loop_t1[p])
+        clamped = np.clip(t, 0.0, dur)
+        left, right = self._search(sample + base)      # one search for both, unless the times differ
+        if not np.array_equal(sample, clamped):       # (a looping clock past LoopEnd, a time out of range)
+            left = self._search(clamped + base)[0]
+        ka, kb, al = locate_keys(self.key_times, self.axis, first, first + count - 1, sample, right=right)
+        frame = current_frame(self.axis, first, count, self.start[p], self.end[p], clamped, left=left)
         return ka, kb, al, frame
 
     def advance(self, pose: ArrayLike, t: ArrayLike, dt: ArrayLike, looping: ArrayLike,
@@ -242,7 +262,7 @@ class TimingTable:
                            leave: Optional[np.ndarray] = None, exit_now: Optional[np.ndarray] = None) -> Tick:
         lp = looping & self.has_loop[p]
         sample = wrap_time(t, self.duration[p], lp, self._loop_t0[p], self._loop_t1[p])
-        left, right = search_keys(self.axis, sample + self.base[p])      # one search for both
+        left, right = self._search(sample + self.base[p])      # one search for both
         first = self.offsets[p]
         frame = current_frame(self.axis, first, self.counts[p], self.start[p], self.end[p], sample, left=left)
         ka, kb, alpha = locate_keys(self.key_times, self.axis, first, first + self.counts[p] - 1, sample,

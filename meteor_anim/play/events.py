@@ -86,7 +86,10 @@ class EventLog:
         """Every recorded row, sorted; the log is empty afterwards."""
         if not self._parts:
             return np.empty(0, EVENT_DTYPE)
-        rec = np.concatenate(self._parts) if len(self._parts) > 1 else self._parts[0]
+        # joined as raw bytes (EVENT_DTYPE is packed): concatenating structured arrays
+        # promotes their dtypes field by field, part by part, which costs more than the rows
+        rec = (np.concatenate([p.view(np.uint8) for p in self._parts]).view(EVENT_DTYPE)
+               if len(self._parts) > 1 else self._parts[0])
         self._parts = []
         order = np.lexsort((np.arange(len(rec)), rec["kind"], rec["t"], rec["char"]))
         return rec[order]

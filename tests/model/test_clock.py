@@ -475,8 +475,10 @@ def test_unchecked_cores_answer_as_the_checked_methods(real_poses):
     same = lambda a, b: all(np.array_equal(x, y) and x.dtype == y.dtype for x, y in zip(a, b))  # noqa: E731
     assert same(table._locate_unchecked(who, t, lp), table.locate(who, t, lp))
     assert same(table._locate_unchecked(who, t), table.locate(who, t))
-    assert same(table._locate_frame_unchecked(who, np.clip(t, 0, None), lp),
-                (*table.locate(who, np.clip(t, 0, None), lp), table.frame_at(who, np.clip(t, 0, None))))
+    for tt in (t, np.clip(t, 0, None), t + 0.3):               # times before 0, past LoopEnd, past End
+        for ww in (who, who[:50]):                               # many queries are searched sorted, few not
+            assert same(table._locate_frame_unchecked(ww, tt[:ww.size], lp[:ww.size]),
+                        (*table.locate(ww, tt[:ww.size], lp[:ww.size]), table.frame_at(ww, tt[:ww.size])))
     for leave, exit_now in ((None, None), (lv, None), (None, ex), (lv, ex)):
         tick = table.advance(who, t, 1 / 30, lp, leave, exit_now)
         step = table._step_unchecked(who, t, 1 / 30, lp, leave, exit_now)
