@@ -85,12 +85,14 @@ class TimingTable:
     _loop_t1: np.ndarray = field(init=False, repr=False)
     _next_f0: np.ndarray = field(init=False, repr=False)
     _next_f1: np.ndarray = field(init=False, repr=False)
-    _has_attack: np.ndarray = field(init=False, repr=False)
+    _attack_lo: np.ndarray = field(init=False, repr=False)   # earliest t0 / latest t1 of a pose's Attack blocks
+    _attack_hi: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         cols = {"_loop_t0": self.loop_times[:, 0], "_loop_t1": self.loop_times[:, 1],
                 "_next_f0": self.next_frames[:, 0], "_next_f1": self.next_frames[:, 1],
-                "_has_attack": self.attack_valid.any(axis=1)}
+                "_attack_lo": np.where(self.attack_valid, self.attack_times[..., 0], np.inf).min(axis=1),
+                "_attack_hi": np.where(self.attack_valid, self.attack_times[..., 1], -np.inf).max(axis=1)}
         for name, col in cols.items():
             object.__setattr__(self, name, np.ascontiguousarray(col))
 
@@ -321,7 +323,7 @@ class TimingTable:
 
     def _attack_at_unchecked(self, p: np.ndarray, t: np.ndarray) -> np.ndarray:
         out = np.full(p.shape, -1, np.int64)
-        has = self._has_attack[p]                 # only poses with Attack blocks can answer >= 0
+        has = (self._attack_lo[p] <= t) & (t <= self._attack_hi[p])   # outside every block: -1
         if has.any():
             q = p[has]
             tt = (t[has] if np.shape(t) == p.shape else np.broadcast_to(t, p.shape)[has])[..., None]

@@ -343,9 +343,11 @@ class Crowd:
         self._log.add("pose_finished", rows, stop, tb.pose_ids[old], code=np.asarray(interrupted, dtype=np.int8))
         prev_ok = self._prev_valid
         self._flush(rows)                    # the pose shown now is the blend's source
-        after_attack = ck.is_attack[old]
-        start = ck._start_time_unchecked(new, after_attack, blend)
         real = blend > T.BLEND_EPSILON
+        # where each new pose starts (clock, keys, frame, root-motion reference): PoseTable.starts
+        at = (new, ck.is_attack[old].astype(np.int64), real.astype(np.int64))
+        st = tb.starts
+        start, ka, kb, al = st.time[at], st.key_a[at], st.key_b[at], st.alpha[at]
         code = np.where(real, mode, _NONE).astype(np.int8)
         c = self.count
         # blend sources before the state changes
@@ -365,7 +367,6 @@ class Crowd:
             h = r[held]
             self._pair_rot[h] = self._pair_rot[c + h]
             self._pair_trans[h] = self._pair_trans[c + h]
-        ka, kb, al, frame = ck._locate_frame_unchecked(new, start, ck.has_loop[new])
         ii = code == _INERTIALIZE
         if ii.any():
             r = rows[ii]
@@ -385,8 +386,8 @@ class Crowd:
         # what the tick needs at once (the frame for queued moves, the root-motion reference);
         # the pose itself is computed with the next tick or read (_flush)
         self._ka[rows], self._kb[rows], self._alpha[rows] = ka, kb, al
-        self.frame[rows] = frame
-        self.d_prev[rows] = rm.sample_track(tb.track, ka, kb, al)
+        self.frame[rows] = st.frame[at]
+        self.d_prev[rows] = st.track[at]
         self._dirty[rows] = True
         # a cut (code 0) is reported with the mode that was asked for
         self._log.add("pose_started", rows, t, tb.pose_ids[new], tb.pose_ids[old], np.where(real, blend, 0.0),
@@ -421,7 +422,6 @@ class Crowd:
             base = rows
         if not mode.any():
             return
-        w = ramp(self.blend_t, self.blend_len)
         fr = base[mode == _FREEZE]
         cf = base[mode == _CROSSFADE]
         live = cf[~self.old_held[cf]]
@@ -431,7 +431,7 @@ class Crowd:
         both = np.concatenate([fr, cf])
         if both.size:
             self._pair_rot[c + both], self._pair_trans[c + both] = pair_blend(
-                self._pair_rot, self._pair_trans, both, w[both])
+                self._pair_rot, self._pair_trans, both, ramp(self.blend_t[both], self.blend_len[both]))
         ii = base[mode == _INERTIALIZE]
         if ii.size:
             o_r = np.empty((ii.size,) + self._pair_rot.shape[1:], np.float32)
@@ -509,11 +509,13 @@ class Crowd:
 
     def _close_windows(self, rows: np.ndarray, t: Union[float, np.ndarray]) -> None:
         """Windows of the pose being left close when it stops (at ``t``, per row or one time)."""
-        ids = self.table.pose_ids[self.pose[rows]]
-        tt = np.broadcast_to(np.asarray(t, dtype=np.float64), rows.shape)
-        for kind, m in (("attack_off", self.attack[rows] >= 0), ("next_pose_close", self.next_open[rows]),
-                        ("drag_off", self.drag[rows])):
-            self._log.add(kind, rows[m], tt[m], ids[m], self.attack[rows][m] if kind == "attack_off" else -1)
+        att = self.attack[rows]
+        opened = (("attack_off", att >= 0), ("next_pose_close", self.next_open[rows]), ("drag_off", self.drag[rows]))
+        if any(m.any() for _, m in opened):
+            ids = self.table.pose_ids[self.pose[rows]]
+            tt = np.broadcast_to(np.asarray(t, dtype=np.float64), rows.shape)
+            for kind, m in opened:
+                self._log.add(kind, rows[m], tt[m], ids[m], att[m] if kind == "attack_off" else -1)
         self.attack[rows] = -1
         self.next_open[rows] = False
         self.drag[rows] = False
@@ -565,7 +567,11 @@ class Crowd:
         # 3. keys and current frame at the new clocks; 4. root motion
         self._locate(None)
         d_cur = self._track_now(None)
-        delta = rm.tick_delta(self.d_prev, d_cur, wrapped, *self._loop_track(p))
+        w_rows = np.nonzero(wrapped)[0]
+        delta = d_cur - self.d_prev                   # tick_delta's rule; its wrap case on the few that wrapped
+        if w_rows.size:
+            delta[w_rows] = rm.tick_delta(self.d_prev[w_rows], d_cur[w_rows], np.ones(w_rows.size, bool),
+                                          *self._loop_track(p[w_rows]))
         delta[self.ignore_move[p]] = 0.0
         if d_old is not None:
             d_old[self.ignore_move[self.old_pose[cf]]] = 0.0
@@ -578,15 +584,13 @@ class Crowd:
             self.facing = self.facing + delta[:, 3]
         self.root_delta = world
         # events of the clocks
-        ids = tb.pose_ids[p]
-        w_rows = np.nonzero(wrapped)[0]
         if w_rows.size:
             at = t0 + (ck.loop_times[p[w_rows], 1] - c_prev[w_rows])
-            self._log.add("loop_wrapped", w_rows, np.clip(at, t0, t1), ids[w_rows])
+            self._log.add("loop_wrapped", w_rows, np.clip(at, t0, t1), tb.pose_ids[p[w_rows]])
         d_rows = np.nonzero(done)[0]
         if d_rows.size:
             self._log.add("blend_done", d_rows, np.clip(t1 - (self.blend_t[d_rows] - self.blend_len[d_rows]), t0, t1),
-                          ids[d_rows])
+                          tb.pose_ids[p[d_rows]])
             self.blend_mode[d_rows] = _NONE
         self.time = t1
         # 5. queued moves cut in at a Blend segment; finished poses chain; one start for both

@@ -11,8 +11,8 @@ apart: it drives the character, not the skeleton.  Pose *indices* are positions 
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass
-from typing import Any, Dict, Optional, Sequence, Tuple
+from dataclasses import dataclass, field
+from typing import Any, Dict, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -30,6 +30,18 @@ class PlayerError(MeteorError, ValueError):
     """A request the player cannot follow (a pose that is not playable, a bad argument)."""
 
 
+class StartStates(NamedTuple):
+    """Where a pose starts, by ``[pose, after an attack, real blend]`` (M,2,2): a new pose's
+    clock, keys, current frame and root-motion reference depend on nothing else."""
+
+    time: np.ndarray       # (M,2,2) float64 clock value (TimingTable.start_time)
+    key_a: np.ndarray      # (M,2,2) int64 keys and weight there (TimingTable.locate)
+    key_b: np.ndarray
+    alpha: np.ndarray      # float32
+    frame: np.ndarray      # (M,2,2) int64 the game's current frame (TimingTable.frame_at)
+    track: np.ndarray      # (M,2,2,4) float64 d_base track value (root_motion.sample_track)
+
+
 @dataclass(eq=False)
 class PoseTable:
     character: Character
@@ -45,6 +57,7 @@ class PoseTable:
     drag_times: np.ndarray    # (M,2) float64 trail window t0 <= t <= t1 (t0 > t1 when none)
     next_times: np.ndarray    # (M,2) float64 NextPose window t0 < t <= t1 (NaN when none)
     _index: Dict[int, int]
+    _starts: Optional[StartStates] = field(default=None, init=False, repr=False)
 
     @classmethod
     def of(cls, character: Character, pose_ids: Optional[Sequence[int]] = None) -> "PoseTable":
@@ -95,6 +108,23 @@ class PoseTable:
         nxt = np.array([pt.next_pose_seconds or (np.nan, np.nan) for pt in timings], dtype=np.float64).reshape(-1, 2)
         return cls(character, clock, ids, np.concatenate(rots), np.concatenate(trans), np.concatenate(tracks),
                    link, cut, end, T.loop_exit_kind(ids), drag, nxt, index)
+
+    @property
+    def starts(self) -> StartStates:
+        """Every pose's start states, computed once with the clock's own rules: the player
+        starts ~40 poses a tick, and looking them up is a gather instead of the clock's calls."""
+        if self._starts is None:
+            m, ck = self.num_poses, self.clock
+            p = np.repeat(np.arange(m, dtype=np.int64), 4)
+            after_attack = np.tile(np.array([False, False, True, True]), m)
+            blend = np.tile(np.array([0.0, 1.0, 0.0, 1.0]), m)          # a cut / a real blend
+            t = ck.start_time(p, after_attack, blend)
+            ka, kb, al = ck.locate(p, t, ck.has_loop[p])
+            frame = ck.frame_at(p, t)
+            tr = root_motion.sample_track(self.track, ka, kb, al)
+            self._starts = StartStates(t.reshape(m, 2, 2), ka.reshape(m, 2, 2), kb.reshape(m, 2, 2),
+                                       al.reshape(m, 2, 2), frame.reshape(m, 2, 2), tr.reshape(m, 2, 2, 4))
+        return self._starts
 
     # lookups --------------------------------------------------------------------------
     @property

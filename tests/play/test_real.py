@@ -162,3 +162,25 @@ def test_real_crowd_equals_players(real) -> None:
         assert pl.pose == crowd.pose_ids[i] and pl.frame == crowd.frame[i]
         assert np.array_equal(pl.position, crowd.position[i])
         assert np.array_equal(pl.local_rot, crowd.local_rot[i])
+
+
+def test_start_states_are_the_clocks_answers(real) -> None:
+    """PoseTable.starts (what the crowd gathers when ~40 poses start a tick) holds, for every
+    real pose, exactly what the clock's own calls answer for a new pose after a non-attack or
+    an attack, cut or blended."""
+    _, tb = real
+    ck, st = tb.clock, tb.starts
+    p = np.arange(tb.num_poses)
+    for aa in (False, True):
+        for blend in (0.0, 0.005, 0.1, 0.4):
+            real_blend = int(blend > 0.01)
+            t = ck.start_time(p, np.full(p.size, aa), np.full(p.size, blend))
+            ka, kb, al = ck.locate(p, t, ck.has_loop)
+            assert np.array_equal(st.time[:, int(aa), real_blend], t)
+            assert np.array_equal(st.key_a[:, int(aa), real_blend], ka)
+            assert np.array_equal(st.key_b[:, int(aa), real_blend], kb)
+            assert np.array_equal(st.alpha[:, int(aa), real_blend], al) and st.alpha.dtype == np.float32
+            assert np.array_equal(st.frame[:, int(aa), real_blend], ck.frame_at(p, t))
+            a = tb.track[ka]
+            assert np.array_equal(st.track[:, int(aa), real_blend], a + al.astype(np.float64)[:, None] * (tb.track[kb] - a))
+    assert (st.time[:, :, 0] == 0.0).all()               # a cut starts at the pose's first key
