@@ -327,7 +327,8 @@ class TimingTable:
         if has.any():
             q = p[has]
             tt = (t[has] if np.shape(t) == p.shape else np.broadcast_to(t, p.shape)[has])[..., None]
-            on = self.attack_valid[q] & (self.attack_times[q, :, 0] <= tt) & (tt <= self.attack_times[q, :, 1])
+            span = np.take(self.attack_times, q, axis=0)
+            on = np.take(self.attack_valid, q, axis=0) & (span[..., 0] <= tt) & (tt <= span[..., 1])
             out[has] = np.where(on.any(axis=-1), np.argmax(on, axis=-1), -1)
         return out
 

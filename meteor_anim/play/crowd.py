@@ -345,9 +345,10 @@ class Crowd:
         self._flush(rows)                    # the pose shown now is the blend's source
         real = blend > T.BLEND_EPSILON
         # where each new pose starts (clock, keys, frame, root-motion reference): PoseTable.starts
-        at = (new, ck.is_attack[old].astype(np.int64), real.astype(np.int64))
+        at = 4 * new + 2 * ck.is_attack[old] + real      # flat index of [pose, after attack, real blend]
         st = tb.starts
-        start, ka, kb, al = st.time[at], st.key_a[at], st.key_b[at], st.alpha[at]
+        start, ka, kb, al = (st.time.reshape(-1)[at], st.key_a.reshape(-1)[at], st.key_b.reshape(-1)[at],
+                             st.alpha.reshape(-1)[at])
         code = np.where(real, mode, _NONE).astype(np.int8)
         c = self.count
         # blend sources before the state changes
@@ -386,8 +387,8 @@ class Crowd:
         # what the tick needs at once (the frame for queued moves, the root-motion reference);
         # the pose itself is computed with the next tick or read (_flush)
         self._ka[rows], self._kb[rows], self._alpha[rows] = ka, kb, al
-        self.frame[rows] = st.frame[at]
-        self.d_prev[rows] = st.track[at]
+        self.frame[rows] = st.frame.reshape(-1)[at]
+        self.d_prev[rows] = np.take(st.track.reshape(-1, 4), at, axis=0)
         self._dirty[rows] = True
         # a cut (code 0) is reported with the mode that was asked for
         self._log.add("pose_started", rows, t, tb.pose_ids[new], tb.pose_ids[old], np.where(real, blend, 0.0),
@@ -461,7 +462,8 @@ class Crowd:
         p, t = self.pose[sel], self.clock[sel]
         attack = np.where(self.blend_mode[sel] == _FREEZE, -1, ck._attack_at_unchecked(p, t))
         nxt = ck._input_open_unchecked(p, self.frame[sel])
-        drag = (tb.drag_times[p, 0] <= t) & (t <= tb.drag_times[p, 1])
+        span = np.take(tb.drag_times, p, axis=0)
+        drag = (span[:, 0] <= t) & (t <= span[:, 1])
         return attack, nxt, drag
 
     def _windows(self, mask: Optional[np.ndarray], t0: Optional[float], c0: Optional[np.ndarray]) -> None:

@@ -69,9 +69,9 @@ class EventLog:
     def add(self, kind: str, chars: np.ndarray, t: Any, pose: Any, arg: Any = -1, value: Any = 0.0,
             code: Any = 0) -> None:
         """Record ``kind`` for every row in ``chars`` (arrays broadcast against it)."""
-        ch = np.asarray(chars, dtype=np.int64).reshape(-1)
-        if not ch.size:
+        if not np.size(chars):
             return
+        ch = np.asarray(chars, dtype=np.int64).reshape(-1)
         rec = np.empty(ch.size, EVENT_DTYPE)
         rec["char"] = ch          # field assignment broadcasts scalars and (M,) arrays alike
         rec["t"] = t

@@ -102,9 +102,9 @@ def track(rotations: np.ndarray, translations: np.ndarray, node: Optional[int]) 
 
 def sample_track(tr: np.ndarray, key_a: np.ndarray, key_b: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """(C,4) track values between two keys (lerp, as the game lerps d_base's position)."""
-    a = tr[key_a]
+    a = np.take(tr, key_a, axis=0)            # take: the rows tr[key_a] at a fraction of the cost
     w = np.asarray(alpha, dtype=np.float64)[:, None]
-    return a + w * (tr[key_b] - a)
+    return a + w * (np.take(tr, key_b, axis=0) - a)
 
 
 def tick_delta(prev: np.ndarray, cur: np.ndarray, wrapped: np.ndarray, loop_end: np.ndarray,
