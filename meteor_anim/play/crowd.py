@@ -244,8 +244,7 @@ class Crowd:
         if rows.size != r.size:
             raise PlayerError("each character may be given one pose per call")
         order = np.argsort(r, kind="stable")
-        idx = np.array([self.table.index_of(int(v)) for v in np.unique(p)], np.int64)
-        return rows, idx[np.searchsorted(np.unique(p), p[order])]
+        return rows, self.table.indices_of(p[order])
 
     # commands -----------------------------------------------------------------------------
     def play(self, pose: Poses, chars: Rows = None, blend: Optional[float] = None, mode: Optional[str] = None) -> None:

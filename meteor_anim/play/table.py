@@ -58,6 +58,7 @@ class PoseTable:
     next_times: np.ndarray    # (M,2) float64 NextPose window t0 < t <= t1 (NaN when none)
     _index: Dict[int, int]
     _starts: Optional[StartStates] = field(default=None, init=False, repr=False)
+    _lut: Optional[np.ndarray] = field(default=None, init=False, repr=False)
 
     @classmethod
     def of(cls, character: Character, pose_ids: Optional[Sequence[int]] = None) -> "PoseTable":
@@ -146,6 +147,22 @@ class PoseTable:
             raise PlayerError(f"character {self.character.number}: pose {pose_id} is {known}"
                               + (" (not in this player's table)" if self._playable(pose_id) else ""))
         return i
+
+    def indices_of(self, pose_ids: np.ndarray) -> np.ndarray:
+        """Table indices of an integer array of ``.pos`` ids (one gather); :class:`PlayerError`
+        as :meth:`index_of` for the smallest id that is not in the table."""
+        if self._lut is None:
+            self._lut = np.full(int(self.pose_ids.max()) + 1, -1, np.int64)
+            self._lut[self.pose_ids] = np.arange(self.num_poses)
+        ids = np.asarray(pose_ids)
+        inside = (ids >= 0) & (ids < self._lut.size)
+        idx = self._lut[np.where(inside, ids, 0).astype(np.int64)]
+        bad = ~inside | (idx < 0)
+        if bad.any():
+            for v in np.unique(ids[bad]):
+                self.index_of(int(v))             # raises, naming the pose
+            raise PlayerError(f"pose ids {ids[bad][:5].tolist()} are not in this player's table")
+        return idx
 
     def optional_index(self, pose_id: Optional[int]) -> int:
         """Table index, or -1 when ``pose_id`` is None or not in the table."""

@@ -414,6 +414,8 @@ def _crowd_state(crowd: Crowd) -> List[np.ndarray]:
     (lambda c: c.play("140"), "pose id"),
     (lambda c: c.play(999, chars=[0]), "pose 999"),
     (lambda c: c.play(np.array([140.0, 144.0]), chars=[0, 1]), "one pose id per character"),
+    (lambda c: c.play(np.array([140, 999, -3]), chars=[2, 0, 1]), "pose -3 is"),
+    (lambda c: c.queue(np.array([296, 2**40]), chars=[0, 1]), f"pose {2**40} is"),
     (lambda c: c.play(140, chars=[4]), r"character indices must be in \[0, 4\)"),
     (lambda c: c.play(140, chars=[-1]), r"character indices must be in \[0, 4\)"),
     (lambda c: c.play(140, chars=[0.5]), "chars must be character indices"),
