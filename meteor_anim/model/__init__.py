@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from .. import _lazy
+
 __all__ = ["Character", "load_character", "Clip", "ClipError", "build_clip", "GameFolder", "Mesh",
            "Skeleton", "Timeline", "PoseTiming", "TimingTable", "NotPlayableError"]
 
@@ -15,8 +17,4 @@ _LAZY = {"Character": "character", "load_character": "character", "TimingTable":
 
 
 def __getattr__(name: str) -> Any:
-    mod = _LAZY.get(name)
-    if mod is None:
-        raise AttributeError(name)
-    import importlib
-    return getattr(importlib.import_module(f"{__name__}.{mod}"), name)
+    return _lazy.attribute(__name__, _LAZY, name)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from .. import _lazy
+
 
 __all__ = ["FORMATS", "ROOT_MOTION_MODES", "ALPHA_MODES", "ExportOptions", "ExportClip", "parse_pose_list",
            "select_poses", "prepare_clips", "prepare_export", "Prepared", "pose_table", "pose_entry",
@@ -25,16 +27,11 @@ _LAZY = {"ALPHA_MODES": "options", "FORMATS": "options", "MAX_POSE_IDS": "option
          "ExportOptions": "options", "parse_pose_list": "options", "select_poses": "options",
          "EXTRAS_VERSION": "pose_table", "_clean": "pose_table", "pose_entry": "pose_table", "pose_table": "pose_table",
          "ExportClip": "prepare", "Prepared": "prepare", "prepare_clips": "prepare", "prepare_export": "prepare",
-         "apply_root_motion": "root_motion", "root_displacements": "root_motion",
+         "apply_root_motion": "meteor_anim.play.root_motion", "root_displacements": "meteor_anim.play.root_motion",
          "build_gltf": "gltf", "export_gltf": "gltf", "build_bvh": "bvh", "export_bvh": "bvh",
          "export_character": "batch", "export_folder": "batch", "ExportResult": "batch",
          "BatchResult": "batch", "output_paths": "batch"}
 
 
 def __getattr__(name: str) -> Any:
-    mod = _LAZY.get(name)
-    if mod is None:
-        raise AttributeError(name)
-    import importlib
-    where = "meteor_anim.play.root_motion" if mod == "root_motion" else f"{__name__}.{mod}"
-    return getattr(importlib.import_module(where), name)
+    return _lazy.attribute(__name__, _LAZY, name)

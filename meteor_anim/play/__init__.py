@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from .. import _lazy
+
 __all__ = ["local_pose", "sample_world", "skin_pose", "ROOT_MOTION_MODES", "apply_root_motion",
            "root_displacements", "ActionPlayer", "Crowd", "MODES", "LOOP_MODES", "Event", "EVENT_DTYPE", "KINDS",
            "Moved", "Mover", "PlaneMover", "Script", "ScriptError", "parse_script", "read_script", "simulate",
@@ -21,8 +23,4 @@ _LAZY = {"local_pose": "character", "sample_world": "character", "skin_pose": "c
 
 
 def __getattr__(name: str) -> Any:
-    mod = _LAZY.get(name)
-    if mod is None:
-        raise AttributeError(name)
-    import importlib
-    return getattr(importlib.import_module(f"{__name__}.{mod}"), name)
+    return _lazy.attribute(__name__, _LAZY, name)
