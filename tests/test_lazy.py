@@ -1,7 +1,11 @@
-"""Lazy package roots: every exported name resolves to its module's object, unknown names fail."""
+"""Lazy package roots: every exported name resolves to its module's object (also after all
+the package's submodules were imported, which binds their names on the package), and
+unknown names fail."""
 from __future__ import annotations
 
 import importlib
+import pkgutil
+from types import ModuleType
 
 import pytest
 
@@ -11,11 +15,15 @@ from meteor_anim import _lazy
 @pytest.mark.parametrize("root", ["meteor_anim.model", "meteor_anim.play", "meteor_anim.outputs"])
 def test_every_exported_name_resolves_to_the_object_of_its_module(root):
     pkg = importlib.import_module(root)
+    for sub in pkgutil.iter_modules(pkg.__path__):   # as other code would, binding each on the package
+        importlib.import_module(f"{root}.{sub.name}")
     for name in pkg.__all__:
         obj = getattr(pkg, name)
-        where = pkg._LAZY[name]
-        home = importlib.import_module(where if "." in where else f"{root}.{where}")
-        assert obj is getattr(home, name)
+        assert not isinstance(obj, ModuleType), f"{root}.{name} is shadowed by its submodule"
+        where = pkg._LAZY.get(name)
+        if where is not None:
+            home = importlib.import_module(where if "." in where else f"{root}.{where}")
+            assert obj is getattr(home, name)
     with pytest.raises(AttributeError, match=f"{root}.*no_such_name"):
         getattr(pkg, "no_such_name")
     assert not hasattr(pkg, "no_such_name")

@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 from .. import _lazy
+from .pose_table import EXTRAS_VERSION, _clean, pose_entry, pose_table   # eager: see _lazy
 
 
 __all__ = ["FORMATS", "ROOT_MOTION_MODES", "ALPHA_MODES", "ExportOptions", "ExportClip", "parse_pose_list",
@@ -25,7 +26,6 @@ __all__ = ["FORMATS", "ROOT_MOTION_MODES", "ALPHA_MODES", "ExportOptions", "Expo
 # rest pulls in numpy and the model, which a command reading one .pos file never needs.
 _LAZY = {"ALPHA_MODES": "options", "FORMATS": "options", "MAX_POSE_IDS": "options", "ROOT_MOTION_MODES": "options",
          "ExportOptions": "options", "parse_pose_list": "options", "select_poses": "options",
-         "EXTRAS_VERSION": "pose_table", "_clean": "pose_table", "pose_entry": "pose_table", "pose_table": "pose_table",
          "ExportClip": "prepare", "Prepared": "prepare", "prepare_clips": "prepare", "prepare_export": "prepare",
          "apply_root_motion": "meteor_anim.play.root_motion", "root_displacements": "meteor_anim.play.root_motion",
          "build_gltf": "gltf", "export_gltf": "gltf", "build_bvh": "bvh", "export_bvh": "bvh",

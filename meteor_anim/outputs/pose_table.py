@@ -6,11 +6,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any, Dict, Mapping, Optional, Sequence
 
-import numpy as np
-
-from ..play.root_motion import root_displacements
-
-if TYPE_CHECKING:
+if TYPE_CHECKING:   # the module stays light: the package root binds ``pose_table`` eagerly
     from ..formats.pos import Pose
     from ..model.character import Character
     from ..model.timing import PoseTiming
@@ -24,6 +20,7 @@ EXTRAS_VERSION = 2
 
 def _clean(x: Any) -> Any:
     """JSON-safe plain values (numpy scalars, tuples, non-finite floats)."""
+    import numpy as np
     if isinstance(x, dict):
         return {str(k): _clean(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
@@ -122,6 +119,7 @@ def clips_table(character: "Character", clips: Sequence["ExportClip"], *, fmt: s
                 root_motion: str) -> Dict[str, Any]:
     """:func:`pose_table` of an export: animation ``i`` plays ``clips[i]``, with each clip's
     root displacement."""
+    from ..play.root_motion import root_displacements
     disp = root_displacements([c.clip for c in clips], character.skeleton, scale)
     return pose_table(character, {c.pose.id: i for i, c in enumerate(clips)}, fmt=fmt, scale=scale,
                       root_motion=root_motion, displacements=disp)

@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 from .. import _lazy
+from .simulate import simulate   # eager: a name its own submodule also has (see _lazy)
 
 __all__ = ["local_pose", "sample_world", "skin_pose", "ROOT_MOTION_MODES", "apply_root_motion",
            "root_displacements", "ActionPlayer", "Crowd", "MODES", "LOOP_MODES", "Event", "EVENT_DTYPE", "KINDS",
@@ -19,7 +20,7 @@ _LAZY = {"local_pose": "character", "sample_world": "character", "skin_pose": "c
          "Event": "events", "Moved": "mover", "Mover": "mover", "PlaneMover": "mover", "ActionPlayer": "player",
          "ROOT_MOTION_MODES": "modes", "apply_root_motion": "root_motion", "root_displacements": "root_motion",
          "Script": "script", "ScriptError": "script", "parse_script": "script", "read_script": "script",
-         "simulate": "simulate", "PlayerError": "table", "PoseTable": "table"}
+         "PlayerError": "table", "PoseTable": "table"}
 
 
 def __getattr__(name: str) -> Any:

@@ -14,14 +14,16 @@ character-motion issue adds its own (``jump``, ``target``).
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Dict, List, Optional
-
-import numpy as np
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, Optional
 
 from ..formats.errors import MeteorError
-from ..model.character import Character
-from .crowd import Crowd
-from .script import Command, Script
+
+if TYPE_CHECKING:   # the module stays light: the package root binds ``simulate`` eagerly
+    import numpy as np
+
+    from ..model.character import Character
+    from .crowd import Crowd
+    from .script import Command, Script
 
 __all__ = ["simulate", "HANDLERS", "tick_record"]
 
@@ -62,6 +64,9 @@ def simulate(character: Character, script: Script, *, crowd: Optional[Crowd] = N
     ``handlers`` replaces :data:`HANDLERS` (character motion adds ``jump`` and ``target``);
     ``record(crowd, tick)`` may add fields to each tick's entry."""
     table = HANDLERS if handlers is None else handlers
+    import numpy as np
+
+    from .crowd import Crowd
     cr = crowd if crowd is not None else Crowd(character, 1, **options)
     cr.place(script.position)
     cr.set_facing(script.facing_deg)
