@@ -46,7 +46,7 @@ from numba.extending import intrinsic
 
 from ._kernels import _JIT
 from ._checks import SKIN_TILE
-from ._simd import _transpose_groups
+from ._simd import _transpose_groups, _wide
 
 #: poses per SIMD block (one AVX-512 register of float32)
 SKIN_LANES = 16
@@ -73,14 +73,6 @@ _F = ir.FloatType()
 _V = ir.VectorType(_F, L)
 _I32 = ir.IntType(32)
 _I64 = ir.IntType(64)
-_WIDE = ('"min-legal-vector-width"="512"', '"prefer-vector-width"="512"')
-
-
-def _wide(builder: Any) -> None:
-    """Let the function being built use 512-bit registers (llvmlite's attribute set only
-    knows enum attributes, so the string attributes are added to the set directly)."""
-    for a in _WIDE:
-        set.add(builder.function.attributes, a)
 
 
 def _c(v: int) -> Any:
