@@ -9,7 +9,9 @@ import math
 import numpy as np
 from numba import njit
 
-from meteor_anim.runtime._kernels import _JIT, FK_BLOCK, FUSED_ROWS, _bad_key, _slerp_weight, check_parents
+from meteor_anim.runtime._kernels import _JIT, FK_BLOCK, _bad_key, _slerp_weight, check_parents
+
+FUSED_ROWS = 18   # this kernel's scratch rows per node (today's kernel has its own)
 
 _NO = np.zeros((0, 0, 4), np.float32), np.zeros((0, 0, 3), np.float32), np.zeros((0, 0, 4, 4), np.float32)
 

@@ -38,9 +38,6 @@ class _JitOptions(TypedDict):
 # "contract" lets LLVM fuse multiply-adds (FMA): same or better rounding, no reassociation.
 _JIT: _JitOptions = dict(cache=True, fastmath={"contract"}, error_model="numpy", nogil=True)
 
-#: characters per pass of the sample kernel (its scratch is 7 x SAMPLE_CHUNK x N floats)
-SAMPLE_CHUNK = 32
-
 
 # --------------------------------------------------------------------------------------
 # sample: shortest-arc slerp of rotations, lerp of translations
@@ -69,6 +66,63 @@ def _slerp_weight(t, x):
     return t * acc
 
 
+# Full arc: the same series on the whole arc, eight terms with the last one's coefficients
+# scaled by Eberly's mu (it absorbs the truncated tail), for pairs whose rotations differ by at
+# most 90 degrees (the gate is in :mod:`._simd`): measured
+# against float64 slerp, 1.2e-7 at 90 degrees (the half arc: 1.5e-7), with half the
+# operations -- no midpoint, no 1 / |a + b|.
+_MU = 1.85298109240830
+_F1, _F2, _F3, _F4, _F5, _F6, _F7 = (np.float32(1.0 / (i * (2 * i + 1))) for i in range(1, 8))
+_G1, _G2, _G3, _G4, _G5, _G6, _G7 = (np.float32(i / (2 * i + 1)) for i in range(1, 8))
+_F8 = np.float32(_MU / (8 * 17))
+_G8 = np.float32(_MU * 8 / 17)
+
+
+@njit(inline="always", **_JIT)
+def _slerp_weight_full(t, x):
+    """``sin(t th) / sin(th)`` for ``x = cos(th) - 1`` on a whole arc of up to 45 degrees
+    (eight terms of :func:`_slerp_weight`'s series, the last scaled by mu)."""
+    t2 = t * t
+    one = np.float32(1.0)
+    acc = one + (t2 * _F8 - _G8) * x
+    acc = one + (t2 * _F7 - _G7) * x * acc
+    acc = one + (t2 * _F6 - _G6) * x * acc
+    acc = one + (t2 * _F5 - _G5) * x * acc
+    acc = one + (t2 * _F4 - _G4) * x * acc
+    acc = one + (t2 * _F3 - _G3) * x * acc
+    acc = one + (t2 * _F2 - _G2) * x * acc
+    acc = one + (t2 * _F1 - _G1) * x * acc
+    return t * acc
+
+
+@njit(inline="always", **_JIT)
+def _slerp_weights(d, na, nb, t, tp, sa, full):
+    """The normalised weights ``(wa, wb)`` of ``out = wa a + wb b`` for keys with dot ``d``
+    and squared norms ``na``/``nb`` at ``t``: on the full arc when ``full`` (a constant
+    where it is inlined), else on the half arc at ``tp`` of half ``sa`` (see :func:`sample_kernel`)."""
+    one = np.float32(1.0)
+    two = np.float32(2.0)
+    zero = np.float32(0.0)
+    tiny = np.float32(1e-30)
+    sg = math.copysign(one, d + zero)          # shortest arc: b' = sg * b (-0 counts as +0)
+    d = d * sg
+    if full:
+        x = d - one
+        wa = _slerp_weight_full(one - t, x)
+        wb = _slerp_weight_full(t, x)
+    else:
+        sm = one - sa
+        inv = one / math.sqrt(max(na + nb + two * d, tiny))   # 1 / |a + b'|
+        x = (one + d) * inv - one                  # cos(half arc) - 1, in [-0.293, 0]
+        c1w = _slerp_weight(tp, x)
+        c0w = _slerp_weight(one - tp, x)
+        # first half: c0 a + c1 m; second half: c0 m + c1 b'; with m = (a + b') inv
+        wa = sa * (c0w + c1w * inv) + sm * (c0w * inv)
+        wb = sa * (c1w * inv) + sm * (c0w * inv + c1w)
+    r = one / math.sqrt(max(wa * wa * na + wb * wb * nb + two * wa * wb * d, tiny))
+    return wa * r, wb * r * sg
+
+
 @njit(inline="always", **_JIT)
 def _bad_key(key_a, key_b, alpha, K):  # pragma: no cover - compiled
     """1 + the first character whose keys are outside the bank or alpha outside [0, 1]; 0 if none."""
@@ -78,106 +132,6 @@ def _bad_key(key_a, key_b, alpha, K):  # pragma: no cover - compiled
         t = alpha[c]
         if a < 0 or a >= K or b < 0 or b >= K or not (t >= 0.0 and t <= 1.0):
             return c + 1
-    return 0
-
-
-@njit(**_JIT)
-def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, scratch):
-    """Local poses from keys ``key_a``/``key_b`` of the bank at ``alpha``.
-
-    ``rot3`` (K,N,4), ``trans3`` (K,N,3), ``out_rot3`` (C,N,4), ``out_trans3`` (C,N,3) must
-    be C-contiguous (they are walked as flat rows); ``scratch`` is (7, SAMPLE_CHUNK * N).
-
-    Slerp on the half arc: with ``m`` the normalised midpoint of ``a`` and ``b'`` (``b``
-    flipped into ``a``'s hemisphere; ``m`` is the exact slerp at 0.5), ``t <= 0.5``
-    interpolates ``a -> m`` at ``2t``, else ``m -> b'`` at ``2t - 1``.  Each half spans at
-    most 45 degrees in quaternion space, where :func:`_slerp_weight` is exact to float32.
-    Both halves reduce to ``out = wa a + wb b`` per node.  Characters go in chunks, in
-    three passes: dot products and norms per node; the weights, as one long
-    structure-of-arrays loop over every node of the chunk (vectorised by LLVM); the
-    combination.
-    """
-    K = rot3.shape[0]
-    N = rot3.shape[1]
-    C = key_a.shape[0]
-    rot = rot3.reshape((K, 4 * N))
-    trans = trans3.reshape((K, 3 * N))
-    out_rot = out_rot3.reshape((C, 4 * N))
-    out_trans = out_trans3.reshape((C, 3 * N))
-    d_dot = scratch[0]
-    d_na = scratch[1]
-    d_nb = scratch[2]
-    d_t = scratch[3]
-    d_sa = scratch[4]
-    d_wa = scratch[5]
-    d_wb = scratch[6]
-    one = np.float32(1.0)
-    two = np.float32(2.0)
-    zero = np.float32(0.0)
-    half = np.float32(0.5)
-    tiny = np.float32(1e-30)
-    bad = _bad_key(key_a, key_b, alpha, K)
-    if bad:
-        return bad
-    chunk = scratch.shape[1] // N if N > 0 else C
-    for c0 in range(0, C, max(chunk, 1)):
-        c1 = min(C, c0 + chunk)
-        for c in range(c0, c1):
-            t = alpha[c]
-            lo = t <= half
-            tp = two * t if lo else two * t - one
-            sa = one if lo else zero           # which half: p = a or m, q = m or b'
-            ra = rot[key_a[c]]
-            rb = rot[key_b[c]]
-            base = (c - c0) * N
-            for n in range(N):
-                i = 4 * n
-                aw = ra[i]; ax = ra[i + 1]; ay = ra[i + 2]; az = ra[i + 3]
-                bw = rb[i]; bx = rb[i + 1]; by = rb[i + 2]; bz = rb[i + 3]
-                d_dot[base + n] = aw * bw + ax * bx + ay * by + az * bz
-                d_na[base + n] = aw * aw + ax * ax + ay * ay + az * az
-                d_nb[base + n] = bw * bw + bx * bx + by * by + bz * bz
-                d_t[base + n] = tp
-                d_sa[base + n] = sa
-        for e in range((c1 - c0) * N):
-            d = d_dot[e]
-            na = d_na[e]
-            nb = d_nb[e]
-            tp = d_t[e]
-            sa = d_sa[e]
-            sm = one - sa
-            sg = math.copysign(one, d + zero)          # shortest arc: b' = sg * b (-0 counts as +0)
-            d = d * sg
-            inv = one / math.sqrt(max(na + nb + two * d, tiny))   # 1 / |a + b'|
-            x = (one + d) * inv - one                  # cos(half arc) - 1, in [-0.293, 0]
-            c1w = _slerp_weight(tp, x)
-            c0w = _slerp_weight(one - tp, x)
-            # first half: c0 a + c1 m; second half: c0 m + c1 b'; with m = (a + b') inv
-            wa = sa * (c0w + c1w * inv) + sm * (c0w * inv)
-            wb = sa * (c1w * inv) + sm * (c0w * inv + c1w)
-            r = one / math.sqrt(max(wa * wa * na + wb * wb * nb + two * wa * wb * d, tiny))
-            d_wa[e] = wa * r
-            d_wb[e] = wb * r * sg
-        for c in range(c0, c1):
-            ra = rot[key_a[c]]
-            rb = rot[key_b[c]]
-            o = out_rot[c]
-            base = (c - c0) * N
-            for n in range(N):
-                i = 4 * n
-                wa = d_wa[base + n]
-                wb = d_wb[base + n]
-                o[i] = wa * ra[i] + wb * rb[i]
-                o[i + 1] = wa * ra[i + 1] + wb * rb[i + 1]
-                o[i + 2] = wa * ra[i + 2] + wb * rb[i + 2]
-                o[i + 3] = wa * ra[i + 3] + wb * rb[i + 3]
-            t = alpha[c]
-            ta = trans[key_a[c]]
-            tb = trans[key_b[c]]
-            ot = out_trans[c]
-            for i in range(3 * N):
-                va = ta[i]
-                ot[i] = va + t * (tb[i] - va)
     return 0
 
 
@@ -338,7 +292,95 @@ def local_to_model_blocked(parents, lr, lt, root_rot, root_trans, has_root, wr, 
 # sample_to_model: sample and forward kinematics fused
 # --------------------------------------------------------------------------------------
 #: scratch rows per node of :func:`sample_to_model_kernel`
-FUSED_ROWS = 18
+FUSED_ROWS = 19
+
+
+@njit(inline="always", **_JIT)
+def _block_lanes(key_a, key_b, alpha, c0, N, lanes, of):
+    """Each lane's slerp parameters (``lanes`` rows 0..2: half-arc parameter, half selector,
+    alpha) and key row offsets (``of``, flat (4, LANES): rotation rows of key a, key b,
+    translation rows of a, b) for the block of characters from ``c0``; lanes past the
+    last character repeat it."""
+    CB = FK_BLOCK
+    C = key_a.shape[0]
+    one = np.float32(1.0)
+    two = np.float32(2.0)
+    zero = np.float32(0.0)
+    half = np.float32(0.5)
+    for cc in range(CB):
+        c = min(c0 + cc, C - 1)
+        t = alpha[c]
+        lo = t <= half
+        lanes[2, cc] = t
+        lanes[0, cc] = two * t if lo else two * t - one
+        lanes[1, cc] = one if lo else zero
+        a = key_a[c]
+        b = key_b[c]
+        of[cc] = a * 4 * N; of[CB + cc] = b * 4 * N; of[2 * CB + cc] = a * 3 * N; of[3 * CB + cc] = b * 3 * N
+
+
+@njit(inline="always", **_JIT)
+def _slerp_lanes(Sn, lanes):
+    """Slerp one node of a block in its lanes: keys a (rows 0..3) and b (4..7) of the
+    scratch ``Sn`` into the local rotation (rows 0..3), on the full arc when the gather's
+    gate (row 18, lane 0) says all 16 pairs may take it, else on the half arc."""
+    CB = FK_BLOCK
+    l_t = lanes[0]
+    l_sa = lanes[1]
+    l_al = lanes[2]
+    if Sn[18 * CB] != np.float32(0.0):
+        for cc in range(CB):
+            aw = Sn[0 * CB + cc]; ax = Sn[1 * CB + cc]; ay = Sn[2 * CB + cc]; az = Sn[3 * CB + cc]
+            bw = Sn[4 * CB + cc]; bx = Sn[5 * CB + cc]; by = Sn[6 * CB + cc]; bz = Sn[7 * CB + cc]
+            wa, wb = _slerp_weights(aw * bw + ax * bx + ay * by + az * bz, aw * aw + ax * ax + ay * ay + az * az,
+                                    bw * bw + bx * bx + by * by + bz * bz, l_al[cc], l_t[cc], l_sa[cc], True)
+            Sn[0 * CB + cc] = wa * aw + wb * bw
+            Sn[1 * CB + cc] = wa * ax + wb * bx
+            Sn[2 * CB + cc] = wa * ay + wb * by
+            Sn[3 * CB + cc] = wa * az + wb * bz
+    else:
+        for cc in range(CB):
+            aw = Sn[0 * CB + cc]; ax = Sn[1 * CB + cc]; ay = Sn[2 * CB + cc]; az = Sn[3 * CB + cc]
+            bw = Sn[4 * CB + cc]; bx = Sn[5 * CB + cc]; by = Sn[6 * CB + cc]; bz = Sn[7 * CB + cc]
+            wa, wb = _slerp_weights(aw * bw + ax * bx + ay * by + az * bz, aw * aw + ax * ax + ay * ay + az * az,
+                                    bw * bw + bx * bx + by * by + bz * bz, l_al[cc], l_t[cc], l_sa[cc], False)
+            Sn[0 * CB + cc] = wa * aw + wb * bw
+            Sn[1 * CB + cc] = wa * ax + wb * bx
+            Sn[2 * CB + cc] = wa * ay + wb * by
+            Sn[3 * CB + cc] = wa * az + wb * bz
+
+
+@njit(**_JIT)
+def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, S, lanes, offs):
+    """Local poses from keys ``key_a``/``key_b`` of the bank at ``alpha``: the fused
+    kernel's lanes without its forward kinematics, one node at a time (the same code, so
+    the two jobs give the same bits).
+
+    ``rot3`` (K,N,4), ``trans3`` (K,N,3), ``out_rot3`` (C,N,4), ``out_trans3`` (C,N,3)
+    C-contiguous; ``S`` (FUSED_ROWS * FK_BLOCK,), ``lanes`` (3+, FK_BLOCK), ``offs``
+    (4, FK_BLOCK) int64 scratch.  Returns 0, or ``1 + c`` for the first bad key or alpha."""
+    K = rot3.shape[0]
+    N = rot3.shape[1]
+    C = key_a.shape[0]
+    bad = _bad_key(key_a, key_b, alpha, K)
+    if bad:
+        return bad
+    rot = rot3.reshape(rot3.size)
+    trans = trans3.reshape(trans3.size)
+    lr = out_rot3.reshape(out_rot3.size)
+    lt = out_trans3.reshape(out_trans3.size)
+    CB = FK_BLOCK
+    of = offs.reshape(4 * CB)
+    l_al = lanes[2]
+    for c0 in range(0, C, CB):
+        nb = min(CB, C - c0)
+        _block_lanes(key_a, key_b, alpha, c0, N, lanes, of)
+        for n in range(N):
+            S[18 * CB] = gather_keys(rot, trans, of, l_al, n, S)
+            _slerp_lanes(S, lanes)
+            scatter_lanes(S, 4, lr, c0 * 4 * N, 4 * N, n, 4, nb, n == N - 1)
+            scatter_lanes(S[8 * CB:], 3, lt, c0 * 3 * N, 3 * N, n, 3, nb, n == N - 1)
+    return 0
 
 
 @njit(**_JIT)
@@ -385,13 +427,9 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
     one = np.float32(1.0)
     two = np.float32(2.0)
     zero = np.float32(0.0)
-    half = np.float32(0.5)
-    tiny = np.float32(1e-30)
     bad = _bad_key(key_a, key_b, alpha, K)
     if bad:
         return bad
-    l_t = lanes[0]
-    l_sa = lanes[1]
     l_al = lanes[2]
     M = lanes[3:].reshape(16 * CB)   # one scratch argument, not two: numba 0.68's dispatcher
     #                                  leaks ~400 B a call for exactly 20 arguments (measured)
@@ -401,44 +439,12 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
             M[12 * CB + cc] = zero; M[13 * CB + cc] = zero; M[14 * CB + cc] = zero; M[15 * CB + cc] = one
     for c0 in range(0, C, CB):
         nb = min(CB, C - c0)
-        for cc in range(CB):
-            c = min(c0 + cc, C - 1)
-            t = alpha[c]
-            lo = t <= half
-            l_al[cc] = t
-            l_t[cc] = two * t if lo else two * t - one
-            l_sa[cc] = one if lo else zero
-            a = key_a[c]
-            b = key_b[c]
-            of[cc] = a * 4 * N; of[CB + cc] = b * 4 * N; of[2 * CB + cc] = a * 3 * N; of[3 * CB + cc] = b * 3 * N
+        _block_lanes(key_a, key_b, alpha, c0, N, lanes, of)
         for n in range(N):                      # both keys into lanes, translations lerped
-            gather_keys(rot, trans, of, l_al, n, S[n])
+            S[n, 18 * CB] = gather_keys(rot, trans, of, l_al, n, S[n])
         for n in range(N):
             Sn = S[n]
-            for cc in range(CB):                # slerp, as sample_kernel computes it
-                aw = Sn[0 * CB + cc]; ax = Sn[1 * CB + cc]; ay = Sn[2 * CB + cc]; az = Sn[3 * CB + cc]
-                bw = Sn[4 * CB + cc]; bx = Sn[5 * CB + cc]; by = Sn[6 * CB + cc]; bz = Sn[7 * CB + cc]
-                d = aw * bw + ax * bx + ay * by + az * bz
-                na = aw * aw + ax * ax + ay * ay + az * az
-                nb2 = bw * bw + bx * bx + by * by + bz * bz
-                tp = l_t[cc]
-                sa = l_sa[cc]
-                sm = one - sa
-                sg = math.copysign(one, d + zero)
-                d = d * sg
-                inv = one / math.sqrt(max(na + nb2 + two * d, tiny))
-                x = (one + d) * inv - one
-                c1w = _slerp_weight(tp, x)
-                c0w = _slerp_weight(one - tp, x)
-                wa = sa * (c0w + c1w * inv) + sm * (c0w * inv)
-                wb = sa * (c1w * inv) + sm * (c0w * inv + c1w)
-                r = one / math.sqrt(max(wa * wa * na + wb * wb * nb2 + two * wa * wb * d, tiny))
-                wa = wa * r
-                wb = wb * r * sg
-                Sn[0 * CB + cc] = wa * aw + wb * bw
-                Sn[1 * CB + cc] = wa * ax + wb * bx
-                Sn[2 * CB + cc] = wa * ay + wb * by
-                Sn[3 * CB + cc] = wa * az + wb * bz
+            _slerp_lanes(Sn, lanes)
             p = parents[n]
             if p < 0:
                 if has_root:

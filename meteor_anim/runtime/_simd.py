@@ -83,9 +83,9 @@ def gather_keys(typingctx: Any, rot: Any, trans: Any, off: Any, alpha: Any, n: A
     (key * N * 4), then its translation row starts (key * N * 3); ``alpha`` (16,) float32.
     Writes ``dst[j*16 + lane]`` for rows 0..3 key a's rotation, 4..7 key b's, 8..10 the
     translation lerped at alpha: one 16-byte and one 12-byte load per lane and key."""
-    sig = types.void(rot, trans, off, alpha, n, dst)
+    sig = types.int32(rot, trans, off, alpha, n, dst)
 
-    def codegen(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> None:
+    def codegen(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> Any:
         _wide(builder)
         rt, tr, of, al, nv, ds = (_data(context, builder, t, v) if i != 4 else v
                                   for i, (t, v) in enumerate(zip(signature.args, args)))
@@ -110,7 +110,27 @@ def gather_keys(typingctx: Any, rot: Any, trans: Any, off: Any, alpha: Any, n: A
         v16 = ir.VectorType(_F32, LANES)
         for j, row in enumerate(rows):
             builder.store(row, _vptr(builder, ds, ir.Constant(_I64, j * LANES), v16), align=4)
+        return _full_arc_gate(builder, rows[0:4], rows[4:8])
     return sig, codegen
+
+
+#: a pair takes the full-arc slerp when its quaternion dot is at least cos 45 degrees
+#: (rotations at most 90 degrees apart; keys are unit quaternions, as the jobs require)
+FULL_ARC_DOT = 0.7071067690849304     # float32(cos(pi / 4))
+
+
+def _full_arc_gate(builder: ir.IRBuilder, a: List[Any], b: List[Any]) -> Any:
+    """1 (int32) when every lane's key pair may take the full-arc series, else 0 (NaN: 0)."""
+    v16 = a[0].type
+    fabs = cgutils.get_or_insert_function(builder.module, ir.FunctionType(v16, [v16]), "llvm.fabs.v16f32")
+    d = builder.fmul(a[0], b[0])
+    for i in range(1, 4):
+        d = builder.fadd(d, builder.fmul(a[i], b[i]))
+    ok = builder.fcmp_ordered(">=", builder.call(fabs, [d]), ir.Constant(v16, [FULL_ARC_DOT] * LANES))
+    b16 = ir.VectorType(ir.IntType(1), LANES)
+    red = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.IntType(1), [b16]),
+                                         "llvm.vector.reduce.and.v16i1")
+    return builder.zext(builder.call(red, [ok]), _I32)
 
 
 def _butterfly(builder: ir.IRBuilder, rows: List[Any], b: int, size: int) -> List[Any]:

@@ -42,9 +42,11 @@ def sample(rotations: np.ndarray, translations: np.ndarray, key_a: Union[int, np
         # the kernel walks flat rows: strided arrays go through contiguous copies
         t_r = None if o_r.flags.c_contiguous else np.empty(o_r.shape, F32)
         t_t = None if o_t.flags.c_contiguous else np.empty(o_t.shape, F32)
+        cb = _K.FK_BLOCK
         bad = _K.sample_kernel(_contig(rotations), _contig(translations), ka, kb, al,
                                o_r if t_r is None else t_r, o_t if t_t is None else t_t,
-                               _scratch("sample", (7, _K.SAMPLE_CHUNK * max(n, 1))))
+                               _scratch("sample", (_K.FUSED_ROWS * cb,)), _scratch("sample_lanes", (3, cb)),
+                               _scratch("sample_offs", (4, cb), np.int64))
         if bad:
             _raise_sample(ka, kb, al, k, bad - 1)
         if t_r is not None:

@@ -110,6 +110,36 @@ def test_sample_matches_float64_slerp(backend, seed, c):
     assert np.allclose(np.linalg.norm(r, axis=-1), 1, atol=1e-6)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+@SETTINGS
+@given(seed=st.integers(0, 2**32 - 1), far=st.booleans())
+def test_sample_near_keys_match_float64_slerp(backend, seed, far):
+    """Keys at most 90 degrees apart (a clip's neighbouring frames): the numba kernel's full-arc
+    series; with one pair per block far apart, its half arc."""
+    rng = np.random.default_rng(seed)
+    c, n = 40, 5
+    qa = quat.normalize(rng.normal(size=(c * n, 4)))
+    axis = rng.normal(size=(c * n, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    half = np.radians(rng.uniform(0, 90, c * n)) / 2
+    if far:
+        half[::16] = np.radians(rng.uniform(95, 179, len(half[::16]))) / 2
+    turn = np.concatenate([np.cos(half)[:, None], np.sin(half)[:, None] * axis], axis=1)
+    qb = quat.mul(turn, qa) * np.where(rng.random(c * n) < 0.3, -1, 1)[:, None]
+    rot = np.stack([qa, qb]).reshape(2, c, n, 4).transpose(1, 0, 2, 3).reshape(2 * c, n, 4).astype(np.float32)
+    trans = rng.normal(size=(2 * c, n, 3)).astype(np.float32)
+    ka = np.arange(c) * 2
+    kb = ka + 1
+    alpha = rng.random(c).astype(np.float32)
+    alpha[:5] = [0.0, 0.5, 1.0, 0.25, 0.75]
+    with jobs.use_backend(backend):
+        r, _ = jobs.sample(rot, trans, ka, kb, alpha)
+    ref = quat.slerp(rot[ka].astype(np.float64), rot[kb].astype(np.float64), alpha[:, None].astype(np.float64))
+    err = np.minimum(np.abs(r - ref).max(-1), np.abs(r + ref).max(-1))
+    assert err.max() < 4e-7
+    assert np.allclose(np.linalg.norm(r, axis=-1), 1, atol=3e-7)
+
+
 @needs_numba
 @SETTINGS
 @given(seed=st.integers(0, 2**32 - 1))

@@ -12,12 +12,12 @@ if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
 
 from numba import njit  # noqa: E402
 
-from meteor_anim.runtime._simd import LANES, gather_keys, scatter_lanes  # noqa: E402
+from meteor_anim.runtime._simd import FULL_ARC_DOT, LANES, gather_keys, scatter_lanes  # noqa: E402
 
 
 @njit(cache=False)
 def _gather(rot, trans, off, alpha, n, dst):  # type: ignore[no-untyped-def]
-    gather_keys(rot, trans, off, alpha, n, dst)
+    return gather_keys(rot, trans, off, alpha, n, dst)
 
 
 @njit(cache=False)
@@ -51,6 +51,40 @@ def test_gather_puts_each_lanes_keys_in_rows(k: int, n_nodes: int, seed: int) ->
     # the lerp is one fused multiply-add: within one float32 rounding of the exact value
     assert np.allclose(got[8 * LANES:11 * LANES].reshape(3, LANES), want[8:], rtol=1e-6, atol=1e-5)
     assert np.isnan(got[11 * LANES:]).all()                                       # nothing past the rows
+
+
+def _rotated(rng: np.random.Generator, q: np.ndarray, max_deg: float, min_deg: float = 0.0) -> np.ndarray:
+    """Each of the unit quaternions ``q`` (M, 4) turned by an angle in [min_deg, max_deg] about a random axis."""
+    axis = rng.normal(size=(len(q), 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    half = np.radians(rng.uniform(min_deg, max_deg, len(q))) / 2
+    r = np.concatenate([np.cos(half)[:, None], np.sin(half)[:, None] * axis], axis=1)
+    w1, v1 = r[:, :1], r[:, 1:]
+    w2, v2 = q[:, :1], q[:, 1:]
+    return np.concatenate([w1 * w2 - (v1 * v2).sum(1, keepdims=True), w1 * v2 + w2 * v1 + np.cross(v1, v2)], axis=1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.sampled_from(["near", "one far", "flipped"]), st.integers(0, 2**32 - 1))
+def test_gather_gate_says_whether_every_pair_may_take_the_full_arc(case: str, seed: int) -> None:
+    """1 only when all 16 pairs are at most 90 degrees apart (either sign)."""
+    rng = np.random.default_rng(seed)
+    qa = rng.normal(size=(LANES, 4))
+    qa /= np.linalg.norm(qa, axis=1, keepdims=True)
+    qb = _rotated(rng, qa, 85.0)                 # well inside the gate (dot >= cos 42.5 deg)
+    lane = int(rng.integers(0, LANES))
+    if case == "one far":
+        qb[lane] = _rotated(rng, qa[lane:lane + 1], 140.0, 95.0)[0]
+    elif case == "flipped":
+        qb[rng.random(LANES) < 0.5] *= -1        # the other hemisphere is the same rotation
+    rot = np.concatenate([qa, qb]).astype(np.float32)[:, None]    # keys: 16 a's, 16 b's; one node
+    trans = np.zeros((2 * LANES, 1, 3), np.float32)
+    lanes = np.arange(LANES)
+    off = np.concatenate([lanes * 4, (LANES + lanes) * 4, lanes * 3, (LANES + lanes) * 3]).astype(np.int64)
+    got = np.empty(11 * LANES, np.float32)
+    gate = _gather(rot.reshape(-1), trans.reshape(-1), off, np.zeros(LANES, np.float32), 0, got)
+    assert gate == (1 if case in ("near", "flipped") else 0)
+    assert FULL_ARC_DOT == np.float32(np.cos(np.pi / 4))
 
 
 @settings(max_examples=60, deadline=None)
