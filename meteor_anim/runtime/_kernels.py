@@ -376,7 +376,7 @@ def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, S, la
         nb = min(CB, C - c0)
         _block_lanes(key_a, key_b, alpha, c0, N, lanes, of)
         for n in range(N):
-            S[18 * CB] = gather_keys(rot, trans, of, l_al, n, S)
+            S[18 * CB] = gather_keys(rot, trans, of, l_al, n, S, n == N - 1)
             _slerp_lanes(S, lanes)
             scatter_lanes(S, 4, lr, c0 * 4 * N, 4 * N, n, 4, nb, n == N - 1)
             scatter_lanes(S[8 * CB:], 3, lt, c0 * 3 * N, 3 * N, n, 3, nb, n == N - 1)
@@ -441,7 +441,7 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
         nb = min(CB, C - c0)
         _block_lanes(key_a, key_b, alpha, c0, N, lanes, of)
         for n in range(N):                      # both keys into lanes, translations lerped
-            S[n, 18 * CB] = gather_keys(rot, trans, of, l_al, n, S[n])
+            S[n, 18 * CB] = gather_keys(rot, trans, of, l_al, n, S[n], n == N - 1)
         for n in range(N):
             Sn = S[n]
             _slerp_lanes(Sn, lanes)

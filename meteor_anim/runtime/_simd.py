@@ -76,40 +76,59 @@ def _data(context: Any, builder: ir.IRBuilder, ty: Any, val: Any) -> Any:
 
 
 @intrinsic
-def gather_keys(typingctx: Any, rot: Any, trans: Any, off: Any, alpha: Any, n: Any, dst: Any) -> Any:
+def gather_keys(typingctx: Any, rot: Any, trans: Any, off: Any, alpha: Any, n: Any, dst: Any, last: Any) -> Any:
     """Node ``n`` of 16 characters from the (K,N,4)/(K,N,3) bank (flattened) into lane rows.
 
     ``off`` (4*16,) int64: each lane's rotation row start for key a, then for key b
     (key * N * 4), then its translation row starts (key * N * 3); ``alpha`` (16,) float32.
     Writes ``dst[j*16 + lane]`` for rows 0..3 key a's rotation, 4..7 key b's, 8..10 the
-    translation lerped at alpha: one 16-byte and one 12-byte load per lane and key."""
-    sig = types.int32(rot, trans, off, alpha, n, dst)
+    translation lerped at alpha: one 16-byte load per lane, key and array.  A translation's
+    16-byte load takes the next node's first float too (dropped); for the last node
+    (``last`` true), where that float may lie past the bank, the loads are 12 bytes.
+    Returns 1 when every lane's pair may take the full-arc slerp (:func:`_full_arc_gate`)."""
+    sig = types.int32(rot, trans, off, alpha, n, dst, last)
 
     def codegen(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> Any:
         _wide(builder)
         rt, tr, of, al, nv, ds = (_data(context, builder, t, v) if i != 4 else v
-                                  for i, (t, v) in enumerate(zip(signature.args, args)))
+                                  for i, (t, v) in enumerate(zip(signature.args[:6], args[:6])))
         v4 = ir.VectorType(_F32, 4)
         v3 = ir.VectorType(_F32, 3)
-        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(v3, [v3, v3, v3]), "llvm.fma.v3f32")
+        v16 = ir.VectorType(_F32, LANES)
         n4 = builder.mul(nv, ir.Constant(_I64, 4))
         n3 = builder.mul(nv, ir.Constant(_I64, 3))
-        qa, qb, lerp = [], [], []
+        qa, qb = [], []
         for cc in range(LANES):
             qa.append(builder.load(_vptr(builder, rt, builder.add(_load_i64(builder, of, cc), n4), v4), align=4))
             qb.append(builder.load(_vptr(builder, rt, builder.add(_load_i64(builder, of, LANES + cc), n4), v4),
                                    align=4))
-            x = builder.load(_vptr(builder, tr, builder.add(_load_i64(builder, of, 2 * LANES + cc), n3), v3), align=4)
-            y = builder.load(_vptr(builder, tr, builder.add(_load_i64(builder, of, 3 * LANES + cc), n3), v3), align=4)
-            t = builder.load(builder.gep(al, [ir.Constant(_I64, cc)]))
-            tv = builder.shuffle_vector(builder.insert_element(ir.Constant(v3, None), t, ir.Constant(_I32, 0)),
-                                        ir.Constant(v3, None), _mask([0] * 3))
-            lerp.append(builder.call(fma, [tv, builder.fsub(y, x), x]))
-        rows = (_lanes_to_rows(builder, qa, 4, range(4)) + _lanes_to_rows(builder, qb, 4, range(4))
-                + _lanes_to_rows(builder, lerp, 3, range(3)))
-        v16 = ir.VectorType(_F32, LANES)
+        rows = _lanes_to_rows(builder, qa, 4, range(4)) + _lanes_to_rows(builder, qb, 4, range(4))
         for j, row in enumerate(rows):
             builder.store(row, _vptr(builder, ds, ir.Constant(_I64, j * LANES), v16), align=4)
+
+        def lerped(vt: ir.VectorType) -> None:
+            w = vt.count
+            fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vt, [vt, vt, vt]),
+                                                 f"llvm.fma.v{w}f32")
+            out = []
+            for cc in range(LANES):
+                x = builder.load(_vptr(builder, tr, builder.add(_load_i64(builder, of, 2 * LANES + cc), n3), vt),
+                                 align=4)
+                y = builder.load(_vptr(builder, tr, builder.add(_load_i64(builder, of, 3 * LANES + cc), n3), vt),
+                                 align=4)
+                t = builder.load(builder.gep(al, [ir.Constant(_I64, cc)]))
+                tv = builder.shuffle_vector(builder.insert_element(ir.Constant(vt, None), t, ir.Constant(_I32, 0)),
+                                            ir.Constant(vt, None), _mask([0] * w))
+                out.append(builder.call(fma, [tv, builder.fsub(y, x), x]))
+            for j, row in enumerate(_lanes_to_rows(builder, out, w, range(3))):
+                builder.store(row, _vptr(builder, ds, ir.Constant(_I64, (8 + j) * LANES), v16), align=4)
+
+        is_last = builder.icmp_unsigned("!=", args[6], ir.Constant(args[6].type, 0))
+        with builder.if_else(is_last, likely=False) as (tail, body):
+            with tail:
+                lerped(v3)
+            with body:
+                lerped(v4)
         return _full_arc_gate(builder, rows[0:4], rows[4:8])
     return sig, codegen
 

@@ -16,8 +16,8 @@ from meteor_anim.runtime._simd import FULL_ARC_DOT, LANES, gather_keys, scatter_
 
 
 @njit(cache=False)
-def _gather(rot, trans, off, alpha, n, dst):  # type: ignore[no-untyped-def]
-    return gather_keys(rot, trans, off, alpha, n, dst)
+def _gather(rot, trans, off, alpha, n, dst, last):  # type: ignore[no-untyped-def]
+    return gather_keys(rot, trans, off, alpha, n, dst, last)
 
 
 @njit(cache=False)
@@ -46,7 +46,7 @@ def test_gather_puts_each_lanes_keys_in_rows(k: int, n_nodes: int, seed: int) ->
     want = _expected_rows(rot[ka, n], rot[kb, n], trans[ka, n], trans[kb, n], alpha)
     off = np.stack([ka * 4 * n_nodes, kb * 4 * n_nodes, ka * 3 * n_nodes, kb * 3 * n_nodes]).astype(np.int64)
     got = np.full(11 * LANES + 5, np.nan, np.float32)
-    _gather(rot.reshape(-1), trans.reshape(-1), off.reshape(-1), alpha, n, got)
+    _gather(rot.reshape(-1), trans.reshape(-1), off.reshape(-1), alpha, n, got, n == n_nodes - 1)
     assert np.array_equal(got[:8 * LANES].reshape(8, LANES), want[:8])          # moved bits, exactly
     # the lerp is one fused multiply-add: within one float32 rounding of the exact value
     assert np.allclose(got[8 * LANES:11 * LANES].reshape(3, LANES), want[8:], rtol=1e-6, atol=1e-5)
@@ -82,7 +82,7 @@ def test_gather_gate_says_whether_every_pair_may_take_the_full_arc(case: str, se
     lanes = np.arange(LANES)
     off = np.concatenate([lanes * 4, (LANES + lanes) * 4, lanes * 3, (LANES + lanes) * 3]).astype(np.int64)
     got = np.empty(11 * LANES, np.float32)
-    gate = _gather(rot.reshape(-1), trans.reshape(-1), off, np.zeros(LANES, np.float32), 0, got)
+    gate = _gather(rot.reshape(-1), trans.reshape(-1), off, np.zeros(LANES, np.float32), 0, got, True)
     assert gate == (1 if case in ("near", "flipped") else 0)
     assert FULL_ARC_DOT == np.float32(np.cos(np.pi / 4))
 
