@@ -37,6 +37,12 @@ class _JitOptions(TypedDict):
 
 # "contract" lets LLVM fuse multiply-adds (FMA): same or better rounding, no reassociation.
 _JIT: _JitOptions = dict(cache=True, fastmath={"contract"}, error_model="numpy", nogil=True)
+# The lane kernels also run without numba's reference counting (``_nrt=False``): they
+# allocate nothing, and views of their arguments (slices, reshapes) need no counts.  With
+# it, every call of an inlined helper taking arrays costs a few ``NRT_incref``/``decref``
+# calls (each behind a ``vzeroupper``) per node and block: measured, 0.2 -> 0.38 ms a tick.
+# (a private numba option, not in its type stubs)
+_lane_kernel = njit(**_JIT, _nrt=False)  # type: ignore[call-overload]
 
 
 # --------------------------------------------------------------------------------------
@@ -67,58 +73,84 @@ def _slerp_weight(t, x):
 
 
 # Full arc: the same series on the whole arc, eight terms with the last one's coefficients
-# scaled by Eberly's mu (it absorbs the truncated tail), for pairs whose rotations differ by at
-# most 90 degrees (the gate is in :mod:`._simd`): measured
-# against float64 slerp, 1.2e-7 at 90 degrees (the half arc: 1.5e-7), with half the
-# operations -- no midpoint, no 1 / |a + b|.
+# scaled by Eberly's mu (it absorbs the truncated tail), for pairs whose rotations differ by
+# at most 90 degrees (the gate is in :mod:`._simd`): measured against float64 slerp, 1.2e-7
+# at 90 degrees (the half arc: 1.5e-7).  The nested form ``t (1 + c1 x (1 + c2 x (...)))``
+# with ``c_i = t^2 u_i - v_i`` depends on ``t`` only, which is per character: so each lane's
+# polynomial ``sum_k beta_k x^k`` (``beta_k = t c_1 ... c_k``, in float64, rounded once) is
+# computed once per block (:func:`_block_lanes`) and a node pays 8 multiply-adds a weight.
 _MU = 1.85298109240830
-_F1, _F2, _F3, _F4, _F5, _F6, _F7 = (np.float32(1.0 / (i * (2 * i + 1))) for i in range(1, 8))
-_G1, _G2, _G3, _G4, _G5, _G6, _G7 = (np.float32(i / (2 * i + 1)) for i in range(1, 8))
-_F8 = np.float32(_MU / (8 * 17))
-_G8 = np.float32(_MU * 8 / 17)
+_FULL_U = np.array([1.0 / (i * (2 * i + 1)) for i in range(1, 8)] + [_MU / (8 * 17)])
+_FULL_V = np.array([i / (2 * i + 1) for i in range(1, 8)] + [_MU * 8 / 17])
+#: ``lanes`` rows: 0..2 half-arc parameter, half selector, alpha; 3..11 the full-arc
+#: coefficients beta_0..8 of weight a (at 1 - alpha), 12..20 of weight b (at alpha)
+LANE_ROWS = 21
 
 
 @njit(inline="always", **_JIT)
-def _slerp_weight_full(t, x):
-    """``sin(t th) / sin(th)`` for ``x = cos(th) - 1`` on a whole arc of up to 45 degrees
-    (eight terms of :func:`_slerp_weight`'s series, the last scaled by mu)."""
-    t2 = t * t
+def _full_arc_coefficients(t, Lf, row, cc):
+    """``beta_0..8`` of ``sin(t th) / sin(th)`` in powers of ``x = cos th - 1`` into
+    ``Lf[(row + k) * FK_BLOCK + cc]``."""
+    t64 = np.float64(t)
+    t2 = t64 * t64
+    prod = t64
+    Lf[row * FK_BLOCK + cc] = np.float32(prod)
+    for i in range(8):
+        prod *= t2 * _FULL_U[i] - _FULL_V[i]
+        Lf[(row + 1 + i) * FK_BLOCK + cc] = np.float32(prod)
+
+
+@njit(inline="always", **_JIT)
+def _full_arc_weight(Lf, row, cc, x):
+    """The weight of Horner's rule on a lane's coefficients (rows ``row .. row+8``)."""
+    CB = FK_BLOCK
+    acc = Lf[(row + 8) * CB + cc]
+    acc = acc * x + Lf[(row + 7) * CB + cc]
+    acc = acc * x + Lf[(row + 6) * CB + cc]
+    acc = acc * x + Lf[(row + 5) * CB + cc]
+    acc = acc * x + Lf[(row + 4) * CB + cc]
+    acc = acc * x + Lf[(row + 3) * CB + cc]
+    acc = acc * x + Lf[(row + 2) * CB + cc]
+    acc = acc * x + Lf[(row + 1) * CB + cc]
+    return acc * x + Lf[row * CB + cc]
+
+
+@njit(inline="always", **_JIT)
+def _slerp_weights_full(d, na, nb, Lf, cc):
+    """The weights ``(wa, wb)`` of ``out = wa a + wb b`` on the full arc, normalised: with
+    ``|wa a + wb b'|^2 = 1 + O(1e-7)``, ``1/sqrt(n)`` to first order, ``1.5 - n/2``, is
+    exact to ~1e-14 and costs one multiply-add instead of a square root and a divide."""
     one = np.float32(1.0)
-    acc = one + (t2 * _F8 - _G8) * x
-    acc = one + (t2 * _F7 - _G7) * x * acc
-    acc = one + (t2 * _F6 - _G6) * x * acc
-    acc = one + (t2 * _F5 - _G5) * x * acc
-    acc = one + (t2 * _F4 - _G4) * x * acc
-    acc = one + (t2 * _F3 - _G3) * x * acc
-    acc = one + (t2 * _F2 - _G2) * x * acc
-    acc = one + (t2 * _F1 - _G1) * x * acc
-    return t * acc
+    two = np.float32(2.0)
+    sg = math.copysign(one, d + np.float32(0.0))   # shortest arc: b' = sg * b (-0 counts as +0)
+    d = d * sg
+    x = d - one
+    wa = _full_arc_weight(Lf, 3, cc, x)
+    wb = _full_arc_weight(Lf, 12, cc, x)
+    n2 = wa * wa * na + wb * wb * nb + two * wa * wb * d
+    r = np.float32(1.5) - np.float32(0.5) * n2
+    return wa * r, wb * r * sg
 
 
 @njit(inline="always", **_JIT)
-def _slerp_weights(d, na, nb, t, tp, sa, full):
+def _slerp_weights_half(d, na, nb, tp, sa):
     """The normalised weights ``(wa, wb)`` of ``out = wa a + wb b`` for keys with dot ``d``
-    and squared norms ``na``/``nb`` at ``t``: on the full arc when ``full`` (a constant
-    where it is inlined), else on the half arc at ``tp`` of half ``sa`` (see :func:`sample_kernel`)."""
+    and squared norms ``na``/``nb`` on the half arc: ``tp`` along half ``sa`` (1: a -> m,
+    0: m -> b', with ``m`` the normalised midpoint, the exact slerp at 0.5)."""
     one = np.float32(1.0)
     two = np.float32(2.0)
     zero = np.float32(0.0)
     tiny = np.float32(1e-30)
     sg = math.copysign(one, d + zero)          # shortest arc: b' = sg * b (-0 counts as +0)
     d = d * sg
-    if full:
-        x = d - one
-        wa = _slerp_weight_full(one - t, x)
-        wb = _slerp_weight_full(t, x)
-    else:
-        sm = one - sa
-        inv = one / math.sqrt(max(na + nb + two * d, tiny))   # 1 / |a + b'|
-        x = (one + d) * inv - one                  # cos(half arc) - 1, in [-0.293, 0]
-        c1w = _slerp_weight(tp, x)
-        c0w = _slerp_weight(one - tp, x)
-        # first half: c0 a + c1 m; second half: c0 m + c1 b'; with m = (a + b') inv
-        wa = sa * (c0w + c1w * inv) + sm * (c0w * inv)
-        wb = sa * (c1w * inv) + sm * (c0w * inv + c1w)
+    sm = one - sa
+    inv = one / math.sqrt(max(na + nb + two * d, tiny))   # 1 / |a + b'|
+    x = (one + d) * inv - one                  # cos(half arc) - 1, in [-0.293, 0]
+    c1w = _slerp_weight(tp, x)
+    c0w = _slerp_weight(one - tp, x)
+    # first half: c0 a + c1 m; second half: c0 m + c1 b'; with m = (a + b') inv
+    wa = sa * (c0w + c1w * inv) + sm * (c0w * inv)
+    wb = sa * (c1w * inv) + sm * (c0w * inv + c1w)
     r = one / math.sqrt(max(wa * wa * na + wb * wb * nb + two * wa * wb * d, tiny))
     return wa * r, wb * r * sg
 
@@ -296,7 +328,7 @@ FUSED_ROWS = 19
 
 
 @njit(inline="always", **_JIT)
-def _block_lanes(key_a, key_b, alpha, c0, N, lanes, of):
+def _block_lanes(key_a, key_b, alpha, c0, N, lanes, Lf, of):
     """Each lane's slerp parameters (``lanes`` rows 0..2: half-arc parameter, half selector,
     alpha) and key row offsets (``of``, flat (4, LANES): rotation rows of key a, key b,
     translation rows of a, b) for the block of characters from ``c0``; lanes past the
@@ -314,26 +346,27 @@ def _block_lanes(key_a, key_b, alpha, c0, N, lanes, of):
         lanes[2, cc] = t
         lanes[0, cc] = two * t if lo else two * t - one
         lanes[1, cc] = one if lo else zero
+        _full_arc_coefficients(one - t, Lf, 3, cc)
+        _full_arc_coefficients(t, Lf, 12, cc)
         a = key_a[c]
         b = key_b[c]
         of[cc] = a * 4 * N; of[CB + cc] = b * 4 * N; of[2 * CB + cc] = a * 3 * N; of[3 * CB + cc] = b * 3 * N
 
 
 @njit(inline="always", **_JIT)
-def _slerp_lanes(Sn, lanes):
+def _slerp_lanes(Sn, lanes, Lf):
     """Slerp one node of a block in its lanes: keys a (rows 0..3) and b (4..7) of the
     scratch ``Sn`` into the local rotation (rows 0..3), on the full arc when the gather's
     gate (row 18, lane 0) says all 16 pairs may take it, else on the half arc."""
     CB = FK_BLOCK
     l_t = lanes[0]
     l_sa = lanes[1]
-    l_al = lanes[2]
     if Sn[18 * CB] != np.float32(0.0):
         for cc in range(CB):
             aw = Sn[0 * CB + cc]; ax = Sn[1 * CB + cc]; ay = Sn[2 * CB + cc]; az = Sn[3 * CB + cc]
             bw = Sn[4 * CB + cc]; bx = Sn[5 * CB + cc]; by = Sn[6 * CB + cc]; bz = Sn[7 * CB + cc]
-            wa, wb = _slerp_weights(aw * bw + ax * bx + ay * by + az * bz, aw * aw + ax * ax + ay * ay + az * az,
-                                    bw * bw + bx * bx + by * by + bz * bz, l_al[cc], l_t[cc], l_sa[cc], True)
+            wa, wb = _slerp_weights_full(aw * bw + ax * bx + ay * by + az * bz, aw * aw + ax * ax + ay * ay + az * az,
+                                         bw * bw + bx * bx + by * by + bz * bz, Lf, cc)
             Sn[0 * CB + cc] = wa * aw + wb * bw
             Sn[1 * CB + cc] = wa * ax + wb * bx
             Sn[2 * CB + cc] = wa * ay + wb * by
@@ -342,22 +375,22 @@ def _slerp_lanes(Sn, lanes):
         for cc in range(CB):
             aw = Sn[0 * CB + cc]; ax = Sn[1 * CB + cc]; ay = Sn[2 * CB + cc]; az = Sn[3 * CB + cc]
             bw = Sn[4 * CB + cc]; bx = Sn[5 * CB + cc]; by = Sn[6 * CB + cc]; bz = Sn[7 * CB + cc]
-            wa, wb = _slerp_weights(aw * bw + ax * bx + ay * by + az * bz, aw * aw + ax * ax + ay * ay + az * az,
-                                    bw * bw + bx * bx + by * by + bz * bz, l_al[cc], l_t[cc], l_sa[cc], False)
+            wa, wb = _slerp_weights_half(aw * bw + ax * bx + ay * by + az * bz, aw * aw + ax * ax + ay * ay + az * az,
+                                         bw * bw + bx * bx + by * by + bz * bz, l_t[cc], l_sa[cc])
             Sn[0 * CB + cc] = wa * aw + wb * bw
             Sn[1 * CB + cc] = wa * ax + wb * bx
             Sn[2 * CB + cc] = wa * ay + wb * by
             Sn[3 * CB + cc] = wa * az + wb * bz
 
 
-@njit(**_JIT)
+@_lane_kernel
 def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, S, lanes, offs):
     """Local poses from keys ``key_a``/``key_b`` of the bank at ``alpha``: the fused
     kernel's lanes without its forward kinematics, one node at a time (the same code, so
     the two jobs give the same bits).
 
     ``rot3`` (K,N,4), ``trans3`` (K,N,3), ``out_rot3`` (C,N,4), ``out_trans3`` (C,N,3)
-    C-contiguous; ``S`` (FUSED_ROWS * FK_BLOCK,), ``lanes`` (3+, FK_BLOCK), ``offs``
+    C-contiguous; ``S`` (FUSED_ROWS * FK_BLOCK,), ``lanes`` (LANE_ROWS, FK_BLOCK), ``offs``
     (4, FK_BLOCK) int64 scratch.  Returns 0, or ``1 + c`` for the first bad key or alpha."""
     K = rot3.shape[0]
     N = rot3.shape[1]
@@ -372,18 +405,19 @@ def sample_kernel(rot3, trans3, key_a, key_b, alpha, out_rot3, out_trans3, S, la
     CB = FK_BLOCK
     of = offs.reshape(4 * CB)
     l_al = lanes[2]
+    Lf = lanes.reshape(lanes.size)
     for c0 in range(0, C, CB):
         nb = min(CB, C - c0)
-        _block_lanes(key_a, key_b, alpha, c0, N, lanes, of)
+        _block_lanes(key_a, key_b, alpha, c0, N, lanes, Lf, of)
         for n in range(N):
             S[18 * CB] = gather_keys(rot, trans, of, l_al, n, S, n == N - 1)
-            _slerp_lanes(S, lanes)
+            _slerp_lanes(S, lanes, Lf)
             scatter_lanes(S, 4, lr, c0 * 4 * N, 4 * N, n, 4, nb, n == N - 1)
             scatter_lanes(S[8 * CB:], 3, lt, c0 * 3 * N, 3 * N, n, 3, nb, n == N - 1)
     return 0
 
 
-@njit(**_JIT)
+@_lane_kernel
 def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot, root_trans, has_root,
                            wr3, wp3, lr3, lt3, want_local, S, lanes, offs, wm4, want_mat):
     """:func:`sample_kernel` then :func:`local_to_model_blocked` in one pass per block.
@@ -401,11 +435,11 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
     transform (the parent comes earlier), so local poses never leave L1; results go back
     to the (C-contiguous) outputs through :func:`._simd.scatter_lanes`: world rotations
     and positions, the local pose when ``want_local``, and (C,N,4,4) model matrices when
-    ``want_mat``, staged in rows 3..18 of ``lanes`` (16 rows of FK_BLOCK lanes, matrix
-    elements row-major).  ``lanes`` (19, FK_BLOCK): rows 0..2 each lane's half-arc
-    parameter, half selector and alpha,
-    ``offs`` (4, FK_BLOCK) int64 its key rows' offsets.  The arithmetic is that of the two
-    separate kernels, operation for operation.
+    ``want_mat``, staged in rows LANE_ROWS.. of ``lanes`` (16 rows of FK_BLOCK lanes, matrix
+    elements row-major).  ``lanes`` (LANE_ROWS + 16, FK_BLOCK): rows 0..LANE_ROWS-1 each
+    lane's slerp parameters (see LANE_ROWS), ``offs`` (4, FK_BLOCK) int64 its key rows'
+    offsets.  The slerp is :func:`sample_kernel`'s (the same inlined code) and the forward
+    kinematics :func:`local_to_model_blocked`'s, operation for operation.
 
     Rows are flat offsets from the compile-time constant FK_BLOCK (not ``S[n, j, lane]``,
     whose runtime strides leave LLVM unable to prove that rows do not overlap): so the
@@ -431,20 +465,21 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
     if bad:
         return bad
     l_al = lanes[2]
-    M = lanes[3:].reshape(16 * CB)   # one scratch argument, not two: numba 0.68's dispatcher
+    M = lanes[LANE_ROWS:].reshape(16 * CB)   # one scratch argument, not two: numba 0.68's dispatcher
     #                                  leaks ~400 B a call for exactly 20 arguments (measured)
+    Lf = lanes.reshape(lanes.size)
     of = offs.reshape(4 * CB)      # each lane's rows: rotation of key a, of key b, translation of a, of b
     if want_mat:
         for cc in range(CB):                    # the matrices' constant last row
             M[12 * CB + cc] = zero; M[13 * CB + cc] = zero; M[14 * CB + cc] = zero; M[15 * CB + cc] = one
     for c0 in range(0, C, CB):
         nb = min(CB, C - c0)
-        _block_lanes(key_a, key_b, alpha, c0, N, lanes, of)
+        _block_lanes(key_a, key_b, alpha, c0, N, lanes, Lf, of)
         for n in range(N):                      # both keys into lanes, translations lerped
             S[n, 18 * CB] = gather_keys(rot, trans, of, l_al, n, S[n], n == N - 1)
         for n in range(N):
             Sn = S[n]
-            _slerp_lanes(Sn, lanes)
+            _slerp_lanes(Sn, lanes, Lf)
             p = parents[n]
             if p < 0:
                 if has_root:

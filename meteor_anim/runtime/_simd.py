@@ -134,18 +134,30 @@ def gather_keys(typingctx: Any, rot: Any, trans: Any, off: Any, alpha: Any, n: A
 
 
 #: a pair takes the full-arc slerp when its quaternion dot is at least cos 45 degrees
-#: (rotations at most 90 degrees apart; keys are unit quaternions, as the jobs require)
+#: (rotations at most 90 degrees apart) and both keys are unit to float32 (``| |q|^2 - 1 |
+#: <= FULL_ARC_NORM``: the full arc's renormalisation is first order, exact there)
 FULL_ARC_DOT = 0.7071067690849304     # float32(cos(pi / 4))
+FULL_ARC_NORM = 4e-6
 
 
 def _full_arc_gate(builder: ir.IRBuilder, a: List[Any], b: List[Any]) -> Any:
     """1 (int32) when every lane's key pair may take the full-arc series, else 0 (NaN: 0)."""
     v16 = a[0].type
     fabs = cgutils.get_or_insert_function(builder.module, ir.FunctionType(v16, [v16]), "llvm.fabs.v16f32")
-    d = builder.fmul(a[0], b[0])
-    for i in range(1, 4):
-        d = builder.fadd(d, builder.fmul(a[i], b[i]))
-    ok = builder.fcmp_ordered(">=", builder.call(fabs, [d]), ir.Constant(v16, [FULL_ARC_DOT] * LANES))
+
+    def dot(x: List[Any], y: List[Any]) -> Any:
+        acc = builder.fmul(x[0], y[0])
+        for i in range(1, 4):
+            acc = builder.fadd(acc, builder.fmul(x[i], y[i]))
+        return acc
+
+    def splat(v: float) -> ir.Constant:
+        return ir.Constant(v16, [v] * LANES)
+
+    ok = builder.fcmp_ordered(">=", builder.call(fabs, [dot(a, b)]), splat(FULL_ARC_DOT))
+    for q in (a, b):
+        dev = builder.call(fabs, [builder.fsub(dot(q, q), splat(1.0))])
+        ok = builder.and_(ok, builder.fcmp_ordered("<=", dev, splat(FULL_ARC_NORM)))
     b16 = ir.VectorType(ir.IntType(1), LANES)
     red = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.IntType(1), [b16]),
                                          "llvm.vector.reduce.and.v16i1")

@@ -45,7 +45,7 @@ def sample(rotations: np.ndarray, translations: np.ndarray, key_a: Union[int, np
         cb = _K.FK_BLOCK
         bad = _K.sample_kernel(_contig(rotations), _contig(translations), ka, kb, al,
                                o_r if t_r is None else t_r, o_t if t_t is None else t_t,
-                               _scratch("sample", (_K.FUSED_ROWS * cb,)), _scratch("sample_lanes", (3, cb)),
+                               _scratch("sample", (_K.FUSED_ROWS * cb,)), _scratch("sample_lanes", (_K.LANE_ROWS, cb)),
                                _scratch("sample_offs", (4, cb), np.int64))
         if bad:
             _raise_sample(ka, kb, al, k, bad - 1)
