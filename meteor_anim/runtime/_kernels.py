@@ -21,7 +21,7 @@ import numba
 import numpy as np
 from numba import njit
 
-from ._simd import gather_keys, scatter_lanes
+from ._simd import gather_keys, scatter_lanes, scatter_matrices
 
 # numba.config fills its settings in from the environment at run time: not in its stubs
 if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # pure-Python kernels would be slower than numpy
@@ -435,10 +435,9 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
     transform (the parent comes earlier), so local poses never leave L1; results go back
     to the (C-contiguous) outputs through :func:`._simd.scatter_lanes`: world rotations
     and positions, the local pose when ``want_local``, and (C,N,4,4) model matrices when
-    ``want_mat``, staged in rows LANE_ROWS.. of ``lanes`` (16 rows of FK_BLOCK lanes, matrix
-    elements row-major).  ``lanes`` (LANE_ROWS + 16, FK_BLOCK): rows 0..LANE_ROWS-1 each
-    lane's slerp parameters (see LANE_ROWS), ``offs`` (4, FK_BLOCK) int64 its key rows'
-    offsets.  The slerp is :func:`sample_kernel`'s (the same inlined code) and the forward
+    ``want_mat`` (:func:`._simd.scatter_matrices`, from the world rows).  ``lanes``
+    (LANE_ROWS, FK_BLOCK): each lane's slerp parameters (see LANE_ROWS), ``offs``
+    (4, FK_BLOCK) int64 its key rows' offsets.  The slerp is :func:`sample_kernel`'s (the same inlined code) and the forward
     kinematics :func:`local_to_model_blocked`'s, operation for operation.
 
     Rows are flat offsets from the compile-time constant FK_BLOCK (not ``S[n, j, lane]``,
@@ -458,20 +457,13 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
     lt = lt3.reshape(lt3.size)
     wm = wm4.reshape(wm4.size)
     CB = FK_BLOCK
-    one = np.float32(1.0)
     two = np.float32(2.0)
-    zero = np.float32(0.0)
     bad = _bad_key(key_a, key_b, alpha, K)
     if bad:
         return bad
     l_al = lanes[2]
-    M = lanes[LANE_ROWS:].reshape(16 * CB)   # one scratch argument, not two: numba 0.68's dispatcher
-    #                                  leaks ~400 B a call for exactly 20 arguments (measured)
     Lf = lanes.reshape(lanes.size)
     of = offs.reshape(4 * CB)      # each lane's rows: rotation of key a, of key b, translation of a, of b
-    if want_mat:
-        for cc in range(CB):                    # the matrices' constant last row
-            M[12 * CB + cc] = zero; M[13 * CB + cc] = zero; M[14 * CB + cc] = zero; M[15 * CB + cc] = one
     for c0 in range(0, C, CB):
         nb = min(CB, C - c0)
         _block_lanes(key_a, key_b, alpha, c0, N, lanes, Lf, of)
@@ -532,34 +524,9 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
                 scatter_lanes(Sn, 4, lr, c0 * 4 * N, 4 * N, n, 4, nb, n == N - 1)
                 scatter_lanes(Sn[8 * CB:], 3, lt, c0 * 3 * N, 3 * N, n, 3, nb, n == N - 1)
         if want_mat:
-            for n in range(N):                  # a matrix row (4 floats) at a time: 4x4 transposes
-                _lane_matrices(S[n], M)
-                for r in range(4):
-                    scatter_lanes(M[4 * r * CB:], 4, wm, c0 * 16 * N + 4 * r, 16 * N, n, 16, nb, False)
+            for n in range(N):                  # each lane's matrix, two rows a store
+                scatter_matrices(S[n], wm, (c0 * N + n) * 16, 16 * N, nb)
     return 0
-
-
-@njit(inline="always", **_JIT)
-def _lane_matrices(Sn, M):  # pragma: no cover - compiled
-    """Every lane's world matrix (rows 11..17 of a node of the fused scratch) into ``M``:
-    16 rows of FK_BLOCK lanes, the matrix elements row-major (rows 12..15, the constant
-    last row, are the caller's); :func:`_fill_matrices`' formula, in SIMD lanes."""
-    CB = FK_BLOCK
-    two = np.float32(2.0)
-    one = np.float32(1.0)
-    zero = np.float32(0.0)
-    for cc in range(CB):
-        qw = Sn[11 * CB + cc]; qx = Sn[12 * CB + cc]; qy = Sn[13 * CB + cc]; qz = Sn[14 * CB + cc]
-        s = qw * qw + qx * qx + qy * qy + qz * qz
-        s = two / s if s > zero else zero
-        xx = s * qx * qx; yy = s * qy * qy; zz = s * qz * qz
-        xy = s * qx * qy; xz = s * qx * qz; yz = s * qy * qz
-        wx = s * qw * qx; wy = s * qw * qy; wz = s * qw * qz
-        M[cc] = one - (yy + zz); M[CB + cc] = xy - wz; M[2 * CB + cc] = xz + wy; M[3 * CB + cc] = Sn[15 * CB + cc]
-        M[4 * CB + cc] = xy + wz; M[5 * CB + cc] = one - (xx + zz); M[6 * CB + cc] = yz - wx
-        M[7 * CB + cc] = Sn[16 * CB + cc]
-        M[8 * CB + cc] = xz - wy; M[9 * CB + cc] = yz + wx; M[10 * CB + cc] = one - (xx + yy)
-        M[11 * CB + cc] = Sn[17 * CB + cc]
 
 
 @njit(inline="always", **_JIT)

@@ -71,6 +71,10 @@ def _wide(builder: ir.IRBuilder) -> None:
         set.add(builder.function.attributes, a)
 
 
+def _i64(context: Any, builder: ir.IRBuilder, val: Any, ty: Any) -> Any:
+    return context.cast(builder, val, ty, types.int64)
+
+
 def _data(context: Any, builder: ir.IRBuilder, ty: Any, val: Any) -> Any:
     return context.make_array(ty)(context, builder, val).data
 
@@ -250,4 +254,79 @@ def scatter_lanes(typingctx: Any, src: Any, width: Any, out: Any, base: Any, str
                 for cc, vec in lanes:
                     with builder.if_then(builder.icmp_signed("<", ir.Constant(cv.type, cc), cv)):
                         store(cc, vec)
+    return sig, codegen
+
+
+@intrinsic
+def scatter_matrices(typingctx: Any, src: Any, out: Any, base: Any, stride: Any, count: Any) -> Any:
+    """Each lane's 4x4 model matrix from a node's world rotation (rows 11..14 of ``src``,
+    ``src[j*16 + lane]``) and position (rows 15..17) into ``out[base + lane*stride + e]``
+    (16 floats, row-major) for the first ``count`` lanes -- in 8-lane halves, so every
+    vector op is 256 bits wide.
+
+    The elements are :func:`._kernels._fill_matrices`' formula, each ``fmul``/``fadd``
+    marked ``contract`` as numba marks its own, so LLVM fuses the same multiply-adds and the
+    bits are those of ``local_to_model``'s matrices.  Per half, rows 0 and 1 and rows 2 and
+    3 (3: the constant 0 0 0 1) are 4x4-transposed inside 128-bit groups (in-lane shuffles)
+    and each lane's two rows go out as one 32-byte store: no staging rows and half the
+    stores of writing a matrix row at a time."""
+    sig = types.void(src, out, base, stride, count)
+
+    def codegen(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> Any:
+        sv = _data(context, builder, signature.args[0], args[0])
+        ov = _data(context, builder, signature.args[1], args[1])
+        bv = _i64(context, builder, args[2], signature.args[2])
+        stv = _i64(context, builder, args[3], signature.args[3])
+        cv = _i64(context, builder, args[4], signature.args[4])
+        v8 = ir.VectorType(_F32, 8)
+
+        def c(v: float) -> ir.Constant:
+            return ir.Constant(v8, [v] * 8)
+
+        def op(kind: str, a: Any, b: Any) -> Any:
+            ins = getattr(builder, kind)(a, b)
+            ins.flags.append("contract")
+            return ins
+
+        lanes: List[Tuple[int, Any, Any]] = []
+        for h in range(2):
+            qw, qx, qy, qz, px, py, pz = (builder.load(_vptr(builder, sv, ir.Constant(_I64, j * LANES + 8 * h), v8),
+                                                       align=4) for j in range(11, 18))
+            n2 = op("fadd", op("fadd", op("fadd", op("fmul", qw, qw), op("fmul", qx, qx)), op("fmul", qy, qy)),
+                    op("fmul", qz, qz))
+            sc = builder.select(builder.fcmp_ordered(">", n2, c(0.0)), op("fdiv", c(2.0), n2), c(0.0))
+            xx = op("fmul", op("fmul", sc, qx), qx)
+            yy = op("fmul", op("fmul", sc, qy), qy)
+            zz = op("fmul", op("fmul", sc, qz), qz)
+            xy = op("fmul", op("fmul", sc, qx), qy)
+            xz = op("fmul", op("fmul", sc, qx), qz)
+            yz = op("fmul", op("fmul", sc, qy), qz)
+            wx = op("fmul", op("fmul", sc, qw), qx)
+            wy = op("fmul", op("fmul", sc, qw), qy)
+            wz = op("fmul", op("fmul", sc, qw), qz)
+            m = [[op("fsub", c(1.0), op("fadd", yy, zz)), op("fsub", xy, wz), op("fadd", xz, wy), px],
+                 [op("fadd", xy, wz), op("fsub", c(1.0), op("fadd", xx, zz)), op("fsub", yz, wx), py],
+                 [op("fsub", xz, wy), op("fadd", yz, wx), op("fsub", c(1.0), op("fadd", xx, yy)), pz],
+                 [c(0.0), c(0.0), c(0.0), c(1.0)]]
+            t = [_transpose_groups(builder, m[r], 4) for r in range(4)]   # t[r][k], group g: lane 8h+4g+k, row r
+            for g in range(2):
+                for k in range(4):
+                    sel = list(range(4 * g, 4 * g + 4)) + list(range(8 + 4 * g, 8 + 4 * g + 4))
+                    lanes.append((8 * h + 4 * g + k, builder.shuffle_vector(t[0][k], t[1][k], _mask(sel)),
+                                  builder.shuffle_vector(t[2][k], t[3][k], _mask(sel))))   # rows 0-1, 2-3
+
+        def store(lane: int, lo: Any, hi: Any) -> None:
+            at = builder.add(bv, builder.mul(stv, ir.Constant(_I64, lane)))
+            builder.store(lo, _vptr(builder, ov, at, v8), align=4)
+            builder.store(hi, _vptr(builder, ov, builder.add(at, ir.Constant(_I64, 8)), v8), align=4)
+
+        with builder.if_else(builder.icmp_signed(">=", cv, ir.Constant(_I64, LANES)), likely=True) as (whole, part):
+            with whole:
+                for lane, lo, hi in lanes:
+                    store(lane, lo, hi)
+            with part:
+                for lane, lo, hi in lanes:
+                    with builder.if_then(builder.icmp_signed("<", ir.Constant(_I64, lane), cv)):
+                        store(lane, lo, hi)
+        return context.get_dummy_value()
     return sig, codegen

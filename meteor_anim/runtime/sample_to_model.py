@@ -96,7 +96,7 @@ def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np
         bad = _K.sample_to_model_kernel(
             par, _contig(rotations), _contig(translations), ka, kb, al, rr, rt, has_rr, f_r, f_p,
             f_lr if want_local else _NO_LOCAL_ROT, f_lt if want_local else _NO_LOCAL_TRANS, want_local,
-            _scratch("s2m", (n, _K.FUSED_ROWS * cb)), _scratch("s2m_lanes", (_K.LANE_ROWS + 16, cb)),
+            _scratch("s2m", (n, _K.FUSED_ROWS * cb)), _scratch("s2m_lanes", (_K.LANE_ROWS, cb)),
             _scratch("s2m_offs", (4, cb), np.int64), _NO_MAT if f_m is None else f_m, want)
         if bad < 0:
             _raise_parents(par, -bad - 1)

@@ -12,12 +12,17 @@ if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
 
 from numba import njit  # noqa: E402
 
-from meteor_anim.runtime._simd import FULL_ARC_DOT, LANES, gather_keys, scatter_lanes  # noqa: E402
+from meteor_anim.runtime._simd import FULL_ARC_DOT, LANES, gather_keys, scatter_lanes, scatter_matrices  # noqa: E402
 
 
 @njit(cache=False)
 def _gather(rot, trans, off, alpha, n, dst, last):  # type: ignore[no-untyped-def]
     return gather_keys(rot, trans, off, alpha, n, dst, last)
+
+
+@njit(cache=False)
+def _matrices(src, out, base, stride, count):  # type: ignore[no-untyped-def]
+    scatter_matrices(src, out, base, stride, count)
 
 
 @njit(cache=False)
@@ -100,3 +105,29 @@ def test_scatter_writes_each_lanes_row_and_nothing_else(width: int, count: int, 
                  n == n_nodes - 1)
         want[1:1 + count, n] = src[:, :count].T
     assert np.array_equal(out, want)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, LANES), st.integers(0, 2**32 - 1))
+def test_scatter_matrices_writes_each_lanes_matrix_and_nothing_else(count: int, seed: int) -> None:
+    """Rows 11..14 (world rotation) and 15..17 (position) of a node's lanes -> each lane's
+    4x4 matrix (column vectors), the first ``count`` lanes, 20 floats apart."""
+    from meteor_anim.runtime import quat
+    rng = np.random.default_rng(seed)
+    q = rng.normal(size=(LANES, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    p = rng.normal(scale=50, size=(LANES, 3))
+    src = np.full(19 * LANES, np.nan, np.float32)
+    src[11 * LANES:15 * LANES] = q.T.reshape(-1)
+    src[15 * LANES:18 * LANES] = p.T.reshape(-1)
+    stride = 20
+    out = np.full(3 + LANES * stride, -7.0, np.float32)
+    _matrices(src, out, 3, stride, count)
+    want = np.zeros((LANES, 4, 4))
+    want[:, :3, :3] = quat.to_matrix(q.astype(np.float32).astype(np.float64))
+    want[:, :3, 3] = p.astype(np.float32)
+    want[:, 3, 3] = 1
+    got = out[3:].reshape(LANES, stride)
+    assert np.allclose(got[:count, :16].reshape(-1, 4, 4), want[:count], rtol=1e-6, atol=1e-5)
+    assert np.array_equal(got[:count, 16:], np.full((count, 4), -7.0, np.float32))   # the gaps
+    assert (got[count:] == -7.0).all() and (out[:3] == -7.0).all()                 # later lanes, before base
