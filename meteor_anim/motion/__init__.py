@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from .body import Body, TickResult
 from .crowd import CrowdTick, MotionCrowd
-from .driver import WorldMover
+from .driver import CrowdMover, WorldMover
 from .controller import CharacterController, CollisionFlags, MoveResult
 from .world import World
 
 __all__ = ["World", "CharacterController", "CollisionFlags", "MoveResult", "Body", "TickResult",
-           "MotionCrowd", "CrowdTick", "WorldMover"]
+           "MotionCrowd", "CrowdTick", "WorldMover",
+           "CrowdMover"]

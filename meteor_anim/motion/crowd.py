@@ -5,6 +5,12 @@ and outputs as ``(N, ...)`` arrays filled in place, no per-character Python obje
 caller's side.  The collision queries stay one per character and pass (the world is shared,
 the library answers one shape at a time); the rest of the tick is the same :class:`Body`
 logic as for one character, so a crowd of one moves exactly like a Body.
+
+The action table's movement flags come in as per-body arrays (the action player's
+:class:`~meteor_anim.motion.driver.CrowdMover` derives them from the crowd's ``flags`` each
+tick, as :class:`~meteor_anim.motion.driver.WorldMover` does for its bodies): ``ignore_gravity``
+holds a body's vertical speed at 0 for the tick, ``xz_scale`` scales its horizontal speed
+before the tick (pass it on the tick a flagged pose starts, 1 elsewhere).
 """
 from __future__ import annotations
 
@@ -48,9 +54,14 @@ class MotionCrowd:
         return len(self.bodies)
 
     def step(self, dt: float, root_motion: Optional[np.ndarray] = None, jump: Optional[np.ndarray] = None,
-             stick: Optional[np.ndarray] = None) -> CrowdTick:
+             stick: Optional[np.ndarray] = None, *, ignore_gravity: Optional[np.ndarray] = None,
+             xz_scale: Optional[np.ndarray] = None) -> CrowdTick:
         """Advance every character by ``dt``.  ``root_motion`` (N, 3) world-space displacement;
-        ``jump`` (N,) take-off speeds, NaN for no jump; ``stick`` (N,) bool (default held)."""
+        ``jump`` (N,) take-off speeds, NaN for no jump; ``stick`` (N,) bool (default held).
+        The action table's flags: ``ignore_gravity`` (N,) bool, the Body's ``ignore_gravity``
+        for this tick and on (True zeroes the vertical speed first; default: each body keeps
+        its own); ``xz_scale`` (N,) in [0, 1], the horizontal speed is multiplied by it once,
+        before this tick's move (default 1: unchanged)."""
         n = len(self.bodies)
         if not (math.isfinite(dt) and 0.0 < dt <= 1.0):
             raise ValueError(f"dt must be in (0, 1] seconds, got {dt!r}")
@@ -59,6 +70,18 @@ class MotionCrowd:
             raise ValueError(f"root_motion must be ({n}, 3) finite numbers")
         jumps = None if jump is None else np.asarray(jump, dtype=np.float64).reshape(n)
         sticks = np.ones(n, bool) if stick is None else np.asarray(stick, dtype=bool).reshape(n)
+        grav = None if ignore_gravity is None else _bools("ignore_gravity", ignore_gravity, n)
+        xz = None if xz_scale is None else np.asarray(xz_scale, dtype=np.float64)
+        if xz is not None and (xz.shape != (n,) or not (np.isfinite(xz) & (xz >= 0.0) & (xz <= 1.0)).all()):
+            raise ValueError(f"xz_scale must be ({n},) numbers in [0, 1], got shape {xz.shape}")
+        if grav is not None:
+            for b, g in zip(self.bodies, grav.tolist()):
+                b.ignore_gravity = g
+                if g:
+                    b.velocity[2] = 0.0
+        if xz is not None:
+            for i in np.nonzero(xz != 1.0)[0].tolist():
+                self.bodies[i].velocity[:2] *= xz[i]
         o = self._out
         rows = rm.tolist()
         jl = None if jumps is None else jumps.tolist()
@@ -83,3 +106,11 @@ class MotionCrowd:
         o.contact_normal[:] = nrm
         o.climb_pose[:] = climb
         return o
+
+
+def _bools(name: str, value: np.ndarray, n: int) -> np.ndarray:
+    """A per-body flag array: (n,) of bools (or 0/1), else a ValueError naming it."""
+    a = np.asarray(value)
+    if a.shape != (n,) or not (a.dtype == bool or (np.issubdtype(a.dtype, np.number) and np.isin(a, (0, 1)).all())):
+        raise ValueError(f"{name} must be ({n},) bools, got shape {a.shape} dtype {a.dtype}")
+    return a.astype(bool)

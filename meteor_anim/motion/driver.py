@@ -23,11 +23,15 @@ Facing and homing (game-behaviour notes section 7):
   toward the target ``D``: turned toward it by at most ``turn_rate_deg`` per second (the
   facing turns with it) and scaled by ``|D| / |R|`` within ``[1/max_scale, max_scale]``.
   The warped move still goes through the controller, so a strike never passes a wall.
+
+:class:`CrowdMover` is the batched variant for many characters: a :class:`MotionCrowd` under
+the crowd, with the same root motion, jumps, climb poses and action-table flags
+(:func:`pose_flags`, shared with :class:`WorldMover`), without facing snap or warping.
 """
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, List, Optional, Sequence
+from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -36,6 +40,7 @@ from ..play import root_motion as rm
 from . import constants as K
 from .body import JUMP_DIRECTIONS, Body, TickResult
 from .controller import CharacterController
+from .crowd import MotionCrowd
 from .world import Vec, World
 
 if TYPE_CHECKING:   # the crowd is only read and steered, never built here
@@ -125,14 +130,15 @@ class WorldMover:
         ground = np.zeros(c, bool)
         wall = np.zeros(c, bool)
         cr = self.crowd
-        started = self._started(cr)
+        grav, xz = pose_flags(cr, _started(cr, self._seen_pose)) if cr is not None \
+            else (np.zeros(c, bool), np.ones(c))
         for i, b in enumerate(self.bodies):
             if not np.array_equal(position[i], b.position):
                 b.controller.position = position[i]        # placed by the player: a teleport
             d = np.array(delta[i], dtype=np.float64)
             if cr is not None:
                 b.yaw = float(cr.facing[i])
-                self._pose_flags(cr, i, b, bool(started[i]))
+                _apply_flags(b, bool(grav[i]), float(xz[i]))
                 if self.warp and not math.isnan(self.targets[i, 0]):
                     d = self._warp(cr, i, d, dt)
             j = None if math.isnan(self._jump[i]) else float(self._jump[i])
@@ -142,43 +148,16 @@ class WorldMover:
             r = b.step(dt, d, jump=j, direction=jd, kick=kick)
             self.last[i] = r
             if cr is not None and r.climb_pose != was:
-                self._climb_pose(cr, i, r.climb_pose)
+                _climb_pose(cr, i, r.climb_pose)
             out[i] = r.position
             ground[i] = r.on_ground
             wall[i] = r.touching_wall
-        if cr is not None and self.snap:
-            self._snap(cr)
+        if cr is not None:
+            if self.snap:
+                self._snap(cr)
+            else:       # the poses seen, so a flagged pose's start counts once (as with the snap)
+                self._seen_pose = cr.pose.copy()
         return Moved(out, ground, wall)
-
-    def _started(self, cr: Optional["Crowd"]) -> np.ndarray:
-        """Which characters began a pose since the last move (read before the snap updates it)."""
-        if cr is None:
-            return np.zeros(len(self.bodies), bool)
-        seen = self._seen_pose
-        return (cr.pose != seen) | cr.fresh if seen is not None else np.ones(cr.count, bool)
-
-    def _pose_flags(self, cr: "Crowd", i: int, b: Body, started: bool) -> None:
-        """The action table's flags of the playing pose (``cr.flags``): IgnoreGravity holds the
-        vertical speed at zero while the pose plays; a pose flagged IgnoreXZVelocity scales the
-        horizontal speed by ``xz_velocity_scale`` once, when it starts (the remake's
-        ResetWorldVelocity at ChangeAction)."""
-        fl = cr.flags
-        pid = int(cr.table.pose_ids[cr.pose[i]])
-        b.ignore_gravity = pid in fl.ignore_gravity
-        if b.ignore_gravity:
-            b.velocity[2] = 0.0
-        if started and pid in fl.ignore_xz_velocity:
-            b.velocity[:2] *= fl.xz_velocity_scale
-
-    def _climb_pose(self, cr: "Crowd", i: int, pose: Optional[int]) -> None:
-        """A wall run starts its pose (161-163, when the character has it); leaving the wall
-        falls (the crowd's fall pose), as the remake's ProcessFall does."""
-        tb = cr.table
-        if pose is not None:
-            if tb.has(pose):
-                cr.play(pose, [i], CLIMB_BLEND)
-        elif int(tb.pose_ids[cr.pose[i]]) in (K.POSE_CLIMB_UP, K.POSE_CLIMB_LEFT, K.POSE_CLIMB_RIGHT):
-            cr.play(int(tb.pose_ids[cr.fall]), [i], CLIMB_BLEND)
 
     # facing and homing ----------------------------------------------------------------------
     def _snap(self, cr: "Crowd") -> None:
@@ -232,6 +211,105 @@ class WorldMover:
         out[1] = scale * (sn * d[0] + cs * d[1])
         cr.facing[i] = cr.facing[i] + turn
         return out
+
+
+def _started(cr: "Crowd", seen: Optional[np.ndarray]) -> np.ndarray:
+    """Which characters began a pose since the last move (``seen``: the poses then)."""
+    return (cr.pose != seen) | cr.fresh if seen is not None else np.ones(cr.count, bool)
+
+
+def pose_flags(cr: "Crowd", started: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """The action table's flags of each character's playing pose (``cr.flags``), as the
+    per-body inputs of :meth:`MotionCrowd.step`: ``ignore_gravity`` (C,) bool, the pose is
+    flagged IgnoreGravity (vertical speed held at zero while it plays); ``xz_scale`` (C,),
+    ``xz_velocity_scale`` where a pose flagged IgnoreXZVelocity ``started`` (scaled once, the
+    remake's ResetWorldVelocity at ChangeAction), else 1."""
+    fl = cr.flags
+    ids = cr.table.pose_ids[cr.pose]
+    grav = np.isin(ids, np.fromiter(fl.ignore_gravity, np.int64, len(fl.ignore_gravity)))
+    xz_on = np.asarray(started, bool) & np.isin(ids, np.fromiter(fl.ignore_xz_velocity, np.int64,
+                                                                 len(fl.ignore_xz_velocity)))
+    return grav, np.where(xz_on, fl.xz_velocity_scale, 1.0)
+
+
+def _apply_flags(b: Body, ignore_gravity: bool, xz_scale: float) -> None:
+    """One body's share of :func:`pose_flags` (what :meth:`MotionCrowd.step` does with them)."""
+    b.ignore_gravity = ignore_gravity
+    if ignore_gravity:
+        b.velocity[2] = 0.0
+    if xz_scale != 1.0:
+        b.velocity[:2] *= xz_scale
+
+
+def _climb_pose(cr: "Crowd", i: int, pose: Optional[int]) -> None:
+    """A wall run starts its pose (161-163, when the character has it); leaving the wall
+    falls (the crowd's fall pose), as the remake's ProcessFall does."""
+    tb = cr.table
+    if pose is not None:
+        if tb.has(pose):
+            cr.play(pose, [i], CLIMB_BLEND)
+    elif int(tb.pose_ids[cr.pose[i]]) in (K.POSE_CLIMB_UP, K.POSE_CLIMB_LEFT, K.POSE_CLIMB_RIGHT):
+        cr.play(int(tb.pose_ids[cr.fall]), [i], CLIMB_BLEND)
+
+
+class CrowdMover:
+    """A :class:`meteor_anim.play.mover.Mover` that moves ``count`` characters through ``world``
+    as one :class:`MotionCrowd` (one ``step`` a tick, arrays in and out).  With a crowd bound it
+    does what :class:`WorldMover` does without a target: root motion and velocity as one
+    controller move, the facing from the crowd, jumps, climb poses, and the action table's
+    IgnoreGravity / IgnoreXZVelocity flags (:func:`pose_flags`); a crowd of one moves exactly
+    like a WorldMover.  No facing snap or target warping: use :class:`WorldMover` for those."""
+
+    def __init__(self, world: World, count: int = 1) -> None:
+        if not (isinstance(count, (int, np.integer)) and count >= 1):
+            raise ValueError(f"count must be a positive integer, got {count!r}")
+        self.world = world
+        self.motion = MotionCrowd(world, [(0.0, 0.0, 0.0)] * int(count))
+        self.crowd: Optional["Crowd"] = None
+        self._jump = np.full(int(count), np.nan)
+        self._seen_pose: Optional[np.ndarray] = None
+
+    @property
+    def bodies(self) -> List[Body]:
+        return self.motion.bodies
+
+    def bind(self, crowd: "Crowd") -> "CrowdMover":
+        """Read poses and facings from ``crowd`` (and play climb poses on it)."""
+        if crowd.count != len(self.motion):
+            raise ValueError(f"the crowd has {crowd.count} characters, the mover {len(self.motion)}")
+        self.crowd = crowd
+        crowd.mover = self
+        self._seen_pose = crowd.pose.copy()
+        for i, b in enumerate(self.motion.bodies):
+            b.controller.position = crowd.position[i]
+        return self
+
+    def jump(self, char: int, speed: float = K.JUMP_SPEED) -> None:
+        """Take off at ``speed`` on the next tick (368.8: the full jump, apex 68)."""
+        if not (math.isfinite(speed) and 0.0 <= speed <= K.SPEED_MAX):
+            raise ValueError(f"jump speed must be in [0, {K.SPEED_MAX:g}], got {speed!r}")
+        self._jump[int(char)] = speed
+
+    def move(self, position: np.ndarray, delta: np.ndarray, dt: float) -> Moved:
+        bodies = self.motion.bodies
+        for i, b in enumerate(bodies):
+            if not np.array_equal(position[i], b.position):
+                b.controller.position = position[i]        # placed by the player: a teleport
+        cr = self.crowd
+        grav = xz = None
+        if cr is not None:
+            for b, f in zip(bodies, cr.facing.tolist()):
+                b.yaw = f
+            grav, xz = pose_flags(cr, _started(cr, self._seen_pose))
+        was = [b.climb_pose for b in bodies]
+        jump, self._jump = self._jump, np.full(len(bodies), np.nan)
+        tick = self.motion.step(dt, delta, jump, ignore_gravity=grav, xz_scale=xz)
+        if cr is not None:
+            for i, b in enumerate(bodies):
+                if b.climb_pose != was[i]:
+                    _climb_pose(cr, i, b.climb_pose)
+            self._seen_pose = cr.pose.copy()
+        return Moved(tick.position.copy(), tick.on_ground.copy(), tick.touching_wall.copy())
 
 
 def _yaw_facing(direction: np.ndarray) -> float:
