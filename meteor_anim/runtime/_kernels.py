@@ -180,7 +180,7 @@ def check_parents(parents):
     return 0
 
 
-@njit(**_JIT)
+@_lane_kernel
 def local_to_model_kernel(parents, lr, lt, root_rot, root_trans, has_root, wr, wp, wm, want_mat):
     """World rotations/positions of every node; optional 4x4 matrices (column vectors).
 
@@ -232,7 +232,7 @@ def local_to_model_kernel(parents, lr, lt, root_rot, root_trans, has_root, wr, w
 FK_BLOCK = 16
 
 
-@njit(**_JIT)
+@_lane_kernel
 def local_to_model_blocked(parents, lr, lt, root_rot, root_trans, has_root, wr, wp, wm, want_mat, S):
     """:func:`local_to_model_kernel` for many characters, vectorised over characters.
 
@@ -552,7 +552,7 @@ def _fill_matrices(R, P, Mc):
 # --------------------------------------------------------------------------------------
 # blend
 # --------------------------------------------------------------------------------------
-@njit(**_JIT)
+@_lane_kernel
 def blend_kernel(rot, trans, weights, out_rot, out_trans):
     """Weighted blend of L layers, hemisphere-corrected against layer 0; weights (L,C,N)."""
     L = rot.shape[0]
