@@ -81,7 +81,7 @@ class WorldMover:
         self.max_scale, self.reach = float(max_scale), float(reach)
         self.no_snap = frozenset(int(p) for p in no_snap)
         self.crowd: Optional["Crowd"] = None
-        self._seen_pose: Optional[np.ndarray] = None
+        self._seen_starts: Optional[np.ndarray] = None
 
     def bind(self, crowd: "Crowd") -> "WorldMover":
         """Read poses, clocks and facings from ``crowd`` (and steer its facing)."""
@@ -89,7 +89,7 @@ class WorldMover:
             raise ValueError(f"the crowd has {crowd.count} characters, the mover {len(self.bodies)}")
         self.crowd = crowd
         crowd.mover = self
-        self._seen_pose = crowd.pose.copy()
+        self._seen_starts = crowd.starts.copy()
         for i, b in enumerate(self.bodies):
             b.controller.position = crowd.position[i]
         return self
@@ -130,7 +130,7 @@ class WorldMover:
         ground = np.zeros(c, bool)
         wall = np.zeros(c, bool)
         cr = self.crowd
-        grav, xz = pose_flags(cr, _started(cr, self._seen_pose)) if cr is not None \
+        grav, xz = pose_flags(cr, _started(cr, self._seen_starts)) if cr is not None \
             else (np.zeros(c, bool), np.ones(c))
         for i, b in enumerate(self.bodies):
             if not np.array_equal(position[i], b.position):
@@ -155,17 +155,16 @@ class WorldMover:
         if cr is not None:
             if self.snap:
                 self._snap(cr)
-            else:       # the poses seen, so a flagged pose's start counts once (as with the snap)
-                self._seen_pose = cr.pose.copy()
+            else:       # the starts seen, so a flagged pose's start counts once (as with the snap)
+                self._seen_starts = cr.starts.copy()
         return Moved(out, ground, wall)
 
     # facing and homing ----------------------------------------------------------------------
     def _snap(self, cr: "Crowd") -> None:
         """Face the target when a pose starts (the new pose's first tick does not move yet),
         and every tick of the run pose while the target is more than 20 units away."""
-        seen = self._seen_pose
-        changed = (cr.pose != seen) | cr.fresh if seen is not None else np.ones(cr.count, bool)
-        self._seen_pose = cr.pose.copy()
+        changed = _started(cr, self._seen_starts)
+        self._seen_starts = cr.starts.copy()
         ids = cr.table.pose_ids
         for i in range(cr.count):
             if math.isnan(self.targets[i, 0]):
@@ -214,8 +213,9 @@ class WorldMover:
 
 
 def _started(cr: "Crowd", seen: Optional[np.ndarray]) -> np.ndarray:
-    """Which characters began a pose since the last move (``seen``: the poses then)."""
-    return (cr.pose != seen) | cr.fresh if seen is not None else np.ones(cr.count, bool)
+    """Which characters began a pose since the last move (``seen``: ``cr.starts`` then), the
+    same pose played again included (the remake's ChangeAction resets the speed every time)."""
+    return cr.starts != seen if seen is not None else np.ones(cr.count, bool)
 
 
 def pose_flags(cr: "Crowd", started: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
@@ -267,7 +267,7 @@ class CrowdMover:
         self.motion = MotionCrowd(world, [(0.0, 0.0, 0.0)] * int(count))
         self.crowd: Optional["Crowd"] = None
         self._jump = np.full(int(count), np.nan)
-        self._seen_pose: Optional[np.ndarray] = None
+        self._seen_starts: Optional[np.ndarray] = None
 
     @property
     def bodies(self) -> List[Body]:
@@ -279,7 +279,7 @@ class CrowdMover:
             raise ValueError(f"the crowd has {crowd.count} characters, the mover {len(self.motion)}")
         self.crowd = crowd
         crowd.mover = self
-        self._seen_pose = crowd.pose.copy()
+        self._seen_starts = crowd.starts.copy()
         for i, b in enumerate(self.motion.bodies):
             b.controller.position = crowd.position[i]
         return self
@@ -300,7 +300,7 @@ class CrowdMover:
         if cr is not None:
             for b, f in zip(bodies, cr.facing.tolist()):
                 b.yaw = f
-            grav, xz = pose_flags(cr, _started(cr, self._seen_pose))
+            grav, xz = pose_flags(cr, _started(cr, self._seen_starts))
         was = [b.climb_pose for b in bodies]
         jump, self._jump = self._jump, np.full(len(bodies), np.nan)
         tick = self.motion.step(dt, delta, jump, ignore_gravity=grav, xz_scale=xz)
@@ -308,7 +308,7 @@ class CrowdMover:
             for i, b in enumerate(bodies):
                 if b.climb_pose != was[i]:
                     _climb_pose(cr, i, b.climb_pose)
-            self._seen_pose = cr.pose.copy()
+            self._seen_starts = cr.starts.copy()
         return Moved(tick.position.copy(), tick.on_ground.copy(), tick.touching_wall.copy())
 
 

@@ -116,6 +116,7 @@ class Crowd:
         self.clock = np.zeros(c)
         self.looping = tb.clock.has_loop[self.pose].copy()
         self.fresh = np.ones(c, bool)        # the pose started since the last tick began (shown first now)
+        self.starts = np.zeros(c, np.int64)  # poses started so far: a mover sees every start, a replay too
         self.frame = np.zeros(c, np.int64)
         # blends
         self.blend_mode = np.zeros(c, np.int8)
@@ -383,6 +384,7 @@ class Crowd:
         self.q_pose[rows] = -1
         self.q_wait[rows] = _WAIT_NONE
         self.fresh[rows] = True
+        self.starts[rows] += 1
         # what the tick needs at once (the frame for queued moves, the root-motion reference);
         # the pose itself is computed with the next tick or read (_flush)
         self._ka[rows], self._kb[rows], self._alpha[rows] = ka, kb, al

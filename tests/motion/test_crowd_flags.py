@@ -166,11 +166,16 @@ def test_xz_scaling_happens_once_per_move_start(sample_character, cls, kw) -> No
     for _ in range(5):
         cr.update(DT)
     assert b.velocity[:2] == pytest.approx([30.0, -15.0])       # not every tick
+    cr.play(WALK, blend=0)                                       # the same move started again
+    cr.update(DT)
+    assert b.velocity[:2] == pytest.approx([9.0, -4.5])          # the remake's ChangeAction: every start
     cr.play(RUN, blend=0)
     cr.update(DT)
-    cr.play(WALK, blend=0)                                       # the move starts again
+    cr.play(WALK, blend=0)                                       # and after another pose
     cr.update(DT)
-    assert b.velocity[:2] == pytest.approx([9.0, -4.5])
+    assert b.velocity[:2] == pytest.approx([2.7, -1.35])
+    cr.update(DT)
+    assert b.velocity[:2] == pytest.approx([2.7, -1.35])
 
 
 def test_pose_flags_arrays(sample_character) -> None:

@@ -110,6 +110,22 @@ def test_facing_snaps_to_the_target_when_a_pose_starts(sample_character) -> None
     assert cr.facing_deg[0] == pytest.approx(90.0, abs=1e-6)
 
 
+def test_facing_snaps_when_the_same_pose_starts_again(sample_character) -> None:
+    """The remake's ChangeAction faces the target on every start, a replayed attack too."""
+    cr, m = _crowd(sample_character, world(), warp=False)
+    cr.play(LUNGE, blend=0)
+    _run(cr, 0.1)
+    assert cr.facing_deg[0] == pytest.approx(0.0)
+    m.set_target(0, (100.0, 0.0, 0.0))             # locked while the swing plays: no turn yet
+    _run(cr, 0.1)
+    assert cr.facing_deg[0] == pytest.approx(0.0)
+    cr.play(LUNGE, blend=0)                        # the same swing again
+    _run(cr, 0.1)
+    x, y = cr.position[0, :2]
+    assert cr.facing_deg[0] == pytest.approx(math.degrees(math.atan2(100.0 - x, y)), abs=1e-6)
+    assert cr.facing_deg[0] > 80.0
+
+
 def _script(commands, duration=2.5, dt=1 / 30):
     return parse_script(json.dumps({"dt": dt, "duration": duration, "commands": commands}))
 

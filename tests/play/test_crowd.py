@@ -450,3 +450,17 @@ def test_bad_input_to_the_crowd_raises_before_reaching_the_clock(sample, sample_
     for _ in range(3):
         crowd.update(DT)
     assert np.isfinite(crowd.world_mat).all() and np.isfinite(crowd.clock).all()
+
+
+def test_starts_counts_every_pose_start_a_replay_and_a_chain_too(sample) -> None:
+    """``Crowd.starts`` (what the motion driver reads to apply a pose's flags once per start)
+    grows with every start: a play, the same pose played again, a finished pose's link."""
+    cr = Crowd(sample, 2)
+    assert cr.starts.tolist() == [0, 0]
+    cr.play(295, [0], blend=0)
+    cr.play(295, [0], blend=0)                     # the same pose again
+    assert cr.starts.tolist() == [2, 0]
+    cr.play(151, [1], blend=0)                     # the jump links to 152, 152 to 180
+    for _ in range(int(round(0.7 / DT))):
+        cr.update(DT)
+    assert int(cr.pose_ids[1]) == 180 and cr.starts[1] == 3
