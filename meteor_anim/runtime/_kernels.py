@@ -77,27 +77,49 @@ def _slerp_weight(t, x):
 # at most 90 degrees (the gate is in :mod:`._simd`): measured against float64 slerp, 1.2e-7
 # at 90 degrees (the half arc: 1.5e-7).  The nested form ``t (1 + c1 x (1 + c2 x (...)))``
 # with ``c_i = t^2 u_i - v_i`` depends on ``t`` only, which is per character: so each lane's
-# polynomial ``sum_k beta_k x^k`` (``beta_k = t c_1 ... c_k``, in float64, rounded once) is
+# polynomial ``sum_k beta_k x^k`` (``beta_k = t c_1 ... c_k``) is
 # computed once per block (:func:`_block_lanes`) and a node pays 8 multiply-adds a weight.
 _MU = 1.85298109240830
 _FULL_U = np.array([1.0 / (i * (2 * i + 1)) for i in range(1, 8)] + [_MU / (8 * 17)])
 _FULL_V = np.array([i / (2 * i + 1) for i in range(1, 8)] + [_MU * 8 / 17])
+_U1f, _U2f, _U3f, _U4f, _U5f, _U6f, _U7f, _U8f = (np.float32(u) for u in _FULL_U)
+_V1f, _V2f, _V3f, _V4f, _V5f, _V6f, _V7f, _V8f = (np.float32(v) for v in _FULL_V)
 #: ``lanes`` rows: 0..2 half-arc parameter, half selector, alpha; 3..11 the full-arc
 #: coefficients beta_0..8 of weight a (at 1 - alpha), 12..20 of weight b (at alpha)
 LANE_ROWS = 21
 
 
 @njit(inline="always", **_JIT)
-def _full_arc_coefficients(t, Lf, row, cc):
-    """``beta_0..8`` of ``sin(t th) / sin(th)`` in powers of ``x = cos th - 1`` into
-    ``Lf[(row + k) * FK_BLOCK + cc]``."""
-    t64 = np.float64(t)
-    t2 = t64 * t64
-    prod = t64
-    Lf[row * FK_BLOCK + cc] = np.float32(prod)
-    for i in range(8):
-        prod *= t2 * _FULL_U[i] - _FULL_V[i]
-        Lf[(row + 1 + i) * FK_BLOCK + cc] = np.float32(prod)
+def _full_arc_coefficients(Lf, row, side):
+    """Every lane's ``beta_0..8`` of ``sin(t th) / sin(th)`` in powers of ``x = cos th - 1``
+    into ``Lf[(row + k) * FK_BLOCK + lane]``, for ``t`` = alpha (``side`` 1) or 1 - alpha
+    (0), alpha from row 2: all 16 lanes at once, so the eight products are eight vector
+    multiplies (per lane, in float64, they were 10% of the tick).  In float32 ``beta_k``
+    loses a few ulp, weighed by ``|x|^k <= 0.29^k`` in the sum."""
+    CB = FK_BLOCK
+    one = np.float32(1.0)
+    sd = np.float32(side)
+    for cc in range(CB):
+        a = Lf[2 * CB + cc]
+        t = sd * a + (one - sd) * (one - a)
+        t2 = t * t
+        Lf[row * CB + cc] = t
+        b = t * (t2 * _U1f - _V1f)
+        Lf[(row + 1) * CB + cc] = b
+        b = b * (t2 * _U2f - _V2f)
+        Lf[(row + 2) * CB + cc] = b
+        b = b * (t2 * _U3f - _V3f)
+        Lf[(row + 3) * CB + cc] = b
+        b = b * (t2 * _U4f - _V4f)
+        Lf[(row + 4) * CB + cc] = b
+        b = b * (t2 * _U5f - _V5f)
+        Lf[(row + 5) * CB + cc] = b
+        b = b * (t2 * _U6f - _V6f)
+        Lf[(row + 6) * CB + cc] = b
+        b = b * (t2 * _U7f - _V7f)
+        Lf[(row + 7) * CB + cc] = b
+        b = b * (t2 * _U8f - _V8f)
+        Lf[(row + 8) * CB + cc] = b
 
 
 @njit(inline="always", **_JIT)
@@ -346,11 +368,11 @@ def _block_lanes(key_a, key_b, alpha, c0, N, lanes, Lf, of):
         lanes[2, cc] = t
         lanes[0, cc] = two * t if lo else two * t - one
         lanes[1, cc] = one if lo else zero
-        _full_arc_coefficients(one - t, Lf, 3, cc)
-        _full_arc_coefficients(t, Lf, 12, cc)
         a = key_a[c]
         b = key_b[c]
         of[cc] = a * 4 * N; of[CB + cc] = b * 4 * N; of[2 * CB + cc] = a * 3 * N; of[3 * CB + cc] = b * 3 * N
+    _full_arc_coefficients(Lf, 3, 0)
+    _full_arc_coefficients(Lf, 12, 1)
 
 
 @njit(inline="always", **_JIT)
