@@ -31,7 +31,7 @@ the crowd, with the same root motion, jumps, climb poses and action-table flags
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -85,13 +85,7 @@ class WorldMover:
 
     def bind(self, crowd: "Crowd") -> "WorldMover":
         """Read poses, clocks and facings from ``crowd`` (and steer its facing)."""
-        if crowd.count != len(self.bodies):
-            raise ValueError(f"the crowd has {crowd.count} characters, the mover {len(self.bodies)}")
-        self.crowd = crowd
-        crowd.mover = self
-        self._seen_starts = crowd.starts.copy()
-        for i, b in enumerate(self.bodies):
-            b.controller.position = crowd.position[i]
+        _bind(self, crowd, self.bodies)
         return self
 
     # commands ---------------------------------------------------------------------------
@@ -212,6 +206,18 @@ class WorldMover:
         return out
 
 
+def _bind(mover: Union["WorldMover", "CrowdMover"], crowd: "Crowd", bodies: List[Body]) -> None:
+    """What binding a mover to a crowd does, for either mover: the counts must agree, the
+    crowd's mover is set, the pose starts seen so far are noted and the bodies placed."""
+    if crowd.count != len(bodies):
+        raise ValueError(f"the crowd has {crowd.count} characters, the mover {len(bodies)}")
+    mover.crowd = crowd
+    crowd.mover = mover
+    mover._seen_starts = crowd.starts.copy()
+    for i, b in enumerate(bodies):
+        b.controller.position = crowd.position[i]
+
+
 def _started(cr: "Crowd", seen: Optional[np.ndarray]) -> np.ndarray:
     """Which characters began a pose since the last move (``seen``: ``cr.starts`` then), the
     same pose played again included (the remake's ChangeAction resets the speed every time)."""
@@ -275,13 +281,7 @@ class CrowdMover:
 
     def bind(self, crowd: "Crowd") -> "CrowdMover":
         """Read poses and facings from ``crowd`` (and play climb poses on it)."""
-        if crowd.count != len(self.motion):
-            raise ValueError(f"the crowd has {crowd.count} characters, the mover {len(self.motion)}")
-        self.crowd = crowd
-        crowd.mover = self
-        self._seen_starts = crowd.starts.copy()
-        for i, b in enumerate(self.motion.bodies):
-            b.controller.position = crowd.position[i]
+        _bind(self, crowd, self.bodies)
         return self
 
     def jump(self, char: int, speed: float = K.JUMP_SPEED) -> None:
