@@ -375,16 +375,26 @@ def _vertex_block_np(cur: TextCursor, n: int, layout: _SkinLayout) -> Optional[t
 _NP_LINES = 2048
 
 
-def _vertex_chunk_np(lines: _Lines, i: int, n: int, layout: Optional[_SkinLayout]) -> Optional[tuple]:
-    """Lines ``i..i+n-1`` of a ``v`` block as (verts, uvs, counts, bones, weights), or None;
-    with ``layout`` also learn the decimals from its first lines."""
+def _chunk_tokens(lines: _Lines, i: int, n: int, allowed: bytes) -> Optional[tuple]:
+    """Lines ``i..i+n-1`` of a block as (bytes as uint8, token starts, token ends, index of
+    each line's first token), or None when they hold a byte outside ``allowed`` (the
+    per-line loop reads those)."""
     a0, b1 = lines._a[i], lines._b[i + n - 1]
     blk = lines._src[a0:b1]
-    if blk.translate(None, _V_BYTES):
+    if blk.translate(None, allowed):
         return None
     a = np.frombuffer(blk, dtype=np.uint8)
     st, en = tokens(a)
-    first = np.searchsorted(st, np.frombuffer(lines._a[i:i + n], dtype=np.int32) - a0)
+    return a, st, en, np.searchsorted(st, np.frombuffer(lines._a[i:i + n], dtype=np.int32) - a0)
+
+
+def _vertex_chunk_np(lines: _Lines, i: int, n: int, layout: Optional[_SkinLayout]) -> Optional[tuple]:
+    """Lines ``i..i+n-1`` of a ``v`` block as (verts, uvs, counts, bones, weights), or None;
+    with ``layout`` also learn the decimals from its first lines."""
+    chunk = _chunk_tokens(lines, i, n, _V_BYTES)
+    if chunk is None:
+        return None
+    a, st, en, first = chunk
     ntok = np.diff(np.append(first, len(st)))
     if int(ntok.min()) < 9:
         return None
@@ -560,20 +570,15 @@ def _triangle_block_np(cur: TextCursor, t: int) -> Optional[np.ndarray]:
 
 
 def _triangle_chunk_np(lines: _Lines, i: int, t: int) -> Optional[np.ndarray]:
-    a0, b1 = lines._a[i], lines._b[i + t - 1]
-    blk = lines._src[a0:b1]
-    if blk.translate(None, _F_BYTES):
+    chunk = _chunk_tokens(lines, i, t, _F_BYTES)
+    if chunk is None or len(chunk[1]) != 6 * t:
         return None
-    a = np.frombuffer(blk, dtype=np.uint8)
-    st, en = tokens(a)
-    if len(st) != 6 * t:
-        return None
+    a, st, en, first = chunk
     st6, en6 = st.reshape(t, 6), en.reshape(t, 6)
     if not ((en6[:, :2] - st6[:, :2] == 1).all() and (a[st6[:, 0]] == 102).all()
             and (a[st6[:, 1]] == 51).all()):
         return None
-    if not (np.searchsorted(st, np.frombuffer(lines._a[i:i + t], dtype=np.int32) - a0)
-            == np.arange(0, 6 * t, 6)).all():
+    if not (first == np.arange(0, 6 * t, 6)).all():
         return None                              # not six tokens on every line
     val, ok, _ = decimal_tokens(a, st6[:, 2:].ravel(), en6[:, 2:].ravel())
     if not ok.all():

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from meteor_anim.formats import pos
 from meteor_anim.formats.errors import FormatError
 from tests.conftest import real_file
+from tests.formats._mutate import mutate
 from tests.formats.test_pos import SMALL, pos_files
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
@@ -154,20 +155,5 @@ def test_random_valid_files_read_as_before(f: pos.PosFile) -> None:
 def test_random_mutations_fail_or_read_as_before(rng: random.Random, edits: int) -> None:
     """Bytes flipped, inserted or deleted: the same object or the same FormatError (line and
     message) as the previous parser, never another exception."""
-    data = bytearray(SMALL)
-    alphabet = b"0123456789.+-eE_ \t\r\n#{}\",=PpoSsBbAa\xa0\x85\x01"
-    for _ in range(edits):
-        i = rng.randrange(len(data) + 1)
-        op = rng.randrange(4)
-        if op == 0 and i < len(data):
-            data[i] = rng.choice(alphabet)
-        elif op == 1:
-            data[i:i] = bytes([rng.choice(alphabet)])
-        elif op == 2 and i < len(data):
-            del data[i]
-        else:                                     # a whole line moved
-            lines = bytes(data).split(b"\n")
-            j, k = rng.randrange(len(lines)), rng.randrange(len(lines))
-            lines.insert(k, lines.pop(j))
-            data = bytearray(b"\n".join(lines))
-    assert_same_outcome(bytes(data))
+    data = mutate(SMALL, rng, edits, b"0123456789.+-eE_ \t\r\n#{}\",=PpoSsBbAa\xa0\x85\x01", move_lines=True)
+    assert_same_outcome(data)

@@ -15,6 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from meteor_anim.formats import skc
+from tests.formats._mutate import mutate
 from meteor_anim.formats.errors import FormatError
 from tests.conftest import real_file
 from tests.formats.test_skc import REAL, _bytes, _mini, skc_files
@@ -153,18 +154,7 @@ _MINI = _bytes(_mini())
 def test_random_mutations_fail_or_read_as_before(rng: random.Random, edits: int) -> None:
     """Bytes flipped, inserted or deleted: the same object or the same FormatError (line
     and message) as the previous reader, never another exception."""
-    data = bytearray(_MINI)
-    alphabet = b"0123456789.+-eE_ \t\r\n#vVtfF\xa0\x85\x1c{}"
-    for _ in range(edits):
-        i = rng.randrange(len(data) + 1)
-        op = rng.randrange(3)
-        if op == 0 and i < len(data):
-            data[i] = rng.choice(alphabet)
-        elif op == 1:
-            data[i:i] = bytes([rng.choice(alphabet)])
-        elif i < len(data):
-            del data[i]
-    assert_same_outcome(bytes(data))
+    assert_same_outcome(mutate(_MINI, rng, edits, b"0123456789.+-eE_ \t\r\n#vVtfF\xa0\x85\x1c{}"))
 
 
 @pytest.mark.parametrize("name", REAL)
