@@ -445,10 +445,11 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
     """:func:`sample_kernel` then :func:`local_to_model_blocked` in one pass per block.
 
     Returns 0, ``1 + c`` for the first bad character (key or alpha), or ``-(1 + i)`` for
-    the first bad parent.  Blocks of FK_BLOCK characters go through ``S`` (N, 18 * FK_BLOCK),
+    the first bad parent.  Blocks of FK_BLOCK characters go through ``S`` (N, FUSED_ROWS * FK_BLOCK),
     one lane per character, row j of node n at ``S[n, j * FK_BLOCK + lane]``: rows 0..3 key
     a's rotation (then the local rotation), 4..7 key b's, 8..10 the local translation
-    (lerped while gathering), 11..14 the world rotation, 15..17 the world position.
+    (lerped while gathering), 11..14 the world rotation, 15..17 the world position, row 18
+    lane 0 the gather's full-arc gate.
 
     Keys come into the lanes through :mod:`._simd` (one vector load per lane, key and
     array, and a shuffle tree, not a scalar load and store per float).  A block's lanes past the last
@@ -459,8 +460,9 @@ def sample_to_model_kernel(parents, rot3, trans3, key_a, key_b, alpha, root_rot,
     and positions, the local pose when ``want_local``, and (C,N,4,4) model matrices when
     ``want_mat`` (:func:`._simd.scatter_matrices`, from the world rows).  ``lanes``
     (LANE_ROWS, FK_BLOCK): each lane's slerp parameters (see LANE_ROWS), ``offs``
-    (4, FK_BLOCK) int64 its key rows' offsets.  The slerp is :func:`sample_kernel`'s (the same inlined code) and the forward
-    kinematics :func:`local_to_model_blocked`'s, operation for operation.
+    (4, FK_BLOCK) int64 its key rows' offsets.  The slerp is :func:`sample_kernel`'s (the
+    same inlined code) and the forward kinematics :func:`local_to_model_blocked`'s,
+    operation for operation.
 
     Rows are flat offsets from the compile-time constant FK_BLOCK (not ``S[n, j, lane]``,
     whose runtime strides leave LLVM unable to prove that rows do not overlap): so the
