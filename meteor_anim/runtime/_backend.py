@@ -12,7 +12,9 @@ command that poses one character does in total.  So the kernels are imported laz
 reaches :data:`LOAD_BUDGET_S` (about what loading costs: a rent-or-buy rule, never worse
 than twice the better choice) numba is loaded for good.  That time is *counted*, not
 clocked: each small call adds the measured numpy cost of its work
-(:data:`NUMPY_S_PER_CALL` + elements x :data:`NUMPY_S_PER_ELEMENT`), so the switch happens at the same call in every run and the
+(:data:`NUMPY_S_PER_CALL` + elements x :data:`NUMPY_S_PER_ELEMENT`, + levels x
+:data:`NUMPY_S_PER_LEVEL` for the forward kinematics, whose numpy path takes one step per
+skeleton level whatever the batch), so the switch happens at the same call in every run and the
 same inputs give bit-identical outputs (numba and numpy differ by float32 rounding).  Asking for numba explicitly
 (``METEOR_ANIM_BACKEND=numba``, :func:`set_backend`, :func:`use_backend`) loads it at once
 and never falls back.
@@ -26,16 +28,21 @@ from types import ModuleType
 from typing import Iterator, Optional, Tuple
 
 __all__ = ["active", "available_backends", "get_backend", "set_backend", "use_backend", "kernels",
-           "load_kernels", "kernels_loaded", "BIG_WORK", "LOAD_BUDGET_S", "NUMPY_S_PER_ELEMENT"]
+           "load_kernels", "kernels_loaded", "BIG_WORK", "LOAD_BUDGET_S", "NUMPY_S_PER_ELEMENT",
+           "NUMPY_S_PER_CALL", "NUMPY_S_PER_LEVEL"]
 
 #: a call with at least this many elements (characters x nodes, poses x vertices) loads
-#: numba at once: numpy needs ~0.4 us per element, so ~40 ms, a tenth of the load cost
+#: numba at once: numpy needs ~0.3 us per element, so ~30 ms, a tenth of the load cost
 BIG_WORK = 100_000
 #: numpy seconds spent on small calls after which numba is loaded (measured load: 0.3-0.6 s)
 LOAD_BUDGET_S = 0.3
-#: measured numpy cost of small work: per element (~0.4 us) and per call (array set-up, ~30 us)
-NUMPY_S_PER_ELEMENT = 0.4e-6
-NUMPY_S_PER_CALL = 30e-6
+#: measured numpy cost of small work (P0, 36 nodes, 12 levels; 1 to 2,000 characters):
+#: per element 0.25 us (sample, blend) to 0.37 us (sample_to_model); per call ~50 us
+#: (sample, blend: array set-up); per skeleton level ~55 us (local_to_model and
+#: sample_to_model: 650 us for one character, all of it the level steps)
+NUMPY_S_PER_ELEMENT = 0.3e-6
+NUMPY_S_PER_CALL = 50e-6
+NUMPY_S_PER_LEVEL = 55e-6
 
 _K: Optional[ModuleType] = None
 _SK: Optional[ModuleType] = None   # the skinning kernels (their own module)
@@ -79,11 +86,13 @@ def kernels_loaded() -> bool:
     return _K is not None
 
 
-def kernels(work: int) -> Optional[ModuleType]:
+def kernels(work: int, levels: int = 0) -> Optional[ModuleType]:
     """The kernel module for a job of ``work`` elements, or None to run it on numpy.
 
     None when the backend is numpy, or while the kernels are not loaded and the work is
-    too small to pay for loading them (see the module docstring)."""
+    too small to pay for loading them (see the module docstring).  ``levels``: the
+    skeleton levels the job's numpy path steps through (forward kinematics), counted at
+    :data:`NUMPY_S_PER_LEVEL` each."""
     global _spent
     if active != "numba":
         return None
@@ -91,7 +100,7 @@ def kernels(work: int) -> Optional[ModuleType]:
         return _K
     if _forced or work >= BIG_WORK or _spent >= LOAD_BUDGET_S:
         return load_kernels()
-    _spent += NUMPY_S_PER_CALL + max(int(work), 0) * NUMPY_S_PER_ELEMENT
+    _spent += NUMPY_S_PER_CALL + max(int(work), 0) * NUMPY_S_PER_ELEMENT + max(int(levels), 0) * NUMPY_S_PER_LEVEL
     return None
 
 

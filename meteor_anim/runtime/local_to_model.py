@@ -1,7 +1,7 @@
 """The ``local_to_model`` job: forward kinematics from local poses to world (model-space) poses."""
 from __future__ import annotations
 
-from typing import NamedTuple, Optional
+from typing import Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -75,7 +75,7 @@ def local_to_model(parents: np.ndarray, local_rot: np.ndarray, local_trans: np.n
         else:
             rr = quat.identity(c, F32)
         has_rr = has_rt = True
-    _K = _bk.kernels(c * n)
+    _K = _bk.kernels(c * n, 0 if _bk.kernels_loaded() else len(_levels(par)))
     if _K is not None:
         if c >= _K.FK_BLOCK:
             bad = _K.local_to_model_blocked(par, local_rot, local_trans, rr, rt, has_rr, o_r, o_p, o_m, want,
@@ -92,23 +92,49 @@ def local_to_model(parents: np.ndarray, local_rot: np.ndarray, local_trans: np.n
     return ModelPose(o_r, o_p, o_m if want else None)
 
 
+def _levels(par: np.ndarray) -> List[Tuple[np.ndarray, np.ndarray]]:
+    """The nodes grouped by depth, parents-first: (node indices, their parents) per level.
+
+    The numpy path composes a whole level in one step (P0: 12 levels for 36 nodes), each
+    node with the same operations as one at a time, so the bits do not change.  Cached by
+    the parents' bytes (a character's skeleton is asked for again and again)."""
+    key = par.tobytes()
+    got = _LEVELS.get(key)
+    if got is None:
+        depth = [0] * len(par)
+        for i, p in enumerate(par.tolist()):
+            depth[i] = depth[p] + 1 if 0 <= p < i else 0   # bad parents: raised before use
+        d = np.asarray(depth)
+        got = []
+        for lv in range(int(d.max()) + 1 if len(depth) else 0):
+            idx = np.flatnonzero(d == lv)
+            got.append((idx, par[idx].astype(np.intp)))
+        if len(_LEVELS) >= 64:
+            _LEVELS.clear()
+        _LEVELS[key] = got
+    return got
+
+
+_LEVELS: Dict[bytes, List[Tuple[np.ndarray, np.ndarray]]] = {}
+
+
 def _ltm_numpy(par: np.ndarray, lr: np.ndarray, lt: np.ndarray, rr: Optional[np.ndarray],
                rt: Optional[np.ndarray], o_r: np.ndarray, o_p: np.ndarray, o_m: Optional[np.ndarray]) -> None:
     n = len(par)
     bad = (par < -1) | (par >= np.arange(n))
     if bad.any():
         _raise_parents(par, int(np.argmax(bad)))
-    for i in range(n):
-        p = int(par[i])
-        if p >= 0:
-            o_r[:, i] = quat.mul(o_r[:, p], lr[:, i])
-            o_p[:, i] = o_p[:, p] + quat.rotate(o_r[:, p], lt[:, i])
-        elif rr is not None:
-            o_r[:, i] = quat.mul(rr, lr[:, i])
-            o_p[:, i] = rt + quat.rotate(rr, lt[:, i])
+    for lv, (idx, pidx) in enumerate(_levels(par)):
+        if lv:
+            pr = o_r[:, pidx]
+            o_r[:, idx] = quat.mul(pr, lr[:, idx])
+            o_p[:, idx] = o_p[:, pidx] + quat.rotate(pr, lt[:, idx])
+        elif rr is not None and rt is not None:
+            o_r[:, idx] = quat.mul(rr[:, None], lr[:, idx])
+            o_p[:, idx] = rt[:, None] + quat.rotate(rr[:, None], lt[:, idx])
         else:
-            o_r[:, i] = lr[:, i]
-            o_p[:, i] = lt[:, i]
+            o_r[:, idx] = lr[:, idx]
+            o_p[:, idx] = lt[:, idx]
     if o_m is not None:
         o_m[..., :3, :3] = quat.to_matrix(o_r)
         o_m[..., :3, 3] = o_p

@@ -113,15 +113,21 @@ def canonical(q: ArrayLike) -> np.ndarray:
 def rotate(q: ArrayLike, v: ArrayLike) -> np.ndarray:
     """Rotate vectors ``v (..., 3)`` by unit quaternions ``q (..., 4)``; broadcasts.
 
-    Uses ``v + 2w (u x v) + 2 u x (u x v)`` (u = vector part): no matrix is built."""
+    Uses ``v + w t + u x t`` with ``t = 2 u x v`` (u = vector part): no matrix is built.
+    The cross products are written out, not ``np.cross`` (the same operations, so the same
+    bits, at a tenth of the fixed cost: the numpy forward kinematics calls this per level)."""
     q, v = _q(q), _v(v)
     dt = _float_dtype(q, v)
     q = q.astype(dt, copy=False)
     v = v.astype(dt, copy=False)
-    w = q[..., :1]
-    u = q[..., 1:]
-    t = 2 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    a, b, c = v[..., 0], v[..., 1], v[..., 2]
+    tx = 2 * (y * c - z * b)
+    ty = 2 * (z * a - x * c)
+    tz = 2 * (x * b - y * a)
+    return np.stack([a + w * tx + (y * tz - z * ty),
+                     b + w * ty + (z * tx - x * tz),
+                     c + w * tz + (x * ty - y * tx)], axis=-1)
 
 
 def nlerp(a: ArrayLike, b: ArrayLike, t: ArrayLike) -> np.ndarray:

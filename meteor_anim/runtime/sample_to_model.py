@@ -8,7 +8,7 @@ import numpy as np
 from . import _backend as _bk
 from ._checks import (F32, _bank_inputs, _contig, _ints, _key_inputs, _out, _raise_parents, _root, _scratch,
                       _shape_error)
-from .local_to_model import ModelPose, _ltm_numpy
+from .local_to_model import ModelPose, _levels, _ltm_numpy
 from .sample import _raise_sample, _sample_numpy
 
 __all__ = ["sample_to_model"]
@@ -78,7 +78,7 @@ def sample_to_model(parents: np.ndarray, rotations: np.ndarray, translations: np
             rr = _scratch("s2m_identity", (c, 4))
             rr[...] = _IDENTITY
         has_rr = has_rt = True
-    _K = _bk.kernels(c * n)
+    _K = _bk.kernels(c * n, 0 if _bk.kernels_loaded() else len(_levels(par)))
     if _K is not None:
         want_local = l_r is not None or l_t is not None
         if want_local:

@@ -74,6 +74,32 @@ def test_small_work_runs_numpy_until_big_work_loads_the_kernels():
     np.testing.assert_allclose(np.array(r["rot"], np.float32), ref.rot, atol=2e-6)
 
 
+_COUNT_PROBE = r"""
+import json, math, sys
+import numpy as np
+from meteor_anim.runtime import _backend, jobs
+par = np.array([-1, 0, 1, 2, 2, 4, 0], np.int32)      # depths 0 1 2 3 3 4 1: 5 levels
+q = np.zeros((1, 7, 4), np.float32); q[..., 0] = 1
+t = np.ones((1, 7, 3), np.float32)
+calls = 0
+while "numba" not in sys.modules and calls < 100000:
+    jobs.local_to_model(par, q, t)
+    calls += 1
+per_call = _backend.NUMPY_S_PER_CALL + 7 * _backend.NUMPY_S_PER_ELEMENT + 5 * _backend.NUMPY_S_PER_LEVEL
+print(json.dumps({"calls": calls, "expected": math.ceil(_backend.LOAD_BUDGET_S / per_call) + 1}))
+"""
+
+
+@pytest.mark.skipif("numba" not in jobs.available_backends(), reason="numba not installed")
+def test_small_forward_kinematics_is_charged_per_level():
+    """The numpy forward kinematics costs a step per skeleton level whatever the batch
+    (~55 us each: 650 us for one P0 character), so a loop of one-character calls loads
+    numba after the budget's worth of *those* costs, not of 30 us calls (before: 50x
+    later, ~20 s of numpy for a script posing one character per call)."""
+    r = json.loads(_run(_COUNT_PROBE).stdout.strip().splitlines()[-1])
+    assert r["calls"] == r["expected"]
+
+
 @pytest.mark.skipif("numba" not in jobs.available_backends(), reason="numba not installed")
 def test_explicit_numba_loads_at_once():
     code = "import sys; from meteor_anim.runtime import jobs; print('NUMBA', 'numba' in sys.modules)"

@@ -354,6 +354,32 @@ def test_local_to_model_matches_reference(backend, seed, n, c, with_root):
     assert np.array_equal(out.mat[..., 3, :], np.broadcast_to([0, 0, 0, 1], (c, n, 4)))
 
 
+@SETTINGS
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), c=st.integers(1, 4), with_root=st.booleans())
+def test_local_to_model_numpy_levels_equal_node_by_node(seed, n, c, with_root):
+    """The numpy path composes a whole skeleton level per step; node by node, with the
+    same float32 operations, gives the same bits (and roots anywhere in the order)."""
+    rng = np.random.default_rng(seed)
+    parents = rand_parents(rng, n, roots=int(rng.integers(1, 4)))
+    lr = rand_quats(rng, (c, n))
+    lt = rng.normal(scale=3, size=(c, n, 3)).astype(np.float32)
+    rr = rand_quats(rng, (c,)) if with_root else None
+    rt = rng.normal(size=(c, 3)).astype(np.float32) if with_root else None
+    wr, wp = np.empty_like(lr), np.empty_like(lt)
+    for i, p in enumerate(parents.tolist()):
+        if p >= 0:
+            wr[:, i] = quat.mul(wr[:, p], lr[:, i])
+            wp[:, i] = wp[:, p] + quat.rotate(wr[:, p], lt[:, i])
+        elif with_root:
+            wr[:, i] = quat.mul(rr, lr[:, i])
+            wp[:, i] = rt + quat.rotate(rr, lt[:, i])
+        else:
+            wr[:, i], wp[:, i] = lr[:, i], lt[:, i]
+    with jobs.use_backend("numpy"):
+        out = jobs.local_to_model(parents, lr, lt, root_rot=rr, root_trans=rt)
+    assert np.array_equal(out.rot, wr) and np.array_equal(out.pos, wp)
+
+
 @needs_numba
 @SETTINGS
 @given(seed=st.integers(0, 2**32 - 1))

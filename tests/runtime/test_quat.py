@@ -54,6 +54,22 @@ def test_rotate_agrees_with_matrix(q, v):
 
 
 @SETTINGS
+@given(unit_quats(5), vectors, st.sampled_from([np.float32, np.float64]))
+def test_rotate_is_the_cross_product_formula_bit_for_bit(q, v, dt):
+    """The written-out cross products do exactly what ``np.cross`` does (same operations,
+    same order): the numpy forward kinematics did not change a bit when it stopped
+    calling ``np.cross``."""
+    q, v = q.astype(dt), v.astype(dt)
+    u = q[..., 1:]
+    t = 2 * np.cross(u, v)
+    ref = v + q[..., :1] * t + np.cross(u, t)
+    got = quat.rotate(q, v)
+    assert got.dtype == ref.dtype and np.array_equal(got, ref)
+    assert np.array_equal(quat.rotate(q[0], v), v + q[0, :1] * (2 * np.cross(u[0], v))
+                          + np.cross(u[0], 2 * np.cross(u[0], v)))   # one quaternion, many vectors
+
+
+@SETTINGS
 @given(unit_quats(4), unit_quats(4), unit_quats(4))
 def test_mul_is_associative_and_composes_rotations(a, b, c):
     assert np.allclose(quat.mul(quat.mul(a, b), c), quat.mul(a, quat.mul(b, c)), atol=1e-12)
