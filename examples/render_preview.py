@@ -22,9 +22,12 @@ out.mkdir(exist_ok=True)
 pose = ch.playable_poses()[-1]
 sheet = contact_sheet(ch, pose.id, 8, options=PreviewOptions(size=256))
 (out / f"preview_p{number}_pose{pose.id}.png").write_bytes(png_bytes(sheet))
-# the move: 12 frames a second for one pass, small and quick (meteor-anim render ... -o x.gif does the same)
+# the move: 12 frames a second for one pass, small and quick (meteor-anim render ... -o x.gif does the same);
+# frames are drawn in threads (the same pictures as one by one) and counted as they are done
 times = move_times(ch.clip(pose.id).duration, 12)
-frames = render_frames(ch, pose.id, times, options=PreviewOptions(width=240, height=240, supersample=2))
+frames = render_frames(ch, pose.id, times, options=PreviewOptions(width=240, height=240, supersample=2),
+                       progress=lambda done, total: print(f"\rframe {done}/{total}", end="", flush=True))
+print()
 for ext in (".gif", ".mp4"):
     write_render(out / f"preview_p{number}_pose{pose.id}{ext}", frames, fps=12, overwrite=True)
 print(f"wrote {out}/preview_p{number}_rest.png, a contact sheet of pose {pose.id} ({sheet.shape[1]}x{sheet.shape[0]}) "

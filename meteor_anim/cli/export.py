@@ -4,12 +4,13 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List
 
 from ..model.folder import GameFolder
 from ..outputs.options import FORMATS, ROOT_MOTION_MODES, ExportOptions
 from ._table import emit
 from .args import add_alpha, add_character, add_lod, add_poses, at_least_one, needs, positive
+from .progress import bar, step_bar
 
 
 def register(sub: Any) -> None:
@@ -42,16 +43,6 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run_export, rules=[needs("--jobs", "--all")])
 
 
-def _bar(total: int, unit: str, quiet: bool, desc: str) -> Any:
-    """A tqdm bar on stderr, or None when quiet or stderr is not a terminal.  Its monitor
-    thread is off: the --all pool forks workers, and forking a threaded process is unsafe."""
-    if quiet or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-    tqdm.monitor_interval = 0
-    return tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, leave=False, dynamic_ncols=True)
-
-
 def _size(n: int) -> str:
     return f"{n / 1e6:.1f} MB" if n >= 100_000 else f"{n / 1e3:.1f} kB"
 
@@ -69,7 +60,7 @@ def run_export(args: argparse.Namespace) -> int:
         def tick(r: Any) -> None:
             # made on the first result, after the pool has started its workers
             if not bars:
-                bars.append(_bar(n_chars, "char", args.quiet, "export"))
+                bars.append(bar(n_chars, "char", args.quiet, "export"))
             if bars[0] is not None:
                 bars[0].update(1)
                 bars[0].set_postfix_str(f"p{r.number} {'ok' if r.ok else 'FAILED'}")
@@ -81,21 +72,11 @@ def run_export(args: argparse.Namespace) -> int:
         results = batch.results
         summary: Dict[str, Any] = batch.to_dict()
     else:
-        bar: Optional[Any] = None
-
-        def step(done: int, total: int) -> None:
-            nonlocal bar
-            if bar is None:
-                bar = _bar(total, "pose", args.quiet, f"p{args.character}")
-                if bar is None:
-                    return
-            bar.n = done
-            bar.refresh()
+        step, close = step_bar("pose", args.quiet, f"p{args.character}")
         try:
             r = export_character(args.folder, args.character, args.out, opts, progress=step)
         finally:
-            if bar is not None:
-                bar.close()
+            close()
         results = [r]
         summary = {"ok": True, "seconds": round(r.seconds, 3), "exported": [r.number], "failed": [],
                    "results": [r.to_dict()]}

@@ -10,6 +10,7 @@ from typing import Any, Dict, List, Optional, Tuple
 from ._table import emit as _emit
 from .args import CHARACTER, FRAME, POSE_ID, Rule, excludes, needs
 from .args import number as _number
+from .progress import step_bar
 
 
 def _animated(args: argparse.Namespace) -> bool:
@@ -117,10 +118,14 @@ def register(sub: Any) -> None:
                    help="output file: .png, .gif, .webp or .mp4")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.add_argument("--threads", type=_number(int, 1, 64, "--threads"), default=None, metavar="T",
+                   help="frames of a GIF/WebP/MP4 drawn at once (default: the cores, at most 4; the same "
+                        "pictures either way)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no warnings on stderr")
     p.set_defaults(func=run_render, rules=[
         needs("--sheet", "--pose"), needs("--columns", "--sheet"), needs("--source", "--frame"),
         needs("--time", "--pose"), excludes("--time", "--sheet"), _still_only("--time"),
-        _animated_only("--fps"), _animated_only("--frames"), excludes("--frames", "--sheet"),
+        _animated_only("--fps"), _animated_only("--frames"), _animated_only("--threads"), excludes("--frames", "--sheet"),
         needs("--frames", "--pose"), _even_mp4])
 
 
@@ -149,7 +154,11 @@ def run_render(args: argparse.Namespace) -> int:
         mode = {"pose": args.pose, "sheet": args.sheet}
     elif args.pose is not None and fmt in ANIMATED:
         times = move_times(ch.clip(args.pose).duration, fps, args.frames)
-        frames = render_frames(ch, args.pose, times, options=opts)
+        step, close = step_bar("frame", args.quiet, f"pose {args.pose}")
+        try:
+            frames = render_frames(ch, args.pose, times, options=opts, threads=args.threads, progress=step)
+        finally:
+            close()
         mode = {"pose": args.pose, "duration": round(float(len(times) / fps), 6)}
     else:
         if args.pose is not None:
@@ -161,7 +170,7 @@ def run_render(args: argparse.Namespace) -> int:
         frames = [render(ch, options=opts, **mode)]
     if fmt == "mp4" and (frames[0].shape[0] % 2 or frames[0].shape[1] % 2):
         frames = [np.pad(f, ((0, f.shape[0] % 2), (0, f.shape[1] % 2), (0, 0)), mode="edge") for f in frames]
-    for note in ch.notes[notes_before:]:
+    for note in ch.notes[notes_before:] if not args.quiet else ():
         print(f"meteor-anim: warning: {note}", file=sys.stderr)
     make_output_dir(args.out.parent)
     write_render(args.out, frames, fps=fps, overwrite=args.force)

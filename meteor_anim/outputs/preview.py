@@ -13,9 +13,11 @@ motion shows.
 from __future__ import annotations
 
 import io
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple, Union
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -24,7 +26,7 @@ from ..errors import MeteorError, MissingDataError
 from ..model.character import Character
 
 __all__ = ["BACKGROUND", "PreviewOptions", "render", "render_frames", "render_sequence", "contact_sheet",
-           "png_bytes", "gif_bytes", "render_to_file", "move_times"]
+           "png_bytes", "gif_bytes", "render_to_file", "move_times", "default_threads"]
 
 #: background colour (RGBA)
 BACKGROUND = (40, 44, 52, 255)
@@ -181,6 +183,7 @@ class _Scene:
         self.height = float(max(hi[1] - lo[1], 1e-6))
         self.centre_xy = centre_xy
         self._ground: Optional[Tuple[np.ndarray, np.ndarray]] = None
+        self._ground_ready: Optional[Tuple[np.ndarray, np.ndarray, bool]] = None
 
     def project(self, p: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         sx, sy = p @ self.right, p @ self.up
@@ -220,13 +223,16 @@ class _Scene:
         return np.asarray(img, np.float32) / 255.0
 
     def draw(self, p: np.ndarray, n: np.ndarray) -> np.ndarray:
-        from .raster import draw_triangles
-        g_rgb, g_depth = self.ground()
-        rgb = g_rgb.copy()
+        """The (h,w,4) uint8 picture of one skinned pose.  Thread-safe once :meth:`ground`
+        has run (the kernels release the GIL: :func:`render_frames` draws frames in threads)."""
+        from .raster import draw_triangles, finish, shade_ground
+        g_rgb, g_depth, g_any = self.ground_cached()
         zbuf = g_depth.copy()
-        if self.opt.ground and np.isfinite(g_depth).any():
-            rgb *= (1.0 - 0.45 * self.shadow(p))[..., None]
-        zbuf[:] = np.where(np.isfinite(zbuf), zbuf, np.inf)
+        if self.opt.ground and g_any:
+            rgb = np.empty_like(g_rgb)
+            shade_ground(g_rgb, self.shadow(p), rgb)
+        else:
+            rgb = g_rgb.copy()
         px, py, depth = self.project(p)
         shade = np.ascontiguousarray(0.35 + 0.65 * np.clip(n @ self.light, 0.0, 1.0))
         draw_triangles(self.tris, self.solid, px, py, depth, shade, self.uv, self.tri_tex, self.tri_mode,
@@ -235,13 +241,19 @@ class _Scene:
             far = np.argsort(-depth[self.tris[self.blend]].mean(axis=1), kind="stable")
             draw_triangles(self.tris, np.ascontiguousarray(self.blend[far]), px, py, depth, shade, self.uv,
                            self.tri_tex, self.tri_mode, self.flat, self.meta, rgb, zbuf)
-        ss = self.ss
-        if ss > 1:
-            rgb = rgb.reshape(self.h // ss, ss, self.w // ss, ss, 3).mean(axis=(1, 3))
-        out = np.empty(rgb.shape[:2] + (4,), np.uint8)
-        out[..., :3] = np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
-        out[..., 3] = 255
+        out = np.empty((self.h // self.ss, self.w // self.ss, 4), np.uint8)
+        finish(rgb, self.ss, out)
         return out
+
+    def ground_cached(self) -> Tuple[np.ndarray, np.ndarray, bool]:
+        """:meth:`ground` with its depth's non-finite values made +inf and whether any
+        floor was drawn: worked out once, not per frame."""
+        if self._ground_ready is None:
+            rgb, depth = self.ground()
+            fin = np.isfinite(depth)
+            depth = np.where(fin, depth, np.inf)
+            self._ground_ready = (rgb, depth, bool(fin.any()))
+        return self._ground_ready
 
 
 def _grid_step(height: float) -> float:
@@ -296,14 +308,54 @@ def move_times(duration: float, fps: float, frames: Optional[int] = None) -> np.
     return np.arange(n, dtype=np.float64) / float(fps)
 
 
+#: frames drawn at once by default: each holds ~100 MB of supersampled buffers at 512x512
+MAX_DEFAULT_THREADS = 4
+
+Progress = Callable[[int, int], None]
+
+
+def default_threads() -> int:
+    """Threads for drawing frames: the machine's cores, at most :data:`MAX_DEFAULT_THREADS`."""
+    return max(1, min(os.cpu_count() or 1, MAX_DEFAULT_THREADS))
+
+
+def _draw_all(sc: _Scene, p: np.ndarray, n: np.ndarray, threads: Optional[int],
+              progress: Optional[Progress]) -> List[np.ndarray]:
+    """Every frame of a scene, in order.  The drawing kernels and Pillow's blur release the
+    GIL, so frames are drawn in ``threads`` threads (default :func:`default_threads`) with
+    the same result as one by one; ``progress(done, total)`` after each frame, in order."""
+    count = len(p)
+    t = default_threads() if threads is None else int(threads)
+    if t < 1:
+        raise MeteorError(f"threads must be at least 1, not {threads}")
+    sc.ground_cached()                     # shared by every frame: made before the threads start
+    out: List[np.ndarray] = []
+    if t == 1 or count < 2:
+        frames = (sc.draw(p[i], n[i]) for i in range(count))
+        for img in frames:
+            out.append(img)
+            if progress is not None:
+                progress(len(out), count)
+        return out
+    with ThreadPoolExecutor(max_workers=min(t, count), thread_name_prefix="meteor-render") as ex:
+        for img in ex.map(lambda i: sc.draw(p[i], n[i]), range(count)):
+            out.append(img)
+            if progress is not None:
+                progress(len(out), count)
+    return out
+
+
 def render_frames(ch: Character, pose_id: int, times: Union[Sequence[float], np.ndarray], *,
-                  options: Optional[PreviewOptions] = None) -> List[np.ndarray]:
+                  options: Optional[PreviewOptions] = None, threads: Optional[int] = None,
+                  progress: Optional[Progress] = None) -> List[np.ndarray]:
     """RGBA images of pose ``pose_id`` at each play time (loops wrap at the game's loop,
-    one-shot poses hold their end), all in one framing."""
+    one-shot poses hold their end), all in one framing.  ``threads``: frames drawn at
+    once (default: the cores, at most 4; the same images either way); ``progress(done,
+    total)`` is called as frames are done."""
     opt = options or PreviewOptions()
     p, n = _skinned_many(ch, _pose_locals(ch, pose_id, times))
     sc = _scene(ch, p, opt)
-    return [sc.draw(p[i], n[i]) for i in range(len(times))]
+    return _draw_all(sc, p, n, threads, progress)
 
 
 def png_bytes(image: np.ndarray) -> bytes:
@@ -361,10 +413,12 @@ def _label(tile: np.ndarray, text: str) -> np.ndarray:
 
 def render_sequence(ch: Character, local_rot: np.ndarray, local_trans: np.ndarray, *,
                     positions: Optional[np.ndarray] = None, facing_deg: Optional[np.ndarray] = None,
-                    options: Optional[PreviewOptions] = None) -> List[np.ndarray]:
+                    options: Optional[PreviewOptions] = None, threads: Optional[int] = None,
+                    progress: Optional[Progress] = None) -> List[np.ndarray]:
     """Frames of ``ch`` at ``F`` local poses ``(F,N,4)``/``(F,N,3)`` (e.g. an action player's
     ticks), each turned by ``facing_deg[f]`` about +Z and moved to ``positions[f]`` (world,
-    native), all drawn with one framing so the travel shows.  (H,W,4) uint8 RGBA each."""
+    native), all drawn with one framing so the travel shows.  (H,W,4) uint8 RGBA each;
+    ``threads`` and ``progress`` as for :func:`render_frames`."""
     rot = np.asarray(local_rot, np.float32)
     trans = np.asarray(local_trans, np.float32)
     if rot.ndim != 3 or trans.shape != rot.shape[:2] + (3,):
@@ -382,7 +436,7 @@ def render_sequence(ch: Character, local_rot: np.ndarray, local_trans: np.ndarra
     if not np.isfinite(p).all():
         raise ValueError("render_sequence: poses or positions are not finite")
     sc = _scene(ch, p, options or PreviewOptions())
-    return [sc.draw(p[i], n[i]) for i in range(f)]
+    return _draw_all(sc, p, n, threads, progress)
 
 
 def gif_bytes(frames: Sequence[np.ndarray], fps: float) -> bytes:

@@ -15,7 +15,8 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 from numba import njit
 
-__all__ = ["MODE_OPAQUE", "MODE_MASK", "MODE_BLEND", "pack_textures", "draw_triangles", "cover_triangles"]
+__all__ = ["MODE_OPAQUE", "MODE_MASK", "MODE_BLEND", "pack_textures", "draw_triangles", "cover_triangles",
+           "shade_ground", "finish"]
 
 MODE_OPAQUE = 0
 MODE_MASK = 1
@@ -172,3 +173,38 @@ def draw_ground(rgb: np.ndarray, depth: np.ndarray, cam: np.ndarray, floor: floa
                 col = line[c] if on else base[c]
                 rgb[yy, xx, c] = bg[c] + (col - bg[c]) * fade
             depth[yy, xx] = d
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def shade_ground(ground: np.ndarray, shadow: np.ndarray, out: np.ndarray) -> None:
+    """``out = ground * (1 - 0.45 shadow)``: the floor darkened under the character, in
+    float32 as numpy did it (``rgb *= (1.0 - 0.45 * shadow)[..., None]``), in one pass
+    instead of a copy and three array temporaries."""
+    h, w = shadow.shape
+    k = np.float32(0.45)
+    one = np.float32(1.0)
+    for y in range(h):
+        for x in range(w):
+            f = one - k * shadow[y, x]
+            for c in range(3):
+                out[y, x, c] = ground[y, x, c] * f
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def finish(rgb: np.ndarray, ss: int, out: np.ndarray) -> None:
+    """The (h,w,4) uint8 picture from the (h*ss, w*ss, 3) float32 drawing: each pixel the
+    mean of its ss x ss samples (summed in float32, row by row), rounded half to even,
+    clipped to 0..255, alpha 255.  One pass; numpy's ``mean(axis=(1, 3))`` over the
+    reshaped buffer took a third of a GIF frame's time."""
+    h, w = out.shape[0], out.shape[1]
+    inv = np.float32(ss * ss)
+    for y in range(h):
+        for x in range(w):
+            for c in range(3):
+                acc = np.float32(0.0)
+                for dy in range(ss):
+                    for dx in range(ss):
+                        acc += rgb[y * ss + dy, x * ss + dx, c]
+                v = np.rint(acc / inv)
+                out[y, x, c] = np.uint8(min(max(v, np.float32(0.0)), np.float32(255.0)))
+            out[y, x, 3] = 255

@@ -10,6 +10,7 @@ import pytest
 from PIL import Image
 
 from meteor_anim.cli.main import main
+from meteor_anim.errors import MeteorError
 from meteor_anim.model import load_character
 from meteor_anim.outputs.preview import BACKGROUND, PreviewOptions, contact_sheet, move_times, render, render_frames
 
@@ -144,6 +145,37 @@ def test_frames_of_a_move_share_one_framing_and_change(synth_folder: Path):
     cx = [np.nonzero(_mask(f))[1].mean() for f in frames]
     assert cx[3] > cx[0] + 2                                 # root motion shows: same framing
     assert np.abs(frames[0].astype(int) - frames[3].astype(int)).sum() > 0
+
+
+def test_frames_drawn_in_threads_are_the_frames_drawn_one_by_one(synth_folder: Path):
+    """Frames are drawn in threads (the kernels release the GIL); the pictures are the same,
+    in order, and progress is reported once per frame, in order."""
+    ch = load_character(synth_folder, 0)
+    times = move_times(ch.clip(23).duration, 10)[:5]
+    opt = PreviewOptions(size=64, supersample=2)           # with ground and shadow
+    seen: list = []
+    one = render_frames(ch, 23, times, options=opt, threads=1)
+    many = render_frames(ch, 23, times, options=opt, threads=3, progress=lambda d, t: seen.append((d, t)))
+    assert len(one) == len(many) == 5
+    assert all(np.array_equal(a, b) for a, b in zip(one, many))
+    assert seen == [(i, 5) for i in range(1, 6)]
+    with pytest.raises(MeteorError, match="threads must be at least 1"):
+        render_frames(ch, 23, times, options=opt, threads=0)
+
+
+def test_render_threads_option_is_checked_and_animated_only(synth_folder: Path, tmp_path: Path, capsys):
+    out = tmp_path / "m.gif"
+    assert main(["render", str(synth_folder), "--character", "0", "--pose", "23", "--frames", "3",
+                 "--size", "48", "--threads", "2", "-q", "-o", str(out)]) == 0
+    assert Image.open(out).n_frames == 3
+    for bad in ("0", "65", "x"):
+        with pytest.raises(SystemExit):
+            main(["render", str(synth_folder), "--character", "0", "--pose", "23", "--threads", bad,
+                  "-o", str(tmp_path / "b.gif")])
+        assert "--threads" in capsys.readouterr().err
+    assert main(["render", str(synth_folder), "--character", "0", "--threads", "2",
+                 "-o", str(tmp_path / "still.png")]) == 2
+    assert "--threads needs --pose" in capsys.readouterr().err
 
 
 def test_sheet_tiles_carry_their_time(p0):
