@@ -333,16 +333,21 @@ def test_blend_hemisphere_zero_weights_and_single(backend):
 # --------------------------------------------------------------------------------------
 # local_to_model
 # --------------------------------------------------------------------------------------
-@pytest.mark.parametrize("backend", BACKENDS)
-@SETTINGS
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), c=st.integers(1, 6), with_root=st.booleans())
-def test_local_to_model_matches_reference(backend, seed, n, c, with_root):
-    rng = np.random.default_rng(seed)
-    parents = rand_parents(rng, n, roots=int(rng.integers(1, 3)))
+def _fk_inputs(rng: np.random.Generator, n: int, c: int, with_root: bool, max_roots: int):
+    """Random parents (1..max_roots roots), local poses and (optionally) root placements."""
+    parents = rand_parents(rng, n, roots=int(rng.integers(1, max_roots + 1)))
     lr = rand_quats(rng, (c, n))
     lt = rng.normal(scale=3, size=(c, n, 3)).astype(np.float32)
     rr = rand_quats(rng, (c,)) if with_root else None
     rt = rng.normal(size=(c, 3)).astype(np.float32) if with_root else None
+    return parents, lr, lt, rr, rt
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@SETTINGS
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), c=st.integers(1, 6), with_root=st.booleans())
+def test_local_to_model_matches_reference(backend, seed, n, c, with_root):
+    parents, lr, lt, rr, rt = _fk_inputs(np.random.default_rng(seed), n, c, with_root, max_roots=2)
     with jobs.use_backend(backend):
         out = jobs.local_to_model(parents, lr, lt, root_rot=rr, root_trans=rt, want_matrices=True)
     wr, wp = fk_reference(parents, lr, lt, rr, rt)
@@ -359,12 +364,7 @@ def test_local_to_model_matches_reference(backend, seed, n, c, with_root):
 def test_local_to_model_numpy_levels_equal_node_by_node(seed, n, c, with_root):
     """The numpy path composes a whole skeleton level per step; node by node, with the
     same float32 operations, gives the same bits (and roots anywhere in the order)."""
-    rng = np.random.default_rng(seed)
-    parents = rand_parents(rng, n, roots=int(rng.integers(1, 4)))
-    lr = rand_quats(rng, (c, n))
-    lt = rng.normal(scale=3, size=(c, n, 3)).astype(np.float32)
-    rr = rand_quats(rng, (c,)) if with_root else None
-    rt = rng.normal(size=(c, 3)).astype(np.float32) if with_root else None
+    parents, lr, lt, rr, rt = _fk_inputs(np.random.default_rng(seed), n, c, with_root, max_roots=3)
     wr, wp = np.empty_like(lr), np.empty_like(lt)
     for i, p in enumerate(parents.tolist()):
         if p >= 0:
