@@ -174,9 +174,26 @@ def test_shipped_three_is_served(server: ViewerServer, site: Site) -> None:
     assert b"/vendor/three/build/three.module.js" in site.routes["/"].body
 
 
+def test_the_cjk_font_is_served_with_its_types_in_both_modes(site: Site, data_dir: Path) -> None:
+    """Pose names are Chinese: the page links the shipped font's stylesheet, the WOFF2
+    pieces are served as font/woff2 (in --cdn mode too: they are ours), and the CSP lets
+    fonts come from this origin only."""
+    from meteor_anim.outputs.viewer import font_files
+    html = site.routes["/"].body.decode("utf-8")
+    assert '<link rel="stylesheet" href="/vendor/fonts/meteor-cjk.css">' in html and '"Meteor CJK"' in html
+    for s in (site, build_site(data_dir, 0, cdn=True)):
+        assert s.routes["/vendor/fonts/meteor-cjk.css"].content_type.startswith("text/css")
+        pieces = [r for r in font_files() if r.endswith(".woff2")]
+        assert len(pieces) > 50
+        for rel in pieces:
+            res = s.routes["/vendor/fonts/" + rel]
+            assert res.content_type == "font/woff2" and res.body[:4] == b"wOF2"
+        assert "font-src 'self';" in s.csp
+
+
 def test_cdn_is_an_explicit_opt_in_pinned_and_named_in_page_and_csp(data_dir: Path) -> None:
     s = build_site(data_dir, cdn=True)
-    assert s.cdn and not any(r.startswith("/vendor/") for r in s.routes)
+    assert s.cdn and not any(r.startswith("/vendor/three/") for r in s.routes)   # the font is ours: still served
     html = s.routes["/"].body.decode()
     assert "https://cdn.jsdelivr.net/npm/three@0.187.0/build/three.module.js" in html
     assert "from https://cdn.jsdelivr.net" in html

@@ -324,3 +324,37 @@ def test_the_generated_sample_plays_without_game_data(browser: Any, sample_folde
             p.close()
     finally:
         srv.stop()
+
+
+def test_chinese_pose_names_are_drawn_with_the_shipped_font(browser: Any, sample_folder: Path) -> None:
+    """On a machine without CJK fonts (this one) the pose names were empty boxes: the page
+    now falls back to the shipped Noto Sans SC pieces, fetching only those the names on
+    screen need, all from this server."""
+    site = build_site(sample_folder, 0)
+    srv = make_server(site, "127.0.0.1", 0)
+    srv.start()
+    try:
+        p = Page(browser, srv.url)
+        try:
+            p.ready()
+            p.page.wait_for_function("() => document.fonts.status === 'loaded'", timeout=30000)
+            faces = p.js("() => [...document.fonts].filter(f => f.family.includes('Meteor CJK'))"
+                         ".map(f => f.status)")
+            assert "loaded" in faces
+            name = p.page.locator('#poses .pose[data-id="140"]').inner_text()
+            assert "走路" in name
+            assert p.js("() => document.fonts.check('13px \"Meteor CJK\"', '走路')")
+            # real glyphs: two different characters draw differently (missing ones are the same box)
+            differ = p.js("""() => { const c = document.createElement('canvas'); c.width = 40; c.height = 40;
+                const g = c.getContext('2d'); const px = (ch) => { g.clearRect(0, 0, 40, 40);
+                  g.font = "32px 'Meteor CJK'"; g.fillText(ch, 2, 34); return g.getImageData(0, 0, 40, 40).data.join(); };
+                const a = px('走'), b = px('路'); return a !== b && /[1-9]/.test(a); }""")
+            assert differ
+            pieces = [u for u in p.requests if "/vendor/fonts/" in u and u.endswith(".woff2")]
+            assert 1 <= len(pieces) < len(faces) / 2, pieces       # only the pieces the names need
+            assert all(u.startswith(srv.url.rstrip("/")) for u in pieces)
+            assert p.errors() == []
+        finally:
+            p.close()
+    finally:
+        srv.stop()

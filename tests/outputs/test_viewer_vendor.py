@@ -80,3 +80,53 @@ def test_an_altered_file_is_refused(monkeypatch: pytest.MonkeyPatch, tmp_path: P
     core.unlink()
     with pytest.raises(MeteorError, match=r"three.core.js is missing"):
         site.vendor_files()
+
+
+# --------------------------------------------------------------------------------------
+# the CJK web font (static/vendor/fonts, made by tools/viewer/fonts.py)
+# --------------------------------------------------------------------------------------
+FONTS = VENDOR.parent / "fonts"
+
+
+def test_the_font_is_pinned_licensed_and_matches_its_manifest() -> None:
+    from meteor_anim.outputs.viewer import FONT_VERSION, font_files
+    assert (FONTS / "VERSION").read_text().strip() == FONT_VERSION
+    assert "SIL OPEN FONT LICENSE Version 1.1" in (FONTS / "LICENSE").read_text()
+    listed = dict(reversed(line.split("  ", 1)) for line in (FONTS / "SHA256SUMS").read_text().splitlines())
+    on_disk = {p.name for p in FONTS.iterdir() if p.is_file()}
+    assert on_disk == set(listed) | {"SHA256SUMS", "VERSION"}
+    for rel, digest in listed.items():
+        assert hashlib.sha256((FONTS / rel).read_bytes()).hexdigest() == digest, rel
+    assert set(font_files()) == set(listed)
+
+
+def test_the_stylesheet_names_every_shipped_piece_with_its_cjk_range() -> None:
+    """Each @font-face is the family the page asks for, points at a shipped WOFF2 (a file
+    next to the stylesheet) and covers part of the CJK blocks; every WOFF2 is used, and
+    together they cover the common hanzi (GB2312, both levels) and the pose names of the
+    generated sample, which are Big5."""
+    css = (FONTS / "meteor-cjk.css").read_text()
+    faces = re.findall(r"@font-face\s*\{(.*?)\}", css, flags=re.DOTALL)
+    woff2 = {p.name for p in FONTS.glob("*.woff2")}
+    used, covered = set(), set()
+    for body in faces:
+        assert "font-family: 'Meteor CJK';" in body
+        name = re.search(r"src: url\(([^)]+)\) format\('woff2'\);", body).group(1)
+        assert name in woff2 and "/" not in name
+        assert (FONTS / name).read_bytes()[:4] == b"wOF2"
+        used.add(name)
+        for part in re.search(r"unicode-range: ([^;]+);", body).group(1).split(","):
+            a, _, b = part.strip()[2:].partition("-")
+            covered.update(range(int(a, 16), int(b or a, 16) + 1))
+    assert used == woff2 and len(faces) == len(woff2)
+    gb2312 = set()
+    for hi in range(0xB0, 0xF8):
+        for lo in range(0xA1, 0xFF):
+            try:
+                gb2312.add(ord(bytes([hi, lo]).decode("gb2312")))
+            except UnicodeDecodeError:
+                pass
+    assert len(gb2312) == 6763 and len(gb2312 - covered) < 50
+    from meteor_anim.synthetic import POSES
+    names = "".join(p.name for p in POSES)
+    assert any(ord(c) > 0x2E80 for c in names) and all(ord(c) in covered for c in names if ord(c) > 0x2E80)

@@ -41,6 +41,10 @@ def test_wheel_in_a_fresh_venv_serves_the_viewer_offline(browser: Any, sample_fo
     for rel in ("LICENSE", "SHA256SUMS", "VERSION", "build/three.module.js", "build/three.core.js",
                 "examples/jsm/loaders/GLTFLoader.js", "examples/jsm/controls/OrbitControls.js"):
         assert vend + rel in names, rel
+    fonts = "meteor_anim/outputs/viewer/static/vendor/fonts/"
+    for rel in ("LICENSE", "SHA256SUMS", "VERSION", "meteor-cjk.css"):
+        assert fonts + rel in names, rel
+    assert sum(n.startswith(fonts) and n.endswith(".woff2") for n in names) > 50
     for rel in ("index.html", "boot.js", "viewer.js", "blend.js", "timeline.js"):
         assert "meteor_anim/outputs/viewer/static/" + rel in names, rel
 
@@ -84,6 +88,7 @@ def test_wheel_in_a_fresh_venv_serves_the_viewer_offline(browser: Any, sample_fo
             assert page.js("() => window.meteorViewer.characters()") == [0]
             assert sorted(q["id"] for q in page.js("() => window.meteorViewer.poses()")) == sorted(q.id for q in POSES)
             assert any(u.endswith("/vendor/three/build/three.core.js") for u in page.requests)
+            assert any("/vendor/fonts/" in u and u.endswith(".woff2") for u in page.requests)   # Chinese names
             assert blocked == [] and all(urlparse(u).hostname == "127.0.0.1" for u in page.requests
                                          if not u.startswith(("data:", "blob:")))
             assert page.errors() == []

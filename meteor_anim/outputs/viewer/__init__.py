@@ -7,8 +7,9 @@ each character's GLB and pose table on first use, cached by file content;
 """
 from .models import Catalogue, pose_clock, transition_fields, why_not_playable
 from .server import Resource, ViewerServer, is_loopback
-from .site import CDN_BASE, CDN_ORIGIN, THREE_VERSION, Site, build_routes, build_site, make_server, vendor_files
+from .site import (CDN_BASE, CDN_ORIGIN, FONT_VERSION, THREE_VERSION, Site, build_routes, build_site, font_files,
+                   make_server, vendor_files)
 
-__all__ = ["THREE_VERSION", "CDN_ORIGIN", "CDN_BASE", "Site", "Catalogue", "build_site", "build_routes",
+__all__ = ["THREE_VERSION", "FONT_VERSION", "font_files", "CDN_ORIGIN", "CDN_BASE", "Site", "Catalogue", "build_site", "build_routes",
            "make_server", "vendor_files", "pose_clock", "transition_fields", "why_not_playable", "Resource", "ViewerServer",
            "is_loopback"]

@@ -4,7 +4,7 @@ the CSP that allows exactly those; the models come from a :class:`~.models.Catal
 three.js is a pinned copy inside the package (``static/vendor/three``: the modules the page
 imports and the files they import, its LICENSE, ``VERSION`` and ``SHA256SUMS``), checked
 against its manifest when a site is built, so a plain ``pip install`` serves it with no
-network.  ``cdn=True`` points the import map at the same release on a CDN instead (an
+network; so is the CJK web font for the pose names (``static/vendor/fonts``, Noto Sans SC).  ``cdn=True`` points the import map at the same release on a CDN instead (an
 explicit opt-in; the page and the CSP then name that origin).
 """
 from __future__ import annotations
@@ -26,14 +26,17 @@ from .server import Resource, ViewerServer
 if TYPE_CHECKING:
     import os
 
-__all__ = ["THREE_VERSION", "CDN_ORIGIN", "CDN_BASE", "Site", "vendor_files", "build_site", "make_server",
-           "favicon_ico"]
+__all__ = ["THREE_VERSION", "FONT_VERSION", "CDN_ORIGIN", "CDN_BASE", "Site", "vendor_files", "font_files",
+           "build_site", "make_server", "favicon_ico"]
 
 #: three.js release the page is written for, shipped in static/vendor/three
 THREE_VERSION = "0.187.0"
 CDN_ORIGIN = "https://cdn.jsdelivr.net"
 CDN_BASE = f"{CDN_ORIGIN}/npm/three@{THREE_VERSION}/"
 JS_TYPE = "text/javascript; charset=utf-8"
+#: @fontsource/noto-sans-sc release shipped in static/vendor/fonts (tools/viewer/fonts.py)
+FONT_VERSION = "5.3.0"
+_FONT_TYPES = {".woff2": "font/woff2", ".css": "text/css; charset=utf-8"}
 _PAGE_FILES = ("boot.js", "viewer.js", "timeline.js", "blend.js")
 
 
@@ -41,30 +44,43 @@ def _static(name: str) -> bytes:
     return (resources.files(__package__) / "static" / name).read_bytes()
 
 
-def vendor_files() -> Dict[str, bytes]:
-    """The shipped three.js files (path under ``vendor/three/`` -> bytes), each checked
-    against ``SHA256SUMS``; a missing or altered file is a MeteorError naming it."""
-    root = resources.files(__package__) / "static" / "vendor" / "three"
+def _pinned(folder: str, what: str, want: str) -> Dict[str, bytes]:
+    """The files of ``static/vendor/<folder>`` (path under it -> bytes), each checked
+    against its ``SHA256SUMS``, and its ``VERSION`` against ``want``; a missing or
+    altered file is a MeteorError naming it."""
+    root = resources.files(__package__) / "static" / "vendor" / folder
     try:
         manifest = (root / "SHA256SUMS").read_text("ascii")
         version = (root / "VERSION").read_text("ascii").strip()
     except OSError as e:
-        raise MeteorError(f"viewer: the shipped three.js is incomplete ({e}); reinstall meteor-anim") from None
-    if version != THREE_VERSION:
-        raise MeteorError(f"viewer: shipped three.js is {version}, the page needs {THREE_VERSION}")
+        raise MeteorError(f"viewer: the shipped {what} is incomplete ({e}); reinstall meteor-anim") from None
+    if version != want:
+        raise MeteorError(f"viewer: shipped {what} is {version}, the page needs {want}")
     out: Dict[str, bytes] = {}
     for line_no, line in enumerate(manifest.splitlines(), 1):
         digest, _, rel = line.partition("  ")
         if not re.fullmatch(r"[0-9a-f]{64}", digest) or not re.fullmatch(r"[A-Za-z0-9_./-]+", rel) or ".." in rel:
-            raise MeteorError(f"viewer: vendor/three/SHA256SUMS line {line_no}: not '<sha256>  <path>'")
+            raise MeteorError(f"viewer: vendor/{folder}/SHA256SUMS line {line_no}: not '<sha256>  <path>'")
         try:
             data = (root / rel).read_bytes()
         except OSError:
-            raise MeteorError(f"viewer: vendor/three/{rel} is missing; reinstall meteor-anim") from None
+            raise MeteorError(f"viewer: vendor/{folder}/{rel} is missing; reinstall meteor-anim") from None
         if hashlib.sha256(data).hexdigest() != digest:
-            raise MeteorError(f"viewer: vendor/three/{rel} does not match its SHA-256 in SHA256SUMS")
+            raise MeteorError(f"viewer: vendor/{folder}/{rel} does not match its SHA-256 in SHA256SUMS")
         out[rel] = data
     return out
+
+
+def vendor_files() -> Dict[str, bytes]:
+    """The shipped three.js files (path under ``vendor/three/`` -> bytes), checked."""
+    return _pinned("three", "three.js", THREE_VERSION)
+
+
+def font_files() -> Dict[str, bytes]:
+    """The shipped CJK web font (path under ``vendor/fonts/`` -> bytes), checked: Noto Sans
+    SC in WOFF2 pieces with their ``unicode-range`` (``meteor-cjk.css``), so pose names
+    show on machines without CJK fonts; the browser fetches only the pieces it needs."""
+    return _pinned("fonts", "CJK font", FONT_VERSION)
 
 
 def favicon_ico() -> bytes:
@@ -136,7 +152,7 @@ def build_routes(cat: Catalogue, first: int, *, cdn: bool = False) -> Site:
     styles = "".join(" " + _hash(body) for kind, body in inline if kind == "style" and body.strip())
     extra = f" {CDN_ORIGIN}" if cdn else ""
     csp = (f"default-src 'none'; script-src 'self'{extra}{scripts}; style-src 'self'{styles}; "
-           f"img-src 'self' blob: data:; connect-src 'self' blob: data:{extra}; "
+           f"font-src 'self'; img-src 'self' blob: data:; connect-src 'self' blob: data:{extra}; "
            f"base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
     listing = {"folder": str(cat.folder.path.name), "default": int(first), "three": {"version": THREE_VERSION,
                "cdn": cdn}, "options": {"root_motion": cat.options.root_motion, "alpha": cat.options.alpha,
@@ -151,6 +167,9 @@ def build_routes(cat: Catalogue, first: int, *, cdn: bool = False) -> Site:
             routes["/" + name] = Resource(_static(name), JS_TYPE)
         except FileNotFoundError:
             continue
+    for rel, data in font_files().items():      # ours: served in --cdn mode too
+        routes["/vendor/fonts/" + rel] = Resource(data, _FONT_TYPES.get(rel[rel.rfind("."):],
+                                                                        "text/plain; charset=utf-8"))
     if not cdn:
         for rel, data in vendor_files().items():
             ctype = JS_TYPE if rel.endswith(".js") else "text/plain; charset=utf-8"
