@@ -137,6 +137,11 @@ class _Scene:
         mat_mode = np.zeros(max(len(mesh.materials), 1), np.int64)
         for i, mm in enumerate(mesh.materials):
             path = mm.texture_path if opt.textured else None
+            if opt.textured and path is None and mm.material.has_texture:
+                # not in the folder (e.g. the characters/ subfolder given without textures/)
+                note = f"character {ch.number}: texture {mm.material.texture} not found; drawn without it"
+                if note not in ch.notes:
+                    ch.notes.append(note)
             if path is not None and path not in cache:
                 try:
                     images.append(read_texture(path).rgba)

@@ -178,6 +178,25 @@ def test_render_threads_option_is_checked_and_animated_only(synth_folder: Path, 
     assert "--threads needs --pose" in capsys.readouterr().err
 
 
+def test_render_says_which_textures_it_could_not_find(sample_folder: Path, tmp_path: Path, capsys):
+    """A folder without its textures (e.g. the characters/ subfolder given instead of the
+    game folder) renders grey: the command says so, once per texture, and not with
+    --no-texture."""
+    import shutil
+    bare = tmp_path / "bare"
+    shutil.copytree(sample_folder, bare)
+    shutil.rmtree(bare / "textures")
+    args = ["render", str(bare), "--character", "0", "--size", "48", "--force"]
+    assert main(args + ["-o", str(tmp_path / "grey.png")]) == 0
+    err = capsys.readouterr().err
+    assert err.count("texture sample01.tga not found; drawn without it") == 1, err
+    assert main(args + ["--no-texture", "-o", str(tmp_path / "flat.png")]) == 0
+    assert "not found" not in capsys.readouterr().err
+    assert main(["render", str(sample_folder), "--character", "0", "--size", "48", "-o",
+                 str(tmp_path / "textured.png")]) == 0
+    assert "not found" not in capsys.readouterr().err
+
+
 def test_sheet_tiles_carry_their_time(p0):
     opt = PreviewOptions(size=128, **FLAT)
     plain = contact_sheet(p0, 20, 4, options=opt, labels=False)
