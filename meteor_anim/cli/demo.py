@@ -141,10 +141,14 @@ WALL_SCENE = {"up": "z",
               "boxes": [{"min": [-200, WALL_Y - 40, 0], "max": [200, WALL_Y, 120]}]}
 
 
-def wall_script(walk: int, jump_pose: Optional[int]) -> Dict[str, Any]:
+def wall_script(walk: int, jump_pose: Optional[int], stick: bool = False) -> Dict[str, Any]:
     """Walk forward into the wall (it stops there), turn round at 2.0 s, walk away, jump at
-    2.4 s (the game's full take-off speed, 368.8 units/s: apex 68), land, walk on."""
+    2.4 s (the game's full take-off speed, 368.8 units/s: apex 68), land, walk on.  With
+    ``stick`` the stick is held forward all along (the game's own walks move that way: their
+    frames do not move d_base)."""
     cmds: List[Dict[str, Any]] = [{"t": 0, "play": walk}, {"t": 2.0, "face_deg": 180}]
+    if stick:
+        cmds.insert(1, {"t": 0, "move": "forward"})
     if jump_pose is not None:
         cmds.append({"t": 2.4, "play": jump_pose})
     cmds.append({"t": 2.4, "jump": 368.8})
@@ -161,11 +165,15 @@ def _simulate_step(ch: Any, out: Path, character: int) -> Tuple[Path, str]:
     from ..synthetic.demo import pick_moves
     walk, _ = pick_moves(ch)
     jump = 151 if ch.poses is not None and any(p.id == 151 for p in ch.playable_poses()) else None
+    world = World.from_scene(WALL_SCENE, "wall_scene.json")
     doc = wall_script(walk, jump)
+    res = simulate(ch, check_script(doc, "wall_script.json"), world)
+    stick = max(abs(tk["position"][1]) for tk in res["ticks"]) < 1.0
+    if stick:        # the walk's frames do not move d_base (the game's do not): walk by the stick
+        doc = wall_script(walk, jump, stick=True)
+        res = simulate(ch, check_script(doc, "wall_script.json"), world)
     for name, obj in (("wall_scene.json", WALL_SCENE), ("wall_script.json", doc)):
         atomic_write_bytes(out / name, (json.dumps(obj, indent=1) + "\n").encode(), overwrite=True)
-    world = World.from_scene(WALL_SCENE, str(out / "wall_scene.json"))
-    res = simulate(ch, check_script(doc, str(out / "wall_script.json")), world)
     path = out / f"p{character}_wall_jump.json"
     atomic_write_bytes(path, (json.dumps(res, ensure_ascii=False) + "\n").encode(), overwrite=True)
     plot = out / f"p{character}_wall_jump.png"
@@ -175,10 +183,12 @@ def _simulate_step(ch: Any, out: Path, character: int) -> Tuple[Path, str]:
     apex = max(tk["position"][2] for tk in ticks)
     travel = max(abs(tk["position"][1]) for tk in ticks)
     if hit is None:
-        wall = "did not reach the wall" + (" (its frames do not move d_base)" if travel < 1.0 else "")
+        wall = "did not reach the wall" + (" (it does not move)" if travel < 1.0 else "")
     else:
         gap = abs(hit["position"][1] - WALL_Y) - float(RADIUS)
         wall = f"stopped at the wall at t = {hit['t']:.2f} s (gap {gap:.2f})"
+    if stick:
+        wall = f"walked by the stick, as the game walks (its frames do not move d_base), {wall}"
     return path, f"simulate: walk (pose {walk}) {wall}; jump apex z = {apex:.1f}; plot {plot}"
 
 

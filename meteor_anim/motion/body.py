@@ -43,6 +43,11 @@ def vertical_step(v0: float, dt: float, accel: float, lo: float, hi: float) -> T
     return (v0 + cap) * 0.5 * tc + cap * (dt - tc), cap
 
 
+def _toward_zero(v: float, d: float) -> float:
+    """``v`` moved ``d`` toward 0, not past it (the remake's ProcessFriction on one axis)."""
+    return max(0.0, v - d) if v > 0 else min(0.0, v + d)
+
+
 def friction_step(v0: float, dt: float, decel: float) -> Tuple[float, float]:
     """Exact (displacement, final speed) of one axis slowed by ``decel`` toward 0 (not past)."""
     if v0 == 0.0 or decel <= 0.0:
@@ -128,6 +133,30 @@ def climb_span(v0: Floats, dt: float, push: Floats, climb_time: float,
 
 #: the directions of a jump's horizontal speed (relative to the facing)
 JUMP_DIRECTIONS = ("forward", "back", "left", "right")
+#: the stick held for ground movement (:meth:`Body.step`'s ``move``): a direction name or
+#: (right, forward) components in [-1, 1]
+MOVE_DIRECTIONS = {"forward": (0.0, 1.0), "back": (0.0, -1.0), "left": (-1.0, 0.0), "right": (1.0, 0.0)}
+MoveInput = Union[str, Tuple[float, float]]
+
+
+def move_velocity(move: MoveInput, yaw: float, speed: float = K.MOVE_SPEED) -> Tuple[float, float]:
+    """The game's ground speed for the stick ``move`` at facing ``yaw`` (MeteorController:
+    forward ``0.135 x speed``, back and sideways ``0.045 x speed``; 135 and 45 units/s at the
+    usual 1000), as a world-space (x, y) velocity."""
+    if isinstance(move, str):
+        if move not in MOVE_DIRECTIONS:
+            raise ValueError(f"move must be one of {', '.join(MOVE_DIRECTIONS)} or (right, forward), got {move!r}")
+        sx, sy = MOVE_DIRECTIONS[move]
+    else:
+        sx, sy = (float(v) for v in move)
+        if not (-1.0 <= sx <= 1.0 and -1.0 <= sy <= 1.0):
+            raise ValueError(f"move (right, forward) components must be in [-1, 1], got {move!r}")
+    if not (math.isfinite(speed) and 0.0 <= speed <= 1.0e5):
+        raise ValueError(f"move speed must be in [0, 100000], got {speed!r}")
+    fwd = sy * speed * (K.MOVE_FORWARD if sy >= 0 else K.MOVE_OTHER)
+    side = sx * speed * K.MOVE_OTHER
+    front = facing_vector(yaw)     # the character's right is (front_y, -front_x)
+    return float(front[0] * fwd + front[1] * side), float(front[1] * fwd - front[0] * side)
 
 
 def facing_vector(yaw: float) -> np.ndarray:
@@ -233,11 +262,20 @@ class Body:
 
     # ------------------------------------------------------------------ the tick
     def step(self, dt: float, root_motion: Vec = (0.0, 0.0, 0.0), *, jump: Optional[float] = None,
-             stick: bool = True, direction: Optional[str] = None, kick: bool = False) -> TickResult:
+             stick: bool = True, direction: Optional[str] = None, kick: bool = False,
+             move: Optional[MoveInput] = None, move_speed: float = K.MOVE_SPEED) -> TickResult:
         """Advance by ``dt`` seconds with this tick's root motion (world space, already turned
         by the facing).  ``jump``: a take-off speed (``direction``: its horizontal speed, see
         :meth:`jump`); ``kick``: a wall kick (:meth:`wall_kick`); ``stick``: the stick is held
-        forward (the game needs it to start and feed a wall run)."""
+        forward (the game needs it to start and feed a wall run).
+
+        ``move``: the stick held for walking and running (:func:`move_velocity`: forward,
+        back, left, right or (right, forward)), which is how the game moves them (their
+        frames do not move ``d_base``).  On the ground (and not on a wall) it sets the
+        horizontal speed for this tick, as MeteorController does every frame the stick is
+        held: the tick moves by ``speed x dt`` and friction then takes one step off the
+        speed (so a released stick leaves the character sliding to a stop, as in the game);
+        in the air it does nothing."""
         if not (math.isfinite(dt) and 0.0 < dt <= 1.0):
             raise ValueError(f"dt must be in (0, 1] seconds, got {dt!r}")
         rx, ry, rz = (root_motion.tolist() if isinstance(root_motion, np.ndarray)
@@ -266,6 +304,10 @@ class Body:
         self._spanned = False
         if self.climbing and stick and not self.ignore_gravity:
             (dx, dy, dz), (vx, vy, vz) = self._climb_tick(dt)
+        elif move is not None and self.on_ground and not self.climbing:
+            v0[0], v0[1] = move_velocity(move, self.yaw, move_speed)
+            dx, dy, dz, vx, vy, vz = self._free(v0, dt, 0.0)     # the set speed for the whole move
+            vx, vy = _toward_zero(vx, decel * dt), _toward_zero(vy, decel * dt)   # ProcessFriction
         else:
             dx, dy, dz, vx, vy, vz = self._free(v0, dt, decel)
         res = self.controller._move(rx + dx, ry + dy, rz + dz)

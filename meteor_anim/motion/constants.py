@@ -22,6 +22,9 @@ JUMP_HEIGHT = 68.0           # JumpLimit
 JUMP_SPEED = math.sqrt(2.0 * GRAVITY * JUMP_HEIGHT)   # 368.78...: the full jump's take-off
 JUMP_FORWARD = 180.0         # JumpVelocityForward
 JUMP_OTHER = 100.0           # JumpVelocityOther
+MOVE_SPEED = 1000.0          # Attr.Speed: a character's move speed (MeteorUnit.MoveSpeed)
+MOVE_FORWARD = 0.135         # on the ground, forward: 135 units/s at MoveSpeed 1000
+MOVE_OTHER = 0.045           # on the ground, back and sideways: 45 units/s
 
 # friction (MeteorUnit.ProcessFriction)
 FRICTION = 3000.0            # groundFriction, units/s^2 on each horizontal axis

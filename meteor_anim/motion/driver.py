@@ -38,7 +38,7 @@ import numpy as np
 from ..play.mover import Moved
 from ..play import root_motion as rm
 from . import constants as K
-from .body import JUMP_DIRECTIONS, Body, TickResult
+from .body import JUMP_DIRECTIONS, Body, MoveInput, TickResult, move_velocity
 from .controller import CharacterController
 from .crowd import MotionCrowd
 from .world import Vec, World
@@ -76,6 +76,8 @@ class WorldMover:
         self._jump = np.full(int(count), np.nan)
         self._jump_dir: List[Optional[str]] = [None] * int(count)
         self._kick = np.zeros(int(count), bool)
+        self._move: List[Optional[MoveInput]] = [None] * int(count)
+        self._move_speed = np.full(int(count), K.MOVE_SPEED)
         self.snap, self.warp = bool(snap), bool(warp)
         self.turn_rate = math.radians(turn_rate_deg)
         self.max_scale, self.reach = float(max_scale), float(reach)
@@ -98,6 +100,18 @@ class WorldMover:
             raise ValueError(f"jump direction must be one of {', '.join(JUMP_DIRECTIONS)}, got {direction!r}")
         self._jump[int(char)] = speed
         self._jump_dir[int(char)] = direction
+
+    def set_move(self, char: int, move: Optional[MoveInput], speed: float = K.MOVE_SPEED) -> None:
+        """Hold the stick for walking and running (forward, back, left, right, or (right,
+        forward) in [-1, 1]; None lets go) from the next tick on: on the ground the character
+        moves at the game's speed for it (:func:`~meteor_anim.motion.body.move_velocity`: 135
+        forward, 45 otherwise, at ``speed`` 1000), through the controller like root motion.
+        The game moves its walks and runs this way; their frames do not move ``d_base``."""
+        if move is not None:
+            move_velocity(move, 0.0, speed)          # checks the direction and the speed
+            move = move if isinstance(move, str) else (float(move[0]), float(move[1]))
+        self._move[int(char)] = move
+        self._move_speed[int(char)] = float(speed)
 
     def wall_kick(self, char: int) -> None:
         """Kick off the wall on the next tick (100 away from it, 447.2 up), when on a wall run."""
@@ -139,7 +153,8 @@ class WorldMover:
             jd, kick = self._jump_dir[i], bool(self._kick[i])
             self._jump[i], self._jump_dir[i], self._kick[i] = np.nan, None, False
             was = b.climb_pose
-            r = b.step(dt, d, jump=j, direction=jd, kick=kick)
+            r = b.step(dt, d, jump=j, direction=jd, kick=kick, move=self._move[i],
+                       move_speed=float(self._move_speed[i]))
             self.last[i] = r
             if cr is not None and r.climb_pose != was:
                 _climb_pose(cr, i, r.climb_pose)

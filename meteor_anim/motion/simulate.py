@@ -5,7 +5,11 @@ The player's runner (:func:`meteor_anim.play.simulate.simulate`) with a :class:`
 ``{"t": 1.0, "jump": 368.8}`` (take-off speed; ``"direction": "forward"`` (or back, left,
 right) adds the game's horizontal jump speed, 180 forward, 100 otherwise),
 ``{"t": 1.2, "wall_kick": true}`` (off a wall run: 100 away from the wall, 447.2 up; nothing
-off a wall) and ``{"t": 2.0, "target": [x, y, z]}`` / ``{"t": 2.0, "target": null}``.  Each tick gains ``contact_normal``: the normal of the most
+off a wall), ``{"t": 2.0, "target": [x, y, z]}`` / ``{"t": 2.0, "target": null}`` and
+``{"t": 0.0, "move": "forward"}`` (the stick held for walking and running: forward, back,
+left, right or ``[right, forward]`` in [-1, 1], null to let go; optional ``"speed"``, the
+character's move speed, 1000: 135 units/s forward, 45 otherwise, on the ground; the game
+moves its walks and runs this way, their frames do not move d_base).  Each tick gains ``contact_normal``: the normal of the most
 wall-like surface the character touched in that tick (``[x, y, z]``), or null.
 ``on_ground`` and ``touching_wall`` are the controller's.
 """
@@ -22,6 +26,7 @@ from ..play.crowd import Crowd
 from ..play.script import Command, Script
 from ..play.simulate import HANDLERS
 from ..play.simulate import simulate as _play_simulate
+from . import constants as K
 from .driver import WorldMover
 from .world import World
 
@@ -43,12 +48,18 @@ def _wall_kick(crowd: Crowd, cmd: Command) -> None:
     _mover(crowd).wall_kick(0)
 
 
+def _move(crowd: Crowd, cmd: Command) -> None:
+    v = cmd.value
+    _mover(crowd).set_move(0, v if v is None or isinstance(v, str) else (float(v[0]), float(v[1])),
+                           float(cmd.extra.get("speed", K.MOVE_SPEED)))
+
+
 def _target(crowd: Crowd, cmd: Command) -> None:
     _mover(crowd).set_target(0, None if cmd.value is None else [float(v) for v in cmd.value])
 
 
 #: the player's handlers plus character motion's
-MOTION_HANDLERS = {**HANDLERS, "jump": _jump, "target": _target, "wall_kick": _wall_kick}
+MOTION_HANDLERS = {**HANDLERS, "jump": _jump, "target": _target, "wall_kick": _wall_kick, "move": _move}
 
 
 def simulate(character: Character, script: Script, world: Optional[World] = None, *,

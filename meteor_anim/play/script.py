@@ -14,8 +14,10 @@ schema is JSON Schema (checked with the ``jsonschema`` package), strict about un
 so a misspelt field is named instead of ignored; a bad script raises :class:`ScriptError`
 with one line naming the file and the field (``S.json: commands[1].t: -1 is less than the
 minimum of 0``).  ``jump`` (take-off speed, optional ``direction``: forward, back, left or
-right for the game's horizontal jump speed), ``target`` (``[x, y, z]`` or null) and
-``wall_kick`` (``true``) are character motion's; :mod:`meteor_anim.motion.simulate` handles them.
+right for the game's horizontal jump speed), ``target`` (``[x, y, z]`` or null),
+``wall_kick`` (``true``) and ``move`` (the stick for walking and running: forward, back, left,
+right, ``[right, forward]`` or null; optional ``speed``) are character motion's;
+:mod:`meteor_anim.motion.simulate` handles them.
 """
 from __future__ import annotations
 
@@ -53,6 +55,11 @@ _TARGET = {"oneOf": [{"type": "null"},
                      {"type": "array", "items": {"type": "number", "minimum": -MAX_COORD, "maximum": MAX_COORD},
                       "minItems": 3, "maxItems": 3}]}
 
+#: the stick held for ground movement: a direction, (right, forward) in [-1, 1], or null
+_MOVE = {"oneOf": [{"type": "null"}, {"enum": ["forward", "back", "left", "right"]},
+                   {"type": "array", "items": {"type": "number", "minimum": -1, "maximum": 1},
+                    "minItems": 2, "maxItems": 2}]}
+
 #: action name -> (schema of its value, the other keys it allows beside ``t``)
 ACTIONS: Dict[str, Tuple[Dict[str, Any], Dict[str, Dict[str, Any]]]] = {
     "play": (_POSE, {"blend": _BLEND, "mode": _MODE}),
@@ -61,6 +68,7 @@ ACTIONS: Dict[str, Tuple[Dict[str, Any], Dict[str, Dict[str, Any]]]] = {
     "jump": (_SPEED, {"direction": {"enum": ["forward", "back", "left", "right"]}}),
     "target": (_TARGET, {}),
     "wall_kick": ({"const": True}, {}),
+    "move": (_MOVE, {"speed": {"type": "number", "minimum": 0, "maximum": 100_000}}),
 }
 
 

@@ -70,6 +70,10 @@ def test_demo_on_a_game_folder(data_dir: Path, tmp_path: Path, capsys):
     assert main(["demo", str(data_dir), "--out", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
     assert "character 0" in out and (tmp_path / "o" / "p0.glb").exists()
+    # the game's walk does not move d_base: the demo walks it by the stick, into the wall
+    assert "walked by the stick" in out and "stopped at the wall" in out
+    script = json.loads((tmp_path / "o" / "wall_script.json").read_text(encoding="utf-8"))
+    assert {"t": 0, "move": "forward"} in script["commands"]
 
 
 def test_demo_simulate_shows_the_wall_stop_and_the_jump(demo_run):

@@ -268,3 +268,54 @@ def test_wall_kick_pushes_off_the_wall_and_up() -> None:
     top = max(t.position[2] + max(t.velocity[2], 0.0) ** 2 / (2 * K.GRAVITY) for t in ticks)
     assert top - z0 == pytest.approx(K.WALL_KICK_UP ** 2 / (2 * K.GRAVITY), abs=0.5)
     assert ticks[-1].position[1] > y0 + 50.0
+
+
+@pytest.mark.parametrize("move, fwd, side", [("forward", 135.0, 0.0), ("back", -45.0, 0.0), ("left", 0.0, -45.0),
+                                             ("right", 0.0, 45.0), ((0.5, 1.0), 135.0, 22.5),
+                                             ((-1.0, -1.0), -45.0, -45.0)])
+def test_the_stick_moves_at_the_games_ground_speed(move, fwd: float, side: float) -> None:
+    """MeteorController on the ground: 0.135 x MoveSpeed forward, 0.045 x back and sideways
+    (135 and 45 at 1000), relative to the facing; each tick moves by speed x dt, then
+    friction takes one step (3000 x dt) off the speed; let go, it slides to a stop."""
+    yaw = math.radians(30)
+    dt = 1 / 30
+    b = Body.at(world(), yaw=yaw)
+    b.step(dt)                                              # on the ground
+    front = np.array([math.sin(yaw), -math.cos(yaw)])
+    right = np.array([front[1], -front[0]])
+    want = fwd * front + side * right
+    p0 = b.position[:2].copy()
+    z0 = float(b.position[2])                               # resting on the floor (skin width above it)
+    for i in range(10):
+        r = b.step(dt, move=move)
+        assert np.allclose(r.position[:2] - p0, want * dt * (i + 1), atol=1e-9)
+        for axis in range(2):   # one friction step toward 0 per axis, not past it
+            v = want[axis]
+            assert r.velocity[axis] == pytest.approx(math.copysign(max(0.0, abs(v) - K.FRICTION * dt), v), abs=1e-9)
+        assert r.on_ground and r.position[2] == pytest.approx(z0, abs=1e-9)
+    stop = b.position[:2].copy()
+    ticks = walk(b, (0, 0, 0), 0.3, 30)                     # stick released
+    assert np.allclose(ticks[-1].velocity[:2], 0.0)
+    assert np.linalg.norm(b.position[:2] - stop) < np.linalg.norm(want) * dt
+
+
+def test_the_stick_scales_with_the_move_speed_does_nothing_in_the_air_and_stops_at_walls() -> None:
+    dt = 1 / 30
+    b = Body.at(world())
+    b.step(dt)
+    y0 = b.position[1]
+    b.step(dt, move="forward", move_speed=2000.0)
+    assert b.position[1] - y0 == pytest.approx(-270.0 * dt)
+    air = Body.at(world(), position=(0.0, 0.0, 100.0))
+    air.step(dt)
+    r = air.step(dt, move="forward")
+    assert not r.on_ground and r.velocity[0] == 0.0 and r.velocity[1] == 0.0
+    walled = Body.at(world({"min": [-300, -80, 0], "max": [300, -40, 600]}))   # front is -Y
+    walled.step(dt)
+    ys = [walled.step(dt, move="forward").position[1] for _ in range(40)]
+    assert ys[-1] == pytest.approx(-40.0 + K.RADIUS, abs=0.05) and ys[-1] == ys[-2]   # pressed, not through
+    for bad, msg in (("up", "move must be one of"), ((2.0, 0.0), r"components must be in \[-1, 1\]")):
+        with pytest.raises(ValueError, match=msg):
+            b.step(dt, move=bad)
+    with pytest.raises(ValueError, match="move speed must be in"):
+        b.step(dt, move="forward", move_speed=float("nan"))

@@ -214,3 +214,33 @@ def test_a_jump_pressed_against_a_wall_is_not_stopped_by_it(sample_character, hz
     assert rising and not any(t.flags & 2 for t in rising)          # never "above"
     assert K.POSE_CLIMB_UP in {t.climb_pose for t in ticks}
     assert max(t.position[2] for t in ticks) > 100.0
+
+
+def test_the_real_run_moves_by_the_stick_as_the_game_does(data_dir) -> None:
+    """The game's run (P0 pose 144) does not move d_base: held forward, the stick carries it at
+    135 units/s through the world (a wall stops it); let go, it slides to a stop; the crowd's
+    velocity is the stick's speed; WorldMover checks the stick."""
+    from meteor_anim.model import load_character
+    ch = load_character(data_dir, 0, with_mesh=False)
+    w = world({"min": [-500, -240, 0], "max": [500, -200, 200]})   # a wall 200 ahead (front: -Y)
+    out = simulate(ch, _script([{"t": 0, "play": 144, "blend": 0}, {"t": 0, "move": "forward"},
+                                {"t": 1.0, "move": None}, {"t": 1.5, "face_deg": 180},
+                                {"t": 1.5, "move": "forward"}], duration=3.0), w)
+    ticks = out["ticks"]
+    still = simulate(ch, _script([{"t": 0, "play": 144, "blend": 0}], duration=1.0), w)["ticks"]
+    assert max(abs(t["position"][1]) for t in still) < 1e-6          # its frames do not move it
+    t1 = next(t for t in ticks if abs(t["t"] - 0.5) < 1e-9)
+    assert t1["velocity"][1] == pytest.approx(-135.0) and t1["position"][1] == pytest.approx(-135.0 * (0.5 - 1 / 30))
+    t2 = next(t for t in ticks if abs(t["t"] - 1.4) < 1e-9)
+    assert t2["velocity"][1] == 0.0                                   # slid to a stop after letting go
+    assert not any(t["touching_wall"] for t in ticks if t["t"] < 1.5)
+    back = next(t for t in ticks if abs(t["t"] - 3.0) < 1e-9)
+    assert back["position"][1] > t2["position"][1] + 150              # turned round, ran the other way
+    near = simulate(ch, _script([{"t": 0, "play": 144, "blend": 0}, {"t": 0, "move": "forward"}], duration=2.5), w)
+    ys = [t["position"][1] for t in near["ticks"]]
+    assert min(ys) == pytest.approx(-200.0 + K.RADIUS, abs=0.05)      # stopped at the wall, not through it
+    m = WorldMover(world(), 1)
+    with pytest.raises(ValueError, match="move must be one of"):
+        m.set_move(0, "up")
+    with pytest.raises(ValueError, match="move speed"):
+        m.set_move(0, "forward", -5.0)

@@ -41,6 +41,9 @@ def test_commands_are_sorted_by_time_stably() -> None:
     ({"dt": 0.1, "duration": 1, "start": {"facing": 2}}, "start: Additional"),
     ({"dt": 0.1, "duration": 1, "extra": 1}, "script: Additional"),
     ({"dt": 1e-6, "duration": 1000}, "duration: 1000 s at dt"),
+    ({"dt": 0.1, "duration": 1, "commands": [{"t": 0, "move": "up"}]}, "commands[0].move"),
+    ({"dt": 0.1, "duration": 1, "commands": [{"t": 0, "move": [1.5, 0]}]}, "commands[0].move"),
+    ({"dt": 0.1, "duration": 1, "commands": [{"t": 0, "move": "forward", "speed": -1}]}, "commands[0].speed"),
 ])
 def test_a_bad_script_names_the_field(doc, field) -> None:
     with pytest.raises(ScriptError) as e:
@@ -87,3 +90,11 @@ def test_any_json_is_read_or_refused_with_a_script_error(doc) -> None:
         assert "\n" not in str(e)
         return
     assert s.dt > 0 and s.num_ticks >= 1
+
+
+def test_the_move_action_takes_a_direction_a_stick_or_null() -> None:
+    doc = {"dt": 0.1, "duration": 1, "commands": [{"t": 0, "move": "forward", "speed": 1200},
+                                                  {"t": 0.5, "move": [0.5, -1]}, {"t": 0.8, "move": None}]}
+    cmds = parse_script(json.dumps(doc)).commands
+    assert [(c.action, c.value) for c in cmds] == [("move", "forward"), ("move", [0.5, -1]), ("move", None)]
+    assert cmds[0].extra == {"speed": 1200}
