@@ -20,6 +20,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from . import constants as K
 from .body import Body
 from .controller import CharacterController
 from .world import Vec, World
@@ -55,13 +56,17 @@ class MotionCrowd:
 
     def step(self, dt: float, root_motion: Optional[np.ndarray] = None, jump: Optional[np.ndarray] = None,
              stick: Optional[np.ndarray] = None, *, ignore_gravity: Optional[np.ndarray] = None,
-             xz_scale: Optional[np.ndarray] = None) -> CrowdTick:
+             xz_scale: Optional[np.ndarray] = None, move: Optional[np.ndarray] = None,
+             move_speed: Optional[np.ndarray] = None) -> CrowdTick:
         """Advance every character by ``dt``.  ``root_motion`` (N, 3) world-space displacement;
         ``jump`` (N,) take-off speeds, NaN for no jump; ``stick`` (N,) bool (default held).
         The action table's flags: ``ignore_gravity`` (N,) bool, the Body's ``ignore_gravity``
         for this tick and on (True zeroes the vertical speed first; default: each body keeps
         its own); ``xz_scale`` (N,) in [0, 1], the horizontal speed is multiplied by it once,
-        before this tick's move (default 1: unchanged)."""
+        before this tick's move (default 1: unchanged).  ``move`` (N, 2): the stick held for
+        walking and running, (right, forward) in [-1, 1], a row of NaN for none (the Body's
+        ``move``: the game's ground speed, 135 forward and 45 otherwise at ``move_speed`` (N,)
+        1000)."""
         n = len(self.bodies)
         if not (math.isfinite(dt) and 0.0 < dt <= 1.0):
             raise ValueError(f"dt must be in (0, 1] seconds, got {dt!r}")
@@ -82,6 +87,22 @@ class MotionCrowd:
         if xz is not None:
             for i in np.nonzero(xz != 1.0)[0].tolist():
                 self.bodies[i].velocity[:2] *= xz[i]
+        sticks_held: list = [None] * n
+        speeds = [K.MOVE_SPEED] * n
+        if move is not None:
+            mv = np.asarray(move, dtype=np.float64)
+            if mv.shape != (n, 2):
+                raise ValueError(f"move must be ({n}, 2) (right, forward) rows, got shape {mv.shape}")
+            held = ~np.isnan(mv).any(axis=1)
+            if not (np.abs(mv[held]) <= 1.0).all():
+                raise ValueError("move components must be in [-1, 1] (NaN rows: no stick)")
+            for i in np.nonzero(held)[0].tolist():
+                sticks_held[i] = (float(mv[i, 0]), float(mv[i, 1]))
+        if move_speed is not None:
+            ms = np.asarray(move_speed, dtype=np.float64)
+            if ms.shape != (n,) or not (np.isfinite(ms) & (ms >= 0.0) & (ms <= 1.0e5)).all():
+                raise ValueError(f"move_speed must be ({n},) numbers in [0, 100000], got shape {ms.shape}")
+            speeds = ms.tolist()
         o = self._out
         rows = rm.tolist()
         jl = None if jumps is None else jumps.tolist()
@@ -91,7 +112,7 @@ class MotionCrowd:
         zero = (0.0, 0.0, 0.0)
         for i, b in enumerate(self.bodies):
             j = None if jl is None or jl[i] != jl[i] else jl[i]      # NaN: no jump
-            r = b.step(dt, rows[i], jump=j, stick=sl[i])
+            r = b.step(dt, rows[i], jump=j, stick=sl[i], move=sticks_held[i], move_speed=speeds[i])
             pos.append(r.position)
             vel.append(r.velocity)
             ground.append(r.on_ground)

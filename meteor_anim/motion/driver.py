@@ -38,7 +38,7 @@ import numpy as np
 from ..play.mover import Moved
 from ..play import root_motion as rm
 from . import constants as K
-from .body import JUMP_DIRECTIONS, Body, MoveInput, TickResult, move_velocity
+from .body import JUMP_DIRECTIONS, MOVE_DIRECTIONS, Body, MoveInput, TickResult, move_velocity
 from .controller import CharacterController
 from .crowd import MotionCrowd
 from .world import Vec, World
@@ -288,11 +288,22 @@ class CrowdMover:
         self.motion = MotionCrowd(world, [(0.0, 0.0, 0.0)] * int(count))
         self.crowd: Optional["Crowd"] = None
         self._jump = np.full(int(count), np.nan)
+        self._move = np.full((int(count), 2), np.nan)
+        self._move_speed = np.full(int(count), K.MOVE_SPEED)
         self._seen_starts: Optional[np.ndarray] = None
 
     @property
     def bodies(self) -> List[Body]:
         return self.motion.bodies
+
+    def set_move(self, char: int, move: Optional[MoveInput], speed: float = K.MOVE_SPEED) -> None:
+        """Hold the stick for walking and running (as :meth:`WorldMover.set_move`), None to let go."""
+        if move is None:
+            self._move[int(char)] = np.nan
+        else:
+            move_velocity(move, 0.0, speed)          # checks the direction and the speed
+            self._move[int(char)] = MOVE_DIRECTIONS[move] if isinstance(move, str) else (float(move[0]), float(move[1]))
+        self._move_speed[int(char)] = float(speed)
 
     def bind(self, crowd: "Crowd") -> "CrowdMover":
         """Read poses and facings from ``crowd`` (and play climb poses on it)."""
@@ -318,7 +329,8 @@ class CrowdMover:
             grav, xz = pose_flags(cr, _started(cr, self._seen_starts))
         was = [b.climb_pose for b in bodies]
         jump, self._jump = self._jump, np.full(len(bodies), np.nan)
-        tick = self.motion.step(dt, delta, jump, ignore_gravity=grav, xz_scale=xz)
+        tick = self.motion.step(dt, delta, jump, ignore_gravity=grav, xz_scale=xz, move=self._move,
+                                move_speed=self._move_speed)
         if cr is not None:
             for i, b in enumerate(bodies):
                 if b.climb_pose != was[i]:

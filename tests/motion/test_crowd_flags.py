@@ -240,3 +240,35 @@ def test_crowd_mover_bad_inputs(sample_character) -> None:
         m.bind(Crowd(sample_character, 1))
     with pytest.raises(ValueError, match=r"jump speed must be in \[0, 500\]"):
         m.jump(0, 900.0)
+
+
+def test_the_stick_moves_a_crowd_exactly_like_world_mover(p0) -> None:
+    """The stick (walking and running the game's way) through MotionCrowd: a crowd of one
+    under CrowdMover moves bit for bit like WorldMover, held, turned, let go; in a crowd of
+    three each body has its own stick and speed (NaN rows: none)."""
+    pair = _pair(p0, GAME_FLAGS, height=0.0)
+    _same(_tick(pair, [(RUN, None)]))
+    for move, speed, ticks in (("forward", 1000.0, 12), ((0.5, -1.0), 1500.0, 8), ("left", 800.0, 6), (None, 1000.0, 8)):
+        for _, m in pair:
+            m.set_move(0, move, speed)
+        for _ in range(ticks):
+            _same(_tick(pair))
+        if move == "forward":
+            assert pair[1][0].position[0, 1] == pytest.approx(-135.0 * ticks * DT)   # ran forward
+    m = CrowdMover(world(), 3)
+    cr = Crowd(p0, 3, mover=m, flags=GAME_FLAGS)
+    cr.place([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0], [200.0, 0.0, 0.0]])
+    m.bind(cr)
+    cr.play(RUN, None, blend=0)
+    m.set_move(0, "forward")
+    m.set_move(2, "forward", 2000.0)
+    cr.update(DT)
+    start = cr.position.copy()
+    for _ in range(10):
+        cr.update(DT)
+    moved = start[:, 1] - cr.position[:, 1]
+    assert moved[0] == pytest.approx(135.0 * 10 * DT) and moved[1] == 0.0 and moved[2] == pytest.approx(270.0 * 10 * DT)
+    with pytest.raises(ValueError, match=r"move \(right, forward\) components"):
+        m.set_move(1, (0.0, 3.0))
+    with pytest.raises(ValueError, match=r"move must be \(3, 2\)"):
+        m.motion.step(DT, move=np.zeros((2, 2)))
