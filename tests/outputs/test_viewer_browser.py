@@ -350,6 +350,13 @@ def test_chinese_pose_names_are_drawn_with_the_shipped_font(browser: Any, sample
                   g.font = "32px 'Meteor CJK'"; g.fillText(ch, 2, 34); return g.getImageData(0, 0, 40, 40).data.join(); };
                 const a = px('走'), b = px('路'); return a !== b && /[1-9]/.test(a); }""")
             assert differ
+            # and in the list itself: two names of two characters each look different (boxes
+            # would be the same picture; Chromium kept the boxes of the first rows drawn
+            # before their piece arrived until the page set the names again)
+            p.page.wait_for_timeout(300)
+            shots = [p.page.locator(f'#poses .pose[data-id="{i}"] > span').first.screenshot() for i in (0, 151)]
+            names = {q["id"]: q["name"] for q in p.js("() => window.meteorViewer.poses()")}
+            assert len(names[0]) == len(names[151]) == 2 and shots[0] != shots[1]
             pieces = [u for u in p.requests if "/vendor/fonts/" in u and u.endswith(".woff2")]
             assert 1 <= len(pieces) < len(faces) / 2, pieces       # only the pieces the names need
             assert all(u.startswith(srv.url.rstrip("/")) for u in pieces)

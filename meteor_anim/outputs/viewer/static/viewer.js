@@ -361,17 +361,26 @@ function fillPoseList() {
   redrawNamesWhenTheirFontIsIn(S.table);
 }
 // Chinese names fall back to the shipped 'Meteor CJK' pieces (vendor/fonts), fetched as the
-// names need them; Chromium may keep the boxes it drew for the names before their piece
-// arrived, so once every piece is in the names are set again (same text, shaped anew).
+// names need them; Chromium may keep the boxes it drew for a name before its piece arrived,
+// so each time a batch of pieces is in (and once all are) the names are set again (the same
+// text, shaped anew).
+function redrawNames() {
+  for (const el of ui.poses.querySelectorAll('.pose > span:first-of-type')) {
+    const t = el.textContent; el.textContent = ''; el.textContent = t;
+  }
+}
+let namesWatched = false;
 function redrawNamesWhenTheirFontIsIn(table) {
   const text = table.poses.map((r) => r.name || '').join('');
   if (!document.fonts || !/[\u2e80-\uffef]/.test(text)) return;
-  document.fonts.load("13px 'Meteor CJK'", text).then(() => {
-    if (S.table !== table) return;
-    for (const el of ui.poses.querySelectorAll('.pose > span:first-of-type')) {
-      const t = el.textContent; el.textContent = ''; el.textContent = t;
-    }
-  }).catch(() => {});
+  if (!namesWatched) {
+    namesWatched = true;
+    document.fonts.addEventListener('loadingdone', () => requestAnimationFrame(redrawNames));
+  }
+  document.fonts.load("13px 'Meteor CJK'", text)
+    .then(() => document.fonts.ready)
+    .then(() => { if (S.table === table) requestAnimationFrame(redrawNames); })
+    .catch(() => {});
 }
 function esc(s) { return String(s).replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' })[c]); }
 function filterPoses() {
