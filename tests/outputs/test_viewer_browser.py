@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import io
 import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Iterator, Tuple
 
 import numpy as np
 import pytest
@@ -292,76 +293,72 @@ def test_inertialization_is_the_players_and_no_transition_pops(page: Page) -> No
     assert page.errors() == []
 
 
-def test_the_generated_sample_plays_without_game_data(browser: Any, sample_folder: Path) -> None:
-    """No game files needed: the sample character's walk loops the game's way and its root
-    motion accumulates over the grid (never steps back at the loop), and its attack shows
-    every track."""
-    site = build_site(sample_folder, 0)
-    srv = make_server(site, "127.0.0.1", 0)
+@contextmanager
+def _fresh_page(browser: Any, folder: Path) -> Iterator[Tuple[Page, ViewerServer]]:
+    """A page, ready, on a server of its own for ``folder`` (character 0)."""
+    srv = make_server(build_site(folder, 0), "127.0.0.1", 0)
     srv.start()
     try:
         p = Page(browser, srv.url)
         try:
             p.ready()
-            v = "window.meteorViewer"
-            assert p.js(f"() => {v}.characters()") == [0]
-            names = {q["id"]: q["name"] for q in p.js(f"() => {v}.poses()")}
-            assert names[140] == "走路" and names[295] == "輕擊右揮"
-            p.js(f"() => {{ {v}.play(140, {{blend: 0}}); {v}.setSpeed(4); }}")
-            seen = []
-            for _ in range(8):                     # 8 x 0.25 s at speed 4: 8 s of walking, 4 cycles
-                p.page.wait_for_timeout(250)
-                seen.append((p.js(f"() => {v}.state()")["time"], p.js(f"() => {v}.overlay()")["position"]))
-            loop = next(q["loop"] for q in p.js(f"() => {v}.poses()") if q["id"] == 140)
-            assert all(loop[0] - 1e-6 <= t <= loop[1] + 1e-6 for t, _ in seen[2:])   # the game's loop
-            dist = [float(np.hypot(pos[0], pos[2])) for _, pos in seen]
-            assert all(b >= a - 1e-6 for a, b in zip(dist, dist[1:])) and dist[-1] > dist[0] + 1.0, dist
-            p.js(f"() => {{ {v}.setSpeed(1); {v}.play(295, {{blend: 0}}); }}")
-            for track in ("speed", "blend", "attacks", "next pose", "drag"):
-                assert p.page.locator(f'#tracks .track[data-track="{track}"] .span').count() >= 1, track
-            assert p.errors() == []
+            yield p, srv
         finally:
             p.close()
     finally:
         srv.stop()
+
+
+def test_the_generated_sample_plays_without_game_data(browser: Any, sample_folder: Path) -> None:
+    """No game files needed: the sample character's walk loops the game's way and its root
+    motion accumulates over the grid (never steps back at the loop), and its attack shows
+    every track."""
+    with _fresh_page(browser, sample_folder) as (p, _):
+        v = "window.meteorViewer"
+        assert p.js(f"() => {v}.characters()") == [0]
+        names = {q["id"]: q["name"] for q in p.js(f"() => {v}.poses()")}
+        assert names[140] == "走路" and names[295] == "輕擊右揮"
+        p.js(f"() => {{ {v}.play(140, {{blend: 0}}); {v}.setSpeed(4); }}")
+        seen = []
+        for _ in range(8):                     # 8 x 0.25 s at speed 4: 8 s of walking, 4 cycles
+            p.page.wait_for_timeout(250)
+            seen.append((p.js(f"() => {v}.state()")["time"], p.js(f"() => {v}.overlay()")["position"]))
+        loop = next(q["loop"] for q in p.js(f"() => {v}.poses()") if q["id"] == 140)
+        assert all(loop[0] - 1e-6 <= t <= loop[1] + 1e-6 for t, _ in seen[2:])   # the game's loop
+        dist = [float(np.hypot(pos[0], pos[2])) for _, pos in seen]
+        assert all(b >= a - 1e-6 for a, b in zip(dist, dist[1:])) and dist[-1] > dist[0] + 1.0, dist
+        p.js(f"() => {{ {v}.setSpeed(1); {v}.play(295, {{blend: 0}}); }}")
+        for track in ("speed", "blend", "attacks", "next pose", "drag"):
+            assert p.page.locator(f'#tracks .track[data-track="{track}"] .span').count() >= 1, track
+        assert p.errors() == []
 
 
 def test_chinese_pose_names_are_drawn_with_the_shipped_font(browser: Any, sample_folder: Path) -> None:
     """On a machine without CJK fonts (this one) the pose names were empty boxes: the page
     now falls back to the shipped Noto Sans SC pieces, fetching only those the names on
     screen need, all from this server."""
-    site = build_site(sample_folder, 0)
-    srv = make_server(site, "127.0.0.1", 0)
-    srv.start()
-    try:
-        p = Page(browser, srv.url)
-        try:
-            p.ready()
-            p.page.wait_for_function("() => document.fonts.status === 'loaded'", timeout=30000)
-            faces = p.js("() => [...document.fonts].filter(f => f.family.includes('Meteor CJK'))"
-                         ".map(f => f.status)")
-            assert "loaded" in faces
-            name = p.page.locator('#poses .pose[data-id="140"]').inner_text()
-            assert "走路" in name
-            assert p.js("() => document.fonts.check('13px \"Meteor CJK\"', '走路')")
-            # real glyphs: two different characters draw differently (missing ones are the same box)
-            differ = p.js("""() => { const c = document.createElement('canvas'); c.width = 40; c.height = 40;
-                const g = c.getContext('2d'); const px = (ch) => { g.clearRect(0, 0, 40, 40);
-                  g.font = "32px 'Meteor CJK'"; g.fillText(ch, 2, 34); return g.getImageData(0, 0, 40, 40).data.join(); };
-                const a = px('走'), b = px('路'); return a !== b && /[1-9]/.test(a); }""")
-            assert differ
-            # and in the list itself: two names of two characters each look different (boxes
-            # would be the same picture; Chromium kept the boxes of the first rows drawn
-            # before their piece arrived until the page set the names again)
-            p.page.wait_for_timeout(300)
-            shots = [p.page.locator(f'#poses .pose[data-id="{i}"] > span').first.screenshot() for i in (0, 151)]
-            names = {q["id"]: q["name"] for q in p.js("() => window.meteorViewer.poses()")}
-            assert len(names[0]) == len(names[151]) == 2 and shots[0] != shots[1]
-            pieces = [u for u in p.requests if "/vendor/fonts/" in u and u.endswith(".woff2")]
-            assert 1 <= len(pieces) < len(faces) / 2, pieces       # only the pieces the names need
-            assert all(u.startswith(srv.url.rstrip("/")) for u in pieces)
-            assert p.errors() == []
-        finally:
-            p.close()
-    finally:
-        srv.stop()
+    with _fresh_page(browser, sample_folder) as (p, srv):
+        p.page.wait_for_function("() => document.fonts.status === 'loaded'", timeout=30000)
+        faces = p.js("() => [...document.fonts].filter(f => f.family.includes('Meteor CJK'))"
+                     ".map(f => f.status)")
+        assert "loaded" in faces
+        name = p.page.locator('#poses .pose[data-id="140"]').inner_text()
+        assert "走路" in name
+        assert p.js("() => document.fonts.check('13px \"Meteor CJK\"', '走路')")
+        # real glyphs: two different characters draw differently (missing ones are the same box)
+        differ = p.js("""() => { const c = document.createElement('canvas'); c.width = 40; c.height = 40;
+            const g = c.getContext('2d'); const px = (ch) => { g.clearRect(0, 0, 40, 40);
+              g.font = "32px 'Meteor CJK'"; g.fillText(ch, 2, 34); return g.getImageData(0, 0, 40, 40).data.join(); };
+            const a = px('走'), b = px('路'); return a !== b && /[1-9]/.test(a); }""")
+        assert differ
+        # and in the list itself: two names of two characters each look different (boxes
+        # would be the same picture; Chromium kept the boxes of the first rows drawn
+        # before their piece arrived until the page set the names again)
+        p.page.wait_for_timeout(300)
+        shots = [p.page.locator(f'#poses .pose[data-id="{i}"] > span').first.screenshot() for i in (0, 151)]
+        names = {q["id"]: q["name"] for q in p.js("() => window.meteorViewer.poses()")}
+        assert len(names[0]) == len(names[151]) == 2 and shots[0] != shots[1]
+        pieces = [u for u in p.requests if "/vendor/fonts/" in u and u.endswith(".woff2")]
+        assert 1 <= len(pieces) < len(faces) / 2, pieces       # only the pieces the names need
+        assert all(u.startswith(srv.url.rstrip("/")) for u in pieces)
+        assert p.errors() == []

@@ -19,15 +19,13 @@ family "Meteor CJK", URLs relative to the stylesheet), the WOFF2 files, LICENSE,
 from __future__ import annotations
 
 import argparse
-import hashlib
 import re
-import shutil
-import subprocess
 import sys
-import tarfile
-import tempfile
 from pathlib import Path
-from typing import Dict, List, Tuple
+from typing import List, Tuple
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _npm import package_files, write_pinned  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 DEST = ROOT / "meteor_anim" / "outputs" / "viewer" / "static" / "vendor" / "fonts"
@@ -63,20 +61,8 @@ def main(argv: List[str]) -> int:
     ap.add_argument("--version", default="5.3.0")
     ap.add_argument("--tgz", type=Path, default=None, help="an already packed fontsource-noto-sans-sc-VERSION.tgz")
     args = ap.parse_args(argv)
-    with tempfile.TemporaryDirectory() as tmp:
-        tgz = args.tgz
-        if tgz is None:
-            subprocess.run(["npm", "pack", f"{PACKAGE}@{args.version}", "--silent"], cwd=tmp, check=True)
-            tgz = Path(tmp) / f"fontsource-noto-sans-sc-{args.version}.tgz"
-        files: Dict[str, bytes] = {}
-        with tarfile.open(tgz) as tar:
-            for m in tar.getmembers():
-                if m.isfile() and m.name.startswith("package/"):
-                    f = tar.extractfile(m)
-                    assert f is not None
-                    files[m.name[len("package/"):]] = f.read()
-    if f'"version": "{args.version}"'.encode() not in files.get("package.json", b""):
-        raise SystemExit(f"the package is not {PACKAGE} {args.version}")
+    files = package_files(f"{PACKAGE}@{args.version}", f"fontsource-noto-sans-sc-{args.version}.tgz", args.version,
+                          args.tgz)
     css = files["400.css"].decode("utf-8")
     rules: List[str] = []
     chosen: List[str] = []
@@ -97,16 +83,7 @@ def main(argv: List[str]) -> int:
     out_files = {"meteor-cjk.css": (head + "\n".join(rules)).encode("utf-8"), "LICENSE": files["LICENSE"]}
     for name in chosen:
         out_files[name] = files["files/" + name]
-    if DEST.exists():
-        shutil.rmtree(DEST)
-    DEST.mkdir(parents=True)
-    lines = []
-    for rel in sorted(out_files):
-        (DEST / rel).write_bytes(out_files[rel])
-        lines.append(f"{hashlib.sha256(out_files[rel]).hexdigest()}  {rel}\n")
-    (DEST / "VERSION").write_text(args.version + "\n", encoding="ascii")
-    (DEST / "SHA256SUMS").write_text("".join(lines), encoding="ascii")
-    total = sum(len(v) for v in out_files.values())
+    total = write_pinned(DEST, out_files, out_files, args.version)
     print(f"{PACKAGE} {args.version}: {len(chosen)} faces, {total / 1e6:.2f} MB -> {DEST.relative_to(ROOT)}")
     return 0
 

@@ -12,16 +12,14 @@ copy against that manifest, so an edited or truncated file fails the tests.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import os
 import re
-import shutil
-import subprocess
 import sys
-import tarfile
-import tempfile
 from pathlib import Path
 from typing import Dict, List
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _npm import package_files, write_pinned  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 DEST = ROOT / "meteor_anim" / "outputs" / "viewer" / "static" / "vendor" / "three"
@@ -51,33 +49,9 @@ def main(argv: List[str]) -> int:
     ap.add_argument("--version", default="0.187.0")
     ap.add_argument("--tgz", type=Path, default=None, help="an already packed three-VERSION.tgz")
     args = ap.parse_args(argv)
-    with tempfile.TemporaryDirectory() as tmp:
-        tgz = args.tgz
-        if tgz is None:
-            subprocess.run(["npm", "pack", f"three@{args.version}", "--silent"], cwd=tmp, check=True)
-            tgz = Path(tmp) / f"three-{args.version}.tgz"
-        files: Dict[str, bytes] = {}
-        with tarfile.open(tgz) as tar:
-            for m in tar.getmembers():
-                if m.isfile() and m.name.startswith("package/"):
-                    f = tar.extractfile(m)
-                    assert f is not None
-                    files[m.name[len("package/"):]] = f.read()
-    pkg = files.get("package.json", b"")
-    if f'"version": "{args.version}"'.encode() not in pkg:
-        raise SystemExit(f"the package is not three {args.version}")
+    files = package_files(f"three@{args.version}", f"three-{args.version}.tgz", args.version, args.tgz)
     chosen = closure(files) + ["LICENSE"]
-    if DEST.exists():
-        shutil.rmtree(DEST)
-    lines = []
-    for rel in sorted(chosen):
-        out = DEST / rel
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_bytes(files[rel])
-        lines.append(f"{hashlib.sha256(files[rel]).hexdigest()}  {rel}\n")
-    (DEST / "VERSION").write_text(args.version + "\n", encoding="ascii")
-    (DEST / "SHA256SUMS").write_text("".join(lines), encoding="ascii")
-    total = sum(len(files[r]) for r in chosen)
+    total = write_pinned(DEST, files, chosen, args.version)
     print(f"three {args.version}: {len(chosen)} files, {total / 1e6:.2f} MB -> {DEST.relative_to(ROOT)}")
     return 0
 
