@@ -54,3 +54,13 @@ def test_simulate_checks_the_character_number(sample_folder, tmp_path, capsys, v
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert "0..9999" in err or "whole number" in err
+
+
+def test_help_names_every_script_action(capsys) -> None:
+    """The command's description lists what a script can say (a new action must be named)."""
+    from meteor_anim.play.script import ACTIONS
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for action in ACTIONS:
+        assert action in text, action
