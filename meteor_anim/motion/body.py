@@ -139,10 +139,11 @@ MOVE_DIRECTIONS = {"forward": (0.0, 1.0), "back": (0.0, -1.0), "left": (-1.0, 0.
 MoveInput = Union[str, Tuple[float, float]]
 
 
-def move_velocity(move: MoveInput, yaw: float, speed: float = K.MOVE_SPEED) -> Tuple[float, float]:
+def move_velocity(move: MoveInput, yaw: float, speed: float = K.MOVE_SPEED, air: bool = False) -> Tuple[float, float]:
     """The game's ground speed for the stick ``move`` at facing ``yaw`` (MeteorController:
     forward ``0.135 x speed``, back and sideways ``0.045 x speed``; 135 and 45 units/s at the
-    usual 1000), as a world-space (x, y) velocity."""
+    usual 1000), as a world-space (x, y) velocity; with ``air`` the standing jump's
+    adjustment, ``0.035 x speed`` every way."""
     if isinstance(move, str):
         if move not in MOVE_DIRECTIONS:
             raise ValueError(f"move must be one of {', '.join(MOVE_DIRECTIONS)} or (right, forward), got {move!r}")
@@ -153,8 +154,8 @@ def move_velocity(move: MoveInput, yaw: float, speed: float = K.MOVE_SPEED) -> T
             raise ValueError(f"move (right, forward) components must be in [-1, 1], got {move!r}")
     if not (math.isfinite(speed) and 0.0 <= speed <= 1.0e5):
         raise ValueError(f"move speed must be in [0, 100000], got {speed!r}")
-    fwd = sy * speed * (K.MOVE_FORWARD if sy >= 0 else K.MOVE_OTHER)
-    side = sx * speed * K.MOVE_OTHER
+    fwd = sy * speed * (K.MOVE_AIR if air else K.MOVE_FORWARD if sy >= 0 else K.MOVE_OTHER)
+    side = sx * speed * (K.MOVE_AIR if air else K.MOVE_OTHER)
     front = facing_vector(yaw)     # the character's right is (front_y, -front_x)
     return float(front[0] * fwd + front[1] * side), float(front[1] * fwd - front[0] * side)
 
@@ -203,6 +204,7 @@ class Body:
     jumping: bool = False
     jump_time: float = 0.0
     can_climb: bool = False          # CheckClimb: one wall run per jump, stick held since take-off
+    can_adjust: bool = False         # CanAdjust: a jump not yet stopped by a wall may be steered once
     climb_pose: Optional[int] = None
     climb_time: float = 0.0
     climb_fall_time: float = 0.0
@@ -256,6 +258,7 @@ class Body:
         self.jumping = True
         self.jump_time = 0.0
         self.can_climb = True
+        self.can_adjust = True
         self.on_ground = False
         self.controller.grounded = False
         self.climb_pose = None
@@ -275,7 +278,8 @@ class Body:
         horizontal speed for this tick, as MeteorController does every frame the stick is
         held: the tick moves by ``speed x dt`` and friction then takes one step off the
         speed (so a released stick leaves the character sliding to a stop, as in the game);
-        in the air it does nothing."""
+        in the air it steers a standing jump once (no horizontal speed, no wall touched since
+        take-off: ``0.035 x move_speed`` toward the stick)."""
         if not (math.isfinite(dt) and 0.0 < dt <= 1.0):
             raise ValueError(f"dt must be in (0, 1] seconds, got {dt!r}")
         rx, ry, rz = (root_motion.tolist() if isinstance(root_motion, np.ndarray)
@@ -309,6 +313,9 @@ class Body:
             dx, dy, dz, vx, vy, vz = self._free(v0, dt, 0.0)     # the set speed for the whole move
             vx, vy = _toward_zero(vx, decel * dt), _toward_zero(vy, decel * dt)   # ProcessFriction
         else:
+            if (move is not None and self.jumping and self.can_adjust and v0[0] == 0.0 and v0[1] == 0.0
+                    and not (self.touching_wall or self.ceiling or self.probe_ground or self.controller.grounded)):
+                v0[0], v0[1] = move_velocity(move, self.yaw, move_speed, air=True)   # a standing jump, steered
             dx, dy, dz, vx, vy, vz = self._free(v0, dt, decel)
         res = self.controller._move(rx + dx, ry + dy, rz + dz)
         v[0], v[1], v[2] = vx, vy, vz
@@ -402,6 +409,8 @@ class Body:
         bits = int(res.flags)
         below, sides, above = bool(bits & 4), bool(bits & 1), bool(bits & 2)
         self.touching_wall = sides
+        if sides:
+            self.can_adjust = False             # a wall ends a jump's adjustment (CanAdjust)
         walls = [nn for nn in res.normals if abs(float(nn[2])) < 0.7]
         if sides and walls:
             w = min(walls, key=lambda nn: abs(float(nn[2])))

@@ -25,6 +25,7 @@ JUMP_OTHER = 100.0           # JumpVelocityOther
 MOVE_SPEED = 1000.0          # Attr.Speed: a character's move speed (MeteorUnit.MoveSpeed)
 MOVE_FORWARD = 0.135         # on the ground, forward: 135 units/s at MoveSpeed 1000
 MOVE_OTHER = 0.045           # on the ground, back and sideways: 45 units/s
+MOVE_AIR = 0.035             # a standing jump's one adjustment in the air: 35 units/s any way
 
 # friction (MeteorUnit.ProcessFriction)
 FRICTION = 3000.0            # groundFriction, units/s^2 on each horizontal axis

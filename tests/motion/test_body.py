@@ -319,3 +319,31 @@ def test_the_stick_scales_with_the_move_speed_does_nothing_in_the_air_and_stops_
             b.step(dt, move=bad)
     with pytest.raises(ValueError, match="move speed must be in"):
         b.step(dt, move="forward", move_speed=float("nan"))
+
+
+def test_the_stick_steers_a_standing_jump_once() -> None:
+    """MeteorController in the air: a jump with no horizontal speed, not yet stopped by a
+    wall, is given 0.035 x MoveSpeed (35 units/s) toward the stick, once (then it has speed);
+    a jump that already moves, or one that touched a wall, is not steered."""
+    dt = 1 / 30
+    b = Body.at(world(), yaw=0.0)
+    b.step(dt)
+    b.step(dt, jump=K.JUMP_SPEED)
+    b.step(dt)
+    r = b.step(dt, move="left")
+    assert np.allclose(r.velocity[:2], [35.0, 0.0])          # left of a character facing -Y is +X
+    r = b.step(dt, move="forward")
+    assert np.allclose(r.velocity[:2], [35.0, 0.0])          # once: it moves now, so no second steer
+    moving = Body.at(world())
+    moving.step(dt)
+    moving.step(dt, jump=K.JUMP_SPEED, direction="back")
+    r = moving.step(dt, move="forward")
+    assert np.allclose(r.velocity[:2], [0.0, K.JUMP_OTHER])   # a directed jump keeps its own speed
+    walled = Body.at(world({"min": [-300, -40, 0], "max": [300, -9.0, 600]}))   # a wall 1 unit ahead
+    walled.step(dt)
+    walled.step(dt, root_motion=(0.0, -5.0, 0.0))
+    walled.step(dt, root_motion=(0.0, -5.0, 0.0), jump=K.JUMP_SPEED, stick=False)   # up, pressed against it
+    walled.velocity[:2] = 0.0
+    assert not walled.can_adjust
+    r = walled.step(dt, move="back", stick=False)
+    assert np.allclose(r.velocity[:2], 0.0)
