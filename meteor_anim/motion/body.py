@@ -149,6 +149,8 @@ def move_velocity(move: MoveInput, yaw: float, speed: float = K.MOVE_SPEED, air:
             raise ValueError(f"move must be one of {', '.join(MOVE_DIRECTIONS)} or (right, forward), got {move!r}")
         sx, sy = MOVE_DIRECTIONS[move]
     else:
+        if len(move) != 2:
+            raise ValueError(f"move must be one of {', '.join(MOVE_DIRECTIONS)} or (right, forward), got {move!r}")
         sx, sy = (float(v) for v in move)
         if not (-1.0 <= sx <= 1.0 and -1.0 <= sy <= 1.0):
             raise ValueError(f"move (right, forward) components must be in [-1, 1], got {move!r}")

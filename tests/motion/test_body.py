@@ -314,7 +314,8 @@ def test_the_stick_scales_with_the_move_speed_does_nothing_in_the_air_and_stops_
     walled.step(dt)
     ys = [walled.step(dt, move="forward").position[1] for _ in range(40)]
     assert ys[-1] == pytest.approx(-40.0 + K.RADIUS, abs=0.05) and ys[-1] == ys[-2]   # pressed, not through
-    for bad, msg in (("up", "move must be one of"), ((2.0, 0.0), r"components must be in \[-1, 1\]")):
+    for bad, msg in (("up", "move must be one of"), ((2.0, 0.0), r"components must be in \[-1, 1\]"),
+                     ((0.0, 1.0, 0.0), "move must be one of"), ((float("nan"), 0.0), "components must be in")):
         with pytest.raises(ValueError, match=msg):
             b.step(dt, move=bad)
     with pytest.raises(ValueError, match="move speed must be in"):
