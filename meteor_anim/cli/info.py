@@ -16,17 +16,19 @@ __all__ = ["register", "file_info", "folder_info"]
 
 def register(sub: Any) -> None:
     p = sub.add_parser("info", help="describe a game file or a game folder",
-                       description="Counts of a .bnc/.skc/.amb/.pos file, or the characters of a game folder "
+                       description="Counts of a .bnc/.skc/.amb/.pos file or of the combo table characteract "
+                                   "(its groups and links), or the characters of a game folder "
                                    "with the files found, what is missing and how many poses can play.")
-    p.add_argument("path", type=Path, help="a .bnc, .skc, .amb or .pos file, or a game folder")
+    p.add_argument("path", type=Path, help="a .bnc, .skc, .amb or .pos file, a characteract, or a game folder")
     add_json(p)
     p.set_defaults(func=run_info)
 
 
 def file_info(path: Path) -> Dict[str, Any]:
     """The counts `info` reports for one file (public JSON contract)."""
+    from ..formats.files import format_of
     obj = formats.read(path)
-    ext = path.suffix.lower()[1:]
+    ext = format_of(path)
     out: Dict[str, Any] = {"format": ext, "path": str(path)}
     if ext == "bnc":
         out.update(bones=obj.num_bones, dummies=obj.num_dummies)
@@ -43,6 +45,10 @@ def file_info(path: Path) -> Dict[str, Any]:
     elif ext == "pos":
         out["poses"] = [{"id": p.id, "name": p.name, "source": p.source, "start": p.start, "end": p.end}
                         for p in obj.poses]
+    elif ext == "characteract":
+        out["counts"] = obj.counts()
+        out["groups"] = [{"row": g.row, "first": g.first, "last": g.last, "line": g.line} for g in obj.groups]
+        out["links"] = [{"pose": k.source, "targets": list(k.targets), "line": k.line} for k in obj.links]
     return out
 
 
@@ -61,7 +67,14 @@ def folder_info(path: Path) -> Dict[str, Any]:
             entry["notes"] = [str(e)]
         chars.append(entry)
     return {"format": "folder", "path": str(path), "shared_amb": None if gf.shared_amb is None else str(gf.shared_amb),
+            "characteract": None if gf.characteract is None else str(gf.characteract),
             "textures": sorted({p.name for p in gf.textures.values()}), "characters": chars}
+
+
+def _short(ids: Any, width: int = 64) -> str:
+    """A list of ids for a table cell: cut with the count said when it is long."""
+    text = ",".join(map(str, ids))
+    return text if len(text) <= width else text[:width].rsplit(",", 1)[0] + f",... ({len(ids)} in all)"
 
 
 def run_info(args: argparse.Namespace) -> int:
@@ -86,6 +99,15 @@ def run_info(args: argparse.Namespace) -> int:
     info = file_info(path)
     if info["format"] == "pos":
         human = f"{path}: {len(info['poses'])} poses\n" + render(info["poses"], ["id", "name", "source", "start", "end"])
+    elif info["format"] == "characteract":
+        c = info["counts"]
+        rows = [{"row": g["row"], "poses": str(g["first"]) if g["first"] == g["last"] else f"{g['first']}-{g['last']}",
+                 "line": g["line"]} for g in info["groups"]]
+        human = (f"{path}: combo table, {c['groups']} groups ({c['grouped_poses']} poses), {c['links']} link lines "
+                 f"({c['link_targets']} targets), {c['comment_lines']} comment lines\n"
+                 + render(rows, ["row", "poses", "line"]) + "\n\n"
+                 + render([{"pose": k["pose"], "may be followed by": _short(k["targets"]), "line": k["line"]}
+                           for k in info["links"]], ["pose", "may be followed by", "line"]))
     else:
         human = "\n".join(f"{k:15} {v}" for k, v in info.items())
     emit(info, args.json, human)

@@ -1,4 +1,5 @@
-"""Read or write any of the four formats, choosing the module by the file's extension.
+"""Read or write any of the game's formats, choosing the module by the file's extension
+(or, for the extension-less combo table ``characteract``, by its name).
 
 Every read first checks that the path is a regular file no larger than its format's
 limit, so a link to a device or a huge file is refused before a byte is read.
@@ -13,22 +14,32 @@ from typing import Any, BinaryIO, Union
 from .._atomic import atomic_write_bytes
 from ..errors import FormatError, read_error
 
-__all__ = ["read", "write", "read_bytes", "open_regular", "EXTENSIONS", "MAX_FILE_BYTES"]
+__all__ = ["read", "write", "read_bytes", "open_regular", "EXTENSIONS", "NAMES", "MAX_FILE_BYTES", "format_of"]
 
 #: extension -> module name
 EXTENSIONS = {".bnc": "bnc", ".skc": "skc", ".amb": "amb", ".pos": "pos"}
+#: whole file name (lower case) -> module name, for files without an extension of their own
+NAMES = {"characteract": "characteract", "character.act": "characteract"}
 
 
-def _module(ext: str, path: Union[str, os.PathLike, None] = None):
-    import importlib
-    name = EXTENSIONS.get(ext.lower())
+def format_of(path: Union[str, os.PathLike]) -> str:
+    """The format (module) name of ``path``: by its name first (``characteract``), then by
+    its extension; a :class:`FormatError` for anything else."""
+    p = Path(path)
+    name = NAMES.get(p.name.lower()) or EXTENSIONS.get(p.suffix.lower())
     if name is None:
-        raise FormatError(f"unknown extension {ext!r}; expected one of {', '.join(EXTENSIONS)}", path)
-    return importlib.import_module(f"{__package__}.{name}")
+        raise FormatError(f"unknown extension {p.suffix!r}; expected one of {', '.join(EXTENSIONS)} "
+                          f"or a file named {' / '.join(NAMES)}", path)
+    return name
+
+
+def _module(path: Union[str, os.PathLike]):
+    import importlib
+    return importlib.import_module(f"{__package__}.{format_of(path)}")
 
 
 #: Largest file each reader accepts (the shared character.amb is ~12 MB, text files < 1 MB).
-MAX_FILE_BYTES = {"amb": 1 << 30, "bnc": 64 << 20, "skc": 256 << 20, "pos": 64 << 20}
+MAX_FILE_BYTES = {"amb": 1 << 30, "bnc": 64 << 20, "skc": 256 << 20, "pos": 64 << 20, "characteract": 4 << 20}
 
 
 _KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
@@ -87,10 +98,11 @@ def read_bytes(path: Union[str, os.PathLike], limit: int) -> bytes:
 
 
 def read(path: Union[str, os.PathLike]) -> Any:
-    """Read a .bnc, .skc, .amb or .pos file, choosing the reader by extension."""
+    """Read a .bnc, .skc, .amb, .pos or characteract file, choosing the reader by extension
+    (by name for characteract)."""
     p = Path(path)
-    mod = _module(p.suffix, p)
-    return mod.parse(read_bytes(p, MAX_FILE_BYTES[EXTENSIONS[p.suffix.lower()]]), p)
+    mod = _module(p)
+    return mod.parse(read_bytes(p, MAX_FILE_BYTES[format_of(p)]), p)
 
 
 def write(obj: Any, path: Union[str, os.PathLike], *, overwrite: bool = True) -> Path:
@@ -103,7 +115,7 @@ def write(obj: Any, path: Union[str, os.PathLike], *, overwrite: bool = True) ->
     The folder must exist (commands create theirs with ``_atomic.make_output_dir``).
     """
     p = Path(path)
-    mod = _module(p.suffix, p)
+    mod = _module(p)
     if not isinstance(obj, mod.FILE_TYPE):
         raise TypeError(f"{p.suffix} files hold {mod.FILE_TYPE.__name__}, not {type(obj).__name__}")
     return atomic_write_bytes(p, mod.serialize(obj), overwrite=overwrite)

@@ -18,6 +18,8 @@ from ..errors import MeteorError
 LODS = ("full", "800", "300")
 TEXTURE_EXTS = (".tga", ".jpg", ".jpeg", ".png", ".bmp", ".dds")
 SHARED_AMB = "character.amb"
+#: names of the combo table (formats.characteract), any letter case
+COMBO_TABLE_NAMES = ("characteract", "character.act")
 #: Characters known to play another character's own frames (the Unity remake maps 11 -> p9.amb).
 AMB_ALIASES: Dict[int, int] = {11: 9}
 #: Deepest folder nesting we index (stops link loops and pathological trees).
@@ -62,7 +64,9 @@ class GameFolder:
 
     ``GameFolder(path).characters`` maps character number -> :class:`CharacterFiles`;
     ``shared_amb`` is ``character.amb`` (source 0) or None; ``textures`` maps lower-case
-    base name (``nm001f01``) and lower-case file name (``nm001f01.jpg``) to a path.
+    base name (``nm001f01``) and lower-case file name (``nm001f01.jpg``) to a path;
+    ``characteract`` is the combo table (shared by all characters; the first one found in
+    walking order, shallowest folder first) or None.
     """
 
     def __init__(self, path: Union[str, os.PathLike]) -> None:
@@ -72,6 +76,7 @@ class GameFolder:
         self.characters: Dict[int, CharacterFiles] = {}
         self.textures: Dict[str, Path] = {}
         self.shared_amb: Optional[Path] = None
+        self.characteract: Optional[Path] = None
         self._index()
 
     def _index(self) -> None:
@@ -85,6 +90,9 @@ class GameFolder:
                 low = fn.lower()
                 if low == SHARED_AMB:
                     self.shared_amb = self.shared_amb or p
+                    continue
+                if low in COMBO_TABLE_NAMES:
+                    self.characteract = self.characteract or p
                     continue
                 ext = os.path.splitext(low)[1]
                 if ext in TEXTURE_EXTS:
