@@ -229,15 +229,21 @@ def parse(data: bytes, path: PathArg = None) -> CharacterAct:
             continue
         # a record continues while it ends with ',' (blank and comment lines in between are
         # skipped by the game, so they belong to the record here)
-        while text.endswith(b","):
+        parts = [text]
+        last = text
+        while last.endswith(b","):          # (parts joined once: no quadratic concatenation)
             i += 1
             if i >= n:
-                raise FormatError(f"record {excerpt(text)} ends with ',' at the end of the file", path,
+                raise FormatError(f"record {excerpt(parts[0])} ends with ',' at the end of the file", path,
                                   line=start + 1)
             if i - start >= MAX_RECORD_LINES:
                 raise FormatError(f"record runs over more than {MAX_RECORD_LINES} lines", path, line=start + 1)
             _long(lines[i], path, i + 1)
-            text += _content(lines[i])
+            piece = _content(lines[i])
+            if piece:
+                parts.append(piece)
+                last = piece
+        text = b"".join(parts) if len(parts) > 1 else text
         i += 1
         kind, a, rest = _record(text, path, start + 1)
         raw = lines[start] if i == start + 1 else b"\n".join(lines[start:i])
