@@ -47,8 +47,8 @@ MAX_TARGETS = 100_000
 #: Largest file read (the game's are 7-10 KB).
 MAX_FILE_BYTES = 4 << 20
 
-_GROUP_RE = re.compile(rb"group\s*\(\s*(\d+)\s*(?:-\s*(\d+)\s*)?\)", re.IGNORECASE)
-_LINK_RE = re.compile(rb"(\d+)\s*\(([\d\s,]*)\)")
+_GROUP_RE = re.compile(rb"group[ \t]*\([ \t]*(\d+)[ \t]*(?:-[ \t]*(\d+)[ \t]*)?\)", re.IGNORECASE)
+_LINK_RE = re.compile(rb"(\d+)[ \t]*\(([\d \t,]*)\)")
 _BLANKS = b" \t\r\x0b\x0c"
 
 

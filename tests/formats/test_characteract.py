@@ -118,6 +118,8 @@ def test_an_edited_record_is_written_canonically_keeping_its_comment() -> None:
     (b"1(2)\n2(3)\x00\n", 2, "NUL"),
     (b"\xa4\x4d(1)\n", 1, "expected group"),
     (b"1(2)x\n", 1, "expected group"),
+    (b"group(1)\n25(2\r5)\n", 2, "expected group"),        # found by the fuzzer (int() took '2\r5')
+    (b"group(1\x0b)\n", 1, "expected group"),
 ])
 def test_errors_name_the_line(data: bytes, line: int, words: str) -> None:
     with pytest.raises(FormatError) as e:
