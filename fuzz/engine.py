@@ -56,13 +56,14 @@ RATIO_MIN_BYTES = 64 << 10
 #: (a whole .pos takes ~0.1 s to write) one time in four.
 ROUNDTRIP_ALWAYS_BYTES = 64 << 10
 
-TARGETS = ("bnc", "skc", "amb", "pos", "read", "bvh", "gltf")
-EXT = {"bnc": ".bnc", "skc": ".skc", "amb": ".amb", "pos": ".pos", "bvh": ".bvh", "gltf": ".glb"}
+TARGETS = ("bnc", "skc", "amb", "pos", "characteract", "read", "bvh", "gltf")
+EXT = {"bnc": ".bnc", "skc": ".skc", "amb": ".amb", "pos": ".pos", "characteract": "", "bvh": ".bvh", "gltf": ".glb"}
 SEED_FILES: Dict[str, Tuple[str, ...]] = {
     "bnc": ("P0.bnc", "P1.bnc"),
     "skc": ("p0_300.skc", "p1_300.skc", "p0_800.skc", "p1_800.skc", "p0.skc", "p1.skc"),
     "amb": ("p0.amb", "p1.amb"),
     "pos": ("P0.pos", "P1.pos"),
+    "characteract": ("characteract",),
 }
 SEED_FILES["read"] = tuple(n for t in ("bnc", "skc", "amb", "pos") for n in SEED_FILES[t])
 #: the importers' readers (meteor_anim.inputs) are seeded with files the project's own

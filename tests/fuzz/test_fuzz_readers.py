@@ -1,6 +1,6 @@
 """Bounded fuzzing of every reader (the CI slice) and the regression corpus.
 
-Each reader gets ``METEOR_FUZZ_SECONDS`` seconds (default 10; seven targets make about a
+Each reader gets ``METEOR_FUZZ_SECONDS`` seconds (default 10; eight targets make about a
 minute) of mutants of the real game files, from a fixed RNG seed.  The property is the
 one in ``fuzz/engine.py``: only FormatError escapes, at most 1 s of CPU per input,
 traced peak memory within 10x the input size plus 1 MiB, accepted files write back.
