@@ -23,7 +23,8 @@ from ..errors import MeteorError
 from ..formats.characteract import CharacterAct
 from . import controls as K
 
-__all__ = ["ComboGraph", "Choice", "select", "accepts_input", "parse_keys", "completes", "load_combos"]
+__all__ = ["ComboGraph", "Choice", "select", "accepts_input", "parse_keys", "completes", "load_combos", "move_list",
+           "check_weapon"]
 
 
 class ComboGraph:
@@ -245,3 +246,55 @@ def load_combos(path: Union[str, os.PathLike]) -> ComboGraph:
     if not isinstance(table, CharacterAct):
         raise MeteorError(f"{path}: not a combo table (characteract)")
     return ComboGraph(table, path)
+
+
+def move_list(graph: ComboGraph, *, weapon: Optional[str] = None, from_pose: Optional[int] = None,
+              anger: Optional[float] = None) -> List[Dict[str, object]]:
+    """From each pose, the moves that may follow and the keys that lead there: the data of
+    ``meteor-anim combos``.
+
+    One entry per pose (idle, then every pose with a link line, in file order; only
+    ``from_pose`` when given), each with its ``moves``: every link of the table (for idle:
+    the first pose of every group), with the move's ``row``, the ``weapons`` whose row it is,
+    the key sequences whose row list names that row (``keys`` on the ground, ``air_keys``)
+    and those that actually pick it (``picked_by``, ``picked_in_air_by``: a sequence may
+    pick another link of the same pose first).  A pose's ``weapons`` are those of its own
+    row; ``only_weapon`` names the one weapon all its links lead to, if there is one.
+    ``weapon`` keeps the moves of that weapon's
+    rows and picks as that weapon; without it each move is picked as its own row's weapon.
+    """
+    check_weapon(weapon)
+    if from_pose is not None:
+        if not graph.knows(from_pose):
+            raise MeteorError(f"pose {from_pose} is not in the combo table")
+        sources = [int(from_pose)]
+    else:
+        sources = [K.IDLE] + list(dict.fromkeys(k.source for k in graph.table.links))
+    out: List[Dict[str, object]] = []
+    for s in sources:
+        moves = []
+        for t in graph.targets(graph.lookup_pose(s)):
+            row = graph.row_of(t)
+            owners = K.row_weapons(row) if row is not None else ()
+            if weapon is not None and weapon not in owners:
+                continue
+            as_weapon = weapon if weapon is not None else (owners[0] if owners else None)
+            picked = {True: [], False: []}  # type: Dict[bool, List[str]]
+            if row is not None and (as_weapon is not None or not owners):
+                for ground in (True, False):
+                    for seq in K.KEY_SEQUENCES:
+                        if row in (seq.ground if ground else seq.air):
+                            c = select(graph, s, seq.keys, on_ground=ground, weapon=as_weapon, anger=anger)
+                            if c.pose == t:
+                                picked[ground].append(seq.keys)
+            moves.append({"pose": t, "row": row, "weapons": list(owners),
+                          "keys": [q.keys for q in K.KEY_SEQUENCES if row is not None and row in q.ground],
+                          "air_keys": [q.keys for q in K.KEY_SEQUENCES if row is not None and row in q.air],
+                          "picked_by": picked[True], "picked_in_air_by": picked[False]})
+        if moves or from_pose is not None:
+            every = {tuple(K.row_weapons(r)) for r in (graph.row_of(t) for t in graph.targets(graph.lookup_pose(s)))
+                     if r is not None}
+            only = next(iter(every))[0] if len(every) == 1 and len(next(iter(every))) == 1 else None
+            out.append({"pose": s, "row": graph.row_of(s), "weapons": list(graph.weapon_of(s)),
+                        "only_weapon": only, "moves": moves})
+    return out
