@@ -54,11 +54,11 @@ def combo_report(path: Path, number_: int, *, from_pose: Any = None, weapon: Any
     names = _names(gf, number_)
     poses = move_list(graph, weapon=weapon, from_pose=from_pose, anger=anger)
     for entry in poses:
-        entry["name"] = names.get(int(entry["pose"]), "")  # type: ignore[arg-type]
-        for m in entry["moves"]:  # type: ignore[attr-defined]
+        entry["name"] = names.get(int(entry["pose"]), "")
+        for m in entry["moves"]:
             m["name"] = names.get(m["pose"], "")
     return {"path": str(path), "characteract": str(gf.characteract), "character": number_, "weapon": weapon,
-            "counts": {"poses": len(poses), "moves": sum(len(e["moves"]) for e in poses),  # type: ignore[arg-type]
+            "counts": {"poses": len(poses), "moves": sum(len(e["moves"]) for e in poses),
                        "links": len(list(graph.links()))},
             "problems": graph.problems, "poses": poses}
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import Dict, Iterator, List, Optional, Tuple, Union
+from typing import Any, Dict, Iterator, List, Optional, Tuple, Union
 
 from ..errors import MeteorError
 from ..formats.characteract import CharacterAct
@@ -249,7 +249,7 @@ def load_combos(path: Union[str, os.PathLike]) -> ComboGraph:
 
 
 def move_list(graph: ComboGraph, *, weapon: Optional[str] = None, from_pose: Optional[int] = None,
-              anger: Optional[float] = None) -> List[Dict[str, object]]:
+              anger: Optional[float] = None) -> List[Dict[str, Any]]:
     """From each pose, the moves that may follow and the keys that lead there: the data of
     ``meteor-anim combos``.
 
@@ -270,7 +270,7 @@ def move_list(graph: ComboGraph, *, weapon: Optional[str] = None, from_pose: Opt
         sources = [int(from_pose)]
     else:
         sources = [K.IDLE] + list(dict.fromkeys(k.source for k in graph.table.links))
-    out: List[Dict[str, object]] = []
+    out: List[Dict[str, Any]] = []
     for s in sources:
         moves = []
         for t in graph.targets(graph.lookup_pose(s)):

@@ -34,8 +34,8 @@ def combo_graph_source(report: Dict[str, Any]) -> Any:
     """The ``graphviz.Digraph`` of a ``combos`` report (one weapon's moves)."""
     try:
         import graphviz
-    except ImportError as e:   # a dependency: say how to get it
-        raise MeteorError(f"--svg needs the graphviz package (pip install graphviz): {e}") from None
+    except ImportError as err:   # a dependency: say how to get it
+        raise MeteorError(f"--svg needs the graphviz package (pip install graphviz): {err}") from None
     g = graphviz.Digraph("combos", graph_attr={"rankdir": "LR", "fontname": FONT, "nodesep": "0.12",
                                                "ranksep": "0.6", "bgcolor": "white",
                                                "label": f"{report.get('weapon') or ''} combos (character "
@@ -95,7 +95,7 @@ def write_combo_svg(report: Dict[str, Any], path: Union[str, os.PathLike], *, ov
     g = combo_graph_source(report)
     try:
         svg = g.pipe(format="svg", engine="dot")
-    except Exception as e:   # graphviz.ExecutableNotFound / CalledProcessError: one line, not a traceback
-        raise OutputError(f"{path}: Graphviz failed: {str(e)[:300]}") from None
+    except Exception as err:   # graphviz.ExecutableNotFound / CalledProcessError: one line, not a traceback
+        raise OutputError(f"{path}: Graphviz failed: {str(err)[:300]}") from None
     atomic_write_bytes(path, svg, overwrite=overwrite)
     return sum(1 for line in g.body if "->" not in line and "[" in line)
