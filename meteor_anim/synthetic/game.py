@@ -98,6 +98,9 @@ def make_game_folder(src: Union[str, os.PathLike], dst: Union[str, os.PathLike],
         tdir.mkdir(exist_ok=True)
         for t in tex.iterdir():
             shutil.copyfile(t, tdir / (t.name.upper() if layout == "game" else t.name))
+    table = next((p for p in sorted(chars.iterdir()) if p.name.lower() == "characteract"), None)
+    if table is not None:                  # the combo table, re-written by our writer too
+        write(read(table), model_dir / ("CharacterAct" if layout == "game" else "characteract"))
     if shared_frames and first_bnc is not None:
         write_shared_amb(first_bnc, dst / ("Character.amb" if layout == "game" else "character.amb"),
                          shared_frames)

@@ -3,7 +3,7 @@
 ``make_sample_folder(out_dir)`` writes character 0 in the game's four formats with the
 project's own writers, plus the shared ``character.amb`` and a texture::
 
-    out_dir/P0.bnc  p0.skc  p0.amb  P0.pos  character.amb  textures/sample01.tga
+    out_dir/P0.bnc  p0.skc  p0.amb  P0.pos  character.amb  characteract  textures/sample01.tga
 
 Nothing is read from game data: names and hierarchy follow the game's skeleton, every
 number is generated.  The same seed gives the same bytes.  The poses, their frames and
@@ -24,6 +24,7 @@ from ..formats.bnc import BncFile
 from ..formats.errors import OutputError
 from ..formats.pos import PosFile
 from ..formats.skc import SkcFile
+from .combos import characteract_bytes
 from .mesh import TEXTURE_NAME, build_skc, texture_bytes
 from .motion import build_own_amb, build_shared_amb
 from .poses import build_pos
@@ -54,6 +55,7 @@ class Sample:
             f"P{number}.pos": pos_fmt.serialize(self.pos),
             "character.amb": amb_fmt.serialize(self.shared_amb),
             f"textures/{TEXTURE_NAME}": self.texture,
+            "characteract": characteract_bytes(),     # the combo table (synthetic/combos.py)
         }
 
 

@@ -36,7 +36,23 @@ def ch(sample_character):
 
 def test_folder_holds_the_four_formats_and_a_texture(sample_dir: Path):
     names = sorted(str(p.relative_to(sample_dir)) for p in sample_dir.rglob("*") if p.is_file())
-    assert names == ["P0.bnc", "P0.pos", "character.amb", "p0.amb", "p0.skc", "textures/sample01.tga"]
+    assert names == ["P0.bnc", "P0.pos", "character.amb", "characteract", "p0.amb", "p0.skc",
+                     "textures/sample01.tga"]
+
+
+def test_the_combo_table_is_j_j_j(sample_dir: Path) -> None:
+    """characteract: one row (row 1, which the key map gives J on the ground) 295-297, links
+    295 -> 296 -> 297: J from idle, then J, J (checked against the key map's facts)."""
+    from meteor_anim.formats import characteract as ca
+    from meteor_anim.model.combos import load_combos, select
+    from meteor_anim.model.controls import KEY_SEQUENCES
+    t = formats.read(sample_dir / "characteract")
+    assert isinstance(t, ca.CharacterAct) and ca.serialize(t) == (sample_dir / "characteract").read_bytes()
+    assert [(g.row, g.first, g.last) for g in t.groups] == [(1, 295, 297)]
+    assert [(k.source, k.targets) for k in t.links] == [(295, [296]), (296, [297])]
+    assert 1 in KEY_SEQUENCES[0].ground and KEY_SEQUENCES[0].keys == "J"
+    g = load_combos(sample_dir / "characteract")
+    assert [select(g, p, "J").pose for p in (0, 140, 295, 296, 297)] == [295, 295, 296, 297, -1]
 
 
 @pytest.mark.parametrize("name", ["P0.bnc", "p0.skc", "p0.amb", "character.amb", "P0.pos"])
