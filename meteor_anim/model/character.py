@@ -59,6 +59,17 @@ class Character:
     # its pose table and for the clip, which takes both from here (one check, one clock)
     _playable: Dict[tuple, Tuple[Pose, Any]] = field(default_factory=dict, repr=False)
     _timings: Dict[tuple, Tuple[Pose, Optional[PoseTiming]]] = field(default_factory=dict, repr=False)
+    _combos: List[Any] = field(default_factory=list, repr=False)
+
+    @property
+    def combos(self) -> Any:
+        """The folder's combo table as a :class:`~meteor_anim.model.combos.ComboGraph` (read
+        once, when first asked), or None when the folder has no ``characteract``."""
+        if not self._combos:
+            from .combos import load_combos
+            path = self.folder.characteract
+            self._combos.append(None if path is None else load_combos(path))
+        return self._combos[0]
 
     # poses ----------------------------------------------------------------------------
     def pose(self, pose_id: int) -> Pose:
