@@ -60,6 +60,15 @@ class MissingDataError(MeteorError, FileNotFoundError):
     """Data a request needs is not in the game folder (e.g. the shared ``character.amb``)."""
 
 
+class EditError(MeteorError, ValueError):
+    """An edit of a pose table was refused; ``field`` names the field it is about (the
+    viewer shows the message next to that field), ``""`` when it is about the whole edit."""
+
+    def __init__(self, message: str, field: str = "") -> None:
+        super().__init__(message)
+        self.field = field
+
+
 class OutputError(MeteorError, OSError):
     """An output could not be written (read-only folder, disk full, file exists)."""
 

@@ -25,7 +25,8 @@ def register(sub: Any) -> None:
     add_character(p, required=False, help="character number (with a game folder)")
     add_json(p)
     p.add_argument("--timeline", action="store_true",
-                   help="add key_times, loop_seconds, windows, entry_frame and entry_frame_after_attack")
+                   help="add key_times, loop_seconds, windows, entry_frame, entry_frame_after_attack and table "
+                        "(the pose's fields in frames, as edit-pose and the viewer's editor take them)")
     p.set_defaults(func=run_poses)
 
 
@@ -35,12 +36,14 @@ def _row(p: Any, tm: Optional[PoseTiming], playable: bool, timeline: bool) -> Di
                            "loop": None if tm is None or tm.loop is None else list(tm.loop),
                            "playable": playable}
     if timeline:
+        from ..formats.pos.edit import pose_table
         ls = None if tm is None else tm.loop_seconds
         row.update({"key_times": None if tm is None else [round(float(t), 6) for t in tm.key_times],
                     "loop_seconds": None if ls is None else [round(ls[0], 6), round(ls[1], 6)],
                     "windows": None if tm is None else tm.windows(),
                     "entry_frame": None if tm is None else tm.entry_frame,
-                    "entry_frame_after_attack": None if tm is None else tm.entry_frame_after_attack})
+                    "entry_frame_after_attack": None if tm is None else tm.entry_frame_after_attack,
+                    "table": pose_table(p)})
     return row
 
 

@@ -118,6 +118,17 @@ class Character:
             hit = self._timings[key] = (pose, tm)
         return hit[1]
 
+    def edit_limits(self) -> Tuple[Dict[int, Tuple[int, int]], List[str]]:
+        """What an edit of this character's pose table is checked against
+        (:func:`meteor_anim.formats.pos.edit.check_pose`): the first and last frame number of
+        every ``.amb`` source found, and the skeleton's bone and dummy names."""
+        spans: Dict[int, Tuple[int, int]] = {}
+        for src, amb in self.sources.items():
+            if amb is not None and amb.num_frames and amb.first_frame is not None \
+                    and amb.last_frame is not None:
+                spans[src] = (int(amb.first_frame), int(amb.last_frame))
+        return spans, list(self.skeleton.names)
+
     # reporting -------------------------------------------------------------------------
     def summary(self) -> Dict[str, object]:
         poses = list(self.poses or [])

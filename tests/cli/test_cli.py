@@ -77,7 +77,8 @@ def test_poses_of_a_pos_file_with_timeline(capsys, chars_dir: Path):
     assert code == 0 and len(rows) == 574
     r = rows[271]             # docs/timing.md's worked example
     assert set(r) == {"id", "name", "source", "start", "end", "duration", "loop", "playable", "key_times",
-                      "loop_seconds", "windows", "entry_frame", "entry_frame_after_attack"}
+                      "loop_seconds", "windows", "entry_frame", "entry_frame_after_attack", "table"}
+    assert r["table"]["start"] == r["start"] and r["table"]["next_poses"] == [{"start": 10185, "end": 10207, "time": 0.3}]
     assert r["duration"] == pytest.approx(50.75 / 30, abs=1e-6) and len(r["key_times"]) == 39
     assert r["key_times"][9] == pytest.approx(18 / 30, abs=1e-6) and r["loop"] is None and r["loop_seconds"] is None
     assert set(r["windows"]) == {"attack", "drag", "next_pose", "blend"}
