@@ -15,7 +15,7 @@ from .args import CHARACTER
 def register(sub: Any) -> None:
     p = sub.add_parser("simulate", help="play a script of moves on a character and print every tick",
                        description="Run the action player on character N with a JSON script of timed commands "
-                                   "(play, queue, face_deg, jump, wall_kick, target, move: the stick for walking and running) through a world (an endless floor by default) and print, for every tick, where the character is, "
+                                   "(play, queue, press: the game's keys such as SJ, face_deg, jump, wall_kick, target, move: the stick for walking and running) through a world (an endless floor by default) and print, for every tick, where the character is, "
                                    "what it plays, ground and wall contacts and the events (native space; see docs/player.md, docs/motion.md).")
     p.add_argument("folder", type=Path, help="game folder")
     p.add_argument("-c", "--character", type=CHARACTER, required=True, metavar="N",

@@ -23,7 +23,7 @@ from ..errors import MeteorError
 from ..formats.characteract import CharacterAct
 from . import controls as K
 
-__all__ = ["ComboGraph", "Choice", "select", "accepts_input", "parse_keys", "completes", "load_combos", "move_list",
+__all__ = ["ComboGraph", "Choice", "REASONS", "select", "accepts_input", "parse_keys", "completes", "load_combos", "move_list",
            "check_weapon"]
 
 
@@ -117,16 +117,23 @@ class ComboGraph:
         return () if r is None else K.row_weapons(r)
 
 
+#: why a press picked nothing (:attr:`Choice.code`; the player's ``press_unanswered`` events)
+REASONS = ("none", "not_in_table", "no_move", "not_this_weapon", "stance", "anger", "on_ground_only",
+           "no_weapon", "direction_only", "not_playable")
+_R = {name: i for i, name in enumerate(REASONS)}
+
+
 @dataclass(frozen=True)
 class Choice:
     """What a press picked: ``pose`` (-1: nothing), the row and key sequence that picked it,
-    the anger it costs, or ``reason`` why nothing was picked."""
+    the anger it costs, or ``reason`` why nothing was picked (and its :data:`REASONS` code)."""
 
     pose: int
     row: int = 0
     keys: str = ""
     anger: int = 0
     reason: str = ""
+    code: int = 0
 
     def __bool__(self) -> bool:
         return self.pose >= 0
@@ -159,17 +166,18 @@ def completes(sequence: str, keys: str) -> bool:
     return i == len(sequence) - 1
 
 
-def _weapon_row(weapon: Optional[str], row: int, anger: Optional[float], stance: int) -> Tuple[bool, int, str]:
+def _weapon_row(weapon: Optional[str], row: int, anger: Optional[float],
+                stance: int) -> Tuple[bool, int, str, int]:
     if weapon is None:
-        return True, 0, ""
+        return True, 0, "", 0
     spec = K.WEAPON_ROWS[weapon].get(row)
     if spec is None:
-        return False, 0, f"row {row} is not the {weapon}'s"
+        return False, 0, f"row {row} is not the {weapon}'s", _R["not_this_weapon"]
     if spec.stance is not None and spec.stance != stance:
-        return False, 0, f"row {row} needs the {weapon}'s stance {spec.stance}"
+        return False, 0, f"row {row} needs the {weapon}'s stance {spec.stance}", _R["stance"]
     if anger is not None and spec.anger and anger < spec.anger:
-        return False, spec.anger, f"row {row} costs {spec.anger} anger, {anger:g} left"
-    return True, spec.anger, ""
+        return False, spec.anger, f"row {row} costs {spec.anger} anger, {anger:g} left", _R["anger"]
+    return True, spec.anger, "", 0
 
 
 def check_weapon(weapon: Optional[str]) -> Optional[str]:
@@ -196,19 +204,20 @@ def select(graph: ComboGraph, pose: int, keys: str, *, on_ground: bool = True, w
     last = k[-1]
     if last == K.JUMP:
         if not on_ground:
-            return Choice(-1, keys=k, reason="a jump starts on the ground")
+            return Choice(-1, keys=k, reason="a jump starts on the ground", code=_R["on_ground_only"])
         dirs = [c for c in k[:-1] if c in K.DIRECTIONS]
-        return Choice(K.JUMP_POSES[dirs[-1] if dirs else ""], keys=k)
+        return Choice(K.JUMP_POSES[dirs[-1] if dirs else ""], keys=K.JUMP)
     if last == K.DEFENCE:
         if weapon is None:
-            return Choice(-1, keys=k, reason="defence needs a weapon (its defence pose)")
-        return Choice(K.DEFENCE_POSES[weapon], keys=k)
+            return Choice(-1, keys=k, reason="defence needs a weapon (its defence pose)", code=_R["no_weapon"])
+        return Choice(K.DEFENCE_POSES[weapon], keys=K.DEFENCE)
     if last != K.ATTACK:
-        return Choice(-1, keys=k, reason="a direction alone is a move of the stick, not a combo")
+        return Choice(-1, keys=k, reason="a direction alone is a move of the stick, not a combo",
+                      code=_R["direction_only"])
     if not graph.knows(here):
-        return Choice(-1, keys=k, reason=f"pose {pose} is not in the combo table")
+        return Choice(-1, keys=k, reason=f"pose {pose} is not in the combo table", code=_R["not_in_table"])
     targets = graph.targets(here)
-    why = ""
+    why, why_code = "", 0
     for seq in reversed(K.KEY_SEQUENCES):
         if not completes(seq.keys, k):
             continue
@@ -216,12 +225,14 @@ def select(graph: ComboGraph, pose: int, keys: str, *, on_ground: bool = True, w
             in_row = graph.row_poses(row)
             for t in targets:
                 if t in in_row:
-                    ok, cost, no = _weapon_row(weapon, row, anger, stance)
+                    ok, cost, no, code = _weapon_row(weapon, row, anger, stance)
                     if ok:
                         return Choice(t, row, seq.keys, cost)
-                    why = why or no
+                    if not why:
+                        why, why_code = no, code
     where = "on the ground" if on_ground else "in the air"
-    return Choice(-1, keys=k, reason=why or f"no move of pose {pose} answers {k} {where}")
+    return Choice(-1, keys=k, reason=why or f"no move of pose {pose} answers {k} {where}",
+                  code=why_code or _R["no_move"])
 
 
 def accepts_input(graph: Optional[ComboGraph], pose: int, frame: int, next_window: Optional[Tuple[int, int]]) -> bool:

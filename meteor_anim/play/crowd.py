@@ -35,11 +35,11 @@ from ..model.clock import DECIDE_AT_BLEND, DECIDE_NOW
 from ..runtime import jobs
 from . import root_motion as rm
 from .blend import Inertialization, pair_blend, ramp
-from .events import Event, EventLog, describe, rows_for
+from .events import QUEUE_REASONS, Event, EventLog, describe, rows_for
 from .mover import Mover, PlaneMover
 from .table import PlayerError, PoseTable
 
-__all__ = ["Crowd", "MODES", "LOOP_MODES", "PlayerError"]
+__all__ = ["Crowd", "MODES", "LOOP_MODES", "PlayerError", "QUEUE_REASONS"]
 
 #: blend modes (codes 1..3 in the state arrays; 0 is "not blending")
 MODES = ("freeze", "crossfade", "inertialize")
@@ -78,12 +78,16 @@ class Crowd:
         flags: the per-pose movement flags (default the game's action table,
             :data:`~meteor_anim.model.action_flags.GAME_FLAGS`); poses in ``ignore_move`` give no
             root motion.  ``None`` or an empty :class:`ActionFlags`: every pose moves by its root motion.
+        combos: the combo table :meth:`queue` and :meth:`press` follow: ``"game"`` (default) the
+            folder's ``characteract`` (``Character.combos``; none when the folder has none), a
+            :class:`~meteor_anim.model.combos.ComboGraph`, or None (no table: any move may follow).
     """
 
     def __init__(self, character: Character, count: int = 1, *, poses: Optional[Sequence[int]] = None,
                  idle: int = 0, fall: int = T.FALL_POSE, mode: str = "freeze", loop: str = "game",
                  mover: Optional[Mover] = None, turn_with_root: bool = False,
-                 table: Optional[PoseTable] = None, flags: Optional[ActionFlags] = GAME_FLAGS) -> None:
+                 table: Optional[PoseTable] = None, flags: Optional[ActionFlags] = GAME_FLAGS,
+                 combos: Any = "game") -> None:
         if not (isinstance(count, (int, np.integer)) and 1 <= int(count) <= MAX_CROWD):
             raise PlayerError(f"count must be an integer in [1, {MAX_CROWD}], got {count!r}")
         if loop not in LOOP_MODES:
@@ -96,6 +100,8 @@ class Crowd:
         self.mover: Mover = mover if mover is not None else PlaneMover()
         self.turn_with_root = bool(turn_with_root)
         self.flags = resolve_flags(flags)
+        self.combos = self.character.combos if isinstance(combos, str) and combos == "game" else combos
+        self._controls: Any = None           # play.controls.Controls, made when first needed
         #: by pose index: the pose gives no root motion (the action table's IgnoreMove)
         self.ignore_move = np.array([int(i) in self.flags.ignore_move for i in tb.pose_ids], bool)
         self.idle = tb.optional_index(idle)
@@ -260,14 +266,18 @@ class Crowd:
         self._start(rows, new, b, self._mode_arg(mode, rows.size), self.time)
 
     def queue(self, pose: Poses, chars: Rows = None, blend: Optional[float] = None,
-              mode: Optional[str] = None) -> np.ndarray:
+              mode: Optional[str] = None, allow_any: bool = False) -> np.ndarray:
         """Ask for ``pose`` next (one id, or one per character), the game's way; returns which
         characters took it (in the order of ``rows``: sorted character indices).
 
         Taken while the playing pose's NextPose window is open (a pose without NextPose
         takes it at any time: the game's action table, not in the files, decides there).  It
         then cuts in at once inside a Blend segment, waits before one, and after the last one
-        waits for the end of the pose."""
+        waits for the end of the pose.
+
+        With a combo table (``combos``), a move of the table (a pose in one of its groups) that
+        the table does not let follow the playing pose is refused too (``queue_refused`` with
+        reason ``table_refuses``); ``allow_any=True`` skips that check."""
         if blend is not None:
             self._check_blend(blend)
         self._mode_arg(mode, 0)
@@ -275,7 +285,13 @@ class Crowd:
         ck, ids = self.table.clock, self.table.pose_ids
         p = self.pose[rows]
         ok = ck._input_open_unchecked(p, self.frame[rows]) | ~ck.has_next[p]
-        self._log.add("queue_refused", rows[~ok], self.time, ids[p[~ok]], ids[q[~ok]])
+        self._log.add("queue_refused", rows[~ok], self.time, ids[p[~ok]], ids[q[~ok]],
+                      code=QUEUE_REASONS.index("window_shut"))
+        if self.combos is not None and not allow_any:
+            table_no = ok & ~self.controls.allowed[p, q]
+            self._log.add("queue_refused", rows[table_no], self.time, ids[p[table_no]], ids[q[table_no]],
+                          code=QUEUE_REASONS.index("table_refuses"))
+            ok &= ~table_no
         rows, q = rows[ok], q[ok]
         if not rows.size:
             return ok
@@ -293,6 +309,33 @@ class Crowd:
             self._start(cut, new, self._blend_arg(blend, cut, new, self.table.blend_cut),
                         self._mode_arg(mode, cut.size), self.time)
         return ok
+
+    @property
+    def controls(self) -> Any:
+        """The key-press state (:class:`~meteor_anim.play.controls.Controls`: weapon, anger,
+        stance per character); needs a combo table."""
+        if self._controls is None:
+            if self.combos is None:
+                raise PlayerError("no combo table: the folder has no characteract (pass combos= a ComboGraph)")
+            from .controls import Controls
+            self._controls = Controls(self, self.combos)
+        return self._controls
+
+    def press(self, keys: str, chars: Rows = None) -> np.ndarray:
+        """Press ``keys`` (the game's letters: W A S D directions relative to the facing, J
+        attack, K jump, L defence; e.g. ``"SJ"``): each character's move is the one the keys
+        pick among its pose's links (:func:`meteor_anim.model.combos.select`, with its
+        weapon, see :meth:`set_controls`), then queued as :meth:`queue` queues.  Returns the
+        move each character of ``chars`` (sorted) took, -1 for none; events ``pressed`` /
+        ``press_unanswered`` say what was picked or why not."""
+        return self.controls.press(self, keys, self._rows(chars))
+
+    def set_controls(self, chars: Rows = None, *, weapon: Any = False, anger: Optional[float] = None,
+                     stance: Optional[int] = None) -> None:
+        """The weapon (a name of ``model.controls.WEAPONS``; None: no weapon, every row of the
+        key map counts), anger (NaN: not counted, the default) and heaven-lance stance
+        :meth:`press` picks with."""
+        self.controls.set(self._rows(chars), weapon=weapon, anger=anger, stance=stance)
 
     def set_facing(self, degrees: Union[float, np.ndarray], chars: Rows = None) -> None:
         """Face ``degrees`` about +Z (0: the character's own axes; it walks towards -Y)."""

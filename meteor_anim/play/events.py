@@ -12,7 +12,7 @@ from typing import Any, Callable, Dict, List, Sequence
 
 import numpy as np
 
-__all__ = ["KINDS", "EVENT_DTYPE", "Event", "EventLog", "kind_code", "rows_for", "describe"]
+__all__ = ["QUEUE_REASONS", "KINDS", "EVENT_DTYPE", "Event", "EventLog", "kind_code", "rows_for", "describe"]
 
 #: event kinds, in the order they are listed when two happen at the same time
 KINDS = (
@@ -20,6 +20,7 @@ KINDS = (
     "pose_finished", "pose_started", "blend_done", "loop_wrapped",
     "attack_on", "next_pose_open", "drag_on",
     "queued", "queue_refused",
+    "pressed", "press_unanswered",                   # keys pressed (play/controls.py), before the queue's answer
 )
 _CODE = {k: i for i, k in enumerate(KINDS)}
 
@@ -95,6 +96,16 @@ class EventLog:
         return rec[order]
 
 
+#: why Crowd.queue refused a move: the ``code`` of its ``queue_refused`` events
+QUEUE_REASONS = ("ok", "window_shut", "table_refuses")
+_QUEUE_REASONS = QUEUE_REASONS
+
+
+def _press_info(kind: str, code: int, arg: int) -> Dict[str, Any]:
+    from .controls import describe_press
+    return describe_press(kind, code, arg)
+
+
 def rows_for(records: np.ndarray, char: int) -> np.ndarray:
     """The rows of one character (records sorted by :meth:`EventLog.take`)."""
     ch = records["char"]
@@ -116,8 +127,13 @@ def describe(records: np.ndarray, info: Callable[[str, int, int], Dict[str, Any]
                      "mode": modes[int(r["code"])]}
         elif kind == "pose_finished":
             extra = {"interrupted": bool(r["code"])}
-        elif kind in ("queued", "queue_refused"):
+        elif kind == "queued":
             extra = {"queued": arg}
+        elif kind == "queue_refused":
+            extra = {"queued": arg, "reason": _QUEUE_REASONS[int(r["code"])] if int(r["code"]) < len(_QUEUE_REASONS)
+                     else str(int(r["code"]))}
+        elif kind in ("pressed", "press_unanswered"):
+            extra = _press_info(kind, int(r["code"]), arg)
         else:
             extra = info(kind, pose, arg)
         out.append(Event(float(r["t"]), kind, pose, extra))

@@ -19,10 +19,10 @@ __all__ = ["ActionPlayer"]
 
 
 class ActionPlayer:
-    """Plays a character's poses: :meth:`play`, :meth:`queue`, :meth:`update`.
+    """Plays a character's poses: :meth:`play`, :meth:`queue`, :meth:`press`, :meth:`update`.
 
     Keyword arguments are those of :class:`Crowd` (``poses``, ``idle``, ``fall``, ``mode``,
-    ``loop``, ``mover``, ``turn_with_root``, ``table``, ``flags``).
+    ``loop``, ``mover``, ``turn_with_root``, ``table``, ``flags``, ``combos``).
     """
 
     def __init__(self, character: Character, **options: Any) -> None:
@@ -33,9 +33,20 @@ class ActionPlayer:
         """Start ``pose`` now (``blend=None``: the game's blend time, see :meth:`Crowd.play`)."""
         self.crowd.play(pose, None, blend, mode)
 
-    def queue(self, pose: int, blend: Optional[float] = None, mode: Optional[str] = None) -> bool:
-        """Ask for ``pose`` next, the game's way; False if the playing pose refused it."""
-        return bool(self.crowd.queue(pose, None, blend, mode)[0])
+    def queue(self, pose: int, blend: Optional[float] = None, mode: Optional[str] = None,
+              allow_any: bool = False) -> bool:
+        """Ask for ``pose`` next, the game's way; False if the playing pose (or the combo
+        table, unless ``allow_any``) refused it."""
+        return bool(self.crowd.queue(pose, None, blend, mode, allow_any)[0])
+
+    def press(self, keys: str) -> int:
+        """Press ``keys`` (``"J"``, ``"SJ"``, ...; see :meth:`Crowd.press`): the move taken, or -1."""
+        return int(self.crowd.press(keys)[0])
+
+    def set_controls(self, *, weapon: Any = False, anger: Optional[float] = None,
+                     stance: Optional[int] = None) -> None:
+        """The weapon, anger and stance :meth:`press` picks with (see :meth:`Crowd.set_controls`)."""
+        self.crowd.set_controls(weapon=weapon, anger=anger, stance=stance)
 
     def update(self, dt: float) -> List[Event]:
         """Advance by ``dt`` seconds; the events of the tick, in order."""

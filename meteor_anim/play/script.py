@@ -17,7 +17,11 @@ minimum of 0``).  ``jump`` (take-off speed, optional ``direction``: forward, bac
 right for the game's horizontal jump speed), ``target`` (``[x, y, z]`` or null),
 ``wall_kick`` (``true``) and ``move`` (the stick for walking and running: forward, back, left,
 right, ``[right, forward]`` or null; optional ``speed``) are character motion's;
-:mod:`meteor_anim.motion.simulate` handles them.
+:mod:`meteor_anim.motion.simulate` handles them.  ``press`` presses the game's keys
+(``{"t": 1.0, "press": "SJ"}``: W A S D directions, J attack, K jump, L defence; optional
+``weapon``, a name of ``model.controls.WEAPONS`` or null, and ``anger``, kept for the presses
+after it): the move is the one the combo table and key map pick (:meth:`Crowd.press`).
+``queue`` takes ``"allow_any": true`` to skip the combo table's check.
 """
 from __future__ import annotations
 
@@ -29,6 +33,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 from ..errors import MeteorError
+from ..model.controls import WEAPON_NAMES
 
 __all__ = ["ScriptError", "Script", "Command", "ACTIONS", "MODES", "script_schema", "read_script",
            "parse_script", "MAX_TICKS", "MAX_SCRIPT_BYTES"]
@@ -63,7 +68,9 @@ _MOVE = {"oneOf": [{"type": "null"}, {"enum": ["forward", "back", "left", "right
 #: action name -> (schema of its value, the other keys it allows beside ``t``)
 ACTIONS: Dict[str, Tuple[Dict[str, Any], Dict[str, Dict[str, Any]]]] = {
     "play": (_POSE, {"blend": _BLEND, "mode": _MODE}),
-    "queue": (_POSE, {"blend": _BLEND, "mode": _MODE}),
+    "queue": (_POSE, {"blend": _BLEND, "mode": _MODE, "allow_any": {"type": "boolean"}}),
+    "press": ({"type": "string", "pattern": "^[WASDJKLwasdjkl ]{1,32}$"},
+              {"weapon": {"enum": [*WEAPON_NAMES, None]}, "anger": {"type": "number", "minimum": 0, "maximum": 1000}}),
     "face_deg": (_ANGLE, {}),
     "jump": (_SPEED, {"direction": {"enum": ["forward", "back", "left", "right"]}}),
     "target": (_TARGET, {}),

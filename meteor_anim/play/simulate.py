@@ -33,7 +33,13 @@ def _play(crowd: Crowd, cmd: Command) -> None:
 
 
 def _queue(crowd: Crowd, cmd: Command) -> None:
-    crowd.queue(int(cmd.value), None, cmd.blend, cmd.mode)
+    crowd.queue(int(cmd.value), None, cmd.blend, cmd.mode, bool(cmd.extra.get("allow_any", False)))
+
+
+def _press(crowd: Crowd, cmd: Command) -> None:
+    if "weapon" in cmd.extra or "anger" in cmd.extra:
+        crowd.set_controls(weapon=cmd.extra.get("weapon", False), anger=cmd.extra.get("anger"))
+    crowd.press(str(cmd.value))
 
 
 def _face(crowd: Crowd, cmd: Command) -> None:
@@ -41,7 +47,8 @@ def _face(crowd: Crowd, cmd: Command) -> None:
 
 
 #: script action -> what it does
-HANDLERS: Dict[str, Callable[[Crowd, Command], None]] = {"play": _play, "queue": _queue, "face_deg": _face}
+HANDLERS: Dict[str, Callable[[Crowd, Command], None]] = {"play": _play, "queue": _queue, "press": _press,
+                                                         "face_deg": _face}
 
 
 def tick_record(crowd: Crowd, t: float, records: np.ndarray) -> Dict[str, Any]:

@@ -15,7 +15,21 @@ def sample_dir(sample_folder: Path) -> Path:
 
 
 @pytest.fixture(scope="session")
-def sample(sample_character: Character) -> Character:
+def sample(tmp_path_factory) -> Character:
+    """The sample character without its combo table: these tests queue moves for their
+    timing (a queue is judged by the NextPose window and Blend segments alone), moves the
+    sample's table does not chain.  The controls tests use :func:`sample_with_combos`."""
+    from meteor_anim.model.character import load_character
+    from meteor_anim.synthetic import make_sample_folder
+    d = make_sample_folder(tmp_path_factory.mktemp("sample-no-combos"))
+    (d / "characteract").unlink()
+    return load_character(d, 0)
+
+
+@pytest.fixture(scope="session")
+def sample_with_combos(sample_character: Character) -> Character:
+    """The sample character with its combo table (295 -> 296 -> 297 on J)."""
+    assert sample_character.combos is not None
     return sample_character
 
 
