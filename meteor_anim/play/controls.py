@@ -11,27 +11,23 @@ gating (the NextPose window, Blend cut-ins) as for any queued move.  A move take
 row's anger (MeteorController.CheckPos deducts it when it accepts).
 
 Events (in the crowd's log): ``pressed`` (``pose``: the pose playing, ``move``: the move picked,
-``keys``: the key sequence of the game's key map that picked it), ``press_unanswered``
-(``reason``: :data:`PRESS_REASONS`), then the queue's own ``queued`` / ``queue_refused``.
+``keys``: the key sequence of the game's key map that picked it) or ``press_unanswered``
+(``reason``: :data:`PRESS_REASONS`), and the queue's own ``queued`` / ``queue_refused`` /
+``pose_started`` (listed before ``pressed`` at the same time: events.KINDS order).
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
 from ..errors import MeteorError
-from ..model import controls as K
 from ..model.combos import REASONS as PRESS_REASONS
 from ..model.combos import Choice, ComboGraph, check_weapon, parse_keys, select
-
-if TYPE_CHECKING:
-    from .crowd import Crowd
+from .events import SEQUENCE_NAMES
 
 __all__ = ["Controls", "PRESS_REASONS", "SEQUENCE_NAMES", "allowed_matrix"]
 
-#: ``pressed`` codes: index 1-20 the key map's sequence, 21 jump (K), 22 defence (L)
-SEQUENCE_NAMES = ("",) + tuple(s.keys for s in K.KEY_SEQUENCES) + (K.JUMP, K.DEFENCE)
 _CODE_OF = {name: i for i, name in enumerate(SEQUENCE_NAMES) if name}
 
 
@@ -53,7 +49,7 @@ class Controls:
     """The key-press state of a crowd (see the module).  Made by :meth:`Crowd.press` on
     first use; set ``weapon``, ``anger``, ``stance`` through :meth:`set`."""
 
-    def __init__(self, crowd: "Crowd", graph: ComboGraph) -> None:
+    def __init__(self, crowd: Any, graph: ComboGraph) -> None:
         self.graph = graph
         c = crowd.count
         self.weapon: List[Optional[str]] = [None] * c
@@ -92,7 +88,7 @@ class Controls:
             self._cache[key] = c
         return c
 
-    def press(self, crowd: "Crowd", keys: str, rows: np.ndarray) -> np.ndarray:
+    def press(self, crowd: Any, keys: str, rows: np.ndarray) -> np.ndarray:
         """Press ``keys`` for ``rows``: returns the move each took (-1: none)."""
         k = parse_keys(keys)
         ids = crowd.pose_ids[rows]
@@ -125,14 +121,3 @@ class Controls:
             paid = rows[got]
             self.anger[paid] = np.where(np.isnan(self.anger[paid]), np.nan, self.anger[paid] - costs[got])
         return out
-
-
-def describe_press(kind: str, code: int, arg: int) -> Dict[str, object]:
-    """The ``info`` of a ``pressed`` / ``press_unanswered`` event."""
-    if kind == "pressed":
-        return {"move": arg, "keys": SEQUENCE_NAMES[code] if 0 <= code < len(SEQUENCE_NAMES) else ""}
-    return {"reason": PRESS_REASONS[code] if 0 <= code < len(PRESS_REASONS) else str(code)}
-
-
-def rows_of(crowd: "Crowd", chars: Union[None, int, Sequence[int], np.ndarray]) -> np.ndarray:
-    return crowd._rows(chars)

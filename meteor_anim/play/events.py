@@ -12,7 +12,10 @@ from typing import Any, Callable, Dict, List, Sequence
 
 import numpy as np
 
-__all__ = ["QUEUE_REASONS", "KINDS", "EVENT_DTYPE", "Event", "EventLog", "kind_code", "rows_for", "describe"]
+from ..model.combos import REASONS as PRESS_REASONS
+from ..model.controls import DEFENCE, JUMP, KEY_SEQUENCES
+
+__all__ = ["QUEUE_REASONS", "SEQUENCE_NAMES", "PRESS_REASONS", "KINDS", "EVENT_DTYPE", "Event", "EventLog", "kind_code", "rows_for", "describe"]
 
 #: event kinds, in the order they are listed when two happen at the same time
 KINDS = (
@@ -101,9 +104,16 @@ QUEUE_REASONS = ("ok", "window_shut", "table_refuses")
 _QUEUE_REASONS = QUEUE_REASONS
 
 
+#: ``pressed`` codes: 1-20 the key map's sequences (model.controls.KEY_SEQUENCES), 21 jump, 22 defence
+SEQUENCE_NAMES = ("",) + tuple(s.keys for s in KEY_SEQUENCES) + (JUMP, DEFENCE)
+
+
 def _press_info(kind: str, code: int, arg: int) -> Dict[str, Any]:
-    from .controls import describe_press
-    return describe_press(kind, code, arg)
+    """The ``info`` of a ``pressed`` (the move and the keys that picked it) or
+    ``press_unanswered`` event (the reason, model.combos.REASONS)."""
+    if kind == "pressed":
+        return {"move": arg, "keys": SEQUENCE_NAMES[code] if 0 <= code < len(SEQUENCE_NAMES) else ""}
+    return {"reason": PRESS_REASONS[code] if 0 <= code < len(PRESS_REASONS) else str(code)}
 
 
 def rows_for(records: np.ndarray, char: int) -> np.ndarray:
