@@ -131,3 +131,43 @@ def test_completes_is_a_subsequence_ending_on_the_last_key(prefix: str) -> None:
         sub = all(c in it for c in seq.keys[:-1])
         assert completes(seq.keys, keys) == sub
     assert completes("J", keys)
+
+
+@st.composite
+def _random_table(draw):
+    """A table of random groups (ids 600+, disjoint) and links among their poses."""
+    n = draw(st.integers(1, 8))
+    starts, first, groups = [], 600, []
+    for _ in range(n):
+        span = draw(st.integers(0, 3))
+        groups.append((first, first + span))
+        starts.append(first)
+        first += span + 1 + draw(st.integers(0, 2))
+    poses = [p for a, b in groups for p in range(a, b + 1)]
+    links = draw(st.lists(st.tuples(st.sampled_from(poses), st.lists(st.sampled_from(poses), max_size=5)),
+                          max_size=8))
+    text = "".join(f"group({a}-{b})\n" for a, b in groups) + "".join(
+        f"{s}({','.join(map(str, ts))})\n" for s, ts in links)
+    return ca.parse(text.encode()), groups, links
+
+
+@given(_random_table(), st.text("WASD", max_size=4), st.booleans(), st.sampled_from([None, "blade", "knife"]))
+def test_select_picks_only_a_link_in_a_row_the_keys_name(case, prefix, ground, weapon) -> None:
+    table, groups, links = case
+    g = ComboGraph(table)
+    assert not g.problems
+    keys = prefix + "J"
+    for pose in [0, 144] + [a for a, _ in groups]:
+        c = select(g, pose, keys, on_ground=ground, weapon=weapon)
+        if not c:
+            continue
+        assert c.pose in g.targets(pose) and g.allows(pose, c.pose)
+        assert c.pose in g.row_poses(c.row) and g.row_of(c.pose) == c.row
+        seq = next(s for s in K.KEY_SEQUENCES if s.keys == c.keys)
+        assert completes(seq.keys, keys) and c.row in (seq.ground if ground else seq.air)
+        if weapon is not None:
+            assert c.row in K.WEAPON_ROWS[weapon]
+    # idle leads to every group's first pose, and a link line's targets follow its pose
+    assert g.targets(0) == tuple(a for a, _ in groups)
+    for s, ts in links:
+        assert set(ts) <= set(g.targets(s))

@@ -140,3 +140,16 @@ def test_script_press_is_checked() -> None:
         parse_script('{"dt": 0.05, "duration": 1, "commands": [{"t": 0, "press": "J", "weapon": "spoon"}]}')
     s = parse_script('{"dt": 0.05, "duration": 1, "commands": [{"t": 0, "queue": 296, "allow_any": true}]}')
     assert s.commands[0].extra == {"allow_any": True}
+
+
+def test_allowed_matrix_is_the_graph(p0) -> None:
+    from meteor_anim.play.controls import allowed_matrix
+    ch, tb = p0
+    g = ch.combos
+    m = allowed_matrix(g, tb.pose_ids)
+    ids = [int(p) for p in tb.pose_ids]
+    rng = np.random.default_rng(0)
+    for i, j in rng.integers(0, len(ids), size=(3000, 2)):
+        assert m[i, j] == (not g.is_move(ids[j]) or g.allows(ids[i], ids[j])), (ids[i], ids[j])
+    i295, i296, i297 = (ids.index(p) for p in (295, 296, 297))
+    assert m[i295, i296] and not m[i295, i297] and m[ids.index(0), i295] and not m[ids.index(0), i296]
