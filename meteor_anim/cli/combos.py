@@ -28,7 +28,8 @@ def register(sub: Any) -> None:
                    help="only this weapon's moves, picked as it picks them (default: each move as its own weapon)")
     p.add_argument("--anger", type=number(float, 0.0, 1000.0, "--anger"),
                    help="anger the character has (0-1000; moves costing more are not picked; default: not counted)")
-    p.add_argument("--svg", type=Path, metavar="OUT.svg", help="draw the combo tree of --weapon to this SVG file")
+    p.add_argument("--svg", type=Path, metavar="OUT.svg",
+                   help="draw the combo tree of --weapon (without it: every move of the table) to this SVG file")
     p.add_argument("--force", action="store_true", help="overwrite an existing --svg file")
     add_json(p)
     p.set_defaults(func=run_combos)
@@ -73,9 +74,6 @@ def _keys(m: Dict[str, Any]) -> str:
 
 def run_combos(args: argparse.Namespace) -> int:
     if args.svg is not None:
-        if args.weapon is None:
-            raise MeteorError("--svg draws one weapon's combo tree: give --weapon (one of "
-                              f"{', '.join(WEAPON_NAMES)})")
         if args.svg.suffix.lower() != ".svg":
             raise MeteorError(f"--svg {args.svg}: the file name must end in .svg")
         if args.svg.exists() and not args.force:

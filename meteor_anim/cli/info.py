@@ -85,6 +85,7 @@ def run_info(args: argparse.Namespace) -> int:
                  "missing": ", ".join(c["missing"]) or "-"} for c in info["characters"]]
         notes = [n for c in info["characters"] for n in c["notes"]]
         human = f"{path}: {len(rows)} character(s)\n" + render(rows, ["character", "poses", "playable", "missing"])
+        human += "\n\ncombo table: " + (info["characteract"] or "none (no file named characteract)")
         if notes:
             human += "\n\n" + "\n".join(notes)
         emit(info, args.json, human)

@@ -38,7 +38,7 @@ def combo_graph_source(report: Dict[str, Any]) -> Any:
         raise MeteorError(f"--svg needs the graphviz package (pip install graphviz): {err}") from None
     g = graphviz.Digraph("combos", graph_attr={"rankdir": "LR", "fontname": FONT, "nodesep": "0.12",
                                                "ranksep": "0.6", "bgcolor": "white",
-                                               "label": f"{report.get('weapon') or ''} combos (character "
+                                               "label": f"{report.get('weapon') or 'all'} combos (character "
                                                         f"{report.get('character')})", "labelloc": "t"},
                          node_attr={"shape": "box", "style": "rounded,filled", "fillcolor": "#f4f1ea",
                                     "fontname": FONT, "fontsize": str(_PT), "height": "0.3"},

@@ -62,7 +62,7 @@ def test_combos_svg_is_laid_out_by_graphviz(capsys, data_dir: Path, tmp_path: Pa
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["--svg", "x.svg"], "--weapon"),
+    (["--svg", "x.png"], "must end in .svg"),
     (["--anger", "-1"], "--anger"),
     (["--weapon", "spoon"], "invalid choice"),
     (["--from", "9999"], "not in the combo table"),
@@ -70,6 +70,17 @@ def test_combos_svg_is_laid_out_by_graphviz(capsys, data_dir: Path, tmp_path: Pa
 def test_combos_bad_options(capsys, data_dir: Path, argv, words) -> None:
     code, _, err = run(capsys, "combos", data_dir, "-c", "0", *argv)
     assert code == 2 and words in err
+
+
+def test_combos_on_the_sample(capsys, sample_folder: Path, tmp_path: Path) -> None:
+    code, out, _ = run(capsys, "combos", sample_folder, "-c", "0", "--json")
+    rep = json.loads(out)
+    got = {(e["pose"], m["pose"], tuple(m["picked_by"])) for e in rep["poses"] for m in e["moves"]}
+    assert got == {(0, 295, ("J",)), (295, 296, ("J",)), (296, 297, ("J",))}
+    if shutil.which("dot") is not None:
+        code, _, _ = run(capsys, "combos", sample_folder, "-c", "0", "--svg", tmp_path / "s.svg")
+        text = (tmp_path / "s.svg").read_text(encoding="utf-8")
+        assert code == 0 and "295 輕擊右揮" in text and "all combos" in text
 
 
 def test_combos_without_a_table(capsys, tmp_path: Path) -> None:
