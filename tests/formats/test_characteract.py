@@ -84,6 +84,18 @@ def test_the_907_table_read_by_hand() -> None:
     assert 206 not in links and 207 not in links
 
 
+def test_read_and_write_by_name(tmp_path) -> None:
+    data = real_file("characteract").read_bytes()
+    t = formats.read(real_file("characteract"))
+    out = formats.write(t, tmp_path / "CharacterAct")
+    assert out.read_bytes() == data
+    assert formats.read(tmp_path / "CharacterAct") == t
+    (tmp_path / "character.act").write_bytes(b"group(1)\n")
+    assert isinstance(formats.read(tmp_path / "character.act"), ca.CharacterAct)
+    with pytest.raises(FormatError, match="characteract"):
+        formats.read(tmp_path / "nothing.txt")
+
+
 def test_folder_finds_the_table(chars_dir, tmp_path) -> None:
     gf = GameFolder(chars_dir.parent)
     assert gf.characteract is not None and gf.characteract.name.lower() == "characteract"
