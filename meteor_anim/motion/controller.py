@@ -29,7 +29,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
-from typing import List, Optional, Sequence, Tuple
+from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -234,11 +234,13 @@ class CharacterController:
             return _Pass(c)
         return self._rise(c, rise)
 
-    def _rise(self, c: np.ndarray, rise: float) -> _Pass:
-        """Raise by ``rise``: a ceiling (see the module docstring) stops it; a wall, even one
-        leaning over by a hair, is slid up along (SIDES), so a jump against it goes its height."""
+    def _slide(self, c: np.ndarray, rest: np.ndarray, meet: Callable[[_Pass, Contact, Tuple[Contact, ...]], Optional[np.ndarray]]) -> _Pass:
+        """One pass: sweep from ``c`` along ``rest``; at each surface met ``meet(pass, contact, ties)``
+        (the first contact and every
+        contact tied with it) records it and returns the plane to slide along (None stops the pass); the rest of the
+        motion is clipped to that plane and the planes before it (:func:`_clip`), at most
+        :data:`MAX_SLIDES` times.  The up, side and down passes differ only in ``meet``."""
         p = _Pass(c.copy())
-        rest = np.array([0.0, 0.0, rise])
         planes: List[np.ndarray] = []
         for _ in range(MAX_SLIDES):
             length = math.sqrt(float(rest[0] * rest[0] + rest[1] * rest[1] + rest[2] * rest[2]))
@@ -249,59 +251,9 @@ class CharacterController:
             p.center = p.center + u * hit.travel
             if hit.contact is None:
                 break
-            roof = [t for t in hit.ties if t.normal[2] < self._ceiling_nz]
-            ct = roof[0] if roof else hit.contact
-            p.normals.append(ct.normal)
-            if roof:
-                p.flags |= _ABOVE
+            n = meet(p, hit.contact, hit.ties)
+            if n is None:
                 break
-            p.flags |= _SIDES
-            clipped = _clip(u * (length - hit.travel), ct.normal, planes)
-            planes.append(ct.normal)
-            if clipped is None:
-                break
-            rest = clipped
-        return p
-
-    def _walkable(self, ct: Contact) -> bool:
-        return ct.normal[2] >= self._cos_slope and ct.face_normal[2] >= self._cos_slope
-
-    def _side(self, c: np.ndarray, h: np.ndarray) -> _Pass:
-        """Collide and slide horizontally: along walkable slopes (up them), along the
-        horizontal part of everything else."""
-        p = _Pass(c.copy())
-        rest = h.copy()
-        planes: List[np.ndarray] = []
-        for _ in range(MAX_SLIDES):
-            length = math.sqrt(float(rest[0] * rest[0] + rest[1] * rest[1] + rest[2] * rest[2]))
-            if length <= _MIN_MOVE:
-                break
-            u = rest / length
-            hit = self.world.sweep(self._shape, p.center, u, length, self.gap, self._memo)
-            p.center = p.center + u * hit.travel
-            ct = hit.contact
-            if ct is None:
-                break
-            walk = [t for t in hit.ties if self._walkable(t)]
-            if walk and len(walk) == len(hit.ties):
-                n = walk[0].normal
-                p.flags |= _BELOW
-            else:
-                ct = next(t for t in hit.ties if not self._walkable(t))
-                n = ct.normal.copy()
-                # a wall (overhanging by a hair included) or a steep slope: slid along
-                # horizontally, so pushing into it neither climbs it nor slides down it
-                if n[2] > -WALL_NZ:
-                    n[2] = 0.0
-                    ln = float(np.linalg.norm(n))
-                    n = n / ln if ln > 1e-9 else ct.normal
-                p.flags |= _ABOVE if ct.normal[2] < self._ceiling_nz else _SIDES
-                p.blocked = True
-                # the lower cap touches at height r - r * n_z above the feet; a horizontal normal
-                # means the obstacle reaches the cap's equator (r = 8 > step offset): no step over it
-                if self.radius * (1.0 - ct.normal[2]) <= self.step_offset + 1e-6:
-                    p.steppable = True
-            p.normals.append(ct.normal)
             clipped = _clip(u * (length - hit.travel), n, planes)
             planes.append(n)
             if clipped is None:
@@ -309,41 +261,74 @@ class CharacterController:
             rest = clipped
         return p
 
+    def _rise(self, c: np.ndarray, rise: float) -> _Pass:
+        """Raise by ``rise``: a ceiling (see the module docstring) stops it; a wall, even one
+        leaning over by a hair, is slid up along (SIDES), so a jump against it goes its height."""
+        return self._slide(c, np.array([0.0, 0.0, rise]), self._meet_rising)
+
+    def _meet_rising(self, p: _Pass, first: Contact, ties: Tuple[Contact, ...]) -> Optional[np.ndarray]:
+        roof = [t for t in ties if t.normal[2] < self._ceiling_nz]
+        ct = roof[0] if roof else first
+        p.normals.append(ct.normal)
+        if roof:
+            p.flags |= _ABOVE
+            return None
+        p.flags |= _SIDES
+        return ct.normal
+
+    def _walkable(self, ct: Contact) -> bool:
+        return ct.normal[2] >= self._cos_slope and ct.face_normal[2] >= self._cos_slope
+
+    def _side(self, c: np.ndarray, h: np.ndarray) -> _Pass:
+        """Collide and slide horizontally: along walkable slopes (up them), along the
+        horizontal part of everything else."""
+        return self._slide(c, h.copy(), self._meet_sideways)
+
+    def _meet_sideways(self, p: _Pass, first: Contact, ties: Tuple[Contact, ...]) -> Optional[np.ndarray]:
+        ct = first
+        walk = [t for t in ties if self._walkable(t)]
+        if walk and len(walk) == len(ties):
+            n = walk[0].normal
+            p.flags |= _BELOW
+        else:
+            ct = next(t for t in ties if not self._walkable(t))
+            n = ct.normal.copy()
+            # a wall (overhanging by a hair included) or a steep slope: slid along
+            # horizontally, so pushing into it neither climbs it nor slides down it
+            if n[2] > -WALL_NZ:
+                n[2] = 0.0
+                ln = float(np.linalg.norm(n))
+                n = n / ln if ln > 1e-9 else ct.normal
+            p.flags |= _ABOVE if ct.normal[2] < self._ceiling_nz else _SIDES
+            p.blocked = True
+            # the lower cap touches at height r - r * n_z above the feet; a horizontal normal
+            # means the obstacle reaches the cap's equator (r = 8 > step offset): no step over it
+            if self.radius * (1.0 - ct.normal[2]) <= self.step_offset + 1e-6:
+                p.steppable = True
+        p.normals.append(ct.normal)
+        return n
+
     def _down(self, c: np.ndarray, fall: float) -> _Pass:
         """Lower by ``fall``: stop on walkable ground, slide down anything steeper."""
-        p = _Pass(c.copy())
-        rest = np.array([0.0, 0.0, -fall])
-        planes: List[np.ndarray] = []
-        for _ in range(MAX_SLIDES):
-            length = math.sqrt(float(rest[0] * rest[0] + rest[1] * rest[1] + rest[2] * rest[2]))
-            if length <= _MIN_MOVE:
-                break
-            u = rest / length
-            hit = self.world.sweep(self._shape, p.center, u, length, self.gap, self._memo)
-            p.center = p.center + u * hit.travel
-            if hit.contact is None:
-                break
-            # standing on the rim of a walkable face (a step's edge) is standing, as in PhysX
-            # (touched at the cap's equator, nearly sideways, it is not: that is a wall)
-            walk = [t for t in hit.ties if t.face_normal[2] >= self._cos_slope and t.normal[2] > WALL_NZ]
-            ct = walk[0] if walk else hit.contact
-            p.normals.append(ct.normal)
-            p.flags |= _BELOW if ct.normal[2] > WALL_NZ else _SIDES
-            if walk:
-                p.landed = ct.normal
-                p.flat = ct.normal[2] > 0.999 and float(np.dot(ct.normal, ct.face_normal)) > 1.0 - 1e-9
-                # the point touched, on the lower cap: its centre minus the radius along the normal
-                p.contact_z = float(p.center[2] - self.height / 2 + self.radius
-                                    - (self.radius + self.gap) * ct.normal[2])
-                p.steep = False
-                break
-            p.steep = ct.normal[2] > WALL_NZ
-            clipped = _clip(u * (length - hit.travel), ct.normal, planes)
-            planes.append(ct.normal)
-            if clipped is None:
-                break
-            rest = clipped
-        return p
+        return self._slide(c, np.array([0.0, 0.0, -fall]), self._meet_falling)
+
+    def _meet_falling(self, p: _Pass, first: Contact, ties: Tuple[Contact, ...]) -> Optional[np.ndarray]:
+        # standing on the rim of a walkable face (a step's edge) is standing, as in PhysX
+        # (touched at the cap's equator, nearly sideways, it is not: that is a wall)
+        walk = [t for t in ties if t.face_normal[2] >= self._cos_slope and t.normal[2] > WALL_NZ]
+        ct = walk[0] if walk else first
+        p.normals.append(ct.normal)
+        p.flags |= _BELOW if ct.normal[2] > WALL_NZ else _SIDES
+        if walk:
+            p.landed = ct.normal
+            p.flat = ct.normal[2] > 0.999 and float(np.dot(ct.normal, ct.face_normal)) > 1.0 - 1e-9
+            # the point touched, on the lower cap: its centre minus the radius along the normal
+            p.contact_z = float(p.center[2] - self.height / 2 + self.radius
+                                - (self.radius + self.gap) * ct.normal[2])
+            p.steep = False
+            return None
+        p.steep = ct.normal[2] > WALL_NZ
+        return ct.normal
 
     def _depenetrate(self, c: np.ndarray) -> np.ndarray:
         """Push the capsule out of anything it overlaps or is closer than the gap to (it never
