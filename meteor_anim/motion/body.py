@@ -1,13 +1,15 @@
 """A moving character: velocity, gravity, jumps, friction and wall runs over a CharacterController.
 
 The game's rules (game-behaviour notes section 6; ``MeteorUnit.ProcessVelocity`` and
-``UpdateFlags`` in the remake), with one deliberate change: the game moves by ``v * dt`` and
-then adds gravity, which overshoots a 68-unit jump by about ``v*dt/2`` (74 at 30 ticks/s).
-Here every tick integrates the motion *exactly* for its constant acceleration (gravity, the
-climbing boost, friction) and its speed caps, so a trajectory does not depend on the tick:
-the full jump (take-off 368.8) peaks at 68 at any frame rate, and a wall run (:func:`climb_span`:
-the climb split at every event inside the tick, started when its conditions are met inside
-the tick) peaks and ends the same at any frame rate.
+``UpdateFlags`` in the remake; the controller's rules are :mod:`.rules`), with one deliberate
+change by default: the game moves by ``v * dt`` and then adds gravity, which overshoots a
+68-unit jump by about ``v*dt/2`` (74.18 at 30 ticks/s, 71.09 at 60).  With ``integrator="exact"`` (the
+default) every tick integrates the motion *exactly* for its constant acceleration (gravity,
+the climbing boost, friction) and its speed caps, so a trajectory does not depend on the
+tick: the full jump (take-off 368.8) peaks at 68 at any frame rate, and a wall run
+(:func:`climb_span`: the climb split at every event inside the tick, started when its
+conditions are met inside the tick) peaks and ends the same at any frame rate.
+``integrator="game"`` is the remake's per-frame order instead (:meth:`Body._game_tick`).
 
 One tick (:meth:`Body.step`), in the game's order:
 
@@ -27,6 +29,7 @@ from typing import List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from . import constants as K
+from . import rules as R
 from .controller import CharacterController, CollisionFlags, MoveResult
 from .world import Vec, World
 
@@ -91,7 +94,7 @@ def climb_span(v0: Floats, dt: float, push: Floats, climb_time: float,
         if t >= dt - eps or ended:
             break
         boosting = climb_time < K.CLIMB_BOOST_TIME - eps
-        hi_z = K.CLIMB_SPEED_MAX if boosting else K.SPEED_MAX
+        hi_z = K.CLIMB_SPEED_MAX if boosting else math.inf     # rising is capped by the boost only
         caps = ((-K.CLIMB_SPEED_MAX, K.CLIMB_SPEED_MAX), (-K.CLIMB_SPEED_MAX, K.CLIMB_SPEED_MAX),
                 (-K.SPEED_MAX, hi_z))
         acc = [float(push[0]), float(push[1]), (K.CLIMB_BOOST if boosting else 0.0) - K.GRAVITY]
@@ -139,11 +142,9 @@ MOVE_DIRECTIONS = {"forward": (0.0, 1.0), "back": (0.0, -1.0), "left": (-1.0, 0.
 MoveInput = Union[str, Tuple[float, float]]
 
 
-def move_velocity(move: MoveInput, yaw: float, speed: float = K.MOVE_SPEED, air: bool = False) -> Tuple[float, float]:
-    """The game's ground speed for the stick ``move`` at facing ``yaw`` (MeteorController:
-    forward ``0.135 x speed``, back and sideways ``0.045 x speed``; 135 and 45 units/s at the
-    usual 1000), as a world-space (x, y) velocity; with ``air`` the standing jump's
-    adjustment, ``0.035 x speed`` every way."""
+def stick_components(move: MoveInput) -> Tuple[float, float]:
+    """The (right, forward) components of a stick ``move`` as given, checked: a name of
+    :data:`MOVE_DIRECTIONS` or two numbers in [-1, 1]; else a ValueError saying so."""
     if isinstance(move, str):
         if move not in MOVE_DIRECTIONS:
             raise ValueError(f"move must be one of {', '.join(MOVE_DIRECTIONS)} or (right, forward), got {move!r}")
@@ -154,10 +155,30 @@ def move_velocity(move: MoveInput, yaw: float, speed: float = K.MOVE_SPEED, air:
         sx, sy = (float(v) for v in move)
         if not (-1.0 <= sx <= 1.0 and -1.0 <= sy <= 1.0):
             raise ValueError(f"move (right, forward) components must be in [-1, 1], got {move!r}")
+    return sx, sy
+
+
+def stick_held(move: Optional[MoveInput]) -> bool:
+    """Whether ``move`` is a stick the game acts on (not None, not at rest: rules.stick_direction)."""
+    return move is not None and R.stick_direction(*stick_components(move)) is not None
+
+
+def move_velocity(move: MoveInput, yaw: float, speed: float = K.MOVE_SPEED, air: bool = False) -> Tuple[float, float]:
+    """The game's ground speed for the stick ``move`` at facing ``yaw`` (MeteorController
+    ~1781-1833: the stick normalised first, then forward ``0.135 x speed``, back and sideways
+    ``0.045 x speed``: 135 and 45 units/s at the usual 1000, a diagonal 95.5 forward and 31.8
+    sideways), as a world-space (x, y) velocity; with ``air`` the standing jump's adjustment,
+    ``0.035 x speed`` every way.  A stick at rest gives (0, 0)."""
+    unit = R.stick_direction(*stick_components(move))
     if not (math.isfinite(speed) and 0.0 <= speed <= 1.0e5):
         raise ValueError(f"move speed must be in [0, 100000], got {speed!r}")
-    fwd = sy * speed * (K.MOVE_AIR if air else K.MOVE_FORWARD if sy >= 0 else K.MOVE_OTHER)
-    side = sx * speed * (K.MOVE_AIR if air else K.MOVE_OTHER)
+    if unit is None:
+        return 0.0, 0.0
+    sx, sy = unit
+    if air:
+        side, fwd = sx * speed * K.MOVE_AIR, sy * speed * K.MOVE_AIR
+    else:
+        side, fwd = R.ground_speed(sx, sy, speed)
     front = facing_vector(yaw)     # the character's right is (front_y, -front_x)
     return float(front[0] * fwd + front[1] * side), float(front[1] * fwd - front[0] * side)
 
@@ -180,6 +201,7 @@ class TickResult:
     climb_pose: Optional[int]
     probe_ground: bool               # the grounded probe hit within 4 (the game's MoveOnGroundEx)
     floating: bool                   # ... and nothing within 8
+    kick_pose: Optional[int] = None  # the pose of a kick off a wall made this tick (157, 159, 160)
 
     @property
     def contact_normal(self) -> Optional[np.ndarray]:
@@ -194,7 +216,11 @@ class Body:
     """One character's motion state over a :class:`CharacterController`.
 
     ``velocity`` is the game's ``ImpluseVec`` in native space (z up); ``yaw`` the facing
-    (0 faces native -Y, the character's front)."""
+    (0 faces native -Y, the character's front).  ``pose``: the pose the player shows (the
+    movers set it every tick); None when no player drives the body, which then takes the
+    pose the game plays for its last take-off (``jump_pose``: 151 for a standing or forward
+    jump, 153/155/157 sideways and back, the kick's 157/159/160) while it is in the air.
+    ``integrator``: ``exact`` (default) or ``game`` (:data:`~.rules.INTEGRATORS`)."""
     controller: CharacterController
     velocity: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -K.GROUND_HOLD]))
     yaw: float = 0.0
@@ -212,13 +238,19 @@ class Body:
     climb_fall_time: float = 0.0
     ignore_gravity: bool = False     # poses flagged IgnoreGravity: no vertical motion
     time: float = 0.0
+    pose: Optional[int] = None       # the pose playing (the player's), None: no player
+    jump_pose: int = K.POSE_JUMP     # the pose the game plays for the last take-off
+    integrator: str = "exact"
     _wall_normal: Optional[np.ndarray] = field(default=None, repr=False)   # of the wall run on
     _spanned: bool = field(default=False, repr=False)   # climb_span ran this tick's clocks
 
+    def __post_init__(self) -> None:
+        R.check_integrator(self.integrator)
+
     @classmethod
-    def at(cls, world: World, position: Vec = (0.0, 0.0, 0.0), yaw: float = 0.0,
-           **controller_args) -> "Body":
-        return cls(CharacterController(world, position, **controller_args), yaw=yaw)
+    def at(cls, world: World, position: Vec = (0.0, 0.0, 0.0), yaw: float = 0.0, *,
+           integrator: str = "exact", **controller_args) -> "Body":
+        return cls(CharacterController(world, position, **controller_args), yaw=yaw, integrator=integrator)
 
     @property
     def position(self) -> np.ndarray:
@@ -227,6 +259,13 @@ class Body:
     @property
     def climbing(self) -> bool:
         return self.climb_pose is not None
+
+    @property
+    def pose_now(self) -> Optional[int]:
+        """The pose the rules test: the player's, else the last take-off's while in the air."""
+        if self.pose is not None:
+            return self.pose
+        return self.jump_pose if self.jumping else None
 
     def jump(self, speed: float = K.JUMP_SPEED, direction: Optional[str] = None) -> None:
         """Take off upward at ``speed`` (the full jump is 368.8: apex 68); with a ``direction``
@@ -243,20 +282,42 @@ class Body:
             h = {"forward": front * K.JUMP_FORWARD, "back": -front * K.JUMP_OTHER,
                  "left": left * K.JUMP_OTHER, "right": -left * K.JUMP_OTHER}[direction]
             self.velocity[0], self.velocity[1] = float(h[0]), float(h[1])
-        self._take_off()
+        self._take_off(R.jump_pose(direction))
 
     def wall_kick(self) -> bool:
-        """Kick off the wall of a wall run: 100 away from the wall (along its normal) and
-        447.2 up, a new jump.  Off a wall it does nothing and returns False."""
-        n = self._wall_normal
-        if not self.climbing or n is None:
+        """The jump key in the air (MeteorBehaviour ~328-348).  On a wall run: rising along the
+        wall, 100 off it and 200 up (ProcessTouchWallJump, 200 along the run for 162/163; 100
+        back and 100 up from 161), else 100 up (ProcessJump2 on the wall): :func:`.rules.wall_run_kick`.
+        Rising in a jump pose (151-160) near a wall: 100 away from the nearest wall of three
+        rays and 447.2 up (ProcessJump2's mid-jump kick, :func:`.rules.mid_jump_kick`).  Each is
+        a new jump in its pose (157, 159 or 160).  Otherwise nothing: returns False."""
+        front = facing_vector(self.yaw)
+        if self.climb_pose is not None:
+            rising = bool(self.velocity[2] > 0.0 and self.touching_wall)
+            v, pose = R.wall_run_kick(self.climb_pose, front, self._wall_normal, rising)
+        elif R.kicks_off_nearby_wall(self.pose_now, float(self.velocity[2])):
+            rays = R.kick_rays(front)
+            found = R.nearest_kick_ray([self.controller.ray(d, K.KICK_RAY_LENGTH) for d, _ in rays])
+            if found is None:
+                return False
+            v, pose = R.mid_jump_kick(rays[found][0]), rays[found][1]
+        else:
             return False
-        self.velocity[:] = (float(n[0]) * K.WALL_KICK_SIDE, float(n[1]) * K.WALL_KICK_SIDE, K.WALL_KICK_UP)
-        self._take_off()
+        self.velocity[:] = v
+        self._take_off(pose)
         return True
 
-    def _take_off(self) -> None:
-        """A jump starts: its clock, one wall run allowed, off the ground and off any wall."""
+    def start_move(self) -> bool:
+        """A move started by input (the player took a queued move): in the air it zeroes the
+        vertical speed (LinkAction, :func:`.rules.move_start_zeroes_vertical`); returns whether it did."""
+        if R.move_start_zeroes_vertical(self.on_ground, self.pose_now):
+            self.velocity[2] = 0.0
+            return True
+        return False
+
+    def _take_off(self, pose: int) -> None:
+        """A jump starts (Jump, Jump3): its clock, one wall run allowed, off the ground and
+        off any wall, in ``pose``."""
         self.jumping = True
         self.jump_time = 0.0
         self.can_climb = True
@@ -264,6 +325,7 @@ class Body:
         self.on_ground = False
         self.controller.grounded = False
         self.climb_pose = None
+        self.jump_pose = pose
 
     # ------------------------------------------------------------------ the tick
     def step(self, dt: float, root_motion: Vec = (0.0, 0.0, 0.0), *, jump: Optional[float] = None,
@@ -271,26 +333,29 @@ class Body:
              move: Optional[MoveInput] = None, move_speed: float = K.MOVE_SPEED) -> TickResult:
         """Advance by ``dt`` seconds with this tick's root motion (world space, already turned
         by the facing).  ``jump``: a take-off speed (``direction``: its horizontal speed, see
-        :meth:`jump`); ``kick``: a wall kick (:meth:`wall_kick`); ``stick``: the stick is held
-        forward (the game needs it to start and feed a wall run).
+        :meth:`jump`); ``kick``: the jump key in the air (:meth:`wall_kick`); ``stick``: the
+        stick is held forward (the game needs it to start and feed a wall run).
 
         ``move``: the stick held for walking and running (:func:`move_velocity`: forward,
-        back, left, right or (right, forward)), which is how the game moves them (their
-        frames do not move ``d_base``).  On the ground (and not on a wall) it sets the
-        horizontal speed for this tick, as MeteorController does every frame the stick is
-        held: the tick moves by ``speed x dt`` and friction then takes one step off the
-        speed (so a released stick leaves the character sliding to a stop, as in the game);
-        in the air it steers a standing jump once (no horizontal speed, no wall touched since
-        take-off: ``0.035 x move_speed`` toward the stick)."""
+        back, left, right or (right, forward), normalised as the game does), which is how the
+        game moves them (their frames do not move ``d_base``).  On the ground (and not on a
+        wall) it sets the horizontal speed for this tick, as MeteorController does every frame
+        the stick is held: the tick moves by ``speed x dt`` and friction then takes one step
+        off the speed (so a released stick leaves the character sliding to a stop, as in the
+        game); in the air it steers a standing jump (pose 151) once (no horizontal speed, no
+        wall touched since take-off: ``0.035 x move_speed`` toward the stick)."""
         if not (math.isfinite(dt) and 0.0 < dt <= 1.0):
             raise ValueError(f"dt must be in (0, 1] seconds, got {dt!r}")
         rx, ry, rz = (root_motion.tolist() if isinstance(root_motion, np.ndarray)
                       else [float(x) for x in root_motion]) if len(root_motion) == 3 else (math.nan,) * 3
         if not (math.isfinite(rx) and math.isfinite(ry) and math.isfinite(rz)):
             raise ValueError(f"root_motion must be 3 finite numbers, got {root_motion!r}")
+        if move is not None and not stick_held(move):
+            move = None                          # a stick at rest: UpdateMoveInput does nothing
+        game = self.integrator == "game"
         # 1. clocks (FrameUpdate) and commands
         if self.climbing:
-            if not stick:
+            if game or not stick:
                 self.climb_time += dt       # with the stick held climb_span runs the clocks
         else:
             self.climb_time = self.climb_fall_time = 0.0
@@ -298,14 +363,32 @@ class Body:
             self.jump_time += dt
         if jump is not None:
             self.jump(jump, direction)
-        if kick:
-            self.wall_kick()
+        kicked = self.wall_kick() if kick else False
         if not stick:
             self.can_climb = False
+        if game:
+            res = self._game_tick(dt, (rx, ry, rz), stick, move, move_speed)
+        else:
+            res = self._exact_tick(dt, (rx, ry, rz), stick, move, move_speed)
+        v = self.velocity
+        return TickResult(self.controller.position.copy(), v.copy(), res.motion, res.flags, res.normals,
+                          self.on_ground, self.touching_wall, self.climb_pose, self.probe_ground, self.floating,
+                          self.jump_pose if kicked else None)
+
+    def _may_adjust(self, v: np.ndarray) -> bool:
+        """MeteorController's air branch (MC ~1806-1822): in jump 151, no horizontal speed,
+        no wall, ceiling or ground touched since take-off (CanAdjust)."""
+        return (self.jumping and self.can_adjust and self.pose_now == K.POSE_JUMP and v[0] == 0.0 and v[1] == 0.0
+                and not (self.touching_wall or self.ceiling or self.probe_ground or self.controller.grounded))
+
+    def _exact_tick(self, dt: float, r: Tuple[float, float, float], stick: bool, move: Optional[MoveInput],
+                    move_speed: float) -> MoveResult:
+        """One tick integrated exactly: root motion + the exact displacement of the velocity in
+        one move, then the contact rules (friction from the last tick's contacts)."""
+        rx, ry, rz = r
         v = self.velocity
         was_climbing = self.climbing
         p0, v0 = self.controller.position.copy(), v.copy()
-        # 2. one move: root motion + the exact displacement of the velocity
         decel = self._friction() * K.FRICTION
         self._spanned = False
         if self.climbing and stick and not self.ignore_gravity:
@@ -315,8 +398,7 @@ class Body:
             dx, dy, dz, vx, vy, vz = self._free(v0, dt, 0.0)     # the set speed for the whole move
             vx, vy = _toward_zero(vx, decel * dt), _toward_zero(vy, decel * dt)   # ProcessFriction
         else:
-            if (move is not None and self.jumping and self.can_adjust and v0[0] == 0.0 and v0[1] == 0.0
-                    and not (self.touching_wall or self.ceiling or self.probe_ground or self.controller.grounded)):
+            if move is not None and self._may_adjust(v0):
                 v0[0], v0[1] = move_velocity(move, self.yaw, move_speed, air=True)   # a standing jump, steered
             dx, dy, dz, vx, vy, vz = self._free(v0, dt, decel)
         res = self.controller._move(rx + dx, ry + dy, rz + dz)
@@ -325,8 +407,42 @@ class Body:
         self._after_move(res, dt, stick)
         if self.climbing and not was_climbing and not self.ignore_gravity:
             self._start_within_tick(p0, v0, dt, decel)
-        return TickResult(self.controller.position.copy(), v.copy(), res.motion, res.flags, res.normals,
-                          self.on_ground, self.touching_wall, self.climb_pose, self.probe_ground, self.floating)
+        return res
+
+    def _game_tick(self, dt: float, r: Tuple[float, float, float], stick: bool, move: Optional[MoveInput],
+                   move_speed: float) -> MoveResult:
+        """One tick in the remake's per-frame order: the stick's speeds (UpdateMoveInput, MC
+        ~1779-1836: on a wall run the push, each horizontal axis within +-180, and the boost
+        for its first 2 s, upward within 180), then ProcessVelocity (MU ~915-954): move by
+        ``v * dt`` with the root motion, the contact rules (UpdateFlags, on the speed before
+        gravity), gravity ``v_z -= 1000 dt`` with the fall capped at -500, the ground's -100,
+        and friction from this tick's contacts."""
+        v = self.velocity
+        self._spanned = False
+        if self.climbing:
+            if stick:
+                push = self._push()
+                cap = K.CLIMB_SPEED_MAX
+                v[0] = min(max(float(v[0] + push[0] * dt), -cap), cap)
+                v[1] = min(max(float(v[1] + push[1] * dt), -cap), cap)
+                if self.climb_time < K.CLIMB_BOOST_TIME:
+                    v[2] = min(float(v[2]) + K.CLIMB_BOOST * dt, cap)
+        elif move is not None and self.on_ground:
+            v[0], v[1] = move_velocity(move, self.yaw, move_speed)
+        elif move is not None and self._may_adjust(v):
+            v[0], v[1] = move_velocity(move, self.yaw, move_speed, air=True)
+        vz = 0.0 if self.ignore_gravity else float(v[2])
+        res = self.controller._move(r[0] + float(v[0]) * dt, r[1] + float(v[1]) * dt, r[2] + vz * dt)
+        self.time += dt
+        below, sides, above = self._contacts(res)
+        self._wall_run_rules(dt, stick, below, sides)
+        self._stop_at_ceiling(above)
+        if not self.ignore_gravity:
+            v[2] = R.clamp_fall(float(v[2]) - K.GRAVITY * dt)
+        self._hold_on_ground()
+        d = self._friction() * K.FRICTION * dt
+        v[0], v[1] = _toward_zero(float(v[0]), d), _toward_zero(float(v[1]), d)
+        return res
 
     def _free(self, v0: np.ndarray, dt: float, decel: float) -> Tuple[float, ...]:
         """Exact displacement and final speed off the wall (friction, gravity, the caps)."""
@@ -407,7 +523,13 @@ class Body:
 
     def _after_move(self, res: MoveResult, dt: float, stick: bool) -> None:
         """UpdateFlags and the end of ProcessVelocity: ground, ceiling, walls, wall runs."""
-        v = self.velocity
+        below, sides, above = self._contacts(res)
+        self._wall_run_rules(dt, stick, below, sides)
+        self._hold_on_ground()
+        self._stop_at_ceiling(above)
+
+    def _contacts(self, res: MoveResult) -> Tuple[bool, bool, bool]:
+        """What the move touched (UpdateFlags): walls, the ceiling, the probe; (below, sides, above)."""
         bits = int(res.flags)
         below, sides, above = bool(bits & 4), bool(bits & 1), bool(bits & 2)
         self.touching_wall = sides
@@ -429,6 +551,13 @@ class Body:
             self.probe_ground = self.controller.probe_within(K.PROBE_GROUND)
             self.floating = not self.probe_ground and not self.controller.probe_within(K.PROBE_FLOATING)
         self.on_ground = below or self.probe_ground
+        return below, sides, above
+
+    def _wall_run_rules(self, dt: float, stick: bool, below: bool, sides: bool) -> None:
+        """A wall run ends (off the wall, on the ground, sinking for 0.5 s) or starts (touching
+        a wall in the air, rising faster than 100, 0.15 s into the jump, the stick held since
+        take-off, once a jump, and only from jump 151: :func:`.rules.wall_run_may_start`)."""
+        v = self.velocity
         if self.climbing:
             if not sides or below or self.probe_ground:
                 self.climb_pose = None          # left the wall or reached the ground: fall
@@ -436,22 +565,30 @@ class Body:
                 self.climb_fall_time += dt
                 if self.climb_fall_time > K.CLIMB_FALL_TIME:
                     self.climb_pose = None      # sinking for half a second: falls off
-        elif (sides and not below and not self.probe_ground and self.jumping and self.can_climb and stick
-              and v[2] > K.CLIMB_MIN_RISE and self.jump_time >= K.CLIMB_MIN_JUMP_TIME):
+        elif (sides and not below and not self.probe_ground and self.can_climb and stick
+              and v[2] > K.CLIMB_MIN_RISE and self.jump_time >= K.CLIMB_MIN_JUMP_TIME
+              and R.wall_run_may_start(self.pose_now, self.climbing, self.floating)):
             self.can_climb = False
             self.climb_fall_time = 0.0
             self.climb_time = 0.0
             self.climb_pose = self._climb_pose()
-        if self.on_ground and not self.climbing:
-            if v[2] <= 0.0:
-                self.jumping = False
-                v[2] = -K.GROUND_HOLD
-        if above and v[2] > 0.0:
-            v[2] = 0.0
+
+    def _hold_on_ground(self) -> None:
+        """On the ground, off a wall run and not rising: the jump has ended, the vertical speed
+        is held at -100 (gOnGroundCheck) so every move touches the ground."""
+        if self.on_ground and not self.climbing and self.velocity[2] <= 0.0:
+            self.jumping = False
+            self.velocity[2] = -K.GROUND_HOLD
+
+    def _stop_at_ceiling(self, above: bool) -> None:
+        """A ceiling stops upward speed (UpdateFlags' end)."""
+        if above and self.velocity[2] > 0.0:
+            self.velocity[2] = 0.0
 
     def _climb_pose(self) -> Optional[int]:
         """The three rays (-15, 0, +15 degrees about the front, length 13, from the feet):
-        the nearest wall on the left runs right (162), on the right runs left (163)."""
+        the nearest wall on the left runs right (163, ClimbRight), on the right runs left
+        (162, ClimbLeft), else up (161): MU ~1618-1632."""
         front = facing_vector(self.yaw)
         a = math.radians(K.CLIMB_RAY_ANGLE_DEG)
         ca, sa = math.cos(a), math.sin(a)

@@ -1,7 +1,10 @@
 """The game's motion constants, in one place (game units, seconds; native space, Z up).
 
-Source: the Unity remake (``GameData.cs`` ``CombatData``; ``MeteorUnit.cs``), summarised in
-the project's game-behaviour notes, sections 6 and 7.  Look a value up here; don't copy it.
+Source: the Unity remake (``GameData.cs`` ``CombatData``; ``MeteorUnit.cs`` = MU,
+``MeteorController.cs`` = MC, ``MeteorBehaviour.cs`` = MB, ``ResLoader/PoseStatus.cs`` = P,
+``ResLoader/ActionInterrupt.cs`` = AI for the pose numbers; line numbers approximate, at the
+remake's HEAD), summarised in the project's game-behaviour notes, sections 6 and 7.  Look a
+value up here; don't copy it.  The rules that use them are :mod:`meteor_anim.motion.rules`.
 """
 from __future__ import annotations
 
@@ -16,7 +19,8 @@ SKIN_WIDTH = 0.08
 
 # gravity and jumps (CombatData)
 GRAVITY = 1000.0             # gGravity, units/s^2, applied after the move
-SPEED_MAX = 500.0            # SpeedMax: each axis of the velocity is clamped to +-500
+SPEED_MAX = 500.0            # SpeedMax: clamps the falling speed (MU ~932-933) and added world
+                             # velocity (AddWorldVelocity, MU ~1764); nothing else
 GROUND_HOLD = 100.0          # gOnGroundCheck: on the ground vertical speed is held at -100
 JUMP_HEIGHT = 68.0           # JumpLimit
 JUMP_SPEED = math.sqrt(2.0 * GRAVITY * JUMP_HEIGHT)   # 368.78...: the full jump's take-off
@@ -51,13 +55,37 @@ CLIMB_FALL_SPEED = -30.0     # yClimbEndLimit
 CLIMB_FALL_TIME = 0.5        # ClimbFallLimit
 CLIMB_RAY_ANGLE_DEG = 15.0
 CLIMB_RAY_LENGTH = RADIUS + 5.0
-WALL_KICK_SIDE = 100.0       # Jump2Velocity
-WALL_KICK_UP = 447.2
+JUMP2_VELOCITY = 100.0       # Jump2Velocity (GD ~581): the kicks off a wall
+WALL_KICK_SIDE = JUMP2_VELOCITY
+#: the mid-jump kick's upward speed, CalcVelocity(Jump2Velocity) = sqrt(2 g 100) = 447.2 (MU ~1447):
+#: only ProcessJump2's kick off a wall near a rising jump (MU ~1426-1459), not a wall run's
+WALL_KICK_UP = math.sqrt(2.0 * GRAVITY * JUMP2_VELOCITY)
+KICK_RAY_ANGLE_DEG = 45.0    # ProcessJump2's three rays: -45, 0, +45 degrees about the front (MU ~1433)
+KICK_RAY_LENGTH = RADIUS + 5.0
 
-# climb poses picked by the three rays
+# the poses the controller's rules name (CommonAction, AI ~36-150)
+POSE_IDLE = 0
+POSE_JUMP = 151              # Jump: a standing or forward jump (MB Jump ~70-86)
+POSE_JUMP_RIGHT = 153
+POSE_JUMP_LEFT = 155
+POSE_JUMP_BACK = 157         # also the kick off a wall in front (MU ~1417, 1455, 1471)
+POSE_WALL_RIGHT_JUMP = 159   # the kick from ClimbLeft, or off a wall at the front right
+POSE_WALL_LEFT_JUMP = 160    # the kick from ClimbRight, or off a wall at the front left
+POSE_JUMP_FALL_ON_GROUND = 180
+# climb poses picked by the three rays (MU ~1618-1632): the left ray nearest -> ClimbRight
 POSE_CLIMB_UP = 161
-POSE_CLIMB_RIGHT = 162
-POSE_CLIMB_LEFT = 163
+POSE_CLIMB_LEFT = 162        # ClimbLeft: pushed to the character's left (MC ~1800-1801)
+POSE_CLIMB_RIGHT = 163       # ClimbRight: pushed to the character's right (MC ~1798-1799)
+#: ActionManager.Jump (P ~183-193): in these IsOnGround() is false (MU ~590-593)
+JUMP_POSES = frozenset({151, 153, 155, 157, 159, 160})
+#: the jump key kicks off a nearby wall while rising in these (MB ~341-347: Jump..WallLeftJump)
+KICK_FROM_POSES = frozenset(range(151, 161))
+#: onDefence (P ~153-166): DartDefence..HammerDefence, DefenceHitStart..End, ZhihuDefence..
+#: RendaoDefence, 490-500, 513-519; a locked target is not faced when leaving them (P ~748)
+DEFENCE_POSES = frozenset(set(range(11, 20)) | set(range(40, 89)) | set(range(480, 483))
+                          | set(range(490, 501)) | set(range(513, 520)))
+#: onhurt (P ~169-176): HitStart..HitEnd
+HURT_POSES = frozenset(range(90, 122))
 
 # facing (MeteorUnit, GameBattleEx)
 RUN_FACE_MIN_DISTANCE = 20.0

@@ -7,16 +7,20 @@ for; it adds the character's velocity (gravity, jumps, friction, wall runs: :cla
 and makes **one** controller move of the sum, so walls block root motion: a lunge into a wall
 ends pressed against it.
 
-A wall run (the Body's rule: touching a wall while rising fast in a jump) starts its climb
+A wall run (the Body's rule: touching a wall while rising fast in jump 151) starts its climb
 pose on the crowd (161-163, blend 0.1 s, when the character has it); falling off the wall
-plays the crowd's fall pose.
+plays the crowd's fall pose; a kick off a wall plays its pose (157, 159 or 160).  Each tick
+the bodies are told the pose the crowd plays (the rules test it: :mod:`.rules`), and
+:meth:`WorldMover.queue` / :meth:`CrowdMover.queue` queue a move the game's way, zeroing the
+vertical speed of a character that starts one in the air.
 
 Facing and homing (game-behaviour notes section 7):
 
 * **facing snap** (the game's): when a pose starts and a target is locked, the character
-  turns to face it, except into idle, defence (40-88) and hurt (90-121) poses; attack poses
-  do not turn by themselves after that; while running (pose 144) it keeps facing a target
-  more than 20 units away.
+  turns to face it, except when the pose it **leaves** is a defence (11-19, 40-88, 480-482,
+  490-500, 513-519) or hurt (90-121) pose, and except into idle (:func:`.rules.snap_to_target`);
+  attack poses do not turn by themselves after that; while running (pose 144) it keeps
+  facing a target more than 20 units away.
 * **target warping** (this project's; the game has none): while an attack pose plays and
   before its last Attack window closes, the pose's remaining planar root motion ``R`` (from
   the ``d_base`` track: this tick's move plus the rest up to the window's end) is steered
@@ -25,8 +29,8 @@ Facing and homing (game-behaviour notes section 7):
   The warped move still goes through the controller, so a strike never passes a wall.
 
 :class:`CrowdMover` is the batched variant for many characters: a :class:`MotionCrowd` under
-the crowd, with the same root motion, jumps, climb poses and action-table flags
-(:func:`pose_flags`, shared with :class:`WorldMover`), without facing snap or warping.
+the crowd, with the same root motion, jumps, kicks, queued moves, climb poses and action-table
+flags (:func:`pose_flags`, shared with :class:`WorldMover`), without facing snap or warping.
 """
 from __future__ import annotations
 
@@ -35,9 +39,11 @@ from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from ..model.clock import DECIDE_AT_BLEND
 from ..play.mover import Moved
 from ..play import root_motion as rm
 from . import constants as K
+from . import rules as R
 from .body import JUMP_DIRECTIONS, MOVE_DIRECTIONS, Body, MoveInput, TickResult, move_velocity
 from .controller import CharacterController
 from .crowd import MotionCrowd
@@ -46,8 +52,10 @@ from .world import Vec, World
 if TYPE_CHECKING:   # the crowd is only read and steered, never built here
     from ..play.crowd import Crowd
 
-#: poses the facing snap leaves alone: idle, defence and hurt (the remake's CommonAction ranges)
-NO_SNAP_POSES = frozenset({0} | set(range(40, 89)) | set(range(90, 122)))
+#: poses the facing snap does not turn into: idle (the player's rule, P ~758)
+NO_SNAP_POSES = R.NO_SNAP_INTO
+#: poses whose end does not turn to the target: defence and hurt (P ~748)
+NO_SNAP_FROM = R.NO_SNAP_FROM
 #: the blend into and out of a climb pose (the remake's ChangeAction(Climb*, 0.1))
 CLIMB_BLEND = 0.1
 #: the game's run pose: while it plays, a character keeps facing a target farther than 20 units
@@ -63,14 +71,18 @@ class WorldMover:
 
     def __init__(self, world: World, count: int = 1, *, snap: bool = True, warp: bool = True,
                  turn_rate_deg: float = TURN_RATE_DEG, max_scale: float = MAX_SCALE, reach: float = 0.0,
-                 no_snap: Sequence[int] = tuple(NO_SNAP_POSES)) -> None:
+                 no_snap: Sequence[int] = tuple(NO_SNAP_POSES), no_snap_from: Sequence[int] = tuple(NO_SNAP_FROM),
+                 integrator: str = "exact") -> None:
         if not (isinstance(count, (int, np.integer)) and count >= 1):
             raise ValueError(f"count must be a positive integer, got {count!r}")
         for name, v, lo in (("turn_rate_deg", turn_rate_deg, 0.0), ("max_scale", max_scale, 1.0), ("reach", reach, 0.0)):
             if not (math.isfinite(v) and v >= lo):
                 raise ValueError(f"{name} must be finite and >= {lo:g}, got {v!r}")
+        R.check_integrator(integrator)
         self.world = world
-        self.bodies: List[Body] = [Body(CharacterController(world, (0.0, 0.0, 0.0))) for _ in range(int(count))]
+        self.integrator = integrator
+        self.bodies: List[Body] = [Body(CharacterController(world, (0.0, 0.0, 0.0)), integrator=integrator)
+                                   for _ in range(int(count))]
         self.last: List[Optional[TickResult]] = [None] * int(count)
         self.targets = np.full((int(count), 3), np.nan)
         self._jump = np.full(int(count), np.nan)
@@ -82,8 +94,10 @@ class WorldMover:
         self.turn_rate = math.radians(turn_rate_deg)
         self.max_scale, self.reach = float(max_scale), float(reach)
         self.no_snap = frozenset(int(p) for p in no_snap)
+        self.no_snap_from = frozenset(int(p) for p in no_snap_from)
         self.crowd: Optional["Crowd"] = None
         self._seen_starts: Optional[np.ndarray] = None
+        self._seen_pose: Optional[np.ndarray] = None      # the crowd's poses at the last move
 
     def bind(self, crowd: "Crowd") -> "WorldMover":
         """Read poses, clocks and facings from ``crowd`` (and steer its facing)."""
@@ -114,8 +128,15 @@ class WorldMover:
         self._move_speed[int(char)] = float(speed)
 
     def wall_kick(self, char: int) -> None:
-        """Kick off the wall on the next tick (100 away from it, 447.2 up), when on a wall run."""
+        """The jump key in the air on the next tick (:meth:`Body.wall_kick`): off a wall run
+        100 off the wall and 200 up (or 100 up), rising in a jump near a wall 100 away and 447.2 up."""
         self._kick[int(char)] = True
+
+    def queue(self, char: int, pose: int, blend: Optional[float] = None, mode: Optional[str] = None) -> bool:
+        """Queue ``pose`` on the bound crowd as the game's input does (:meth:`Crowd.queue`);
+        taken in the air it zeroes the vertical speed (:func:`queue_move`).  Returns whether
+        the crowd took it."""
+        return queue_move(self, self.bodies, int(char), pose, blend, mode)
 
     def set_target(self, char: int, target: Optional[Vec]) -> None:
         """Lock a target point (native space), or drop it with None."""
@@ -146,6 +167,7 @@ class WorldMover:
             d = np.array(delta[i], dtype=np.float64)
             if cr is not None:
                 b.yaw = float(cr.facing[i])
+                b.pose = int(cr.table.pose_ids[cr.pose[i]])
                 _apply_flags(b, bool(grav[i]), float(xz[i]))
                 if self.warp and not math.isnan(self.targets[i, 0]):
                     d = self._warp(cr, i, d, dt)
@@ -156,33 +178,36 @@ class WorldMover:
             r = b.step(dt, d, jump=j, direction=jd, kick=kick, move=self._move[i],
                        move_speed=float(self._move_speed[i]))
             self.last[i] = r
-            if cr is not None and r.climb_pose != was:
-                _climb_pose(cr, i, r.climb_pose)
+            if cr is not None:
+                _play_motion_pose(cr, i, was, r.climb_pose, r.kick_pose)
             out[i] = r.position
             ground[i] = r.on_ground
             wall[i] = r.touching_wall
         if cr is not None:
             if self.snap:
                 self._snap(cr)
-            else:       # the starts seen, so a flagged pose's start counts once (as with the snap)
-                self._seen_starts = cr.starts.copy()
+            # the starts seen, so a flagged pose's start counts once, and the poses left
+            self._seen_starts = cr.starts.copy()
+            self._seen_pose = cr.pose.copy()
         return Moved(out, ground, wall)
 
     # facing and homing ----------------------------------------------------------------------
     def _snap(self, cr: "Crowd") -> None:
-        """Face the target when a pose starts (the new pose's first tick does not move yet),
-        and every tick of the run pose while the target is more than 20 units away."""
+        """Face the target when a pose starts (the new pose's first tick does not move yet)
+        unless the pose left or the one started says not (:func:`.rules.snap_to_target`; the
+        pose left is the one the mover saw at its last move), and every tick of the run pose
+        while the target is more than 20 units away."""
         changed = _started(cr, self._seen_starts)
-        self._seen_starts = cr.starts.copy()
         ids = cr.table.pose_ids
+        left = cr.pose if self._seen_pose is None else self._seen_pose
         for i in range(cr.count):
             if math.isnan(self.targets[i, 0]):
                 continue
             pid = int(ids[cr.pose[i]])
             d = self.targets[i, :2] - self.bodies[i].position[:2]
             far = float(np.hypot(d[0], d[1]))
-            if (changed[i] and pid not in self.no_snap and far > 1e-6) or \
-                    (pid == RUN_POSE and far > K.RUN_FACE_MIN_DISTANCE):
+            turn = changed[i] and R.snap_to_target(int(ids[left[i]]), pid, self.no_snap_from, self.no_snap)
+            if (turn and far > 1e-6) or (pid == RUN_POSE and far > K.RUN_FACE_MIN_DISTANCE):
                 cr.facing[i] = _yaw_facing(d)
 
     def _warp(self, cr: "Crowd", i: int, d: np.ndarray, dt: float) -> np.ndarray:
@@ -229,6 +254,8 @@ def _bind(mover: Union["WorldMover", "CrowdMover"], crowd: "Crowd", bodies: List
     mover.crowd = crowd
     crowd.mover = mover
     mover._seen_starts = crowd.starts.copy()
+    if isinstance(mover, WorldMover):
+        mover._seen_pose = crowd.pose.copy()
     for i, b in enumerate(bodies):
         b.controller.position = crowd.position[i]
 
@@ -262,6 +289,34 @@ def _apply_flags(b: Body, ignore_gravity: bool, xz_scale: float) -> None:
         b.velocity[:2] *= xz_scale
 
 
+def queue_move(mover: Union["WorldMover", "CrowdMover"], bodies: List[Body], char: int, pose: int,
+               blend: Optional[float], mode: Optional[str]) -> bool:
+    """Queue ``pose`` for ``char`` on the mover's crowd (the game's LinkAction): when the crowd
+    takes it and it does not wait for a Blend segment (it cut in at once, or waits for the end
+    of the pose), a character in the air has its vertical speed zeroed (:meth:`Body.start_move`)."""
+    cr = mover.crowd
+    if cr is None:
+        raise ValueError("queue needs a bound crowd (mover.bind(crowd))")
+    was = int(cr.starts[char])
+    decision = int(cr.table.clock.decide(cr.pose[char:char + 1], cr.frame[char:char + 1])[0])
+    took = bool(cr.queue(pose, [char], blend, mode)[0])
+    if took and (int(cr.starts[char]) != was or decision != DECIDE_AT_BLEND):
+        bodies[char].start_move()
+    return took
+
+
+def _play_motion_pose(cr: "Crowd", i: int, was: Optional[int], climb: Optional[int], kick: Optional[int]) -> None:
+    """The poses motion starts on the crowd: a kick's (157/159/160, blend 0.1 s, as Jump3),
+    else a wall run's climb pose or the fall off it (:func:`_climb_pose`)."""
+    if kick is not None:
+        if cr.table.has(kick):
+            cr.play(kick, [i], CLIMB_BLEND)
+        elif was is not None:
+            _climb_pose(cr, i, None)
+    elif climb != was:
+        _climb_pose(cr, i, climb)
+
+
 def _climb_pose(cr: "Crowd", i: int, pose: Optional[int]) -> None:
     """A wall run starts its pose (161-163, when the character has it); leaving the wall
     falls (the crowd's fall pose), as the remake's ProcessFall does."""
@@ -278,16 +333,19 @@ class CrowdMover:
     as one :class:`MotionCrowd` (one ``step`` a tick, arrays in and out).  With a crowd bound it
     does what :class:`WorldMover` does without a target: root motion and velocity as one
     controller move, the facing from the crowd, jumps, climb poses, and the action table's
-    IgnoreGravity / IgnoreXZVelocity flags (:func:`pose_flags`); a crowd of one moves exactly
-    like a WorldMover.  No facing snap or target warping: use :class:`WorldMover` for those."""
+    IgnoreGravity / IgnoreXZVelocity flags (:func:`pose_flags`), kicks and queued moves; a
+    crowd of one moves exactly like a WorldMover.  No facing snap or target warping: use
+    :class:`WorldMover` for those."""
 
-    def __init__(self, world: World, count: int = 1) -> None:
+    def __init__(self, world: World, count: int = 1, *, integrator: str = "exact") -> None:
         if not (isinstance(count, (int, np.integer)) and count >= 1):
             raise ValueError(f"count must be a positive integer, got {count!r}")
         self.world = world
-        self.motion = MotionCrowd(world, [(0.0, 0.0, 0.0)] * int(count))
+        self.integrator = R.check_integrator(integrator)
+        self.motion = MotionCrowd(world, [(0.0, 0.0, 0.0)] * int(count), integrator=integrator)
         self.crowd: Optional["Crowd"] = None
         self._jump = np.full(int(count), np.nan)
+        self._kick = np.zeros(int(count), bool)
         self._move = np.full((int(count), 2), np.nan)
         self._move_speed = np.full(int(count), K.MOVE_SPEED)
         self._seen_starts: Optional[np.ndarray] = None
@@ -316,25 +374,35 @@ class CrowdMover:
             raise ValueError(f"jump speed must be in [0, {K.SPEED_MAX:g}], got {speed!r}")
         self._jump[int(char)] = speed
 
+    def wall_kick(self, char: int) -> None:
+        """The jump key in the air on the next tick (as :meth:`WorldMover.wall_kick`)."""
+        self._kick[int(char)] = True
+
+    def queue(self, char: int, pose: int, blend: Optional[float] = None, mode: Optional[str] = None) -> bool:
+        """Queue ``pose`` on the bound crowd the game's way (as :meth:`WorldMover.queue`)."""
+        return queue_move(self, self.bodies, int(char), pose, blend, mode)
+
     def move(self, position: np.ndarray, delta: np.ndarray, dt: float) -> Moved:
         bodies = self.motion.bodies
         for i, b in enumerate(bodies):
             if not np.array_equal(position[i], b.position):
                 b.controller.position = position[i]        # placed by the player: a teleport
         cr = self.crowd
-        grav = xz = None
+        grav = xz = poses = None
         if cr is not None:
             for b, f in zip(bodies, cr.facing.tolist()):
                 b.yaw = f
             grav, xz = pose_flags(cr, _started(cr, self._seen_starts))
+            poses = cr.table.pose_ids[cr.pose]
         was = [b.climb_pose for b in bodies]
         jump, self._jump = self._jump, np.full(len(bodies), np.nan)
+        kick, self._kick = self._kick, np.zeros(len(bodies), bool)
         tick = self.motion.step(dt, delta, jump, ignore_gravity=grav, xz_scale=xz, move=self._move,
-                                move_speed=self._move_speed)
+                                move_speed=self._move_speed, pose=poses, kick=kick)
         if cr is not None:
             for i, b in enumerate(bodies):
-                if b.climb_pose != was[i]:
-                    _climb_pose(cr, i, b.climb_pose)
+                k = int(tick.kick_pose[i])
+                _play_motion_pose(cr, i, was[i], b.climb_pose, None if k < 0 else k)
             self._seen_starts = cr.starts.copy()
         return Moved(tick.position.copy(), tick.on_ground.copy(), tick.touching_wall.copy())
 

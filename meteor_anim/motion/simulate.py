@@ -9,9 +9,12 @@ off a wall), ``{"t": 2.0, "target": [x, y, z]}`` / ``{"t": 2.0, "target": null}`
 ``{"t": 0.0, "move": "forward"}`` (the stick held for walking and running: forward, back,
 left, right or ``[right, forward]`` in [-1, 1], null to let go; optional ``"speed"``, the
 character's move speed, 1000: 135 units/s forward, 45 otherwise, on the ground; the game
-moves its walks and runs this way, their frames do not move d_base).  Each tick gains ``contact_normal``: the normal of the most
-wall-like surface the character touched in that tick (``[x, y, z]``), or null.
-``on_ground`` and ``touching_wall`` are the controller's.
+moves its walks and runs this way, their frames do not move d_base).  ``{"t": 1.0, "queue":
+300}`` goes through :meth:`WorldMover.queue` (a move started in the air zeroes the vertical
+speed, as in the game).  The script's ``"integrator"`` (``"exact"`` or ``"game"``) is the
+mover's.  Each tick gains ``contact_normal``: the normal of the most wall-like surface the
+character touched in that tick (``[x, y, z]``), or null.  ``on_ground`` and
+``touching_wall`` are the controller's.
 """
 from __future__ import annotations
 
@@ -54,12 +57,17 @@ def _move(crowd: Crowd, cmd: Command) -> None:
                            float(cmd.extra.get("speed", K.MOVE_SPEED)))
 
 
+def _queue(crowd: Crowd, cmd: Command) -> None:
+    _mover(crowd).queue(0, int(cmd.value), cmd.blend, cmd.mode)
+
+
 def _target(crowd: Crowd, cmd: Command) -> None:
     _mover(crowd).set_target(0, None if cmd.value is None else [float(v) for v in cmd.value])
 
 
 #: the player's handlers plus character motion's
-MOTION_HANDLERS = {**HANDLERS, "jump": _jump, "target": _target, "wall_kick": _wall_kick, "move": _move}
+MOTION_HANDLERS = {**HANDLERS, "queue": _queue, "jump": _jump, "target": _target, "wall_kick": _wall_kick,
+                   "move": _move}
 
 
 def simulate(character: Character, script: Script, world: Optional[World] = None, *,
@@ -67,7 +75,7 @@ def simulate(character: Character, script: Script, world: Optional[World] = None
     """Run ``script`` on ``character`` in ``world`` (default: the endless floor at z = 0).
     ``options`` go to :class:`~meteor_anim.play.crowd.Crowd`."""
     w = world if world is not None else World.endless_floor()
-    mover = WorldMover(w, 1, snap=snap, warp=warp)
+    mover = WorldMover(w, 1, snap=snap, warp=warp, integrator=script.integrator)
     crowd = Crowd(character, 1, mover=mover, **options)
     crowd.place(script.position)
     mover.bind(crowd)

@@ -2,7 +2,7 @@
 
 ::
 
-    {"dt": 0.0333, "duration": 3.0,
+    {"dt": 0.0333, "duration": 3.0, "integrator": "exact",
      "start": {"position": [x, y, z], "facing_deg": 0},
      "commands": [{"t": 0, "play": 900, "blend": 0.1, "mode": "freeze"},
                   {"t": 0.5, "queue": 901},
@@ -17,7 +17,9 @@ minimum of 0``).  ``jump`` (take-off speed, optional ``direction``: forward, bac
 right for the game's horizontal jump speed), ``target`` (``[x, y, z]`` or null),
 ``wall_kick`` (``true``) and ``move`` (the stick for walking and running: forward, back, left,
 right, ``[right, forward]`` or null; optional ``speed``) are character motion's;
-:mod:`meteor_anim.motion.simulate` handles them.
+:mod:`meteor_anim.motion.simulate` handles them, and reads ``integrator`` (optional:
+``"exact"``, the default, integrates gravity exactly within a tick; ``"game"`` is the game's
+per-frame order; see docs/motion.md).
 """
 from __future__ import annotations
 
@@ -30,11 +32,14 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 from ..errors import MeteorError
 
-__all__ = ["ScriptError", "Script", "Command", "ACTIONS", "MODES", "script_schema", "read_script",
-           "parse_script", "MAX_TICKS", "MAX_SCRIPT_BYTES"]
+__all__ = ["ScriptError", "Script", "Command", "ACTIONS", "MODES", "INTEGRATORS", "script_schema",
+           "read_script", "parse_script", "MAX_TICKS", "MAX_SCRIPT_BYTES"]
 
 #: blend modes of ``play``/``queue`` (see meteor_anim.play.blend)
 MODES = ("freeze", "crossfade", "inertialize")
+#: how character motion integrates gravity (meteor_anim.motion.rules.INTEGRATORS, which a test
+#: keeps equal to this; the player's layer cannot import motion)
+INTEGRATORS = ("exact", "game")
 #: longest simulation a script may ask for (ticks), and largest script file read
 MAX_TICKS = 1_000_000
 MAX_SCRIPT_BYTES = 16 * 1024 * 1024
@@ -93,6 +98,7 @@ def script_schema() -> Dict[str, Any]:
         "properties": {
             "dt": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
             "duration": {"type": "number", "minimum": 0, "maximum": MAX_SECONDS},
+            "integrator": {"enum": list(INTEGRATORS)},
             "start": {"type": "object", "additionalProperties": False,
                       "properties": {"position": vec3, "facing_deg": _ANGLE}},
             "commands": {"type": "array", "items": {"type": "object", "oneOf": variants}},
@@ -119,6 +125,7 @@ class Script:
     position: Tuple[float, float, float] = (0.0, 0.0, 0.0)
     facing_deg: float = 0.0
     commands: Tuple[Command, ...] = ()
+    integrator: str = "exact"
 
     @property
     def num_ticks(self) -> int:
@@ -205,7 +212,8 @@ def check_script(doc: Any, where: str = "<script>") -> Script:
                             None if c.get("blend") is None else float(c["blend"]), c.get("mode", "freeze"), extra))
     # a stable sort: commands at one time run in file order
     cmds.sort(key=lambda c: c.t)
-    return Script(dt, duration, (pos[0], pos[1], pos[2]), float(start.get("facing_deg", 0.0)), tuple(cmds))
+    return Script(dt, duration, (pos[0], pos[1], pos[2]), float(start.get("facing_deg", 0.0)), tuple(cmds),
+                  str(doc.get("integrator", "exact")))
 
 
 def read_script(path: Union[str, "os.PathLike[str]"]) -> Script:
