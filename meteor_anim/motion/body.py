@@ -450,7 +450,7 @@ class Body:
         dy, vy = friction_step(float(v0[1]), dt, decel)
         if self.ignore_gravity:
             return dx, dy, 0.0, vx, vy, 0.0
-        dz, vz = vertical_step(float(v0[2]), dt, -K.GRAVITY, -K.SPEED_MAX, K.SPEED_MAX)
+        dz, vz = vertical_step(float(v0[2]), dt, -K.GRAVITY, -K.SPEED_MAX, math.inf)   # the fall only
         return dx, dy, dz, vx, vy, vz
 
     def _push(self) -> np.ndarray:
