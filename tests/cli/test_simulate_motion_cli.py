@@ -84,9 +84,11 @@ def test_json_scene_with_up_y_flag_is_refused(sample_folder, tmp_path, capsys) -
 
 
 def test_jump_direction_and_wall_kick(sample_folder, tmp_path, capsys) -> None:
-    """A forward jump (180 along the facing, native -Y at facing 0) into a wall starts a wall
-    run; the kick then sends the character 100 back off the wall and 447.2 up."""
-    script = {"dt": 1 / 60, "duration": 1.2, "commands": [{"t": 0.1, "jump": 368.8, "direction": "forward"},
+    """A forward jump in 151 (180 along the facing, native -Y at facing 0) into a wall starts a
+    wall run (161, facing it); the kick then sends the character 100 back off the wall and 100
+    up (the remake's ProcessTouchWallJump from ClimbUp, MU ~1470; 447.2 is only the mid-jump kick)."""
+    script = {"dt": 1 / 60, "duration": 1.2, "commands": [{"t": 0.1, "play": 151, "blend": 0},
+                                                           {"t": 0.1, "jump": 368.8, "direction": "forward"},
                                                            {"t": 0.5, "wall_kick": True}]}
     world = {"boxes": [{"min": [-300, -300, -10], "max": [300, 300, 0]},
                        {"min": [-300, -80, 0], "max": [300, -40, 600]}]}
@@ -97,7 +99,7 @@ def test_jump_direction_and_wall_kick(sample_folder, tmp_path, capsys) -> None:
     assert flight and all(t["velocity"][1] == pytest.approx(-180.0, abs=1e-6) for t in flight)
     assert any(t["touching_wall"] for t in ticks if t["t"] < 0.5)
     kicked = next(t for t in ticks if t["t"] > 0.5)
-    assert kicked["velocity"][1] > 60.0 and kicked["velocity"][2] > 400.0
+    assert kicked["velocity"][1] > 60.0 and 50.0 < kicked["velocity"][2] < 100.0
     assert ticks[-1]["position"][1] > -20.0                          # back off the wall
 
 

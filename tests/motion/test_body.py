@@ -245,8 +245,9 @@ def test_jump_direction_sets_the_games_horizontal_speed(direction: str, speed: f
 
 
 def test_wall_kick_pushes_off_the_wall_and_up() -> None:
-    """On a wall run the kick is 100 along the wall's normal and 447.2 up, a new jump that
-    peaks 447.2^2 / 2000 = 100 above the kick; off a wall it does nothing."""
+    """Facing the wall on a wall run (161) the kick is 100 back off it and 100 up (MU ~1415,
+    1470; tests/motion/test_rules.py has the others): a new jump that peaks 100^2 / 2000 = 5
+    above the kick; off a wall, in a jump far from walls, it does nothing."""
     free = Body.at(world())
     free.step(1 / 30)
     assert free.wall_kick() is False and free.velocity[2] == -K.GROUND_HOLD
@@ -260,22 +261,26 @@ def test_wall_kick_pushes_off_the_wall_and_up() -> None:
     assert b.climbing
     z0, y0 = float(b.position[2]), float(b.position[1])
     assert b.wall_kick() is True and not b.climbing
-    assert np.allclose(b.velocity, (0.0, K.WALL_KICK_SIDE, K.WALL_KICK_UP), atol=1e-9)   # wall at y = -40
+    assert np.allclose(b.velocity, (0.0, K.WALL_KICK_SIDE, K.JUMP2_VELOCITY), atol=1e-9)   # wall at y = -40
     first = b.step(1 / 30)
     assert first.climb_pose is None and not first.touching_wall
     assert first.velocity[1] > 0.6 * K.WALL_KICK_SIDE    # minus the first tick's 0.3 wall friction
     ticks = [first] + walk(b, (0, 0, 0), 0.8, 30)
     top = max(t.position[2] + max(t.velocity[2], 0.0) ** 2 / (2 * K.GRAVITY) for t in ticks)
-    assert top - z0 == pytest.approx(K.WALL_KICK_UP ** 2 / (2 * K.GRAVITY), abs=0.5)
-    assert ticks[-1].position[1] > y0 + 50.0
+    assert top - z0 == pytest.approx(K.JUMP2_VELOCITY ** 2 / (2 * K.GRAVITY), abs=0.5)
+    assert ticks[-1].position[1] > y0 + 20.0
+
+
+_R5 = math.sqrt(1.25)
 
 
 @pytest.mark.parametrize("move, fwd, side", [("forward", 135.0, 0.0), ("back", -45.0, 0.0), ("left", 0.0, -45.0),
-                                             ("right", 0.0, 45.0), ((0.5, 1.0), 135.0, 22.5),
-                                             ((-1.0, -1.0), -45.0, -45.0)])
+                                             ("right", 0.0, 45.0), ((0.5, 1.0), 135.0 / _R5, 22.5 / _R5),
+                                             ((-1.0, -1.0), -45.0 / math.sqrt(2), -45.0 / math.sqrt(2)),
+                                             ((0.0, 0.5), 135.0, 0.0)])
 def test_the_stick_moves_at_the_games_ground_speed(move, fwd: float, side: float) -> None:
-    """MeteorController on the ground: 0.135 x MoveSpeed forward, 0.045 x back and sideways
-    (135 and 45 at 1000), relative to the facing; each tick moves by speed x dt, then
+    """MeteorController on the ground: the stick normalised (MC ~1781), then 0.135 x MoveSpeed
+    forward, 0.045 x back and sideways (135 and 45 at 1000), relative to the facing; each tick moves by speed x dt, then
     friction takes one step (3000 x dt) off the speed; let go, it slides to a stop."""
     yaw = math.radians(30)
     dt = 1 / 30

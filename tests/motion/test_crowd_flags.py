@@ -105,8 +105,10 @@ def test_wall_run_through_the_crowd_mover_plays_the_climb_pose_like_world_mover(
     _same(_tick(pair, [(RUN, None)]))
     for _ in range(5):
         _same(_tick(pair))
-    for _, m in pair:
+    for cr, m in pair:
+        cr.play(151, blend=0)                     # the jump's pose (a wall run starts only from 151)
         m.jump(0, 368.8)
+        m.bodies[0].velocity[1] = -180.0          # 151 has no root motion: the forward jump's speed
     poses = []
     for _ in range(90):
         _same(_tick(pair))

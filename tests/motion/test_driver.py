@@ -177,14 +177,16 @@ def test_running_keeps_facing_a_far_target(sample_character) -> None:
 
 
 def test_a_wall_run_plays_the_climb_pose_then_falls(sample_character) -> None:
-    """Run at a wall and jump: touching it while rising starts pose 161 on the player (the
-    sample has it); sinking on the wall ends it with the fall pose."""
+    """Run at a wall and jump forward in 151 (the game's jump pose): touching it while rising
+    starts pose 161 on the player (the sample has it); sinking on the wall ends it with the
+    fall pose."""
     # the jump starts 36 units along; the wall's face is 36 further (0.2 s of the jump, rising)
     w = world({"min": [-500, -140, 0], "max": [500, -80, 600]})
     cr, m = _crowd(sample_character, w)
     cr.play(144, blend=0)                          # run: d_base 180 u/s forward (-Y)
     _run(cr, 0.2)
-    m.jump(0, 368.8)
+    cr.play(151, blend=0)                          # 151 has no root motion: the jump's 180 carries it
+    m.jump(0, 368.8, "forward")
     poses = []
     for _ in range(90):
         cr.update(1 / 30)
@@ -199,13 +201,14 @@ def test_a_wall_run_plays_the_climb_pose_then_falls(sample_character) -> None:
 def test_a_jump_pressed_against_a_wall_is_not_stopped_by_it(sample_character, hz: float) -> None:
     """Walk (pose 140) into a wall until pressed against it, then jump: rising along the wall
     it touches (contact normals like (0, 1, -3e-5)) is a wall, not a ceiling, so the wall run
-    it starts climbs well past a plain jump's 68 (a false ceiling stopped it at z = 76)."""
+    it starts (in jump 151) climbs well past a plain jump's 68 (a false ceiling stopped it at z = 76)."""
     w = world({"min": [-5000, -78, 0], "max": [5000, -58, 200]})
     cr, m = _crowd(sample_character, w)
     cr.play(WALK, blend=0)
     _run(cr, 50.0 / WALK_SPEED + 0.5, hz)
     assert cr.touching_wall[0]
-    m.jump(0, 368.8)
+    cr.play(151, blend=0)
+    m.jump(0, 368.8, "forward")
     ticks = []
     for _ in range(int(1.5 * hz)):
         cr.update(1 / hz)
