@@ -416,6 +416,8 @@ def test_integrator_reaches_every_api_and_the_script(sample_character) -> None:
     assert max(t["position"][2] for t in ticks) - z0 == pytest.approx(68.0, abs=0.05)
     with pytest.raises(ScriptError, match="integrator"):
         parse_script(json.dumps({**doc, "integrator": "euler"}))
+    assert parse_script(json.dumps({"dt": DT, "duration": 1.0})).integrator == "exact"
+    assert parse_script(json.dumps({**doc, "integrator": "game"})).integrator == "game"
     for make in (lambda: Body.at(world(), integrator="rk4"), lambda: WorldMover(world(), 1, integrator="rk4"),
                  lambda: CrowdMover(world(), 1, integrator="rk4"),
                  lambda: MotionCrowd(world(), [(0, 0, 0)], integrator="rk4")):
