@@ -298,6 +298,7 @@ def queue_move(mover: Union["WorldMover", "CrowdMover"], bodies: List[Body], cha
     if cr is None:
         raise ValueError("queue needs a bound crowd (mover.bind(crowd))")
     was = int(cr.starts[char])
+    bodies[char].pose = int(cr.table.pose_ids[cr.pose[char]])     # LinkAction tests the pose playing
     decision = int(cr.table.clock.decide(cr.pose[char:char + 1], cr.frame[char:char + 1])[0])
     took = bool(cr.queue(pose, [char], blend, mode)[0])
     if took and (int(cr.starts[char]) != was or decision != DECIDE_AT_BLEND):

@@ -103,6 +103,25 @@ def test_jump_direction_and_wall_kick(sample_folder, tmp_path, capsys) -> None:
     assert ticks[-1]["position"][1] > -20.0                          # back off the wall
 
 
+def test_the_script_integrator_reaches_the_command_line(sample_folder, tmp_path, capsys) -> None:
+    """``"integrator": "game"``: the game's per-frame order peaks the 368.8 jump at the
+    frame-by-frame sum (74.19 at 30 ticks/s), the default exact one at 68."""
+    tops = {}
+    for integrator in ("game", "exact"):
+        script = {"dt": 1 / 30, "duration": 1.2, "integrator": integrator,
+                  "commands": [{"t": 0.1, "play": 151, "blend": 0}, {"t": 0.1, "jump": 368.8}]}
+        s = _write(tmp_path, f"{integrator}.json", script)
+        assert main(["simulate", str(sample_folder), "-c", "0", "--script", s, "--json"]) == 0
+        z = [t["position"][2] for t in json.loads(capsys.readouterr().out)["ticks"]]
+        tops[integrator] = max(z) - z[3]
+    v, h, top = 368.8, 0.0, 0.0
+    while v > 0:
+        h, v = h + v / 30, v - 1000 / 30
+        top = max(top, h)
+    assert tops["game"] == pytest.approx(top, abs=1e-6) and round(top, 2) == 74.19
+    assert tops["exact"] == pytest.approx(68.0, abs=0.05)
+
+
 def test_csv_and_plot_are_not_overwritten_without_force(sample_folder, tmp_path, capsys) -> None:
     s = _write(tmp_path, "s.json", {"dt": 0.1, "duration": 0.5, "commands": [{"t": 0, "play": 140}]})
     c, png = tmp_path / "old.csv", tmp_path / "old.png"

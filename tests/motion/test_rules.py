@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from meteor_anim.motion import Body, CrowdMover, WorldMover
 from meteor_anim.motion import constants as K
@@ -456,3 +457,18 @@ def test_a_crowd_of_one_moves_like_world_mover_with_the_rules(sample_character, 
     assert K.POSE_CLIMB_UP in a[:, 6]
     assert a[16, 4] > 60.0 and a[15, 4] <= 0.0            # the kick (the sample has no 157: it falls) sent it back
     assert np.array_equal(a, b)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.floats(-1, 1), st.floats(-1, 1), st.floats(0.01, 1.0), st.floats(-math.pi, math.pi))
+def test_the_stick_speed_does_not_depend_on_how_far_it_is_pushed(sx: float, sy: float, k: float, yaw: float) -> None:
+    """Normalised first (MC ~1781): a stick pushed k of the way moves as fast as a full one,
+    along the same direction; its speed lies between the sideways 45 and the forward 135."""
+    from meteor_anim.motion.body import move_velocity
+    if math.hypot(sx * k, sy * k) <= 1e-5:
+        assert move_velocity((sx * k, sy * k), yaw) == (0.0, 0.0)
+        return
+    full = np.array(move_velocity((sx, sy), yaw))
+    part = np.array(move_velocity((sx * k, sy * k), yaw))
+    assert np.allclose(full, part, atol=1e-9)
+    assert 45.0 - 1e-9 <= float(np.hypot(*full)) <= 135.0 + 1e-9
