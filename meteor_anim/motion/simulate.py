@@ -4,8 +4,9 @@ The player's runner (:func:`meteor_anim.play.simulate.simulate`) with a :class:`
 (the endless floor at z = 0 unless a world is given) and two more script actions:
 ``{"t": 1.0, "jump": 368.8}`` (take-off speed; ``"direction": "forward"`` (or back, left,
 right) adds the game's horizontal jump speed, 180 forward, 100 otherwise),
-``{"t": 1.2, "wall_kick": true}`` (off a wall run: 100 away from the wall, 447.2 up; nothing
-off a wall), ``{"t": 2.0, "target": [x, y, z]}`` / ``{"t": 2.0, "target": null}`` and
+``{"t": 1.2, "wall_kick": true}`` (the jump key in the air, :meth:`Body.wall_kick`: off a wall
+run 100 off the wall and 200 up, or 100 up; rising in a jump beside a wall 100 away from it and
+447.2 up; else nothing), ``{"t": 2.0, "target": [x, y, z]}`` / ``{"t": 2.0, "target": null}`` and
 ``{"t": 0.0, "move": "forward"}`` (the stick held for walking and running: forward, back,
 left, right or ``[right, forward]`` in [-1, 1], null to let go; optional ``"speed"``, the
 character's move speed, 1000: 135 units/s forward, 45 otherwise, on the ground; the game
