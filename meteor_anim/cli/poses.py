@@ -31,20 +31,8 @@ def register(sub: Any) -> None:
 
 
 def _row(p: Any, tm: Optional[PoseTiming], playable: bool, timeline: bool) -> Dict[str, Any]:
-    row: Dict[str, Any] = {"id": p.id, "name": p.name, "source": p.source, "start": p.start, "end": p.end,
-                           "duration": None if tm is None else round(tm.duration, 6),
-                           "loop": None if tm is None or tm.loop is None else list(tm.loop),
-                           "playable": playable}
-    if timeline:
-        from ..formats.pos.edit import pose_table
-        ls = None if tm is None else tm.loop_seconds
-        row.update({"key_times": None if tm is None else [round(float(t), 6) for t in tm.key_times],
-                    "loop_seconds": None if ls is None else [round(ls[0], 6), round(ls[1], 6)],
-                    "windows": None if tm is None else tm.windows(),
-                    "entry_frame": None if tm is None else tm.entry_frame,
-                    "entry_frame_after_attack": None if tm is None else tm.entry_frame_after_attack,
-                    "table": pose_table(p)})
-    return row
+    from ..outputs.pose_table import timeline_row
+    return timeline_row(p, tm, playable, timeline)
 
 
 def pose_rows(path: Path, number: Optional[int] = None, timeline: bool = False) -> List[Dict[str, Any]]:

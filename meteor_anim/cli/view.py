@@ -28,6 +28,9 @@ def register(sub: Any) -> None:
     add_alpha(p)
     p.add_argument("--cdn", action="store_true",
                    help="load three.js from its pinned CDN instead of the copy shipped with meteor-anim")
+    p.add_argument("--edit", action="store_true",
+                   help="let the page change the poses' timing, windows and links and save them to the "
+                        ".pos files of FOLDER (a backup is kept beside each; read-only without it)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
     p.add_argument("-v", "--verbose", action="store_true", help="log every request on stderr")
     p.set_defaults(func=run_view)
@@ -53,7 +56,7 @@ def run_view(args: argparse.Namespace) -> int:
     if not args.folder.is_dir():
         raise MeteorError(f"{args.folder}: not a folder")
     site = build_site(args.folder, args.character, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
-                      alpha=args.alpha, cdn=args.cdn)
+                      alpha=args.alpha, cdn=args.cdn, edit=args.edit)
     for w in site.warnings:
         print(f"meteor-anim: warning: {w}", file=sys.stderr)
     if site.cdn:
@@ -65,7 +68,8 @@ def run_view(args: argparse.Namespace) -> int:
         raise MeteorError(f"cannot listen on {args.host}:{args.port}: {e.strerror or e}") from None
     assert site.catalogue is not None
     n = len(site.catalogue.numbers)
-    print(f"serving {n} character(s) of {args.folder} at {server.url}  (Ctrl-C to stop)", flush=True)
+    mode = "; editing: saves go to its .pos files" if args.edit else ""
+    print(f"serving {n} character(s) of {args.folder} at {server.url}{mode}  (Ctrl-C to stop)", flush=True)
     if not args.no_browser:
         _open_browser(server.url)
     try:

@@ -118,6 +118,20 @@ class Character:
             hit = self._timings[key] = (pose, tm)
         return hit[1]
 
+    def forget(self, pose_id: Optional[int] = None) -> None:
+        """Drop what was built from pose ``pose_id`` (every pose when None): its clip, clock
+        and frame check are built again on next use.  An editor calls it after it changed a
+        pose of :attr:`poses` (clips are kept by pose id)."""
+        if pose_id is None:
+            self._clips.clear()
+            self._playable.clear()
+            self._timings.clear()
+            return
+        self._clips.pop(int(pose_id), None)
+        for cache in (self._playable, self._timings):
+            for k in [k for k, (p, _) in cache.items() if p.id == pose_id]:
+                del cache[k]
+
     def edit_limits(self) -> Tuple[Dict[int, Tuple[int, int]], List[str]]:
         """What an edit of this character's pose table is checked against
         (:func:`meteor_anim.formats.pos.edit.check_pose`): the first and last frame number of

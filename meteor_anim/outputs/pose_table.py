@@ -12,7 +12,7 @@ if TYPE_CHECKING:   # the module stays light: the package root binds ``pose_tabl
     from ..model.timing import PoseTiming
     from .prepare import ExportClip
 
-__all__ = ["EXTRAS_VERSION", "pose_entry", "pose_table", "clips_table"]
+__all__ = ["EXTRAS_VERSION", "pose_entry", "pose_table", "clips_table", "timeline_row"]
 
 #: version of the ``extras["meteor_anim"]`` schema written into the files
 EXTRAS_VERSION = 2
@@ -47,6 +47,27 @@ def _window(timing: Optional["PoseTiming"], first: Optional[int], last: Optional
     out["start_time"] = round(timing.key_time(max(lo, timing.start)), 6)
     out["end_time"] = round(timing.key_time(min(hi, timing.end)), 6)
     return out
+
+
+def timeline_row(pose: "Pose", tm: Optional["PoseTiming"], playable: Optional[bool],
+                 timeline: bool = True) -> Dict[str, Any]:
+    """One row of ``meteor-anim poses`` (public JSON contract), ``timeline`` adding the
+    clock's key times, loop seconds, windows, entry frames and the pose's editable ``table``
+    (:func:`meteor_anim.formats.pos.edit.pose_table`); the viewer's editor answers with it."""
+    row: Dict[str, Any] = {"id": pose.id, "name": pose.name, "source": pose.source, "start": pose.start,
+                           "end": pose.end, "duration": None if tm is None else round(tm.duration, 6),
+                           "loop": None if tm is None or tm.loop is None else list(tm.loop),
+                           "playable": playable}
+    if timeline:
+        from ..formats.pos.edit import pose_table as editable
+        ls = None if tm is None else tm.loop_seconds
+        row.update({"key_times": None if tm is None else [round(float(t), 6) for t in tm.key_times],
+                    "loop_seconds": None if ls is None else [round(ls[0], 6), round(ls[1], 6)],
+                    "windows": None if tm is None else tm.windows(),
+                    "entry_frame": None if tm is None else tm.entry_frame,
+                    "entry_frame_after_attack": None if tm is None else tm.entry_frame_after_attack,
+                    "table": editable(pose)})
+    return row
 
 
 def pose_entry(character: "Character", pose: "Pose", animation: Optional[int] = None,

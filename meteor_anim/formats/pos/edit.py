@@ -31,7 +31,7 @@ from .._limits import MAX_INT
 from ...errors import EditError, OutputError
 from .data import Attack, Drag, NextPose, Pose, PosFile, Segment
 
-__all__ = ["pose_table", "apply_edit", "check_pose", "EditResult", "SaveResult", "save_edits",
+__all__ = ["pose_table", "apply_edit", "check_pose", "snapshot_pose", "replace_pose", "EditResult", "SaveResult", "save_edits",
            "backup_name", "ATTACK_PARTS", "MAX_SPEED", "MAX_BLEND_SECONDS", "POSE_KEYS", "LIST_KEYS"]
 
 #: The fastest segment speed an edit accepts (real files use 0.1 .. 10).
@@ -268,9 +268,13 @@ def check_pose(pose: Pose, pf: PosFile, *, frames: Optional[Mapping[int, Tuple[i
 def apply_edit(pf: PosFile, pose_id: int, patch: Mapping[str, Any], *,
                frames: Optional[Mapping[int, Tuple[int, int]]] = None,
                bones: Optional[Sequence[str]] = None) -> EditResult:
-    """Apply ``patch`` (keys of :func:`pose_table`) to pose ``pose_id`` of ``pf``, in place.
-    All or nothing: on any refused value an :class:`EditError` naming the field is raised
-    and the pose is as it was."""
+    """Apply ``patch`` (keys of :func:`pose_table`) to pose ``pose_id`` of ``pf``.
+
+    ``pf`` is changed in place: the edited pose is a new :class:`Pose` object put in the old
+    one's place (so caches keyed by the object, such as a Character's clocks, see the change;
+    the old object is left as it was and can be put back with :func:`replace_pose`).  All or
+    nothing: on any refused value an :class:`EditError` naming the field is raised and the
+    file is as it was."""
     if not isinstance(patch, Mapping):
         raise EditError("an edit must be an object of fields", "")
     pose = pf.get(pose_id) if isinstance(pose_id, int) and not isinstance(pose_id, bool) else None
@@ -282,11 +286,7 @@ def apply_edit(pf: PosFile, pose_id: int, patch: Mapping[str, Any], *,
                         unknown[0])
     if "id" in patch and patch["id"] != pose_id:
         raise EditError("id: a pose's number cannot be changed by an edit", "id")
-    work = copy.copy(pose)                       # shallow: blocks are copied below
-    for key in LIST_KEYS:
-        setattr(work, key, [copy.copy(b) for b in getattr(pose, key)])
-    for b in work.attacks:
-        b.bones = list(b.bones)
+    work = snapshot_pose(pose)
     changed: List[str] = []
     for key in POSE_KEYS:
         if key in patch:
@@ -307,11 +307,35 @@ def apply_edit(pf: PosFile, pose_id: int, patch: Mapping[str, Any], *,
     except EditError:
         pf.poses[idx] = pose
         raise
-    pf.poses[idx] = pose
-    for name in ("source", "start", "end", "loop_start", "loop_end", "link", "effect_type",
-                 "effect_id", "name", "segments", "attacks", "drags", "next_poses"):
-        setattr(pose, name, getattr(work, name))
-    return EditResult(pose_id, pose_table(pose), changed, warnings)
+    if not changed:
+        pf.poses[idx] = pose
+    return EditResult(pose_id, pose_table(pf.poses[idx]), changed, warnings)
+
+
+def snapshot_pose(pose: Pose) -> Pose:
+    """A copy of ``pose`` that edits of either do not reach (its blocks copied; the link to
+    the bytes it was read from shared, so the writer still writes an unchanged copy as
+    those bytes).  Undo keeps these."""
+    work = copy.copy(pose)
+    for key in LIST_KEYS:
+        setattr(work, key, [copy.copy(b) for b in getattr(pose, key)])
+    for b in work.attacks:
+        b.bones = list(b.bones)
+        b.bones_raw = list(b.bones_raw)
+    blocks: List[Any] = [work, *work.segments, *work.attacks, *work.drags, *work.next_poses]
+    for obj in blocks:
+        obj.extra = dict(obj.extra)
+    return work
+
+
+def replace_pose(pf: PosFile, pose: Pose) -> Pose:
+    """Put ``pose`` (e.g. a :func:`snapshot_pose` kept for undo) in place of the pose with its
+    id; returns the pose it replaced."""
+    for i, p in enumerate(pf.poses):
+        if p.id == pose.id:
+            pf.poses[i] = pose
+            return p
+    raise EditError(f"no pose {pose.id} in this file", "id")
 
 
 @dataclass

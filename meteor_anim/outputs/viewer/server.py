@@ -17,7 +17,11 @@ The rest of the hardening is about not letting one client hurt the others:
   one for its first byte (an idle socket is closed after ``idle_timeout``), with the
   request line capped (414) and the header block capped (431);
 * only GET and HEAD (405 + ``Allow``); a request body is never read beyond a small bound
-  (413 above it);
+  (413 above it); POST only to the editor of ``view --edit`` (``post=``), from the viewer's
+  own page (``Origin`` and ``Sec-Fetch-Site``: a foreign page gets 403), with the run's token,
+  and a body of at most ``MAX_POST_BYTES`` read under the request deadline;
+* requests that make the server work (models, previews: anything not in the fixed table)
+  are refused with 403 when the browser says another site's page sent them;
 * a cap on concurrent connections (excess get a 503 and are closed at once);
 * every response carries ``nosniff``, a strict CSP and ``Cache-Control: no-store``;
   the connection is closed after each response (no idle keep-alive threads).
@@ -38,6 +42,7 @@ from http.server import ThreadingHTTPServer
 from typing import Any, Callable, Dict, Mapping, Optional, Tuple
 
 __all__ = ["Resource", "ViewerServer", "is_loopback", "MAX_REQUEST_LINE", "MAX_HEADER_BYTES", "MAX_BODY_BYTES",
+           "MAX_POST_BYTES", "PostHandler",
            "DEFAULT_TIMEOUT", "DEFAULT_IDLE_TIMEOUT", "DEFAULT_MAX_CONNECTIONS", "Resolver"]
 
 #: longest request line accepted (bytes, CRLF included) -> 414 beyond
@@ -68,6 +73,10 @@ class Resource:
 
 #: a callable answering request paths that are not in the fixed table (None = 404)
 Resolver = Callable[[str], Optional["Resource"]]
+#: a callable answering a POST: (path, body) -> (status, resource); only for the editor
+PostHandler = Callable[[str, bytes], Tuple[int, "Resource"]]
+#: largest POST body read (the editor's requests; refused with 413 above)
+MAX_POST_BYTES = 64 * 1024
 
 
 def is_loopback(host: str) -> bool:
@@ -127,6 +136,9 @@ class _Handler(socketserver.BaseRequestHandler):
             self._respond(sock, 421, method, target, text="misdirected request: this server answers only "
                           f"Host {srv.allowed_hosts[0]}\n")
             return
+        if method == "POST" and srv.post is not None:
+            self._post(sock, target, headers, rest)
+            return
         if method not in ALLOWED_METHODS:
             self._respond(sock, 405, method, target, text="method not allowed\n",
                           extra={"Allow": ", ".join(ALLOWED_METHODS)})
@@ -150,6 +162,10 @@ class _Handler(socketserver.BaseRequestHandler):
                 self._drain(sock, n - len(rest), time.monotonic() + srv.request_timeout)
             except (OSError, _HeadError):
                 return
+        if srv.routes.get(target.split("?", 1)[0]) is None and not srv.site_allowed(headers):
+            # work on demand (model builds, previews) only for the viewer's own page
+            self._respond(sock, 403, method, target, text="forbidden: not a request of the viewer's own page\n")
+            return
         try:
             res = srv.lookup(target)
         except Exception as e:  # noqa: BLE001  (a model that cannot be built: say why, keep serving)
@@ -160,6 +176,59 @@ class _Handler(socketserver.BaseRequestHandler):
             self._respond(sock, 404, method, target, text="not found\n")
             return
         self._respond(sock, 200, method, target, body=res.body, content_type=res.content_type)
+
+    def _post(self, sock: socket.socket, target: str, headers: http.client.HTTPMessage, rest: bytes) -> None:
+        """An editor request: from the viewer's own page (Origin / Sec-Fetch-Site), with the
+        run's token, a bounded body read under the request deadline; then ``srv.post``."""
+        srv = self.server
+        assert srv.post is not None
+        if not srv.origin_allowed(headers) or not srv.site_allowed(headers):
+            self._respond(sock, 403, "POST", target, text="forbidden: not a request of the viewer's own page\n")
+            return
+        if srv.token_ok is not None and not srv.token_ok(headers.get("X-Meteor-Token")):
+            self._respond(sock, 403, "POST", target, text="forbidden: missing or wrong X-Meteor-Token\n")
+            return
+        if headers.get("Transfer-Encoding") is not None:
+            self._respond(sock, 411, "POST", target, text="send a Content-Length\n")
+            return
+        try:
+            n = int((headers.get("Content-Length") or "").strip())
+            if n < 0:
+                raise ValueError
+        except ValueError:
+            self._respond(sock, 411, "POST", target, text="send a Content-Length\n")
+            return
+        if n > srv.max_post_bytes:
+            self._respond(sock, 413, "POST", target, text=f"request body over {srv.max_post_bytes} bytes\n")
+            return
+        body = rest[:n]
+        deadline = time.monotonic() + srv.request_timeout
+        try:
+            while len(body) < n:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise _HeadError(408, "request timeout")
+                sock.settimeout(left)
+                chunk = sock.recv(min(n - len(body), 65536))
+                if not chunk:
+                    return
+                body += chunk
+        except (socket.timeout, TimeoutError):
+            self._respond(sock, 408, "POST", target, text="request timeout\n")
+            return
+        except _HeadError as e:
+            self._respond(sock, e.code, "POST", target, text=e.reason + "\n")
+            return
+        except OSError:
+            return
+        path = target.split("?", 1)[0]
+        try:
+            code, res = srv.post(path, body)
+        except Exception as e:  # noqa: BLE001  (say why, keep serving)
+            srv.log(f"POST {target[:200]!r}: {e}")
+            self._respond(sock, 500, "POST", target, text=f"{' '.join(str(e).split())[:500]}\n")
+            return
+        self._respond(sock, code, "POST", target, body=res.body, content_type=res.content_type)
 
     # reading -------------------------------------------------------------------------
     @staticmethod
@@ -276,13 +345,18 @@ class ViewerServer(ThreadingHTTPServer):
                  timeout: float = DEFAULT_TIMEOUT, write_timeout: float = DEFAULT_WRITE_TIMEOUT,
                  idle_timeout: Optional[float] = None,
                  max_connections: int = DEFAULT_MAX_CONNECTIONS, csp: Optional[str] = None,
-                 resolve: Optional[Resolver] = None,
+                 resolve: Optional[Resolver] = None, post: Optional[PostHandler] = None,
+                 token_ok: Optional[Callable[[Optional[str]], bool]] = None,
+                 max_post_bytes: int = MAX_POST_BYTES,
                  log: Optional[Callable[[str], None]] = None, stderr: Any = None) -> None:
         idle = min(DEFAULT_IDLE_TIMEOUT, timeout) if idle_timeout is None else idle_timeout
         if timeout <= 0 or write_timeout <= 0 or idle <= 0 or max_connections < 1:
             raise ValueError("timeouts must be positive and max_connections at least 1")
         self.routes: Dict[str, Resource] = dict(routes)
         self.resolve = resolve
+        self.post = post
+        self.token_ok = token_ok
+        self.max_post_bytes = int(max_post_bytes)
         self.request_timeout = float(timeout)
         self.idle_timeout = float(idle)
         self.write_timeout = float(write_timeout)
@@ -328,6 +402,22 @@ class ViewerServer(ThreadingHTTPServer):
         if self.port == 80:
             out += list(dict.fromkeys(names))
         return tuple(out)
+
+    def origin_allowed(self, headers: Any) -> bool:
+        """No ``Origin`` (not a browser's cross-site request: a script with the token) or one
+        naming this server (``http://`` + an allowed Host)."""
+        origin = headers.get("Origin")
+        if origin is None:
+            return True
+        o = origin.strip().lower()
+        return o.startswith("http://") and o[7:] in self.allowed_hosts
+
+    @staticmethod
+    def site_allowed(headers: Any) -> bool:
+        """A browser's ``Sec-Fetch-Site`` is ``same-origin`` (the page) or ``none`` (typed in
+        the address bar); a request another site's page makes is ``cross-site``/``same-site``."""
+        v = headers.get("Sec-Fetch-Site")
+        return v is None or v.strip().lower() in ("same-origin", "none")
 
     def host_allowed(self, value: Optional[str]) -> bool:
         """Whether a request's ``Host`` header names this server (DNS-rebinding guard)."""

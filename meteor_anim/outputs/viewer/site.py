@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Union
 
 from ...errors import MeteorError
 from ...model.folder import GameFolder
+from .editor import MAX_EDIT_BODY, Editor
 from .models import JSON_TYPE, Catalogue
 from .server import Resource, ViewerServer
 
@@ -37,7 +38,7 @@ JS_TYPE = "text/javascript; charset=utf-8"
 #: @fontsource/noto-sans-sc release shipped in static/vendor/fonts (tools/viewer/fonts.py)
 FONT_VERSION = "5.3.0"
 _FONT_TYPES = {".woff2": "font/woff2", ".css": "text/css; charset=utf-8"}
-_PAGE_FILES = ("boot.js", "viewer.js", "timeline.js", "blend.js")
+_PAGE_FILES = ("boot.js", "viewer.js", "timeline.js", "blend.js", "editor.js")
 
 
 def _static(name: str) -> bytes:
@@ -114,20 +115,29 @@ class Site:
     cdn: bool
     catalogue: Optional[Catalogue] = None
     warnings: List[str] = field(default_factory=list)
+    #: the pose-table editor (``view --edit``); None: the viewer is read-only
+    editor: Optional[Editor] = None
 
 
 def build_site(folder: Union[str, "os.PathLike[str]", GameFolder], character: Optional[int] = None, *,
                lod: Optional[str] = None, poses: Optional[Sequence[int]] = None, root_motion: str = "keep", alpha: str = "mask",
-               scale: Optional[float] = None, cdn: bool = False) -> Site:
+               scale: Optional[float] = None, cdn: bool = False, edit: bool = False) -> Site:
     """The site for every character of ``folder`` (``character``: the one shown first).
     Models are built when the page first asks for them; with ``character`` given, its
-    model is built now, so a broken character fails here rather than in the browser."""
+    model is built now, so a broken character fails here rather than in the browser.
+    ``edit``: the page may change the characters' ``.pos`` files (docs/viewer.md)."""
     cat = Catalogue(folder, lod=lod, poses=poses, root_motion=root_motion, alpha=alpha, scale=scale)
     if character is not None and int(character) not in cat.numbers:
         raise MeteorError(f"{cat.folder.path}: no character {character} "
                           f"(found {', '.join(str(n) for n in cat.numbers)})")
     first = int(character) if character is not None else cat.numbers[0]
-    site = build_routes(cat, first, cdn=cdn)
+    editor = None
+    if edit:
+        editor = Editor(cat.folder, scale=cat.options.resolved_scale, root_motion=cat.options.root_motion,
+                        alpha=cat.options.alpha)
+        if character is not None:
+            editor.session(first)          # a table that cannot be edited fails here
+    site = build_routes(cat, first, cdn=cdn, editor=editor)
     if character is not None:
         table = cat.pose_table(first)
         if cat.options.poses is not None and not any(p["shown"] for p in table["poses"]):
@@ -136,7 +146,7 @@ def build_site(folder: Union[str, "os.PathLike[str]", GameFolder], character: Op
     return site
 
 
-def build_routes(cat: Catalogue, first: int, *, cdn: bool = False) -> Site:
+def build_routes(cat: Catalogue, first: int, *, cdn: bool = False, editor: Optional[Editor] = None) -> Site:
     """Fixed routes (page, scripts, favicon, character list, three.js unless ``cdn``) and
     the CSP allowing only this origin (and the pinned CDN in CDN mode)."""
     base = CDN_BASE if cdn else "/vendor/three/"
@@ -156,7 +166,8 @@ def build_routes(cat: Catalogue, first: int, *, cdn: bool = False) -> Site:
            f"base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
     listing = {"folder": str(cat.folder.path.name), "default": int(first), "three": {"version": THREE_VERSION,
                "cdn": cdn}, "options": {"root_motion": cat.options.root_motion, "alpha": cat.options.alpha,
-                                        "lod": cat.options.lod}, "characters": cat.characters()}
+                                        "lod": cat.options.lod}, "characters": cat.characters(),
+               "edit": None if editor is None else {"token": editor.token, "max_body": MAX_EDIT_BODY}}
     routes: Dict[str, Resource] = {
         "/": Resource(html.encode("utf-8"), "text/html; charset=utf-8"),
         "/favicon.ico": Resource(favicon_ico(), "image/x-icon"),
@@ -174,10 +185,20 @@ def build_routes(cat: Catalogue, first: int, *, cdn: bool = False) -> Site:
         for rel, data in vendor_files().items():
             ctype = JS_TYPE if rel.endswith(".js") else "text/plain; charset=utf-8"
             routes["/vendor/three/" + rel] = Resource(data, ctype)
-    return Site(routes, csp, cdn, cat)
+    return Site(routes, csp, cdn, cat, editor=editor)
 
 
 def make_server(site: Site, host: str = "127.0.0.1", port: int = 8000, **kwargs: Any) -> ViewerServer:
     """A :class:`ViewerServer` for ``site`` (kwargs: timeout, idle_timeout, max_connections, log, ...)."""
     resolve = site.catalogue.resolve if site.catalogue is not None else None
+    ed = site.editor
+    if ed is not None:
+        models = resolve
+
+        def resolve(path: str) -> Optional[Resource]:
+            if path.startswith("/api/edit/"):
+                return ed.resolve_glb(path)
+            return models(path) if models is not None else None
+        return ViewerServer(site.routes, host, port, csp=site.csp, resolve=resolve, post=ed.handle,
+                            token_ok=ed.token_ok, max_post_bytes=MAX_EDIT_BODY, **kwargs)
     return ViewerServer(site.routes, host, port, csp=site.csp, resolve=resolve, **kwargs)

@@ -26,6 +26,18 @@ export class Rig {
     this.keyTimes = clips.map((clip) => (clip.tracks.length ? Array.from(clip.tracks[0].times) : [0, clip.duration]));
   }
 
+  // one more clip (an edited pose's animation, from a GLB of the same skeleton): its index
+  addClip(root, clip) {
+    this.samplers.push(clip.tracks.map((track) => {
+      const parsed = THREE.PropertyBinding.parseTrackName(track.name);
+      const obj = THREE.PropertyBinding.findNode(root, parsed.nodeName);
+      if (!obj || !this.index.has(obj.uuid)) return null;
+      return { node: this.index.get(obj.uuid), path: parsed.propertyName, interp: track.createInterpolant() };
+    }).filter(Boolean));
+    this.keyTimes.push(clip.tracks.length ? Array.from(clip.tracks[0].times) : [0, clip.duration]);
+    return this.samplers.length - 1;
+  }
+
   newPose() { return { q: new Float32Array(this.restQ), p: new Float32Array(this.restP) }; }
 
   copy(dst, src) { dst.q.set(src.q); dst.p.set(src.p); return dst; }

@@ -8,6 +8,7 @@ import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { Rig, mix, Inertializer, MODES } from '/blend.js';
 import { Timeline } from '/timeline.js';
+import { initEditor } from '/editor.js';
 
 const $ = (id) => document.getElementById(id);
 const ui = {
@@ -60,7 +61,9 @@ const S = {
   offset: new THREE.Vector3(), rootH: new THREE.Vector2(), rootNode: -1, rootRest: new THREE.Vector3(),
   pose: null, tmpA: null, tmpB: null, loading: null, errors: [],
   prevPose: null, prevDt: 0, shownAt: undefined,
+  editing: false, editedClips: new Map(),   // view --edit: edited poses' clips, by pose id
 };
+let editor = null;
 
 function setStatus(text, error = false) {
   ui.status.textContent = text;
@@ -191,7 +194,7 @@ function play(id, opts = {}) {
   S.t = start;
   S.playing = true;
   S.last = performance.now();
-  timeline.show(row);
+  timeline.show(row, S.editing);
   ui.scrub.max = String(row.duration || 0);
   markCurrent();
   setStatus(`p${S.character} pose ${row.id} ${row.name || ''}: ${row.duration.toFixed(3)} s`
@@ -205,6 +208,7 @@ function state() {
   return {
     character: S.character, pose: S.row ? S.row.id : null, time: S.t, speed: S.speed, playing: S.playing,
     blending: !!S.blend, blend_weight: blendWeight(),
+    ...(editor ? { dirty: editor.dirty() } : {}),
   };
 }
 
@@ -274,6 +278,10 @@ async function loadModel(url) {
   S.rig = new Rig(model, S.clips);
   S.pose = S.rig.newPose(); S.tmpA = S.rig.newPose(); S.tmpB = S.rig.newPose();
   S.prevPose = S.rig.newPose(); S.prevDt = 0; S.shownAt = undefined;
+  for (const [id, clip] of S.editedClips) {        // edited poses keep their new clocks
+    const r = S.rows.get(id);
+    if (r) r.animation = S.rig.addClip(model, clip);
+  }
   S.rootNode = S.rig.nodes.findIndex((o) => o.name === 'd_base');
   if (S.rootNode >= 0) S.rootRest.copy(S.rig.nodes[S.rootNode].position);
   buildOverlays();
@@ -310,6 +318,7 @@ async function select(number) {
     await loadModel(S.lod && S.lod !== table.lod ? `/models/p${n}_${S.lod}.glb` : table.glb);
     S.character = n; S.table = table;
     S.rows = new Map(table.poses.map((r) => [r.id, r]));
+    S.editedClips.clear();
     S.row = null; S.blend = null; S.offset.set(0, 0, 0); S.rootH.set(S.rootRest.x, S.rootRest.z);
     ui.character.value = String(n);
     fillPoseList();
@@ -530,11 +539,14 @@ function screenshot() {
 
 // wiring -------------------------------------------------------------------------------------
 function wire() {
-  ui.character.addEventListener('change', () => select(ui.character.value).catch(report));
+  ui.character.addEventListener('change', () => select(ui.character.value)
+    .then(() => (editor ? editor.onCharacter() : null)).catch(report));
   ui.search.addEventListener('input', filterPoses);
   ui.poses.addEventListener('click', (ev) => {
     const el = ev.target.closest('.pose');
-    if (el && !el.classList.contains('off')) { try { play(Number(el.dataset.id)); } catch (e) { report(e); } }
+    if (el && !el.classList.contains('off')) {
+      try { play(Number(el.dataset.id)); if (editor) editor.onPick(Number(el.dataset.id)); } catch (e) { report(e); }
+    } else if (el && editor) editor.onPick(Number(el.dataset.id));   // a pose that cannot play can still be edited
   });
   ui.play.addEventListener('click', () => (S.playing ? pause() : resume()));
   ui.back.addEventListener('click', () => stepFrame(-1));
@@ -595,6 +607,19 @@ export async function start() {
     pause, resume, seek, setSpeed, state,
     snapshot, screenshot, overlay, markers,
   };
+  if (S.listing.edit) {
+    editor = initEditor({
+      S, ui, listing: S.listing, timeline, play: (id, o) => play(id, o || {}), seek, pause, state, setStatus, report,
+      addClip: async (buffer, poseId) => {   // an edited pose's animation (a GLB of the skeleton alone)
+        const gltf = await new GLTFLoader().parseAsync(buffer, '');
+        const clip = gltf.animations[0];
+        S.editedClips.set(poseId, clip);
+        return S.rig.addClip(S.model, clip);
+      },
+    });
+    window.meteorViewer.edit = editor.api;
+  }
   renderer.setAnimationLoop(frame);
   await select(S.listing.default);
+  if (editor) await editor.onCharacter();
 }
