@@ -171,7 +171,9 @@ class EditSession:
         for i in range(n):
             t = (i + 1) * dt
             if queued is None and t - dt >= at - 1e-9:
-                queued = player.queue(next_id)
+                # the pair is the editor's choice: its timing is previewed whether or not the
+                # combo table (characteract) lets next_id follow (issue 30: allow_any)
+                queued = player.queue(next_id, allow_any=True)
             for e in player.update(dt):
                 events.append(e.to_dict())
             ticks.append({"t": round(player.time, 6), "pose": player.pose, "clock": round(player.clock, 6),
