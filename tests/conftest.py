@@ -80,19 +80,26 @@ def clean_checkout(dst: Path) -> Path:
     return dst
 
 
-def fresh_venv_with(wheel: Path, venv: Path) -> Path:
-    """A new venv at ``venv`` holding only ``wheel``; its dependencies come from this
-    environment as plain paths (its site-packages and what its .pth files add, e.g. coal's
-    cmeel prefix), never from the checkout (an editable meteor_anim).  Returns its python."""
+def fresh_venv(venv: Path) -> Path:
+    """A new venv at ``venv`` without pip and without meteor_anim; its dependencies come from
+    this environment as plain paths (its site-packages and what its .pth files add, e.g.
+    coal's cmeel prefix), never from the checkout (an editable meteor_anim).  Install into it
+    with ``sys.executable -m pip --python PY install --no-index ...``.  Returns its python."""
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
     py = venv / "bin" / "python"
-    r = subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q", "--no-index",
-                        "--no-deps", str(wheel)], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-3000:]
     site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                           capture_output=True, text=True, check=True).stdout.strip()
     deps = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
     deps |= {p for p in sys.path if p and Path(p).is_dir() and "site-packages" in p
              and not (Path(p) / "meteor_anim").is_dir()}   # a venv inside the checkout (CI) is fine
     Path(site, "_deps.pth").write_text("\n".join(sorted(deps)) + "\n")
+    return py
+
+
+def fresh_venv_with(wheel: Path, venv: Path) -> Path:
+    """:func:`fresh_venv` holding ``wheel``.  Returns its python."""
+    py = fresh_venv(venv)
+    r = subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q", "--no-index",
+                        "--no-deps", str(wheel)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
     return py

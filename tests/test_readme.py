@@ -2,8 +2,18 @@
 commands for a fresh machine, the second being the one CI runs."""
 from __future__ import annotations
 
+import os
 import re
+import shlex
+import shutil
+import subprocess
+import sys
 from pathlib import Path
+from typing import List
+
+import pytest
+
+from tests.conftest import clean_checkout, fresh_venv
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -37,3 +47,98 @@ def test_every_command_has_an_example():
     sub = next(a for a in _parser()._actions if a.dest == "command")
     for name in sub.choices:
         assert f"meteor-anim {name} " in README, name
+
+
+def _fresh_machine_commands() -> List[List[str]]:
+    block = README[README.index("## Try it on a fresh machine"):]
+    code = re.search(r"```bash\n(.*?)```", block, re.S)
+    assert code is not None
+    return [shlex.split(part) for line in code.group(1).splitlines() if line.strip()
+            for part in line.split("&&")]
+
+
+def _offline(cmd: List[str], py: Path, venv: Path) -> List[str]:
+    """One README command as run in the fresh venv, without the network: ``pip install``
+    from this environment's wheels (``--no-index``, the dependencies already on the path),
+    ``meteor-anim`` from the venv's scripts; ``pytest`` is left out (CI runs it)."""
+    if cmd[:4] == ["python", "-m", "pip", "install"]:
+        return [sys.executable, "-m", "pip", "--python", str(py), "install", "-q", "--no-index", "--no-deps",
+                "--no-build-isolation", *cmd[4:]]
+    if cmd[0] == "meteor-anim":
+        return [str(venv / "bin" / "meteor-anim"), *cmd[1:]]
+    assert cmd[:3] == ["python", "-m", "pytest"], cmd
+    return []
+
+
+def _strays(venv: Path) -> List[str]:
+    """Files under the venv's ``site-packages/meteor_anim`` that no installed RECORD lists
+    (what an uninstall leaves behind)."""
+    site = next((venv / "lib").glob("python*/site-packages"))
+    pkg = site / "meteor_anim"
+    if not pkg.exists():
+        return []
+    owned = set()
+    for record in site.glob("meteor_anim-*.dist-info/RECORD"):
+        for row in record.read_text(encoding="utf-8").splitlines():
+            owned.add((site / row.split(",")[0]).resolve())
+    return sorted(str(p.relative_to(site)) for p in pkg.rglob("*") if p.is_file() and p.resolve() not in owned)
+
+
+def test_the_fresh_machine_commands_in_order_then_back(tmp_path: Path) -> None:
+    """Issue 26: the two commands as the README writes them, on a clean clone in a new venv
+    (offline), then ``meteor-anim --help`` and an example from a folder outside the clone;
+    then the first install again (the other order: editable, then plain) and the demo from
+    outside.  The numba cache goes to the per-user cache folder (XDG_CACHE_HOME here), so
+    switching installs leaves no stray ``site-packages/meteor_anim`` behind."""
+    (install_demo, demo, install_test, pytest_cmd) = _fresh_machine_commands()
+    src = clean_checkout(tmp_path / "clone")
+    venv = tmp_path / "venv"
+    py = fresh_venv(venv)
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "METEOR_DATA", "METEOR_REQUIRE_DATA", "NUMBA_CACHE_DIR", "METEOR_ANIM_CACHE_DIR")}
+    env.update(XDG_CACHE_HOME=str(tmp_path / "cache"), http_proxy="http://127.0.0.1:9",
+               https_proxy="http://127.0.0.1:9", NO_PROXY="127.0.0.1,localhost", PYTHONDONTWRITEBYTECODE="")
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+
+    def run(cmd: List[str], cwd: Path) -> subprocess.CompletedProcess:
+        r = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, (cmd, r.stdout[-2000:], r.stderr[-3000:])
+        return r
+
+    def where() -> str:
+        return run([str(py), "-c", "import meteor_anim.outputs.options as m; print(m.__file__)"], outside).stdout
+
+    # 1. python -m pip install . && meteor-anim demo  (from the cloned folder)
+    run(_offline(install_demo, py, venv), src)
+    r = run(_offline(demo, py, venv), src)
+    assert (src / "meteor-demo" / "p0.glb").is_file() and "done" in r.stdout
+    assert where().startswith(str(venv))
+    assert not _strays(venv)                                   # the kernels' cache is elsewhere:
+    assert list((tmp_path / "cache" / "meteor-anim" / "numba").glob("*/*.nbi"))
+    # 2. python -m pip install -e '.[test]'  (pytest itself is what CI runs)
+    run(_offline(install_test, py, venv), src)
+    assert pytest_cmd[:3] == ["python", "-m", "pytest"] and not _offline(pytest_cmd, py, venv)
+    site = next((venv / "lib").glob("python*/site-packages"))
+    assert not (site / "meteor_anim").exists(), _strays(venv)
+    assert where().startswith(str(src))                        # the editable install, from anywhere
+    r = run([str(venv / "bin" / "meteor-anim"), "--help"], outside)
+    assert "export" in r.stdout and "demo" in r.stdout
+    r = run([str(py), str(src / "examples" / "make_sample.py"), "sample"], outside)
+    assert "pose 295" in r.stdout and (outside / "sample").is_dir()
+    # 3. the other order: from the editable install back to a plain one, the demo from outside
+    run(_offline(install_demo, py, venv), src)
+    assert where().startswith(str(venv))
+    r = run(_offline(demo, py, venv) + ["--out", "demo2"], outside)
+    assert (outside / "demo2" / "p0.glb").is_file()
+    assert not _strays(venv)
+
+
+def test_the_demo_folder_is_ignored_by_git() -> None:
+    """``meteor-anim demo`` run in the clone (as the README says) writes ./meteor-demo:
+    git must not offer it for a commit."""
+    git = shutil.which("git")
+    if git is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    r = subprocess.run([git, "check-ignore", "-q", "meteor-demo/p0.glb"], cwd=ROOT)
+    assert r.returncode == 0

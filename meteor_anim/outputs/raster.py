@@ -15,6 +15,10 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 from numba import njit
 
+from ..runtime import _numba_cache
+
+_numba_cache.install()   # compiled kernels in the per-user cache, not in site-packages
+
 __all__ = ["MODE_OPAQUE", "MODE_MASK", "MODE_BLEND", "pack_textures", "draw_triangles", "cover_triangles",
            "shade_ground", "finish"]
 

@@ -14,6 +14,10 @@ import numba
 import numpy as np
 from numba import njit
 
+from ..runtime import _numba_cache
+
+_numba_cache.install()   # compiled kernels in the per-user cache, not in site-packages
+
 if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
     raise ImportError("numba JIT disabled (NUMBA_DISABLE_JIT=1)")
 

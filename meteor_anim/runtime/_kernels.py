@@ -21,7 +21,10 @@ import numba
 import numpy as np
 from numba import njit
 
+from . import _numba_cache
 from ._simd import gather_keys, scatter_lanes, scatter_matrices
+
+_numba_cache.install()   # compiled kernels in the per-user cache, not in site-packages
 
 # numba.config fills its settings in from the environment at run time: not in its stubs
 if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # pure-Python kernels would be slower than numpy
