@@ -9,7 +9,7 @@ from typing import Any, Dict, List
 from ..model.folder import GameFolder
 from ..outputs.options import FORMATS, ROOT_MOTION_MODES, ExportOptions
 from ._table import emit
-from .args import add_alpha, add_character, add_lod, add_poses, at_least_one, needs, positive
+from .args import add_alpha, add_character, add_lod, add_poses, at_least_one, excludes, needs, positive
 from .progress import bar, step_bar
 
 
@@ -18,7 +18,9 @@ def register(sub: Any) -> None:
         "export", help="write glTF/GLB or BVH files of one character or every character",
         description="Export character N (or --all) of a game folder: skinned mesh, skeleton with dummies and "
                     "one animation per pose on the game's timing (glTF/GLB), or the skeleton and the poses "
-                    "at 30 fps (BVH). Files are OUT/p{N}.glb, .gltf or .bvh (+ .bvh.json).",
+                    "at 30 fps (BVH). Files are OUT/p{N}.glb, .gltf or .bvh (+ .bvh.json); with --separate "
+                    "OUT/p{N}.gltf + p{N}.bin + PNG textures, with --split OUT/p{N}-pose{ID}.bvh (+ .bvh.json) "
+                    "per pose.",
         epilog="Conventions (axes, scale, root motion, extras) are in docs/export.md.")
     p.add_argument("folder", type=Path, help="game folder (searched recursively)")
     who = p.add_mutually_exclusive_group(required=True)
@@ -37,21 +39,37 @@ def register(sub: Any) -> None:
                       "blend = glTF BLEND")
     p.add_argument("--jobs", type=at_least_one, default=None, metavar="J", help="worker processes for --all "
                    "(default min(cpu, 4))")
+    p.add_argument("--separate", action="store_true",
+                   help="with --format gltf: the buffer in p{N}.bin and every texture as a PNG beside the .gltf "
+                        "(for editing), instead of base64 inside it")
+    p.add_argument("--split", action="store_true",
+                   help="with --format bvh: one p{N}-pose{ID}.bvh (+ .bvh.json) per pose instead of one file")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
+    p.add_argument("--skip-existing", action="store_true",
+                   help="keep outputs that exist and are complete (listed in the summary) and write the rest: "
+                        "an interrupted --all resumes")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no warnings on stderr")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.set_defaults(func=run_export, rules=[needs("--jobs", "--all")])
+    p.set_defaults(func=run_export, rules=[needs("--jobs", "--all"), excludes("--skip-existing", "--force"),
+                                            needs("--separate", "--format=gltf"), needs("--split", "--format=bvh")])
 
 
 def _size(n: int) -> str:
     return f"{n / 1e6:.1f} MB" if n >= 100_000 else f"{n / 1e3:.1f} kB"
 
 
+def _names(paths: List[str], most: int = 4) -> str:
+    """File names, the first ``most`` of them (a split BVH has hundreds)."""
+    names = [Path(p).name for p in paths]
+    return ", ".join(names[:most]) + (f" and {len(names) - most} more" if len(names) > most else "")
+
+
 def run_export(args: argparse.Namespace) -> int:
     # lazy: the writers (pygltflib) would add ~0.3 s to every meteor-anim start
     from ..outputs.batch import export_character, export_folder
     opts = ExportOptions(format=args.format, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
-                         scale=args.scale, force=args.force, alpha=args.alpha)
+                         scale=args.scale, force=args.force, alpha=args.alpha, skip_existing=args.skip_existing,
+                         separate=args.separate, split=args.split)
     if args.all:
         folder = GameFolder(args.folder)   # scanned once: the workers get this index
         n_chars = len(folder.characters)
@@ -63,7 +81,7 @@ def run_export(args: argparse.Namespace) -> int:
                 bars.append(bar(n_chars, "char", args.quiet, "export"))
             if bars[0] is not None:
                 bars[0].update(1)
-                bars[0].set_postfix_str(f"p{r.number} {'ok' if r.ok else 'FAILED'}")
+                bars[0].set_postfix_str(f"p{r.number} {'skipped' if r.skipped else 'ok' if r.ok else 'FAILED'}")
         try:
             batch = export_folder(folder, args.out, opts, jobs=args.jobs, progress=tick)
         finally:
@@ -78,21 +96,28 @@ def run_export(args: argparse.Namespace) -> int:
         finally:
             close()
         results = [r]
-        summary = {"ok": True, "seconds": round(r.seconds, 3), "exported": [r.number], "failed": [],
-                   "results": [r.to_dict()]}
+        summary = {"ok": True, "seconds": round(r.seconds, 3), "exported": [] if r.skipped else [r.number],
+                   "skipped": [r.number] if r.skipped else [], "failed": [], "results": [r.to_dict()]}
     if not args.quiet and not args.json:
         for r in results:
             for w in r.warnings:
                 print(f"meteor-anim: warning: {w}", file=sys.stderr)
     lines = []
     for r in results:
-        if r.ok:
-            lines.append(f"p{r.number}: {', '.join(Path(p).name for p in r.paths)}  {r.animations} animations  "
+        if r.skipped:
+            lines.append(f"p{r.number}: skipped: {_names(r.kept)} {'exists' if len(r.kept) == 1 else 'exist'} and {'is' if len(r.kept) == 1 else 'are'} complete (--skip-existing)")
+        elif r.ok:
+            if r.kept:
+                lines.append(f"p{r.number}: kept {_names(r.kept)} (complete; --skip-existing)")
+            lines.append(f"p{r.number}: {_names(r.paths)}  {r.animations} animations  "
                          f"{_size(r.bytes)}  {r.seconds:.2f} s")
         else:
             lines.append(f"p{r.number}: FAILED: {r.error}")
     failed = [r for r in results if not r.ok]
-    lines.append(f"{len(results) - len(failed)} exported, {len(failed)} failed"
+    skipped = [r for r in results if r.skipped]
+    lines.append(f"{len(results) - len(failed) - len(skipped)} exported, "
+                 + (f"{len(skipped)} skipped ({', '.join(f'p{r.number}' for r in skipped)}), " if skipped else "")
+                 + f"{len(failed)} failed"
                  + (f" ({', '.join(f'p{r.number}' for r in failed)})" if failed else "")
                  + f" -> {args.out}")
     emit(summary, args.json, "\n".join(lines))

@@ -4,6 +4,11 @@
   temporary file and renamed into place, so a reader never sees half a file.
 - Nothing is overwritten without ``force``: existing targets are refused up front (one
   :class:`OutputError`), and again at rename time in case another process wrote one.
+- With ``skip_existing`` a character whose files exist and are complete
+  (:func:`meteor_anim.outputs.files.incomplete`) is skipped (``ExportResult.skipped``) and an
+  incomplete one is written again, so an interrupted ``--all`` resumes where it stopped.
+- ``gltf`` with ``separate``: ``p{N}.gltf`` + ``p{N}.bin`` + textures; ``bvh`` with
+  ``split``: ``p{N}-pose{ID}.bvh`` (+ sidecar) per pose (:mod:`.files`).
 - A folder is exported by a process pool (``jobs``, default ``min(cpu, 4)``); a broken
   character is reported in one line and the others carry on.  Ctrl-C stops the workers;
   their temporary files are removed, so only complete files remain.
@@ -19,12 +24,13 @@ import traceback
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Sequence, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 from .._atomic import check_output_dir, make_output_dir
 from ..errors import MeteorError, OutputError
 from ..model.folder import GameFolder
 from .bvh import export_bvh, sidecar_path
+from .files import bin_path, export_gltf_separate, incomplete, split_bvh_glob, split_bvh_path
 from .gltf import export_gltf
 from .options import FORMATS, ExportOptions
 from .prepare import prepare_export
@@ -48,6 +54,8 @@ class ExportResult:
     warnings: List[str] = field(default_factory=list)
     error: Optional[str] = None
     stats: Dict[str, Any] = field(default_factory=dict)
+    skipped: bool = False                                  # every file existed and was complete
+    kept: List[str] = field(default_factory=list)          # complete files left as they were
 
     def to_dict(self) -> Dict[str, Any]:
         return asdict(self)
@@ -69,7 +77,8 @@ class BatchResult:
 
     def to_dict(self) -> Dict[str, Any]:
         return {"ok": self.ok, "seconds": round(self.seconds, 3), "interrupted": self.interrupted,
-                "exported": [r.number for r in self.results if r.ok],
+                "exported": [r.number for r in self.results if r.ok and not r.skipped],
+                "skipped": [r.number for r in self.results if r.skipped],
                 "failed": [{"number": r.number, "error": r.error} for r in self.failures],
                 "results": [r.to_dict() for r in self.results]}
 
@@ -78,23 +87,32 @@ def default_jobs() -> int:
     return max(1, min(os.cpu_count() or 1, 4))
 
 
-def output_paths(out_dir: PathLike, number: int, fmt: str) -> List[Path]:
-    """Every file an export of character ``number`` writes (the main file first)."""
+def output_paths(out_dir: PathLike, number: int, fmt: str, options: Optional[ExportOptions] = None) -> List[Path]:
+    """The files an export of character ``number`` writes that are known before the
+    character is read (the main file first): with ``options.separate`` the ``.bin`` too (the
+    textures are named by the .gltf), with ``options.split`` none (one pair per pose)."""
     out = Path(out_dir)
     main = out / f"p{int(number)}{FORMATS[fmt]}"
     if fmt == "bvh":
-        return [main, sidecar_path(main)]
+        return [] if options is not None and options.split else [main, sidecar_path(main)]
+    if options is not None and options.separate:
+        return [main, bin_path(main)]
     return [main]
 
 
-def check_outputs(out_dir: PathLike, numbers: Sequence[int], fmt: str, force: bool) -> None:
-    """Refuse up front when a target exists and ``force`` is off (one line, no work done)."""
-    if force:
+def check_outputs(out_dir: PathLike, numbers: Sequence[int], fmt: str, force: bool,
+                  options: Optional[ExportOptions] = None) -> None:
+    """Refuse up front when a target exists and ``force`` (or ``options.skip_existing``) is
+    off (one line, no work done)."""
+    if force or (options is not None and options.skip_existing):
         return
-    existing = [p for n in numbers for p in output_paths(out_dir, n, fmt) if p.exists()]
+    existing = [p for n in numbers for p in output_paths(out_dir, n, fmt, options) if p.exists()]
+    if options is not None and options.split:
+        existing += [p for n in numbers for p in sorted(Path(out_dir).glob(split_bvh_glob(n)))]
     if existing:
         more = f" (and {len(existing) - 1} more)" if len(existing) > 1 else ""
-        raise OutputError(f"{existing[0]}: exists{more}; use --force to overwrite")
+        raise OutputError(f"{existing[0]}: exists{more}; use --force to overwrite, or --skip-existing to keep "
+                          "complete files")
 
 
 
@@ -110,8 +128,17 @@ def export_character(folder: Union[PathLike, GameFolder], number: int, out_dir: 
     opts = options or ExportOptions()
     t0 = time.perf_counter()
     out = check_output_dir(out_dir)        # writable (or creatable) before any work
-    paths = output_paths(out, number, opts.format)
-    check_outputs(out, [number], opts.format, opts.force)
+    paths = output_paths(out, number, opts.format, opts)
+    overwrite = opts.force
+    redo: List[str] = []
+    if opts.skip_existing and paths:
+        found = [(p, incomplete(p)) for p in paths if p.exists()]
+        if len(found) == len(paths) and not any(why for _, why in found):
+            return ExportResult(number=number, ok=True, skipped=True, paths=[str(p) for p in paths],
+                                kept=[str(p) for p in paths], seconds=time.perf_counter() - t0)
+        redo = [f"{p}: {why or 'exists, but not with the rest of its files'}; written again" for p, why in found]
+        overwrite = overwrite or bool(found)
+    check_outputs(out, [number], opts.format, opts.force, opts)
     done = [0]
     total = [2]   # each pose, then building the file, then writing it
 
@@ -128,18 +155,63 @@ def export_character(folder: Union[PathLike, GameFolder], number: int, out_dir: 
     ch, clips, warnings = prep.character, prep.clips, prep.warnings
     make_output_dir(out)                   # only now: the inputs were read and are usable
     scale = opts.resolved_scale
-    if opts.format == "bvh":
-        stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion, overwrite=opts.force,
+    kept: List[str] = []
+    if opts.split:
+        stats, paths, kept, redo_split = _export_split(ch, clips, out, opts, step)
+        redo += redo_split
+        if not paths and kept:
+            return ExportResult(number=number, ok=True, skipped=True, paths=kept, kept=kept,
+                                seconds=time.perf_counter() - t0, warnings=warnings)
+    elif opts.format == "bvh":
+        stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion, overwrite=overwrite,
                            on_built=step)
+    elif opts.separate:
+        stats = export_gltf_separate(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
+                                     overwrite=overwrite, on_built=step, alpha=opts.alpha)
+        paths = [Path(p) for p in stats.pop("files")]
     else:
         stats = export_gltf(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
-                            binary=opts.format == "glb", overwrite=opts.force, on_built=step,
+                            binary=opts.format == "glb", overwrite=overwrite, on_built=step,
                             alpha=opts.alpha)
     step()
-    warnings = list(dict.fromkeys(warnings + list(stats.pop("warnings", []))))
+    warnings = list(dict.fromkeys(warnings + redo + list(stats.pop("warnings", []))))
     return ExportResult(number=number, ok=True, paths=[str(p) for p in paths], animations=len(clips),
                         bytes=int(stats.pop("bytes", 0)), seconds=time.perf_counter() - t0, warnings=warnings,
-                        stats={k: v for k, v in stats.items() if k not in ("path", "sidecar")})
+                        stats={k: v for k, v in stats.items() if k not in ("path", "sidecar")}, kept=kept)
+
+
+def _export_split(ch: Any, clips: Sequence[Any], out: Path, opts: ExportOptions,
+                  step: Callable[[], None]) -> Tuple[Dict[str, Any], List[Path], List[str], List[str]]:
+    """``--split``: one BVH + sidecar per clip.  Returns (stats, written paths, kept paths,
+    notes on files written again).  Existing pairs are refused up front without ``force``,
+    kept when complete with ``skip_existing``."""
+    todo, kept, redo, existing = [], [], [], []
+    for c in clips:
+        pair = [split_bvh_path(out, ch.number, c.pose.id)]
+        pair.append(sidecar_path(pair[0]))
+        found = [(p, incomplete(p)) for p in pair if p.exists()]
+        if opts.skip_existing and len(found) == 2 and not any(why for _, why in found):
+            kept += [str(p) for p in pair]
+            continue
+        if found and not (opts.force or opts.skip_existing):
+            existing += [p for p, _ in found]
+        redo += [f"{p}: {why or 'exists without its pair'}; written again" for p, why in found]
+        todo.append((c, pair, bool(found)))
+    if existing:
+        more = f" (and {len(existing) - 1} more)" if len(existing) > 1 else ""
+        raise OutputError(f"{existing[0]}: exists{more}; use --force to overwrite, or --skip-existing to keep "
+                          "complete files")
+    stats: Dict[str, Any] = {"bytes": 0, "frames": 0, "files": 0, "warnings": []}
+    written: List[Path] = []
+    for c, pair, over in todo:
+        st = export_bvh(ch, [c], pair[0], scale=opts.resolved_scale, root_motion=opts.root_motion,
+                        overwrite=opts.force or over)
+        stats["bytes"] += int(st["bytes"])
+        stats["frames"] += int(st["frames"])
+        stats["files"] += 2
+        written += pair
+    step()
+    return stats, written, kept, redo
 
 
 def _one_line(e: BaseException) -> str:
@@ -220,10 +292,11 @@ def _worker_init(parent: Optional[int] = None) -> None:
 
 
 def _remove_temporaries(out_dir: Path, numbers: Sequence[int], fmt: str) -> None:
-    """Temporary files of our targets left by a worker killed mid-write."""
+    """Temporary files of our targets left by a worker killed mid-write (every name an
+    export of character N writes starts with ``p{N}`` then ``.``, ``-`` or ``_``)."""
     for n in numbers:
-        for p in output_paths(out_dir, n, fmt):
-            for tmp in out_dir.glob(f".{p.name}.*.tmp"):
+        for pattern in (f".p{int(n)}.*.tmp", f".p{int(n)}-*.tmp", f".p{int(n)}_*.tmp"):
+            for tmp in out_dir.glob(pattern):
                 try:
                     tmp.unlink()
                 except OSError:
@@ -246,7 +319,7 @@ def export_folder(folder: Union[PathLike, GameFolder], out_dir: PathLike, option
     if not nums:
         raise MeteorError(f"{gf.path}: no character files found")
     out = check_output_dir(out_dir)        # an unwritable folder fails once, before any work
-    check_outputs(out, nums, opts.format, opts.force)
+    check_outputs(out, nums, opts.format, opts.force, opts)
     jobs = default_jobs() if jobs is None else max(1, int(jobs))
     results: List[ExportResult] = []
 

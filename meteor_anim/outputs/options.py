@@ -40,6 +40,9 @@ class ExportOptions:
     scale: Optional[float] = None            # metres per game unit; None = spaces.DEFAULT_GLTF_SCALE
     force: bool = False                      # overwrite existing files
     alpha: str = "mask"                      # "mask" | "blend": glTF alphaMode of "ALPHA" materials
+    skip_existing: bool = False              # keep outputs that exist and are complete (resume a batch)
+    separate: bool = False                   # gltf: buffer in .bin and textures as image files beside it
+    split: bool = False                      # bvh: one file (+ sidecar) per pose
 
     def __post_init__(self) -> None:
         if self.format not in FORMATS:
@@ -51,6 +54,12 @@ class ExportOptions:
             raise MeteorError(f"unknown alpha mode {self.alpha!r}; expected one of {', '.join(ALPHA_MODES)}")
         if self.scale is not None and not (math.isfinite(self.scale) and self.scale > 0):
             raise MeteorError(f"scale must be a positive number, not {self.scale!r}")
+        if self.skip_existing and self.force:
+            raise MeteorError("skip_existing and force cannot be used together")
+        if self.separate and self.format != "gltf":
+            raise MeteorError(f"separate files are for the gltf format, not {self.format!r}")
+        if self.split and self.format != "bvh":
+            raise MeteorError(f"one file per pose (split) is for the bvh format, not {self.format!r}")
 
     @property
     def resolved_scale(self) -> float:

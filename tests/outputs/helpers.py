@@ -98,6 +98,8 @@ class GltfFile:
                 doc, blob = json.loads(data.decode("utf-8")), None
             self.gltf = _Obj(doc)
             uri = doc["buffers"][0].get("uri")
+        if blob is None and uri is not None and not uri.startswith("data:"):   # export --separate
+            blob = (self.path.parent / uri).read_bytes()
         if blob is None:
             assert uri.startswith("data:"), "exports must be self-contained"
             blob = base64.b64decode(uri.split(",", 1)[1])
@@ -356,8 +358,10 @@ def validator_command() -> List[str]:
     return [node, str(VALIDATOR_DIR / "validate.mjs")]
 
 
-def validate(paths: Sequence[Path]) -> List[dict]:
-    cmd = validator_command() + [str(p) for p in paths]
+def validate(paths: Sequence[Path], external: bool = False) -> List[dict]:
+    """The Khronos validator's report of each file; ``external``: a .gltf may name files
+    beside it (``export --separate``), which are then read and checked too."""
+    cmd = validator_command() + (["--external"] if external else []) + [str(p) for p in paths]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
