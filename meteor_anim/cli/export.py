@@ -105,7 +105,8 @@ def run_export(args: argparse.Namespace) -> int:
     lines = []
     for r in results:
         if r.skipped:
-            lines.append(f"p{r.number}: skipped: {_names(r.kept)} {'exists' if len(r.kept) == 1 else 'exist'} and {'is' if len(r.kept) == 1 else 'are'} complete (--skip-existing)")
+            verb = "exists and is" if len(r.kept) == 1 else "exist and are"
+            lines.append(f"p{r.number}: skipped: {_names(r.kept)} {verb} complete (--skip-existing)")
         elif r.ok:
             if r.kept:
                 lines.append(f"p{r.number}: kept {_names(r.kept)} (complete; --skip-existing)")

@@ -75,7 +75,7 @@ def separate_gltf(build: "GltfBuild", stem: str) -> Tuple[bytes, List[Tuple[str,
         im.bufferView = None
         im.uri = name
     renumber: Dict[int, int] = {}
-    kept = []
+    kept: List[Any] = []
     parts: List[bytes] = []
     size = 0
     for old, view in enumerate(gltf.bufferViews):
