@@ -29,11 +29,12 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run_poses)
 
 
-def _row(p: Any, tm: Optional[PoseTiming], playable: bool, timeline: bool) -> Dict[str, Any]:
+def _row(p: Any, tm: Optional[PoseTiming], playable: Optional[bool], reason: Optional[str],
+         timeline: bool) -> Dict[str, Any]:
     row: Dict[str, Any] = {"id": p.id, "name": p.name, "source": p.source, "start": p.start, "end": p.end,
                            "duration": None if tm is None else round(tm.duration, 6),
                            "loop": None if tm is None or tm.loop is None else list(tm.loop),
-                           "playable": playable}
+                           "playable": playable, "reason": reason}
     if timeline:
         ls = None if tm is None else tm.loop_seconds
         row.update({"key_times": None if tm is None else [round(float(t), 6) for t in tm.key_times],
@@ -45,8 +46,16 @@ def _row(p: Any, tm: Optional[PoseTiming], playable: bool, timeline: bool) -> Di
 
 
 def pose_rows(path: Path, number: Optional[int] = None, timeline: bool = False) -> List[Dict[str, Any]]:
-    """The rows of `poses` (public JSON contract) for a .pos file or character ``number`` of a folder."""
+    """The rows of `poses` (public JSON contract) for a .pos file or character ``number`` of a folder.
+
+    ``playable`` is true or false with a folder (frames checked; ``reason`` says why not, the
+    string every command uses); for a .pos file alone it is None (unknown: the frames are in
+    .amb files it does not name) unless the pose cannot play whatever the frames (empty,
+    End before Start, too long: false, with the reason)."""
+    from ..model.clip import unplayable_reason
     from ..model.timing import DEFAULT_FPS, NotPlayableError, PoseTiming
+    if not path.exists():
+        raise MeteorError(f"{path}: no such file or folder")
     if not path.is_dir():
         from .. import formats
         if path.suffix.lower() != ".pos":
@@ -57,7 +66,8 @@ def pose_rows(path: Path, number: Optional[int] = None, timeline: bool = False) 
                 tm: Optional[PoseTiming] = None if p.empty else PoseTiming.from_pose(p, DEFAULT_FPS)
             except NotPlayableError:
                 tm = None
-            rows.append(_row(p, tm, tm is not None, timeline))
+            why = unplayable_reason(p, {}) if tm is None else None
+            rows.append(_row(p, tm, False if tm is None else None, why, timeline))
         return rows
     if number is None:
         raise MeteorError(f"{path} is a folder: say which character with -c N")
@@ -65,16 +75,27 @@ def pose_rows(path: Path, number: Optional[int] = None, timeline: bool = False) 
     ch = load_character(path, number, with_mesh=False)
     if ch.poses is None:
         raise MeteorError(f"character {number}: no pose table (.pos) in {path}")
-    return [_row(p, ch.timing(p), ch.is_playable(p), timeline) for p in ch.poses]
+    rows = []
+    for p in ch.poses:
+        why = ch.why_not_playable(p)
+        rows.append(_row(p, ch.timing(p), why is None, why, timeline))
+    return rows
 
 
 def run_poses(args: argparse.Namespace) -> int:
     rows = pose_rows(args.path, args.character, args.timeline)
-    n_play = sum(r["playable"] for r in rows)
-    cols = ["id", "name", "source", "start", "end", "duration", "loop", "playable"]
+    n_play = sum(r["playable"] is True for r in rows)
+    n_unknown = sum(r["playable"] is None for r in rows)
+    cols = ["id", "name", "source", "start", "end", "duration", "loop", "playable", "reason"]
     if args.timeline:
         cols += ["loop_seconds", "entry_frame", "entry_frame_after_attack"]
-    human = render(rows, cols)
-    human += f"\n\n{len(rows)} poses, {n_play} playable"
+    shown = [{**r, "playable": "?" if r["playable"] is None else r["playable"], "reason": r["reason"] or ""}
+             for r in rows]
+    human = render(shown, cols)
+    if n_unknown:
+        human += (f"\n\n{len(rows)} poses, {len(rows) - n_unknown} cannot play; playable ? for {n_unknown}: "
+                  "a .pos file alone cannot say whether their frames exist (give the game folder and -c N)")
+    else:
+        human += f"\n\n{len(rows)} poses, {n_play} playable"
     emit(rows, args.json, human)
     return 0

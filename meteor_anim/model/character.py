@@ -15,7 +15,7 @@ from .. import formats
 from ..formats.amb import AmbFile
 from ..errors import MeteorError, MissingDataError
 from ..formats.pos import Pose, PosFile
-from .clip import SOURCE_OWN, SOURCE_SHARED, Clip, build_clip, pose_frame_indices
+from .clip import SOURCE_OWN, SOURCE_SHARED, Clip, ClipError, build_clip, pose_frame_indices, unplayable_reason
 from .folder import SHARED_AMB, GameFolder
 from .mesh import Mesh, build_mesh
 from .skeleton import Skeleton
@@ -73,6 +73,14 @@ class Character:
         p = pose if isinstance(pose, Pose) else self.pose(pose)
         return self._frame_indices(p) is not None
 
+    def why_not_playable(self, pose: Union[int, Pose]) -> Optional[str]:
+        """None when the pose can play, else its one reason string
+        (:func:`meteor_anim.model.clip.unplayable_reason`), e.g. "needs character.amb, not found"."""
+        p = pose if isinstance(pose, Pose) else self.pose(pose)
+        if self._frame_indices(p) is not None:
+            return None
+        return unplayable_reason(p, self.sources, {SOURCE_OWN: f"p{self.number}.amb"}) or "frames not found"
+
     def _frame_indices(self, p: Pose) -> Any:
         """The pose's record indices in its source, or None when it is not playable (kept;
         the pose is held with them so its id is not reused while the entry lives)."""
@@ -91,8 +99,10 @@ class Character:
         if c is None:
             p = self.pose(pose_id)
             idx = self._frame_indices(p)
-            if idx is None:   # not playable: build_clip says why
-                c = build_clip(self.skeleton, p, self.sources)
+            if idx is None:   # not playable: the one reason string, as `poses` shows it
+                why = self.why_not_playable(p)
+                err = MissingDataError if why and why.startswith("needs ") else ClipError
+                raise err(f"character {self.number}: pose {p.id} is not playable: {why}")
             else:
                 c = build_clip(self.skeleton, p, self.sources, timing=self.timing(p), indices=idx)
             self._clips[int(pose_id)] = c

@@ -162,6 +162,34 @@ def pose_frame_indices(pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> 
         return None
 
 
+def unplayable_reason(pose: Pose, sources: Mapping[int, Optional[AmbFile]],
+                      labels: Optional[Mapping[int, str]] = None) -> Optional[str]:
+    """None when ``pose`` can play, else the one short reason every command shows for it
+    (``poses`` text and JSON ``reason``, ``export``, ``render``, ``sample``, ``view``,
+    ``simulate``), e.g. ``"needs character.amb, not found"``.  ``labels`` names the sources
+    (default :data:`SOURCE_FILES`; a character passes ``p{N}.amb`` for its own)."""
+    names = {**SOURCE_FILES, **(labels or {})}
+    if pose.source is None:
+        return "empty (no frame source)"
+    label = names.get(pose.source, f"source {pose.source}")
+    try:
+        check_frames(pose.id, pose.start, pose.end)
+    except NotPlayableError as e:
+        return str(e).split("not playable: ", 1)[-1]
+    amb = sources.get(pose.source)
+    if amb is None:
+        return f"needs {label}, not found"
+    first, last = amb.first_frame, amb.last_frame
+    if amb.num_frames == 0 or first is None or last is None:
+        return f"{label} holds no frames"
+    assert pose.start is not None and pose.end is not None     # check_frames said so
+    if not (first <= pose.start and pose.end <= last):
+        return f"frames {pose.start}..{pose.end} are not all in {label} (frames {first}..{last})"
+    if pose_frame_indices(pose, sources) is None:
+        return f"frames {pose.start}..{pose.end} are not all in {label} (some are missing)"
+    return None
+
+
 def pose_playable(pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> bool:
     """Whether every frame of ``pose`` is present in the source it names."""
     return pose_frame_indices(pose, sources) is not None

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Dict, List, Optional, Sequence, Tuple
 
 from ..errors import MeteorError
 from ..play.modes import ROOT_MOTION_MODES
@@ -110,20 +110,21 @@ def select_poses(character: "Character", wanted: Optional[Sequence[int]] = None)
     chosen: List["Pose"] = []
     warnings: List[str] = []
     missing: List[int] = []
-    unplayable: List[int] = []
+    unplayable: Dict[str, List[int]] = {}     # reason -> pose ids (one warning per reason)
     for pid in sorted(set(int(x) for x in wanted)):
         p = by_id.get(pid)
         if p is None:
             missing.append(pid)
-        elif not character.is_playable(p):
-            unplayable.append(pid)
+            continue
+        why = character.why_not_playable(p)
+        if why is not None:
+            unplayable.setdefault(why, []).append(pid)
         else:
             chosen.append(p)
     if missing:
         warnings.append(f"character {character.number}: no pose {_ranges(missing)} in the pose table")
-    if unplayable:
-        warnings.append(f"character {character.number}: pose {_ranges(unplayable)} skipped "
-                        f"(empty, or frames not found)")
+    for why, ids in unplayable.items():
+        warnings.append(f"character {character.number}: pose {_ranges(ids)} skipped: {why}")
     return chosen, warnings
 
 

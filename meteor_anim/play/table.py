@@ -80,9 +80,9 @@ class PoseTable:
             poses = []
             for pid in dict.fromkeys(int(p) for p in pose_ids):
                 p = character.pose(pid)
-                if not character.is_playable(p):
-                    raise PlayerError(f"character {character.number}: pose {pid} is not playable "
-                                      "(its frames are not in the files found)")
+                why = character.why_not_playable(p)
+                if why is not None:
+                    raise PlayerError(f"character {character.number}: pose {pid} is not playable: {why}")
                 poses.append(p)
         if not poses:
             raise PlayerError(f"character {character.number}: no playable pose")
@@ -143,9 +143,7 @@ class PoseTable:
         """Table index of ``.pos`` pose ``pose_id``; :class:`PlayerError` if not in the table."""
         i = self._index.get(int(pose_id))
         if i is None:
-            known = "not playable" if self._playable(pose_id) else "not a playable pose of this character"
-            raise PlayerError(f"character {self.character.number}: pose {pose_id} is {known}"
-                              + (" (not in this player's table)" if self._playable(pose_id) else ""))
+            raise PlayerError(f"character {self.character.number}: pose {pose_id} is {self._why_not(pose_id)}")
         return i
 
     def indices_of(self, pose_ids: np.ndarray) -> np.ndarray:
@@ -168,11 +166,13 @@ class PoseTable:
         """Table index, or -1 when ``pose_id`` is None or not in the table."""
         return -1 if pose_id is None else self._index.get(int(pose_id), -1)
 
-    def _playable(self, pose_id: int) -> bool:
+    def _why_not(self, pose_id: int) -> str:
+        """Why ``pose_id`` is not in the table, in the words ``poses`` uses."""
         try:
-            return self.character.is_playable(int(pose_id))
-        except MeteorError:
-            return False
+            why = self.character.why_not_playable(int(pose_id))
+        except MeteorError as e:         # no such pose
+            return f"not a pose of this character ({e})"
+        return "playable, but not in this player's table" if why is None else f"not playable: {why}"
 
     def timing(self, index: int) -> PoseTiming:
         return self.clock.poses[index]

@@ -68,6 +68,8 @@ def test_poses_json(capsys, data_dir: Path):
     assert r0["playable"] is True and r0["loop"] == [1, 65] and r0["duration"] == pytest.approx(64 / 30)
     r24 = next(r for r in rows if r["id"] == 24)
     assert r24["playable"] is False and r24["duration"] == pytest.approx(30 / 60)   # 30 steps at speed 2
+    assert r0["reason"] is None and r24["reason"] == "needs character.amb, not found"
+    assert next(r for r in rows if r["id"] == 101)["reason"] == "empty (no frame source)"
     assert next(r for r in rows if r["id"] == 101)["duration"] is None
 
 
@@ -76,7 +78,7 @@ def test_poses_of_a_pos_file_with_timeline(capsys, chars_dir: Path):
     rows = {r["id"]: r for r in json.loads(out)}
     assert code == 0 and len(rows) == 574
     r = rows[271]             # docs/timing.md's worked example
-    assert set(r) == {"id", "name", "source", "start", "end", "duration", "loop", "playable", "key_times",
+    assert set(r) == {"id", "name", "source", "start", "end", "duration", "loop", "playable", "reason", "key_times",
                       "loop_seconds", "windows", "entry_frame", "entry_frame_after_attack"}
     assert r["duration"] == pytest.approx(50.75 / 30, abs=1e-6) and len(r["key_times"]) == 39
     assert r["key_times"][9] == pytest.approx(18 / 30, abs=1e-6) and r["loop"] is None and r["loop_seconds"] is None
@@ -86,8 +88,32 @@ def test_poses_of_a_pos_file_with_timeline(capsys, chars_dir: Path):
     assert (r["entry_frame"], r["entry_frame_after_attack"]) == (10179, 10183)
     assert rows[0]["loop"] == [1, 65] and rows[0]["loop_seconds"] == pytest.approx([0, 64 / 30], abs=1e-6)
     assert rows[101]["key_times"] is None and rows[101]["windows"] is None and rows[101]["playable"] is False
+    # a .pos file alone cannot know whether the frames exist: unknown (null), not yes
+    assert r["playable"] is None and r["reason"] is None and rows[101]["reason"] == "empty (no frame source)"
+    assert {x["playable"] for x in rows.values()} == {None, False}
     code, out, _ = run(capsys, "poses", chars_dir / "P0.pos")
-    assert code == 0 and "574 poses" in out
+    assert code == 0 and "574 poses" in out and "cannot say whether their frames exist" in out
+
+
+def test_one_reason_per_unplayable_pose_in_every_command(capsys, data_dir: Path, tmp_path: Path):
+    """Issue 26: pose 295 needs character.amb, which the real folder lacks: poses (text and
+    JSON), export, render, sample and simulate say so in the same words."""
+    why = "needs character.amb, not found"
+    rows = json.loads(run(capsys, "poses", data_dir, "-c", "0", "--json")[1])
+    assert next(r for r in rows if r["id"] == 295)["reason"] == why
+    text = run(capsys, "poses", data_dir, "-c", "0")[1]
+    line = next(ln for ln in text.splitlines() if ln.startswith("295 "))
+    assert line.rstrip().endswith("no        " + why)
+    code, _, err = run(capsys, "export", data_dir, "-c", "0", "--poses", "0,295", "-o", tmp_path)
+    assert code == 0 and f"character 0: pose 295 skipped: {why}" in err
+    code, _, err = run(capsys, "render", data_dir, "-c", "0", "--pose", "295", "-o", tmp_path / "x.png")
+    assert code == 2 and f"character 0: pose 295 is not playable: {why}" in err
+    code, _, err = run(capsys, "sample", data_dir, "-c", "0", "--pose", "295", "--time", "0.1")
+    assert code == 2 and f"character 0: pose 295 is not playable: {why}" in err
+    script = tmp_path / "s.json"
+    script.write_text(json.dumps({"dt": 0.05, "duration": 0.2, "commands": [{"t": 0, "play": 295}]}))
+    code, _, err = run(capsys, "simulate", data_dir, "-c", "0", "--script", script)
+    assert code == 2 and f"character 0: pose 295 is not playable: {why}" in err
 
 
 def test_poses_refuses_a_huge_end_in_bounded_memory(capsys, tmp_path: Path):
@@ -105,7 +131,8 @@ def test_poses_refuses_a_huge_end_in_bounded_memory(capsys, tmp_path: Path):
     rows = json.loads(out)
     assert code == 0 and peak < 64 << 20
     assert rows[0]["playable"] is False and rows[0]["duration"] is None and rows[0]["key_times"] is None
-    assert rows[1]["playable"] is True and rows[1]["duration"] == pytest.approx(9 / 30)
+    assert rows[0]["reason"] == "2147483647 frames (Start 1, End 2147483647) exceed the limit of 100000"
+    assert rows[1]["playable"] is None and rows[1]["duration"] == pytest.approx(9 / 30)   # a .pos alone: unknown
 
 
 def test_poses_argument_errors_are_one_line_exit_2(capsys, data_dir: Path, chars_dir: Path):

@@ -289,7 +289,7 @@ def test_huge_end_in_a_game_folder_is_refused_cleanly(data_dir, tmp_path):
     try:
         ch = load_character(folder, 0, with_mesh=False)
         assert not ch.is_playable(ch.pose(0)) and ch.timing(ch.pose(0)) is None
-        with pytest.raises(ClipError, match="pose 0: not playable"):
+        with pytest.raises(ClipError, match="pose 0 is not playable: 2147483647 frames"):
             ch.clip(0)
         peak = tracemalloc.get_traced_memory()[1]
     finally:

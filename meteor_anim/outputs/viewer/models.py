@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 from ...errors import MeteorError
+from ...model.clip import unplayable_reason
 from ...model.folder import LODS, GameFolder
 from ...model.timing import CUT_IN, NATURAL_END, NotPlayableError, PoseTiming, blend_time
 from ..gltf import build_gltf, gltf_bytes
@@ -43,20 +44,10 @@ _MODEL = re.compile(rf"/models/p{_NUM}(?:_(full|800|300))?\.glb")
 
 
 def why_not_playable(pose: "Pose", sources: Mapping[int, Optional["AmbFile"]]) -> Optional[str]:
-    """None when ``pose`` can play, else a short reason for the pose list."""
-    if pose.source is None:
-        return "no frame source"
-    if pose.start is None or pose.end is None:
-        return "no start or end frame"
-    if pose.end < pose.start:
-        return f"ends (frame {pose.end}) before it starts (frame {pose.start})"
-    amb = sources.get(pose.source)
-    if amb is None or amb.num_frames == 0:
-        return "needs character.amb, which was not found" if pose.source == 0 else "own .amb not found"
-    first, last = amb.first_frame, amb.last_frame
-    if first is None or last is None or pose.start < first or pose.end > last:
-        return f"frames {pose.start}-{pose.end} are outside the .amb ({first}-{last})"
-    return "frames missing from the .amb"
+    """None when ``pose`` can play, else its reason: the one string every command uses
+    (:func:`meteor_anim.model.clip.unplayable_reason`; the catalogue asks the character,
+    which names its own .amb)."""
+    return unplayable_reason(pose, sources)
 
 
 def pose_clock(pose: "Pose", fps: float) -> Optional[PoseTiming]:
@@ -204,8 +195,7 @@ class Catalogue:
         rows = []
         for p in (ch.poses or []):
             e = pose_entry(ch, p, anim.get(p.id))
-            why = None if p.id in anim else (why_not_playable(p, ch.sources) if not e["playable"]
-                                              else "not in --poses")
+            why = None if p.id in anim else (ch.why_not_playable(p) if not e["playable"] else "not in --poses")
             e["why"] = why
             e["shown"] = p.id in anim
             amb = ch.sources.get(p.source) if p.source is not None else None

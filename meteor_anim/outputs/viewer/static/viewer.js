@@ -15,6 +15,7 @@ const ui = {
   mode: $('mode'), blendtime: $('blendtime'), rootmotion: $('rootmotion'), skeleton: $('skeleton'),
   wireframe: $('wireframe'), lod: $('lod'), shot: $('shot'), tip: $('tip'), play: $('play'), back: $('back'),
   fwd: $('fwd'), speed: $('speed'), loop: $('loop'), scrub: $('scrub'), clock: $('clock'),
+  playableOnly: $('playableonly'), poseCount: $('posecount'), charNote: $('charnote'),
 };
 const BACKGROUND = 0x282c34;
 
@@ -312,6 +313,8 @@ async function select(number) {
     S.rows = new Map(table.poses.map((r) => [r.id, r]));
     S.row = null; S.blend = null; S.offset.set(0, 0, 0); S.rootH.set(S.rootRest.x, S.rootRest.z);
     ui.character.value = String(n);
+    ui.charNote.hidden = !entry.missing.length;
+    ui.charNote.textContent = entry.missing.length ? `missing: ${entry.missing.join('; ')}` : '';
     fillPoseList();
     const first = table.poses.find((r) => r.id === 0 && playable(r)) || table.poses.find(playable);
     S.rig.apply(S.pose);
@@ -385,7 +388,14 @@ function redrawNamesWhenTheirFontIsIn(table) {
 function esc(s) { return String(s).replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' })[c]); }
 function filterPoses() {
   const q = ui.search.value.trim().toLowerCase();
-  for (const el of ui.poses.children) el.hidden = q !== '' && !el.dataset.search.includes(q);
+  const only = ui.playableOnly.checked;
+  let shown = 0, total = 0;
+  for (const el of ui.poses.children) {
+    el.hidden = (q !== '' && !el.dataset.search.includes(q)) || (only && el.classList.contains('off'));
+    total += 1; shown += el.hidden ? 0 : 1;
+  }
+  const play = S.table ? S.table.poses.filter(playable).length : 0;
+  ui.poseCount.textContent = `${shown} shown · ${play} of ${total} playable`;
 }
 function markCurrent() {
   for (const el of ui.poses.querySelectorAll('.current')) el.classList.remove('current');
@@ -532,6 +542,7 @@ function screenshot() {
 function wire() {
   ui.character.addEventListener('change', () => select(ui.character.value).catch(report));
   ui.search.addEventListener('input', filterPoses);
+  ui.playableOnly.addEventListener('change', filterPoses);
   ui.poses.addEventListener('click', (ev) => {
     const el = ev.target.closest('.pose');
     if (el && !el.classList.contains('off')) { try { play(Number(el.dataset.id)); } catch (e) { report(e); } }
@@ -579,7 +590,10 @@ export async function start() {
   for (const c of S.listing.characters) {
     const o = document.createElement('option');
     o.value = String(c.number);
-    o.textContent = `p${c.number}` + (c.missing.length ? ` (missing ${c.missing.join(', ')})` : '');
+    // short: the file names only (a long label is cut by the picker); the phrases are in the title and the note below
+    const files = c.missing.map((m) => m.split(' (')[0]);
+    o.textContent = `p${c.number}` + (files.length ? ` (no ${files.join(', ')})` : '');
+    o.title = c.missing.join('; ');
     ui.character.appendChild(o);
   }
   ui.rootmotion.checked = S.listing.options.root_motion !== 'drop';
