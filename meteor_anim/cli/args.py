@@ -7,8 +7,10 @@ range named in the message), so a bad value stops with argparse's one-line usage
 from __future__ import annotations
 
 import argparse
+import difflib
 import math
 import re
+import sys
 from pathlib import Path
 from typing import Any, Callable, List, NoReturn, Optional, Sequence, Tuple
 
@@ -94,15 +96,66 @@ def _space_names() -> Sequence[str]:
 SPACE_CHOICES = LazyChoices(_space_names)
 
 
+def did_you_mean(word: str, options: Sequence[str]) -> Optional[str]:
+    """The option or command closest to a mistyped ``word`` (difflib's ratio >= 0.6), or None."""
+    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
+_CHOICE = re.compile(r"invalid choice: '([^']*)' \(choose from (.*)\)")
+
+
 class Parser(argparse.ArgumentParser):
     """argparse with a one-line error: ``meteor-anim render: error: argument --yaw: ...``
-    (the usage block would make every mistake several lines; ``--help`` shows it)."""
+    (the usage block would make every mistake several lines; ``--help`` shows it), and a
+    "did you mean" for a mistyped command, option or choice (``--formt`` -> ``--format``)."""
+
+    _argv: Optional[List[str]] = None
+
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        self._argv = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(args, namespace)
+
+    def _command(self) -> Optional["Parser"]:
+        """The sub-command's parser named on the command line, if any."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for word in self._argv or ():
+                    if word in action.choices:
+                        sub = action.choices[word]
+                        return sub if isinstance(sub, Parser) else None
+        return None
+
+    def _hint(self, line: str) -> Tuple[str, str]:
+        """(a "did you mean" sentence or "", the prog to name) for an argparse message."""
+        prog = self.prog
+        m = _CHOICE.search(line)
+        if m:
+            options = [c.strip().strip("'\"") for c in m.group(2).split(",")]
+            best = did_you_mean(m.group(1), options)
+            return (f"; did you mean {best!r}?" if best else ""), prog
+        if line.startswith("unrecognized arguments: "):
+            owner = self._command() or self
+            prog = owner.prog
+            known = [o for a in owner._actions for o in a.option_strings if o.startswith("--")]
+            pairs = []
+            for word in line.split(": ", 1)[1].split():
+                name = word.split("=", 1)[0]
+                best = did_you_mean(name, known) if name.startswith("--") else None
+                if best:
+                    pairs.append((name, best))
+            if len(pairs) == 1:
+                return f"; did you mean {pairs[0][1]}?", prog
+            if pairs:
+                return "; did you mean " + ", ".join(f"{a} -> {b}" for a, b in pairs) + "?", prog
+        return "", prog
 
     def error(self, message: str) -> NoReturn:
         line = message.splitlines()[0] if message else message
         # argparse says "argument --yaw: --yaw must be ..." when the check names its option
         line = re.sub(r"^argument (\S+): \1 ", r"\1 ", line)
-        self.exit(2, f"{self.prog}: error: {line} (see {self.prog} --help)\n")
+        hint, prog = self._hint(line)
+        self.exit(2, f"{prog}: error: {line}{hint} (see {prog} --help)\n")
 
 
 Rule = Callable[[argparse.Namespace], Optional[str]]

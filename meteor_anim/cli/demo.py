@@ -232,7 +232,8 @@ def run_demo_command(args: argparse.Namespace) -> int:
         raise MeteorError(f"{args.out}: a non-empty folder that holds no earlier demo (no demo.json); "
                           "choose another --out, or use --force to write into it")
     if args.folder is not None and not args.folder.is_dir():
-        raise MeteorError(f"{args.folder}: not a folder")
+        from ..model.folder import folder_error
+        raise folder_error(args.folder)
     r = run_demo(args.out, args.folder, 0, progress=lambda line: print(line, flush=True))
     for note in r.notes:
         print(f"note: {note}", file=sys.stderr)

@@ -51,7 +51,8 @@ def run_view(args: argparse.Namespace) -> int:
     from ..errors import MeteorError
     from ..outputs.viewer import build_site, make_server
     if not args.folder.is_dir():
-        raise MeteorError(f"{args.folder}: not a folder")
+        from ..model.folder import folder_error
+        raise folder_error(args.folder)
     site = build_site(args.folder, args.character, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
                       alpha=args.alpha, cdn=args.cdn)
     for w in site.warnings:

@@ -57,6 +57,15 @@ def _s(p: Optional[Path]) -> Optional[str]:
     return None if p is None else str(p)
 
 
+def folder_error(path: Union[str, os.PathLike]) -> MeteorError:
+    """The error for a path that should be a game folder and is not: "no such file or
+    folder" when nothing is there (a typo), else "is a file, not a folder"."""
+    p = Path(path)
+    if not os.path.lexists(p):
+        return MeteorError(f"{p}: no such file or folder")
+    return MeteorError(f"{p}: is a file, not a folder (a game folder is needed here)")
+
+
 class GameFolder:
     """A folder of game files, indexed recursively and case-insensitively.
 
@@ -68,7 +77,7 @@ class GameFolder:
     def __init__(self, path: Union[str, os.PathLike]) -> None:
         self.path = Path(path)
         if not self.path.is_dir():
-            raise MeteorError(f"{self.path}: not a folder")
+            raise folder_error(self.path)
         self.characters: Dict[int, CharacterFiles] = {}
         self.textures: Dict[str, Path] = {}
         self.shared_amb: Optional[Path] = None

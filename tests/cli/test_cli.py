@@ -199,3 +199,41 @@ def test_sample_frame_and_spaces(capsys, data_dir: Path):
 def test_sample_source0_missing_is_clear(capsys, data_dir: Path):
     code, _, err = run(capsys, "sample", data_dir, "-c", "0", "--pose", "23", "--json")
     assert code == 2 and "character.amb" in err
+
+
+@pytest.mark.parametrize("argv, want", [
+    (["exprot", "x"], "invalid choice: 'exprot'"),
+    (["export", "G", "-c", "0", "-o", "O", "--formt", "bvh"], "meteor-anim export: error: unrecognized arguments: "
+                                                            "--formt bvh; did you mean --format? "
+                                                            "(see meteor-anim export --help)"),
+    (["render", "G", "-c", "0", "-o", "x.png", "--tme=3"], "did you mean --time?"),
+    (["export", "G", "-c", "0", "-o", "O", "--format", "bvhh"], "invalid choice: 'bvhh'"),
+    (["export", "G", "-c", "0", "-o", "O", "--formt", "bvh", "--forse"], "did you mean --formt -> --format, "
+                                                                       "--forse -> --force?"),
+])
+def test_did_you_mean_for_mistyped_commands_options_and_choices(capsys, argv, want):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and want in err and err.count("\n") == 1
+    if "invalid choice" in want:
+        assert ("did you mean 'export'?" if argv[0] == "exprot" else "did you mean 'bvh'?") in err
+
+
+def test_no_did_you_mean_when_nothing_is_close(capsys):
+    with pytest.raises(SystemExit):
+        main(["poses", "x", "--zzzzzz"])
+    err = capsys.readouterr().err
+    assert "unrecognized arguments: --zzzzzz" in err and "did you mean" not in err
+
+
+@pytest.mark.parametrize("command", [["info"], ["poses", "-c", "0"], ["sample", "-c", "0", "--pose", "0"],
+                                     ["export", "-c", "0", "-o", "OUT"], ["render", "-c", "0", "-o", "x.png"],
+                                     ["view", "-c", "0"], ["demo"]])
+def test_a_missing_folder_is_no_such_file_or_folder(capsys, tmp_path: Path, command):
+    missing = tmp_path / "no" / "such" / "dir"
+    argv = [command[0], str(missing), *[str(tmp_path / a) if a in ("OUT", "x.png") else a for a in command[1:]]]
+    if command[0] == "demo":
+        argv += ["--out", str(tmp_path / "demo")]
+    assert main(argv) == 2
+    assert f"{missing}: no such file or folder" in capsys.readouterr().err

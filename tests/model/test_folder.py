@@ -45,5 +45,8 @@ def test_unknown_character_and_not_a_folder(tmp_path: Path):
     gf = GameFolder(tmp_path)
     with pytest.raises(MeteorError, match="no files for character 5"):
         gf.character(5)
-    with pytest.raises(MeteorError, match="not a folder"):
+    with pytest.raises(MeteorError, match="nope: no such file or folder"):
         GameFolder(tmp_path / "nope")
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(MeteorError, match="file: is a file, not a folder"):
+        GameFolder(tmp_path / "file")
