@@ -107,7 +107,8 @@ def _run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.P
         pos[:, :2] = 0.0                        # a camera that follows the character
         frames = render_sequence(ch, rot, trans, positions=pos, facing_deg=face,
                                  options=PreviewOptions(size=GIF_SIZE, yaw=90.0))
-        path = out / f"p{character}_walk_attack.gif"
+        # named for what it shows: without a playable attack (a game folder lacking character.amb) a walk
+        path = out / (f"p{character}_walk_attack.gif" if attack is not None else f"p{character}_walk.gif")
         data = gif_bytes(frames, GIF_FPS)
         atomic_write_bytes(path, data, overwrite=True)
         what = f"pose {walk} into {attack}" if attack is not None else f"pose {walk} (no playable attack)"

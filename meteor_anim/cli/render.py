@@ -162,12 +162,17 @@ def run_render(args: argparse.Namespace) -> int:
         mode = {"pose": args.pose, "duration": round(float(len(times) / fps), 6)}
     else:
         if args.pose is not None:
-            mode = {"pose": args.pose, "time": 0.0 if args.time is None else args.time}
+            from ._time import note_time
+            t = 0.0 if args.time is None else args.time
+            mode = {"pose": args.pose, "time": t}
+            used = note_time(ch, args.pose, t, args.quiet)
         elif args.frame is not None:
             mode = {"frame": args.frame, "source": 1 if args.source is None else args.source}
         else:
             mode = {"rest": True}
         frames = [render(ch, options=opts, **mode)]
+        if args.pose is not None:
+            mode["time_used"] = round(used, 9)
     if fmt == "mp4" and (frames[0].shape[0] % 2 or frames[0].shape[1] % 2):
         frames = [np.pad(f, ((0, f.shape[0] % 2), (0, f.shape[1] % 2), (0, 0)), mode="edge") for f in frames]
     for note in ch.notes[notes_before:] if not args.quiet else ():

@@ -40,10 +40,12 @@ def run_sample(args: argparse.Namespace) -> int:
     if args.rest:
         mode: Dict[str, Any] = {"rest": True}
     elif args.pose is not None:
-        mode = {"pose": args.pose, "time": 0.0 if args.time is None else args.time}
+        from ._time import note_time
+        t = 0.0 if args.time is None else args.time
+        mode = {"pose": args.pose, "time": t, "time_used": round(note_time(ch, args.pose, t), 9)}
     else:
         mode = {"frame": args.frame, "source": 1 if args.source is None else args.source}
-    rot, pos = sample_world(ch, space=args.space, scale=args.scale, **mode)
+    rot, pos = sample_world(ch, space=args.space, scale=args.scale, **{k: v for k, v in mode.items() if k != "time_used"})
     sk = ch.skeleton
     nodes: List[Dict[str, Any]] = [{"name": sk.names[i], "kind": sk.kinds[i],
               "parent": None if sk.parents[i] < 0 else sk.names[sk.parents[i]],

@@ -237,3 +237,29 @@ def test_a_missing_folder_is_no_such_file_or_folder(capsys, tmp_path: Path, comm
         argv += ["--out", str(tmp_path / "demo")]
     assert main(argv) == 2
     assert f"{missing}: no such file or folder" in capsys.readouterr().err
+
+
+def test_render_and_sample_say_when_a_time_was_wrapped_or_clamped(capsys, sample_folder: Path, tmp_path: Path):
+    from meteor_anim.model.character import load_character
+    ch = load_character(sample_folder, 0, with_mesh=False)
+    walk = ch.clip(140).timing                     # the sample's walk loops
+    ls = walk.loop_seconds
+    assert ls is not None and ls[1] > ls[0]
+    t = ls[1] + 10.25 * (ls[1] - ls[0])            # ten and a quarter cycles past the loop's end
+    code, out, err = run(capsys, "sample", sample_folder, "-c", "0", "--pose", "140", "--time", f"{t!r}", "--json")
+    doc = json.loads(out)
+    assert code == 0 and doc["time"] == t and doc["time_used"] == pytest.approx(float(walk.wrap(t)), abs=1e-9)
+    assert ls[0] <= doc["time_used"] <= ls[1] and "wrapped into the loop" in err
+    # the sampled pose is the one at the time used
+    at_used = json.loads(run(capsys, "sample", sample_folder, "-c", "0", "--pose", "140", "--time",
+                             f"{doc['time_used']!r}", "--json")[1])
+    assert at_used["nodes"] == doc["nodes"] and capsys.readouterr().err == ""
+    once = next(p for p in ch.poses if p.loop_start is None and ch.is_playable(p))
+    d = ch.clip(once.id).duration
+    code, out, err = run(capsys, "render", sample_folder, "-c", "0", "--pose", once.id, "--time", d + 3,
+                         "--size", "32x32", "--supersample", "1", "-o", tmp_path / "r.png", "--json")
+    doc = json.loads(out)
+    assert code == 0 and doc["time_used"] == pytest.approx(d, abs=1e-6) and "clamped to its end" in err
+    code, out, err = run(capsys, "render", sample_folder, "-c", "0", "--pose", once.id, "--time", d / 2,
+                         "--size", "32x32", "--supersample", "1", "-o", tmp_path / "s.png", "--json")
+    assert code == 0 and json.loads(out)["time_used"] == pytest.approx(d / 2) and "note" not in err

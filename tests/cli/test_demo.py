@@ -70,6 +70,9 @@ def test_demo_on_a_game_folder(data_dir: Path, tmp_path: Path, capsys):
     assert main(["demo", str(data_dir), "--out", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
     assert "character 0" in out and (tmp_path / "o" / "p0.glb").exists()
+    # no character.amb, so no playable attack: the GIF is named for what it shows (issue 26)
+    assert "(no playable attack)" in out and (tmp_path / "o" / "p0_walk.gif").exists()
+    assert not (tmp_path / "o" / "p0_walk_attack.gif").exists()
     # the game's walk does not move d_base: the demo walks it by the stick, into the wall
     assert "walked by the stick" in out and "stopped at the wall" in out
     script = json.loads((tmp_path / "o" / "wall_script.json").read_text(encoding="utf-8"))
