@@ -380,14 +380,16 @@ def render_to_file(ch: Character, path: Path, *, overwrite: bool = False,
 def contact_sheet(ch: Character, pose_id: int, count: int, *, columns: int = 4,
                   options: Optional[PreviewOptions] = None, labels: bool = True) -> np.ndarray:
     """``count`` renders evenly spaced over one pass of a pose, tiled ``columns`` wide, in
-    one framing; each tile carries its time (``labels``)."""
+    one framing; each tile carries the pose's id and name and its time (``labels``)."""
     if count < 1:
         raise MeteorError("a contact sheet needs at least one frame")
     duration = ch.clip(pose_id).duration
     times = np.linspace(0.0, duration, count, endpoint=False) if count > 1 else np.array([0.0])
     tiles = render_frames(ch, pose_id, times, options=options)
     if labels:
-        tiles = [_label(t, f"{s:.3f} s") for t, s in zip(tiles, times)]
+        pose = ch.pose(pose_id)
+        head = f"pose {pose_id}" + (f" {pose.name}" if pose.name else "")
+        tiles = [_label(t, [head, f"{s:.3f} s"]) for t, s in zip(tiles, times)]
     cols = max(1, min(columns, count))
     rows = -(-count // cols)
     th, tw = tiles[0].shape[:2]
@@ -399,20 +401,14 @@ def contact_sheet(ch: Character, pose_id: int, count: int, *, columns: int = 4,
     return sheet
 
 
-def _label(tile: np.ndarray, text: str) -> np.ndarray:
-    """The tile with ``text`` in its top-left corner."""
-    from PIL import Image, ImageDraw, ImageFont
+def _label(tile: np.ndarray, lines: Sequence[str]) -> np.ndarray:
+    """The tile with ``lines`` in its top-left corner (CJK names in the shipped font)."""
+    from PIL import Image
+
+    from .labels import draw_label
     im = Image.fromarray(tile, "RGBA")
-    d = ImageDraw.Draw(im)
-    size = max(9, min(tile.shape[0], tile.shape[1]) // 14)
-    try:
-        font = ImageFont.load_default(size=size)
-    except TypeError:          # Pillow < 10.1: one bitmap size
-        font = ImageFont.load_default()
-    x = y = max(2, size // 3)
-    box = d.textbbox((x, y), text, font=font)
-    d.rectangle((box[0] - 2, box[1] - 1, box[2] + 2, box[3] + 1), fill=(16, 18, 22, 255))
-    d.text((x, y), text, fill=(235, 235, 235, 255), font=font)
+    size = max(9, min(tile.shape[0], tile.shape[1]) // 20)   # two lines: small enough to leave the head clear
+    draw_label(im, list(lines), size, tile.shape[1])
     return np.asarray(im)
 
 

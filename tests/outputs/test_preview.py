@@ -208,6 +208,33 @@ def test_sheet_tiles_carry_their_time(p0):
         assert len(ys) and ys.max() < 40 and xs.max() < 100   # a label in the top-left corner only
 
 
+def test_sheet_tiles_carry_the_pose_id_and_name(p0):
+    """Issue 26: each tile says which pose it is (id and name), above its time; the Chinese
+    name is drawn with the shipped Noto Sans SC, so its characters are glyphs, not boxes."""
+    from PIL import Image
+
+    from meteor_anim.outputs.labels import draw_label, text_runs
+    name = p0.pose(20).name
+    assert name and any(ord(c) > 0x2E80 for c in name)
+    opt = PreviewOptions(size=256, **FLAT)
+    plain = contact_sheet(p0, 20, 2, options=opt, labels=False)
+    labelled = contact_sheet(p0, 20, 2, options=opt)
+    size = 256 // 20
+    for i in range(2):
+        tile_plain, tile = plain[:, i * 256:(i + 1) * 256], labelled[:, i * 256:(i + 1) * 256]
+        # the tile's label is exactly the pose line over the time line
+        want = Image.fromarray(np.ascontiguousarray(tile_plain), "RGBA")
+        draw_label(want, [f"pose 20 {name}", f"{i * p0.clip(20).duration / 2:.3f} s"], size, 256)
+        assert np.array_equal(np.asarray(want), tile)
+    runs = text_runs(f"pose 20 {name}", 20)
+    assert runs[0][0] == "pose 20 " and "".join(r for r, _ in runs) == f"pose 20 {name}"
+    cjk = [f for run, f in runs if any(ord(c) > 0x2E80 for c in run)]
+    assert cjk and all(f.getname()[0].startswith("Noto Sans SC") for f in cjk)
+    masks = [np.asarray(f.getmask(c)) for run, f in runs for c in run if ord(c) > 0x2E80]
+    assert all(m.any() for m in masks)
+    assert len({m.tobytes() for m in masks}) == len(set(c for c in name if ord(c) > 0x2E80))   # no two alike
+
+
 # ---------------------------------------------------------------------------------------
 # files: GIF, MP4, WebP, PNG by extension
 # ---------------------------------------------------------------------------------------
