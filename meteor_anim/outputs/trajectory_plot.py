@@ -12,12 +12,40 @@ from .._atomic import atomic_write_bytes
 from ..motion.world import World
 
 
+def outline_edges(tri: np.ndarray, cos_same: float = 0.9999) -> np.ndarray:
+    """(E,2,3) edges of triangles ``(T,3,3)`` that show a shape: edges of one triangle only
+    (the border) and edges between two triangles that are not in one plane (a step, a wall's
+    foot); an edge inside a flat surface (the diagonal of a floor quad) is left out.
+    Vertices are matched by position (1e-4 units), so unwelded meshes work too."""
+    tri = np.asarray(tri, dtype=np.float64).reshape(-1, 3, 3)
+    if not len(tri):
+        return np.zeros((0, 2, 3))
+    _, vid = np.unique(np.round(tri.reshape(-1, 3), 4), axis=0, return_inverse=True)
+    vid = vid.reshape(-1, 3)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    a = np.concatenate([vid[:, [0, 1]], vid[:, [1, 2]], vid[:, [2, 0]]])          # (3T, 2)
+    face = np.tile(np.arange(len(tri)), 3)
+    ends = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])     # (3T, 2, 3)
+    key = np.sort(a, axis=1)
+    _, edge, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    edge = edge.reshape(-1)
+    keep = count[edge] != 2                      # border (1) or non-manifold (3+): shown
+    pair = np.flatnonzero(count[edge] == 2)
+    if len(pair):
+        order = pair[np.argsort(edge[pair], kind="stable")]
+        first, second = order[0::2], order[1::2]
+        bent = np.abs(np.einsum("ij,ij->i", n[face[first]], n[face[second]])) < cos_same
+        keep[first[bent]] = True                 # one of the two copies
+    return ends[keep]
+
+
 def plot_png(result: Dict[str, Any], world: Optional[World] = None, title: str = "") -> bytes:
     """PNG bytes: left, x-y path over the world's triangles (from above, native axes);
     right, z of the feet over time with ground/wall contacts marked."""
     import matplotlib
     matplotlib.use("Agg", force=True)
-    from matplotlib.collections import PolyCollection
+    from matplotlib.collections import LineCollection, PolyCollection
     from matplotlib.figure import Figure
 
     ticks = result["ticks"]
@@ -37,8 +65,18 @@ def plot_png(result: Dict[str, Any], world: Optional[World] = None, title: str =
         if len(tri):
             z = tri[:, :, 2].mean(axis=1)
             shade = (z - z.min()) / max(1e-9, float(np.ptp(z)))
-            top.add_collection(PolyCollection(tri[:, :, :2], facecolors=[(0.6, 0.6, 0.65, 0.15 + 0.5 * s) for s in shade],
-                                              edgecolors=(0.3, 0.3, 0.35, 0.4), linewidths=0.4))
+            # faces filled without their edges, then only the outline: a floor's quads are two
+            # triangles each, and their shared diagonals are not in the world (issue 26)
+            # opaque (the grey over white it used to blend to) and not antialiased: two
+            # see-through, antialiased triangles show their seam as a faint diagonal
+            order = np.argsort(z, kind="stable")           # higher faces drawn over lower ones
+            tri, shade = tri[order], shade[order]
+            alpha = 0.15 + 0.5 * shade[:, None]
+            rgb = 1.0 - alpha * (1.0 - np.array([0.6, 0.6, 0.65]))
+            top.add_collection(PolyCollection(tri[:, :, :2], facecolors=rgb, edgecolors="none", linewidths=0,
+                                              antialiaseds=False))
+            top.add_collection(LineCollection(outline_edges(tri)[:, :, :2], colors=[(0.3, 0.3, 0.35, 0.6)],
+                                              linewidths=0.6))
     top.plot(p[:, 0], p[:, 1], "-", color="tab:blue", lw=1.5, label="path")
     top.plot(p[:1, 0], p[:1, 1], "o", color="tab:green", label="start")
     top.plot(p[-1:, 0], p[-1:, 1], "s", color="tab:red", label="end")
