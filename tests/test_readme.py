@@ -2,6 +2,7 @@
 commands for a fresh machine, the second being the one CI runs."""
 from __future__ import annotations
 
+import json
 import os
 import re
 import shlex
@@ -142,3 +143,99 @@ def test_the_demo_folder_is_ignored_by_git() -> None:
         pytest.skip("not a git checkout")
     r = subprocess.run([git, "check-ignore", "-q", "meteor-demo/p0.glb"], cwd=ROOT)
     assert r.returncode == 0
+
+
+#: what the Quick start's placeholder paths are, relative to the game data folder
+_PLACES = {"path/to/game": "", "path/to/P0.pos": "characters/P0.pos", "path/to/P0.bnc": "characters/P0.bnc",
+           "path/to/p0.amb": "characters/p0.amb"}
+
+
+def _quick_start() -> List[str]:
+    block = README[README.index("## Quick start"):]
+    block = block[:block.index("\n## ", 3)]
+    code = re.search(r"```bash\n(.*?)```", block, re.S)
+    assert code is not None
+    return [ln.split("  #")[0].strip() for ln in code.group(1).splitlines() if ln.startswith("meteor-anim ")]
+
+
+def _inputs(data_dir: Path, here: Path) -> None:
+    """The files the Quick start assumes the user has: a move made elsewhere (here a GLB of
+    pose 140 exported by the project), a simulate script and a level mesh."""
+    from meteor_anim.cli.main import main
+    assert main(["export", str(data_dir), "-c", "0", "--poses", "140", "-o", str(here / "prep"), "-q"]) == 0
+    (here / "prep" / "p0.glb").rename(here / "move.glb")
+    (here / "moves.json").write_text(json.dumps({"dt": 1 / 30, "duration": 3.0, "commands": [
+        {"t": 0, "play": 140}, {"t": 0, "move": "forward"}, {"t": 2.2, "jump": 447.2}]}), encoding="utf-8")
+    import numpy as np
+    import trimesh
+    floor = trimesh.creation.box(extents=(600, 600, 2))
+    floor.apply_translation((0, 0, -1))
+    wall = trimesh.creation.box(extents=(600, 10, 80))
+    wall.apply_translation((0, -120, 40))
+    level = trimesh.util.concatenate([floor, wall])
+    to_gltf = np.eye(4)                    # game units, Z up -> glTF's metres (0.05 per unit), Y up
+    to_gltf[:3, :3] = 0.05 * np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]])
+    level.apply_transform(to_gltf)
+    level.export(str(here / "level.glb"))
+
+
+def _view(argv: List[str], cwd: Path) -> None:
+    """``view`` serves until Ctrl-C: on a free port (``--port 0``, not the default 8000,
+    which CI may have taken), check the page and the character list, then Ctrl-C."""
+    import signal
+    import urllib.request
+    proc = subprocess.Popen([sys.executable, "-m", "meteor_anim", *argv, "--port", "0"], cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT), "PYTHONUNBUFFERED": "1", "DISPLAY": "",
+                                 "BROWSER": "true"})
+    try:
+        assert proc.stdout is not None
+        line = proc.stdout.readline()
+        url = re.search(r"http://127\.0\.0\.1:\d+/", line)
+        assert url, (line, proc.stderr.read() if proc.poll() is not None and proc.stderr else "")
+        with urllib.request.urlopen(url.group(0), timeout=30) as r:
+            assert r.status == 200 and b"<html" in r.read().lower()
+        with urllib.request.urlopen(url.group(0) + "api/characters.json", timeout=30) as r:
+            assert [c["number"] for c in json.loads(r.read())["characters"]] == [0, 1]
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_the_quick_start_runs_top_to_bottom_as_written(data_dir: Path, tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    """Issue 26: every Quick start command, in its written order, on the shared data, from an
+    empty folder: each exits 0 and writes what it says (the placeholders become the data's
+    paths; `view` gets --port 0 and is stopped with Ctrl-C)."""
+    from meteor_anim.cli.main import main
+    monkeypatch.chdir(tmp_path)
+    _inputs(data_dir, tmp_path)
+    commands = _quick_start()
+    assert len(commands) >= 20 and any("--skip-existing" in c for c in commands)
+    for line in commands:
+        argv = []
+        for word in shlex.split(line)[1:]:
+            for place, rel in _PLACES.items():
+                if word == place or word.startswith(place + "/"):
+                    word = str(data_dir / rel) + word[len(place):]
+            argv.append(word)
+        if argv[0] == "view":
+            _view(argv, tmp_path)
+            continue
+        capsys.readouterr()
+        code = main(argv)
+        out, err = capsys.readouterr()
+        assert code == 0, (line, err[-2000:])
+    made = ["out/p0.glb", "out/p1.glb", "out/p1.bvh", "out/p1.bvh.json", "edit/p0.gltf", "edit/p0.bin",
+            "edit/p1-pose20.bvh", "out/P0.pos", "p0.amb", "P0.pos", "meteor-demo/demo.json", "p1.png",
+            "p1_pose20.png", "p1_pose20.gif", "path.csv", "path.png"]
+    assert [m for m in made if not (tmp_path / m).is_file()] == []
+    from meteor_anim.formats import read
+    assert [p.name for p in read(tmp_path / "P0.pos").poses][:1] == ["新招式"]     # the first import's pose
+    import csv
+    with open(tmp_path / "path.csv", newline="", encoding="utf-8") as f:
+        ticks = list(csv.DictReader(f))
+    assert len(ticks) > 80 and any(t["touching_wall"] == "1" for t in ticks)        # the walk reached the wall
