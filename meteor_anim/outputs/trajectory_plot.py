@@ -75,7 +75,7 @@ def plot_png(result: Dict[str, Any], world: Optional[World] = None, title: str =
             rgb = 1.0 - alpha * (1.0 - np.array([0.6, 0.6, 0.65]))
             top.add_collection(PolyCollection(tri[:, :, :2], facecolors=rgb, edgecolors="none", linewidths=0,
                                               antialiaseds=False))
-            top.add_collection(LineCollection(outline_edges(tri)[:, :, :2], colors=[(0.3, 0.3, 0.35, 0.6)],
+            top.add_collection(LineCollection(list(outline_edges(tri)[:, :, :2]), colors=[(0.3, 0.3, 0.35, 0.6)],
                                               linewidths=0.6))
     top.plot(p[:, 0], p[:, 1], "-", color="tab:blue", lw=1.5, label="path")
     top.plot(p[:1, 0], p[:1, 1], "o", color="tab:green", label="start")
