@@ -84,9 +84,11 @@ def test_json_scene_with_up_y_flag_is_refused(sample_folder, tmp_path, capsys) -
 
 
 def test_jump_direction_and_wall_kick(sample_folder, tmp_path, capsys) -> None:
-    """A forward jump (180 along the facing, native -Y at facing 0) into a wall starts a wall
-    run; the kick then sends the character 100 back off the wall and 447.2 up."""
-    script = {"dt": 1 / 60, "duration": 1.2, "commands": [{"t": 0.1, "jump": 368.8, "direction": "forward"},
+    """A forward jump in 151 (180 along the facing, native -Y at facing 0) into a wall starts a
+    wall run (161, facing it); the kick then sends the character 100 back off the wall and 100
+    up (the remake's ProcessTouchWallJump from ClimbUp, MU ~1470; 447.2 is only the mid-jump kick)."""
+    script = {"dt": 1 / 60, "duration": 1.2, "commands": [{"t": 0.1, "play": 151, "blend": 0},
+                                                           {"t": 0.1, "jump": 368.8, "direction": "forward"},
                                                            {"t": 0.5, "wall_kick": True}]}
     world = {"boxes": [{"min": [-300, -300, -10], "max": [300, 300, 0]},
                        {"min": [-300, -80, 0], "max": [300, -40, 600]}]}
@@ -97,8 +99,27 @@ def test_jump_direction_and_wall_kick(sample_folder, tmp_path, capsys) -> None:
     assert flight and all(t["velocity"][1] == pytest.approx(-180.0, abs=1e-6) for t in flight)
     assert any(t["touching_wall"] for t in ticks if t["t"] < 0.5)
     kicked = next(t for t in ticks if t["t"] > 0.5)
-    assert kicked["velocity"][1] > 60.0 and kicked["velocity"][2] > 400.0
+    assert kicked["velocity"][1] > 60.0 and 50.0 < kicked["velocity"][2] < 100.0
     assert ticks[-1]["position"][1] > -20.0                          # back off the wall
+
+
+def test_the_script_integrator_reaches_the_command_line(sample_folder, tmp_path, capsys) -> None:
+    """``"integrator": "game"``: the game's per-frame order peaks the 368.8 jump at the
+    frame-by-frame sum (74.19 at 30 ticks/s), the default exact one at 68."""
+    tops = {}
+    for integrator in ("game", "exact"):
+        script = {"dt": 1 / 30, "duration": 1.2, "integrator": integrator,
+                  "commands": [{"t": 0.1, "play": 151, "blend": 0}, {"t": 0.1, "jump": 368.8}]}
+        s = _write(tmp_path, f"{integrator}.json", script)
+        assert main(["simulate", str(sample_folder), "-c", "0", "--script", s, "--json"]) == 0
+        z = [t["position"][2] for t in json.loads(capsys.readouterr().out)["ticks"]]
+        tops[integrator] = max(z) - z[3]
+    v, h, top = 368.8, 0.0, 0.0
+    while v > 0:
+        h, v = h + v / 30, v - 1000 / 30
+        top = max(top, h)
+    assert tops["game"] == pytest.approx(top, abs=1e-6) and round(top, 2) == 74.19
+    assert tops["exact"] == pytest.approx(68.0, abs=0.05)
 
 
 def test_csv_and_plot_are_not_overwritten_without_force(sample_folder, tmp_path, capsys) -> None:
