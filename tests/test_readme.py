@@ -147,7 +147,7 @@ def test_the_demo_folder_is_ignored_by_git() -> None:
 
 #: what the Quick start's placeholder paths are, relative to the game data folder
 _PLACES = {"path/to/game": "", "path/to/P0.pos": "characters/P0.pos", "path/to/P0.bnc": "characters/P0.bnc",
-           "path/to/p0.amb": "characters/p0.amb"}
+           "path/to/p0.amb": "characters/p0.amb", "path/to/characteract": "characters/characteract"}
 
 
 def _quick_start() -> List[str]:
