@@ -30,7 +30,7 @@ import meteor_anim
 from meteor_anim import _atomic
 from meteor_anim.formats import amb, bnc
 from meteor_anim._atomic import atomic_write_bytes
-from meteor_anim.formats.errors import OutputError
+from meteor_anim.errors import OutputError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -343,7 +343,7 @@ _MOUNT_CHILD = textwrap.dedent("""
     import numpy as np
     import meteor_anim
     from meteor_anim.formats import amb
-    from meteor_anim.formats.errors import OutputError
+    from meteor_anim.errors import OutputError
     d = sys.argv[1]
     mode = sys.argv[3]
     res = {}

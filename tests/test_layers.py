@@ -6,6 +6,7 @@
 - No import circle between modules (imports inside functions and under TYPE_CHECKING count:
   they are dependencies all the same).
 - No module over 900 lines; package ``__init__`` modules only re-export.
+- No compatibility module: a module that moves takes its importers with it (issue 29).
 - Scripts (fuzz/, benchmarks/, examples/) never import from tests/.
 
 docs/architecture.md explains the layers; a new package gets its rank in :data:`LAYERS`.
@@ -26,10 +27,6 @@ LAYERS: Dict[str, int] = {
     "errors": 0, "_lazy": 0, "_atomic": 1, "runtime": 2, "spaces": 3, "formats": 4, "model": 5, "play": 6, "motion": 7,
     "outputs": 8, "inputs": 8, "synthetic": 8, "cli": 9,
     "__init__": 10, "__main__": 10,   # the package's face: may use anything
-}
-#: old import paths kept for code written against them: module -> the one module it re-exports
-SHIMS: Dict[str, str] = {
-    "meteor_anim.runtime.character": "meteor_anim.play.character",
 }
 MAX_LINES = 900
 #: modules allowed over MAX_LINES for now (each with the issue that splits it)
@@ -117,17 +114,12 @@ def test_top_level_names_are_the_layers():
 def test_imports_follow_the_layers():
     bad = []
     for name, edges in GRAPH.items():
-        if name in SHIMS:
-            continue
         mine = _top(name)
         for target, line in edges.items():
             theirs = _top(target)
             if theirs == mine:
                 continue
-            if target in SHIMS:
-                bad.append(f"{MODULES[name].relative_to(ROOT)}:{line}: imports the compatibility name {target}; "
-                           f"use {SHIMS[target]}")
-            elif LAYERS[theirs] >= LAYERS[mine]:
+            if LAYERS[theirs] >= LAYERS[mine]:
                 how = "a sibling" if LAYERS[theirs] == LAYERS[mine] else "a later layer"
                 bad.append(f"{MODULES[name].relative_to(ROOT)}:{line}: {mine} imports {target} ({how})")
     assert not bad, "imports against the layer order:\n" + "\n".join(bad)
@@ -154,21 +146,6 @@ def test_no_import_circles():
             visit(m)
     new = [c for c in cycles if c not in CIRCLES_FOR_NOW]
     assert not new, "import circles:\n" + "\n".join(new)
-
-
-def test_shims_only_re_export():
-    """An old path holds nothing but a re-export of its new home."""
-    for name, target in SHIMS.items():
-        tree = ast.parse(MODULES[name].read_text("utf-8"))
-        for node in tree.body:
-            if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant):
-                continue
-            if isinstance(node, ast.ImportFrom) and node.module == "__future__":
-                continue
-            if isinstance(node, ast.Assign) and [getattr(t, "id", "") for t in node.targets] == ["__all__"]:
-                continue
-            assert isinstance(node, ast.ImportFrom), f"{name}:{node.lineno}: a shim holds only a re-export"
-        assert set(GRAPH[name]) == {target}, f"{name} should re-export {target} only, imports {set(GRAPH[name])}"
 
 
 def test_no_module_is_too_long():
@@ -211,17 +188,18 @@ def test_scripts_do_not_import_tests():
     assert not bad, "\n".join(bad)
 
 
-def test_old_import_paths_still_work():
-    """Names that moved are still importable where other code finds them."""
-    import meteor_anim.errors as errors
-    from meteor_anim import _atomic, play
-    from meteor_anim.formats import _atomic as old_atomic
-    from meteor_anim.formats import errors as old_errors
-    from meteor_anim.runtime import character as old_character
-    from meteor_anim.runtime import jobs
-    assert old_errors.FormatError is errors.FormatError and old_errors.MeteorError is errors.MeteorError
-    assert old_atomic.atomic_write_bytes is _atomic.atomic_write_bytes
-    assert old_character.sample_world is play.sample_world
+def test_no_compatibility_modules():
+    """The moved modules' old paths are gone (issue 29), and nothing imports them."""
+    import importlib.util
+    for old in ("meteor_anim.formats.errors", "meteor_anim.formats._atomic", "meteor_anim.runtime.character",
+                "meteor_anim.cli.commands"):
+        assert old not in MODULES and importlib.util.find_spec(old) is None, f"{old} is back"
+
+
+def test_jobs_gathers_the_six_job_modules():
+    """``runtime.jobs`` is the jobs' one import point (not a shim: it is their public face)."""
     import importlib
+
+    from meteor_anim.runtime import jobs
     for job in ("sample", "locate", "blend", "local_to_model", "sample_to_model", "skin"):
         assert getattr(jobs, job) is getattr(importlib.import_module(f"meteor_anim.runtime.{job}"), job)

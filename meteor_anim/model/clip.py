@@ -14,7 +14,7 @@ from typing import Mapping, Optional, Tuple, Union
 import numpy as np
 
 from ..formats.amb import MAX_ABS_FLOAT, AmbFile, check_values
-from ..formats.errors import MeteorError, MissingDataError
+from ..errors import MeteorError, MissingDataError
 from ..formats.pos import Pose
 from .skeleton import Skeleton
 from .timing import NotPlayableError, PoseTiming, check_frames

@@ -20,7 +20,7 @@ from typing import NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from ..formats.errors import MeteorError
+from ..errors import MeteorError
 from ..runtime.locate import locate_keys, search_keys
 from .timing import AT_BLEND, AT_END, BLEND_EPSILON, NOW, PoseTiming, current_frame, wrap_time
 

@@ -28,7 +28,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from ..formats.errors import MeteorError
+from ..errors import MeteorError
 from ..formats.pos import effective_speed
 from ..runtime.locate import locate_keys, search_keys, wrap_loop
 
@@ -415,7 +415,3 @@ def leaves_loop(kind: np.ndarray, on_ground: np.ndarray) -> np.ndarray:
     """Whether a character whose pose reaches LoopEnd leaves the loop this time."""
     kind = np.asarray(kind)
     return (kind == LOOP_ALWAYS) | ((kind == LOOP_ON_GROUND) & np.asarray(on_ground, dtype=bool))
-
-
-#: former name: ``Timeline`` was the clock class before the game's rules (issue 9)
-Timeline = PoseTiming

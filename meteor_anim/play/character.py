@@ -1,8 +1,7 @@
 """Character-level glue: a loaded character's rest pose, clip samples and raw frames
 through the jobs (sample -> local_to_model -> skin), for the CLI, exporters and tests.
 
-The jobs know arrays only; this module knows which arrays a Character holds.  (It was
-``meteor_anim.runtime.character``; that name still works.)
+The jobs know arrays only; this module knows which arrays a Character holds.
 """
 from __future__ import annotations
 

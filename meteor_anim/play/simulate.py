@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Any, Callable, Dict, List, Optional
 
-from ..formats.errors import MeteorError
+from ..errors import MeteorError
 
 if TYPE_CHECKING:   # the module stays light: the package root binds ``simulate`` eagerly
     import numpy as np

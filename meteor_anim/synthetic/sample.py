@@ -21,7 +21,7 @@ from .. import formats
 from ..formats import amb as amb_fmt, bnc as bnc_fmt, pos as pos_fmt, skc as skc_fmt
 from ..formats.amb import AmbFile
 from ..formats.bnc import BncFile
-from ..formats.errors import OutputError
+from ..errors import OutputError
 from ..formats.pos import PosFile
 from ..formats.skc import SkcFile
 from .mesh import TEXTURE_NAME, build_skc, texture_bytes

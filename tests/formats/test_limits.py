@@ -18,7 +18,7 @@ import pytest
 
 import meteor_anim
 from meteor_anim.formats import _text, amb, bnc, pos, skc
-from meteor_anim.formats.errors import FormatError
+from meteor_anim.errors import FormatError
 
 # ------------------------------------------------------------------------- small valid files
 
@@ -478,7 +478,7 @@ def test_read_refuses_an_endless_device(tmp_path) -> None:
     link.symlink_to("/dev/zero")
     code = ("import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))\n"
             "import meteor_anim\n"
-            "from meteor_anim.formats.errors import FormatError\n"
+            "from meteor_anim.errors import FormatError\n"
             "try:\n    meteor_anim.read(sys.argv[1])\n"
             "except FormatError:\n    sys.exit(0)\n"
             "except BaseException as e:\n    print(type(e).__name__); sys.exit(3)\n"

@@ -10,7 +10,7 @@ from meteor_anim.formats import pos
 from meteor_anim.formats.pos import grammar, writer
 from meteor_anim.formats.pos import names as pos_names
 from meteor_anim.formats.pos import parser as pos_parser
-from meteor_anim.formats.errors import FormatError
+from meteor_anim.errors import FormatError
 from meteor_anim.formats.pos import Attack, Drag, NextPose, Pose, PosFile, Segment, decode_name
 from tests.conftest import real_file
 

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from meteor_anim.formats import pos
-from meteor_anim.formats.errors import FormatError
+from meteor_anim.errors import FormatError
 from tests.conftest import real_file
 from tests.formats._mutate import mutate
 from tests.formats.test_pos import SMALL, pos_files

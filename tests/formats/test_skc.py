@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from meteor_anim import formats
 from meteor_anim.formats import skc
-from meteor_anim.formats.errors import FormatError
+from meteor_anim.errors import FormatError
 from tests.conftest import real_file
 
 REAL = ["p0.skc", "p0_800.skc", "p0_300.skc", "p1.skc", "p1_800.skc", "p1_300.skc"]

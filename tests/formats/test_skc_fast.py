@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from meteor_anim.formats import skc
 from tests.formats._mutate import mutate
-from meteor_anim.formats.errors import FormatError
+from meteor_anim.errors import FormatError
 from tests.conftest import real_file
 from tests.formats.test_skc import REAL, _bytes, _mini, skc_files
 

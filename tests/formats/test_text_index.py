@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from meteor_anim.formats import _text
-from meteor_anim.formats.errors import FormatError
+from meteor_anim.errors import FormatError
 from tests.conftest import real_file
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))

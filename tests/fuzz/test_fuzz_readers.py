@@ -109,7 +109,7 @@ def test_harness_catches_planted_failures(monkeypatch: pytest.MonkeyPatch, tmp_p
     import time
 
     from meteor_anim.formats import bnc
-    from meteor_anim.formats.errors import FormatError
+    from meteor_anim.errors import FormatError
 
     def leaky(data, path=None):
         if b"\xff" in data:
@@ -146,7 +146,7 @@ def test_ops_replay_exactly() -> None:
 
 def test_minimize_shrinks_to_the_trigger(monkeypatch: pytest.MonkeyPatch) -> None:
     from meteor_anim.formats import bnc
-    from meteor_anim.formats.errors import FormatError
+    from meteor_anim.errors import FormatError
 
     def picky(data, path=None):
         if b"BOOM" in data:

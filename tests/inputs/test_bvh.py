@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from meteor_anim.formats.errors import FormatError
+from meteor_anim.errors import FormatError
 from meteor_anim.inputs import bvh
 
 from tests.outputs.helpers import Bvh, _axis_matrix

@@ -12,7 +12,7 @@ import pygltflib as G
 import pytest
 
 from meteor_anim import formats
-from meteor_anim.formats.errors import FormatError, MeteorError
+from meteor_anim.errors import FormatError, MeteorError
 from meteor_anim.inputs import import_animation, import_files
 from meteor_anim.model.clip import build_clip
 from meteor_anim.model.skeleton import Skeleton

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from meteor_anim.formats.errors import MissingDataError
+from meteor_anim.errors import MissingDataError
 from meteor_anim.model import load_character
 from meteor_anim.model.clip import SOURCE_OWN, SOURCE_SHARED
 

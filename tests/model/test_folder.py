@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from meteor_anim.formats.errors import MeteorError
+from meteor_anim.errors import MeteorError
 from meteor_anim.model.folder import GameFolder
 
 

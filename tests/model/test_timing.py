@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from meteor_anim.formats.pos import Pose, Segment
-from meteor_anim.model.timing import NotPlayableError, PoseTiming, Timeline, effective_speed, key_times
+from meteor_anim.model.timing import NotPlayableError, PoseTiming, effective_speed, key_times
 
 
 def timing(start, end, segs=(), loop=None):
@@ -22,8 +22,7 @@ def timing(start, end, segs=(), loop=None):
     return PoseTiming.from_pose(p, 30)
 
 
-def test_former_names_still_work():
-    assert Timeline is PoseTiming
+def test_speed_zero_or_missing_is_normal_speed():
     assert effective_speed(None) == effective_speed(0) == 1.0 and effective_speed(2) == 2.0
 
 

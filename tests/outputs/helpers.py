@@ -213,7 +213,7 @@ def runtime_pose(ch, pose_id: int, t: float, scale: float = None, space: str = "
     """(world rotations (N,4) wxyz, world positions (N,3)) at ``t`` s into pose ``pose_id``,
     as ``meteor-anim sample --space SPACE`` gives them."""
     try:
-        from meteor_anim.runtime.character import sample_world
+        from meteor_anim.play.character import sample_world
     except ImportError:
         sample_world = None
     if sample_world is not None:

@@ -16,7 +16,7 @@ from hypothesis import given, settings, strategies as st
 
 from meteor_anim import formats
 from meteor_anim.cli.main import main
-from meteor_anim.formats.errors import OutputError
+from meteor_anim.errors import OutputError
 from meteor_anim.outputs import ExportOptions, parse_pose_list
 from meteor_anim.outputs.batch import export_character, export_folder
 

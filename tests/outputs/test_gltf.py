@@ -154,7 +154,7 @@ def test_alpha_blend_keeps_blend(data_dir, tmp_path, real_character):
 
 def test_alpha_mode_is_checked() -> None:
     import pytest
-    from meteor_anim.formats.errors import MeteorError
+    from meteor_anim.errors import MeteorError
     with pytest.raises(MeteorError, match="alpha mode 'fade'"):
         ExportOptions(alpha="fade")
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from meteor_anim.formats.errors import MeteorError
+from meteor_anim.errors import MeteorError
 from meteor_anim.outputs.viewer import THREE_VERSION, vendor_files
 
 VENDOR = Path(__file__).resolve().parents[2] / "meteor_anim" / "outputs" / "viewer" / "static" / "vendor" / "three"

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from meteor_anim.formats.errors import MeteorError
+from meteor_anim.errors import MeteorError
 from meteor_anim.runtime import jobs, quat
 from meteor_anim.runtime.jobs import JobError
 

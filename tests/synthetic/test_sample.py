@@ -10,10 +10,10 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from meteor_anim import formats
 from meteor_anim.formats import amb as amb_fmt, bnc as bnc_fmt, pos as pos_fmt, skc as skc_fmt
-from meteor_anim.formats.errors import OutputError
+from meteor_anim.errors import OutputError
 from meteor_anim.model.clip import SOURCE_OWN, SOURCE_SHARED
 from meteor_anim.runtime import quat
-from meteor_anim.runtime.character import skin_pose
+from meteor_anim.play.character import skin_pose
 from meteor_anim.synthetic import (FORWARD, POSES, RUN_SPEED, WALK_SPEED, build_sample,
                                    make_sample_folder)
 from meteor_anim.synthetic.skeleton import BONE_NAMES, DUMMY_NAMES
@@ -195,7 +195,7 @@ def test_skinning_at_rest_reproduces_the_mesh(ch):
     pos, _ = skin_pose(ch, sk.rest_rotations[None], sk.rest_translations[None])
     assert np.allclose(pos[0], m.positions, atol=1e-4)
     # and frame 0 of the own .amb (the T-pose) gives the same
-    from meteor_anim.runtime.character import local_pose
+    from meteor_anim.play.character import local_pose
     r, t = local_pose(ch, frame=0, source=1)
     pos0, _ = skin_pose(ch, r[None], t[None])
     assert np.allclose(pos0[0], m.positions, atol=1e-3)
