@@ -1,9 +1,9 @@
-"""End-to-end fuzzing (issue 15): a mutated character folder through ``export`` and
-``render`` in-process.
+"""The end-to-end fuzz target (issue 15): a mutated character folder through ``export`` and
+``render`` in-process, run by ``python -m fuzz.cover pipeline``.
 
 A mutant is the generated sample character (:func:`meteor_anim.synthetic.build_sample`,
 no game data) with one of its files (``P0.bnc``, ``p0.skc``, ``p0.amb``, ``P0.pos``,
-``character.amb`` or the texture) changed by :mod:`fuzz.engine`'s mutators.  Each runs
+``character.amb`` or the texture) changed (the input's first byte picks which).  Each runs
 through what a user would run: load the character, export a GLB of three poses, sample a
 raw frame and render a small still.
 
@@ -19,30 +19,21 @@ from __future__ import annotations
 
 import json
 import math
-import random
 import shutil
 import struct
-import sys
-import tempfile
-import time
-import tracemalloc
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Dict
 
-if __package__ in (None, ""):        # run as a script: the repository root on the path
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from meteor_anim.errors import MeteorError  # noqa: E402
-from fuzz import engine  # noqa: E402
+from fuzz import harness
+from meteor_anim.errors import MeteorError
 
 #: CPU seconds one mutant may take (the unmutated sample: about 1 s on a loaded 2-core machine)
 TIME_LIMIT = 8.0
 MEM_FACTOR = 60
 MEM_CONST = 96 << 20
-#: the files a mutant may change, and the engine target whose mutators fit each
+#: the files a mutant may change, and the mutators' dialect that fits each
 FILES = {"P0.bnc": "bnc", "p0.skc": "skc", "p0.amb": "amb", "P0.pos": "pos", "character.amb": "amb",
          "textures/sample01.tga": "amb"}
 POSES = [0, 1, 140]
@@ -112,122 +103,31 @@ def run_pipeline(folder: Path, out: Path) -> Dict[str, int]:
     return {"glb_bytes": len(glb)}
 
 
-@dataclass
-class FolderOutcome:
-    status: str                 # "ok" | "rejected" | "fail"
-    signature: str = ""
-    detail: str = ""
-    cpu: float = 0.0
-    peak: Optional[int] = None
+_BASE: Dict[str, Dict[str, bytes]] = {}
 
 
-def check_folder(files: Dict[str, bytes], work: Path, trace: bool = False) -> FolderOutcome:
+def base() -> Dict[str, bytes]:
+    """The sample folder's files, made once a process."""
+    if "files" not in _BASE:
+        _BASE["files"] = base_files()
+    return _BASE["files"]
+
+
+def check_folder(files: Dict[str, bytes], work: Path, trace: bool = False) -> harness.Outcome:
     """Write ``files`` as a game folder under ``work`` and run the pipeline on it."""
     folder, out = work / "game", work / "out"
-    for d in (folder, out):
-        shutil.rmtree(d, ignore_errors=True)
-    for name, data in files.items():
-        p = folder / name
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_bytes(data)
+
+    def run(_data: bytes) -> object:
+        for d in (folder, out):
+            shutil.rmtree(d, ignore_errors=True)
+        for name, data in files.items():
+            p = folder / name
+            p.parent.mkdir(parents=True, exist_ok=True)
+            p.write_bytes(data)
+        from meteor_anim.model import character as mc
+        mc._AMB_CACHE.clear()
+        return run_pipeline(folder, out)
+
     size = sum(len(d) for d in files.values())
-    from meteor_anim.model import character as mc
-    mc._AMB_CACHE.clear()
-    if trace:
-        tracemalloc.start()
-    t0 = time.process_time()
-    status, sig, detail = "ok", "", ""
-    try:
-        with engine._Alarm(TIME_LIMIT * 3):
-            run_pipeline(folder, out)
-    except MeteorError:
-        status = "rejected"
-    except engine.Hang as e:
-        status, sig, detail = "fail", "slow@pipeline", str(e)
-    except Exception as e:  # the property: nothing else may escape
-        status, sig, detail = "fail", engine._signature(e), f"{type(e).__name__}: {str(e)[:300]}"
-    finally:
-        cpu = time.process_time() - t0
-        peak = None
-        if trace:
-            peak = tracemalloc.get_traced_memory()[1]
-            tracemalloc.stop()
-    if status != "fail" and cpu > TIME_LIMIT:
-        status, sig, detail = "fail", "slow@pipeline", f"{cpu:.2f} s CPU"
-    if status != "fail" and peak is not None and peak > MEM_CONST + MEM_FACTOR * size:
-        status, sig, detail = "fail", "memory@pipeline", f"peak {peak} for a {size}-byte folder"
-    return FolderOutcome(status, sig, detail, cpu, peak)
-
-
-@dataclass
-class PipelineStats:
-    mutants: int = 0
-    accepted: int = 0
-    rejected: int = 0
-    max_cpu: float = 0.0
-    max_peak: int = 0
-    failures: Dict[str, str] = field(default_factory=dict)
-
-
-def mutate(rng: random.Random, base: Dict[str, bytes]) -> Tuple[str, List[engine.Op], Dict[str, bytes]]:
-    name = rng.choice(sorted(FILES))
-    seed = engine.Seed(Path(name).name, base[name])
-    ops, _ = engine.make_mutant(rng, seed, FILES[name])
-    data, _ = engine.apply_ops(base[name], ops)
-    files = dict(base)
-    files[name] = data
-    return name, ops, files
-
-
-def fuzz_pipeline(seconds: float, rng_seed: int = 0) -> PipelineStats:
-    rng = random.Random(rng_seed)
-    base = base_files()
-    st = PipelineStats()
-    with tempfile.TemporaryDirectory(prefix="meteor-fuzz-pipeline-") as tmp:
-        work = Path(tmp)
-        warm = check_folder(base, work)   # compiles the renderer's kernels; not timed or counted
-        if warm.status == "rejected" or (warm.status == "fail" and not warm.signature.startswith("slow")):
-            st.failures["seed-rejected"] = f"the unmutated sample folder does not export: {warm.detail}"
-        t_end = time.monotonic() + seconds
-        first = True
-        while first or time.monotonic() < t_end:
-            if first:
-                name, ops, files = "-", [], base
-            else:
-                name, ops, files = mutate(rng, base)
-            out = check_folder(files, work, trace=first or rng.randrange(8) == 0)
-            st.mutants += 1
-            st.max_cpu = max(st.max_cpu, out.cpu)
-            st.max_peak = max(st.max_peak, out.peak or 0)
-            if out.status == "ok":
-                st.accepted += 1
-            elif out.status == "rejected":
-                if first:
-                    st.failures["seed-rejected"] = "the unmutated sample folder does not export"
-                st.rejected += 1
-            else:
-                st.failures.setdefault(out.signature, f"{out.detail} [file {name}, ops {ops}]"[:800])
-            first = False
-    return st
-
-
-def main(argv: Optional[List[str]] = None) -> int:
-    """``python fuzz/pipeline.py --minutes 10``: a long end-to-end campaign."""
-    import argparse
-    ap = argparse.ArgumentParser(description="fuzz export and render end to end on mutated character folders")
-    ap.add_argument("--minutes", type=float, default=5.0, help="wall time (default 5)")
-    ap.add_argument("--seed", type=int, default=int(time.time()) & 0xFFFF, help="RNG seed (printed for replay)")
-    args = ap.parse_args(argv)
-    if not (math.isfinite(args.minutes) and 0 < args.minutes <= 24 * 60):
-        ap.error("--minutes must be in (0, 1440]")
-    st = fuzz_pipeline(args.minutes * 60, rng_seed=args.seed)
-    print(f"seed {args.seed}: {st.mutants} mutants, {st.accepted} accepted, {st.rejected} rejected, "
-          f"max CPU {st.max_cpu:.2f} s, max traced peak {st.max_peak / 1e6:.1f} MB, "
-          f"{len(st.failures)} distinct failures")
-    for sig, detail in st.failures.items():
-        print(f"  FAIL {sig}: {detail}")
-    return 1 if st.failures else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return harness.judge("pipeline", run, b"", trace=trace, rejected=(MeteorError,), time_limit=TIME_LIMIT,
+                         mem_limit=lambda _r: MEM_CONST + MEM_FACTOR * size)[0]

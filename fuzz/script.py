@@ -1,11 +1,11 @@
-"""Mutation fuzzing of the ``simulate`` script reader (``meteor_anim.play.script``), in the
-style of :mod:`fuzz.engine`, whose text mutators and CPU alarm it reuses.  Seeds are scripts
-written here (the issue's example and small variations), so no game data is involved.
+"""The fuzz target of the ``simulate`` script reader (``meteor_anim.play.script``), run by
+``python -m fuzz.cover script``.  Seeds are scripts written here (the issue's example and
+small variations), so no game data is involved.
 
 Property (:func:`check_script_bytes`):
 
 * the reader returns a Script or raises :class:`~meteor_anim.play.script.ScriptError` with a
-  one-line message; no other exception; at most ``engine.TIME_LIMIT`` s of CPU;
+  one-line message; no other exception; at most ``harness.TIME_LIMIT`` s of CPU;
 * a script it accepts (of at most :data:`RUN_TICKS` ticks) runs through ``simulate`` on the
   generated sample character (the command's own path, character motion included) raising
   nothing but MeteorError, and the output holds only finite numbers (strict JSON).
@@ -13,12 +13,9 @@ Property (:func:`check_script_bytes`):
 from __future__ import annotations
 
 import json
-import random
-import time
-from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List
 
-from fuzz import engine
+from fuzz import harness
 
 #: accepted scripts longer than this are read but not simulated (keeps the loop fast)
 RUN_TICKS = 120
@@ -39,8 +36,8 @@ SEEDS: List[Dict[str, Any]] = [
 _CHAR: Dict[str, Any] = {}
 
 
-def seeds() -> List[engine.Seed]:
-    return [engine.Seed(f"script{i}.json", json.dumps(d, indent=1).encode()) for i, d in enumerate(SEEDS)]
+def seeds() -> List[harness.Seed]:
+    return [harness.Seed(f"script{i}.json", json.dumps(d, indent=1).encode()) for i, d in enumerate(SEEDS)]
 
 
 def _character() -> Any:
@@ -60,13 +57,13 @@ def _read(data: bytes) -> object:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
-        raise engine.FormatError("not UTF-8", "fuzz.json") from None
+        raise harness.FormatError("not UTF-8", "fuzz.json") from None
     try:
         script = parse_script(text, "fuzz.json")
     except ScriptError as e:
         if "\n" in str(e):
             raise AssertionError(f"a script error of more than one line: {str(e)[:200]!r}") from None
-        raise engine.FormatError(str(e), "fuzz.json") from None
+        raise harness.FormatError(str(e), "fuzz.json") from None
     if script.num_ticks > RUN_TICKS:
         return script
     try:
@@ -81,73 +78,5 @@ def _read(data: bytes) -> object:
     return script
 
 
-def check_script_bytes(data: bytes) -> engine.Outcome:
-    status, result, exc, cpu, _ = engine._run(_read, data, False)
-    if status == "hang":
-        return engine.Outcome("fail", "slow", "slow@script", f"{exc} for {len(data)} bytes", cpu)
-    if status == "exception":
-        return engine.Outcome("fail", "exception", engine._signature(exc),  # type: ignore[arg-type]
-                              f"{type(exc).__name__}: {str(exc)[:300]}", cpu)
-    if cpu > engine.TIME_LIMIT:
-        return engine.Outcome("fail", "slow", "slow@script", f"{cpu:.2f} s CPU for {len(data)} bytes", cpu)
-    return engine.Outcome(status, cpu=cpu)
-
-
-@dataclass
-class ScriptStats:
-    mutants: int = 0
-    accepted: int = 0
-    rejected: int = 0
-    failures: Dict[str, str] = field(default_factory=dict)
-
-
-def fuzz_script(seconds: float, rng_seed: int = 0, max_mutants: Optional[int] = None) -> ScriptStats:
-    """Mutate the seed scripts for ``seconds`` of wall time (fixed RNG seed)."""
-    rng = random.Random(rng_seed)
-    pool = seeds()
-    _character()                                   # built once, outside the per-input CPU limit
-    for seed in pool:                              # compile the kernels once (numba JIT on a cold
-        try:                                       # cache), outside the per-input CPU limit too
-            _read(seed.data)
-        except Exception:                          # judged below, under the limit
-            pass
-    st = ScriptStats()
-    t_end = time.monotonic() + seconds
-    queue = list(pool)
-    while queue or (time.monotonic() < t_end and (max_mutants is None or st.mutants < max_mutants)):
-        if queue:
-            seed, ops = queue.pop(0), []
-        else:
-            seed = rng.choice(pool)
-            ops, _names = engine.make_mutant(rng, seed, "script")
-        data, _ = engine.apply_ops(seed.data, ops)
-        out = check_script_bytes(data)
-        st.mutants += 1
-        if out.status == "ok":
-            st.accepted += 1
-        elif out.status == "rejected":
-            if not ops:
-                st.failures[f"seed-rejected@{seed.name}"] = "an unmutated seed script does not read"
-            st.rejected += 1
-        else:
-            st.failures.setdefault(out.signature, f"{out.detail} [seed {seed.name}, ops {ops}]"[:600])
-    return st
-
-
-def main() -> int:
-    import argparse
-    ap = argparse.ArgumentParser(description="fuzz the simulate script reader")
-    ap.add_argument("--seconds", type=float, default=60.0)
-    ap.add_argument("--seed", type=int, default=0)
-    a = ap.parse_args()
-    st = fuzz_script(a.seconds, a.seed)
-    print(f"script: {st.mutants} mutants, {st.accepted} accepted, {st.rejected} rejected, "
-          f"{len(st.failures)} distinct failures")
-    for k, v in st.failures.items():
-        print(f"  FAIL {k}: {v}")
-    return 1 if st.failures else 0
-
-
-if __name__ == "__main__":
-    import sys
-    sys.exit(main())
+def check_script_bytes(data: bytes) -> harness.Outcome:
+    return harness.judge("script", _read, data)[0]

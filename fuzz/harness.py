@@ -1,10 +1,15 @@
-"""Mutation fuzzing of the four readers and of ``meteor_anim.read``.
+"""What a fuzzing run checks, and what it keeps: the property, the mutators, the corpus.
+
+atheris (coverage-guided libFuzzer, see :mod:`fuzz.cover`) drives the inputs; this module
+says what every input must do, how the project's own mutators edit one (libFuzzer's are
+blind to the formats; these know counts, nesting, long lines, keywords), and how a failure
+is kept as a regression case under ``tests/fuzz/corpus/``.
 
 Seeds are the real game files (read from METEOR_DATA at run time, never stored).  A
-mutant is a seed plus a short list of *ops*, each a small JSON-able edit (replace a
-byte range, copy a range of the same buffer elsewhere, insert a repeated pattern, change
-line endings).  Keeping mutants as ops means a crash on a 700 KB game file can be kept
-as a few hundred bytes of recipe instead of a copy of the file.
+mutation is a short list of *ops*, each a small JSON-able edit (replace a byte range, copy
+a range of the same buffer elsewhere, insert a repeated pattern, change line endings), so
+a crash on a 700 KB game file can be kept as a few hundred bytes of recipe instead of a
+copy of the file (:func:`recipe_ops` writes any input as ops over its seed).
 
 The property every input must keep (:func:`check`):
 
@@ -49,9 +54,6 @@ MEM_FACTOR = 10
 MEM_CONST = 4 << 20
 #: Mutants larger than this are cut back (keeps the loop fast; limits are tested elsewhere).
 MAX_MUTANT_BYTES = 2 << 20
-#: The reported peak/size ratio only counts inputs at least this big (below it the
-#: constant part of the bound dominates and the ratio says nothing).
-RATIO_MIN_BYTES = 64 << 10
 #: Accepted inputs below this size are always written back and re-read; bigger ones
 #: (a whole .pos takes ~0.1 s to write) one time in four.
 ROUNDTRIP_ALWAYS_BYTES = 64 << 10
@@ -443,6 +445,19 @@ def make_mutant(rng: random.Random, seed: Seed, target: str) -> Tuple[List[Op], 
     return ops, names
 
 
+#: dialects whose files are binary (the .amb mutators: header fields, records, resizing)
+BINARY_DIALECTS = ("amb",)
+
+
+def mutate(rng: random.Random, data: bytes, dialect: str, max_size: int) -> bytes:
+    """One mutant of ``data`` by the project's mutators for ``dialect`` (a format name:
+    its keywords and count fields), at most ``max_size`` bytes: atheris's custom mutator."""
+    ext = ".amb" if dialect in BINARY_DIALECTS else "." + dialect
+    ops, _names = make_mutant(rng, Seed("input" + ext, data), dialect)
+    out, _ = apply_ops(data, ops)
+    return out[:max_size]
+
+
 # ------------------------------------------------------------------------------ checking
 
 class Hang(BaseException):
@@ -536,17 +551,18 @@ def mem_bound(size: int) -> int:
     return MEM_FACTOR * size + MEM_CONST
 
 
-def _run(read: Callable[[bytes], object], data: bytes, trace: bool):
+def _run(read: Callable[[bytes], object], data: bytes, trace: bool,
+         rejected: Tuple[type, ...] = (FormatError,), hang: float = HANG_SECONDS):
     """One call: (status, result, exception, cpu seconds, traced peak or None)."""
     if trace:
         tracemalloc.start()
     t0 = time.process_time()
     result = exc = None
     try:
-        with _Alarm(HANG_SECONDS):
+        with _Alarm(hang):
             result = read(data)
         status = "ok"
-    except FormatError:
+    except rejected:
         status = "rejected"
     except Hang as e:
         status, exc = "hang", e
@@ -561,32 +577,42 @@ def _run(read: Callable[[bytes], object], data: bytes, trace: bool):
     return status, result, exc, cpu, peak
 
 
+def judge(label: str, read: Callable[[bytes], object], data: bytes, *, trace: bool = False,
+          rejected: Tuple[type, ...] = (FormatError,), time_limit: float = TIME_LIMIT,
+          mem_limit: Optional[Callable[[object], int]] = None) -> Tuple[Outcome, object]:
+    """Run ``read(data)`` against the property every target shares: only ``rejected``
+    escapes, at most ``time_limit`` s of CPU (an alarm at three times that ends a hang),
+    and with ``trace`` a second, traced run whose peak stays within ``mem_limit(result)``
+    (default :func:`mem_bound` of the size).  Returns the outcome and what ``read`` gave."""
+    status, result, exc, cpu, _ = _run(read, data, False, rejected, max(HANG_SECONDS, 3 * time_limit))
+    if status == "hang":  # far over the time limit: the same failure as "slow"
+        return Outcome("fail", "slow", f"slow@{label}", f"{exc} for {len(data)} bytes", cpu), None
+    if status == "exception":
+        return Outcome("fail", "exception", _signature(exc),  # type: ignore[arg-type]
+                       f"{type(exc).__name__}: {str(exc)[:300]}", cpu), None
+    if cpu > time_limit:
+        return Outcome("fail", "slow", f"slow@{label}", f"{cpu:.2f} s CPU for {len(data)} bytes", cpu), None
+    peak = None
+    if trace:
+        result = None
+        _status, result, _exc, _cpu, peak = _run(read, data, True, rejected)
+        bound = mem_limit(result) if mem_limit else mem_bound(len(data))
+        if peak is not None and peak > bound:
+            return Outcome("fail", "memory", f"memory@{label}",
+                           f"peak {peak} bytes for {len(data)} bytes (bound {bound})", cpu, peak), None
+    return Outcome(status, cpu=cpu, peak=peak), result
+
+
 def check(target: str, data: bytes, *, ext: Optional[str] = None, tmp: Optional[Path] = None,
           trace: bool = False, roundtrip: bool = True) -> Outcome:
     """Run one input through a reader and judge it against the property.  Time is measured
     on an untraced run; with ``trace`` a second, traced run measures the peak memory."""
-    read = _reader(target, ext, tmp)
-    status, result, exc, cpu, _ = _run(read, data, False)
-    if status == "hang":  # far over the time limit: the same failure as "slow"
-        return Outcome("fail", "slow", f"slow@{target}", f"{exc} for {len(data)} bytes", cpu)
-    if status == "exception":
-        return Outcome("fail", "exception", _signature(exc),  # type: ignore[arg-type]
-                       f"{type(exc).__name__}: {str(exc)[:300]}", cpu)
-    if cpu > TIME_LIMIT:
-        return Outcome("fail", "slow", f"slow@{target}", f"{cpu:.2f} s CPU for {len(data)} bytes", cpu)
-    peak = None
-    if trace:
-        result = None
-        _status, result, _exc, _cpu, peak = _run(read, data, True)
-        if peak is not None and peak > mem_bound(len(data)):
-            return Outcome("fail", "memory", f"memory@{target}",
-                           f"peak {peak} bytes for {len(data)} bytes (bound {mem_bound(len(data))})",
-                           cpu, peak)
-    if status == "ok" and roundtrip and target not in NO_WRITER:
+    out, result = judge(target, _reader(target, ext, tmp), data, trace=trace)
+    if out.status == "ok" and roundtrip and target not in NO_WRITER:
         fail = _roundtrip(target, result, ext)
         if fail:
-            return Outcome("fail", "roundtrip", fail[0], fail[1], cpu, peak)
-    return Outcome(status, cpu=cpu, peak=peak)
+            return Outcome("fail", "roundtrip", fail[0], fail[1], out.cpu, out.peak)
+    return out
 
 
 def _roundtrip(target: str, obj: object, ext: Optional[str]) -> Optional[Tuple[str, str]]:
@@ -602,104 +628,6 @@ def _roundtrip(target: str, obj: object, ext: Optional[str]) -> Optional[Tuple[s
     except Exception as e:
         return f"roundtrip-read:{_signature(e)}", f"written bytes do not read back: {type(e).__name__}: {str(e)[:200]}"
     return None
-
-
-# ------------------------------------------------------------------------------ campaign
-
-@dataclass
-class Failure:
-    target: str
-    outcome: Outcome
-    seed: str
-    ops: List[Op]
-    mutators: List[str]
-    size: int
-
-
-@dataclass
-class Stats:
-    target: str
-    mutants: int = 0
-    accepted: int = 0
-    rejected: int = 0
-    traced: int = 0
-    failures: Dict[str, Failure] = field(default_factory=dict)
-    failure_count: int = 0
-    slowest: float = 0.0
-    slowest_desc: str = ""
-    max_peak: int = 0
-    max_peak_size: int = 0
-    #: largest peak/size among traced inputs of at least 64 KB (small ones are all constant)
-    max_ratio: float = 0.0
-    wall: float = 0.0
-    seeds: int = 0
-
-    def summary(self) -> str:
-        return (f"{self.target}: {self.mutants} mutants from {self.seeds} seeds in {self.wall:.1f} s "
-                f"({self.accepted} accepted, {self.rejected} rejected, {self.failure_count} failing, "
-                f"{len(self.failures)} distinct); slowest {self.slowest * 1000:.0f} ms CPU "
-                f"({self.slowest_desc}); {self.traced} traced, peak {self.max_peak / 1e6:.2f} MB for "
-                f"{self.max_peak_size} bytes, max peak/size {self.max_ratio:.1f}x (inputs >= 64 KB)")
-
-
-def fuzz(target: str, seconds: float, *, rng_seed: int = 0, seeds: Optional[List[Seed]] = None,
-         trace_every: int = 8, max_mutants: Optional[int] = None,
-         on_failure: Optional[Callable[[Failure], None]] = None) -> Stats:
-    """Mutate the seeds of ``target`` for ``seconds`` of wall time (fixed RNG seed)."""
-    seeds = load_seeds(target) if seeds is None else seeds
-    st = Stats(target, seeds=len(seeds))
-    if not seeds:
-        return st
-    rng = random.Random(rng_seed)
-    t_end = time.monotonic() + seconds
-    t_start = time.monotonic()
-    with tempfile.TemporaryDirectory(prefix="meteor-fuzz-") as td:
-        tmp = Path(td)
-        # the unmutated seeds first: they must parse, and they set the baseline numbers
-        queue = [(s, [], []) for s in seeds]
-        while True:
-            if queue:
-                seed, ops, names = queue.pop(0)
-            else:
-                if time.monotonic() >= t_end or (max_mutants is not None and st.mutants >= max_mutants):
-                    break
-                seed = rng.choice(seeds)
-                ops, names = make_mutant(rng, seed, target)
-            data, ext = apply_ops(seed.data, ops)
-            if target == "read" and ext is None:
-                ext = seed.ext
-            # tracemalloc slows a parse ~4x: measure every resource-heavy mutant (huge
-            # counts half the time), the unmutated seeds, and a sample of the rest
-            heavy = any(n in HEAVY for n in names) or ("m_count" in names and rng.random() < 0.5)
-            trace = heavy or not ops or rng.randrange(trace_every) == 0
-            rt = len(data) < ROUNDTRIP_ALWAYS_BYTES or not ops or rng.random() < 0.25
-            out = check(target, data, ext=ext, tmp=tmp, trace=trace, roundtrip=rt)
-            if not ops and out.status == "rejected":  # a real game file must read
-                out = Outcome("fail", "seed-rejected", f"seed-rejected@{seed.name}",
-                              f"the unmutated game file {seed.name} does not read", out.cpu, out.peak)
-            st.mutants += 1
-            if out.cpu > st.slowest:
-                st.slowest = out.cpu
-                st.slowest_desc = f"{seed.name} {'+'.join(names) or 'unmutated'}, {len(data)} bytes"
-            if out.peak is not None:
-                st.traced += 1
-                if out.peak > st.max_peak:
-                    st.max_peak, st.max_peak_size = out.peak, len(data)
-                if len(data) >= RATIO_MIN_BYTES:
-                    st.max_ratio = max(st.max_ratio, out.peak / len(data))
-            if out.status == "ok":
-                st.accepted += 1
-            elif out.status == "rejected":
-                st.rejected += 1
-            else:
-                st.failure_count += 1
-                f = Failure(target, out, seed.name, ops, names, len(data))
-                if out.signature not in st.failures:
-                    st.failures[out.signature] = f
-                    if on_failure:
-                        on_failure(f)
-    st.wall = time.monotonic() - t_start
-    return st
 
 
 # ------------------------------------------------------------------------------ minimizing
@@ -743,34 +671,71 @@ def minimize(target: str, data: bytes, signature: str, *, ext: Optional[str] = N
 #: A minimized crash input is stored as bytes only when at most this big; larger ones
 #: (they still hold game data) are stored as a recipe of ops over the seed file.
 MAX_STORED_BYTES = 512
+#: A recipe holds at most this many new bytes (more would be a copy of game data).
+MAX_RECIPE_BYTES = 4096
 
 
 def _slug(sig: str) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "-", sig).strip("-")[:60]
 
 
-def save_failure(f: Failure, *, minimize_seconds: float = 30.0, folder: Path = CORPUS) -> Path:
-    """Keep a failure as a regression case: minimized bytes if small, else a recipe."""
-    seeds = {s.name: s for s in load_seeds(f.target)}
-    seed = seeds[f.seed]
-    data, ext = apply_ops(seed.data, f.ops)
-    if f.target == "read" and ext is None:
-        ext = seed.ext
+def recipe_ops(seed: bytes, data: bytes) -> List[Op]:
+    """Splice ops that turn ``seed`` into ``data`` (a line diff, applied back to front so
+    every offset is the seed's): what a recipe stores instead of the input's bytes."""
+    import difflib
+    a = seed.splitlines(keepends=True)
+    b = data.splitlines(keepends=True)
+    starts = [0]
+    for ln in a:
+        starts.append(starts[-1] + len(ln))
+    ops: List[Op] = []
+    sm = difflib.SequenceMatcher(None, a, b, autojunk=False)
+    for tag, i1, i2, j1, j2 in reversed(sm.get_opcodes()):
+        if tag != "equal":
+            ops.append(["splice", starts[i1], starts[i2], b"".join(b[j1:j2]).hex()])
+    return ops
+
+
+def _closest_seed(target: str, data: bytes) -> Optional[Seed]:
+    """The seed sharing the longest head and tail with ``data`` (mutants keep most of theirs)."""
+    def shared(s: Seed) -> int:
+        n = min(len(s.data), len(data))
+        head = next((i for i in range(n) if s.data[i] != data[i]), n)
+        tail = next((i for i in range(n - head) if s.data[-1 - i] != data[-1 - i]), n - head)
+        return head + tail
+    pool = load_seeds(target) if target in SEED_FILES else []
+    return max(pool, key=shared, default=None)
+
+
+def save_case(target: str, data: bytes, outcome: Outcome, *, ext: Optional[str] = None,
+              minimize_seconds: float = 30.0, folder: Path = CORPUS) -> Optional[Path]:
+    """Keep a failure of a reader target as a regression case: minimized bytes if small,
+    else a recipe over the closest seed.  None when neither is possible without storing
+    game bytes (more than :data:`MAX_RECIPE_BYTES` of new material)."""
     small = data
-    if f.outcome.kind in ("exception", "roundtrip", "memory"):
-        small = minimize(f.target, data, f.outcome.signature, ext=ext, seconds=minimize_seconds)
-    out_dir = folder / f.target
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if outcome.kind in ("exception", "roundtrip", "memory"):
+        small = minimize(target, data, outcome.signature, ext=ext, seconds=minimize_seconds)
+    out_dir = folder / target
     h = hashlib.sha256(small).hexdigest()[:10]
-    base = f"{_slug(f.outcome.signature)}-{h}"
-    if len(small) <= MAX_STORED_BYTES and f.outcome.kind != "slow":
-        suffix = ext if (f.target == "read" and ext) else EXT.get(f.target, ".bin")
+    base = f"{_slug(outcome.signature)}-{h}"
+    if len(small) <= MAX_STORED_BYTES and outcome.kind != "slow":
+        out_dir.mkdir(parents=True, exist_ok=True)
+        suffix = ext if (target == "read" and ext) else EXT.get(target, ".bin")
         p = out_dir / (base + (suffix or ".bin"))
         p.write_bytes(small)
         return p
-    recipe = {"target": f.target, "seed": f.seed, "seed_sha256": seed.sha256, "ops": f.ops,
-              "kind": f.outcome.kind, "signature": f.outcome.signature, "detail": f.outcome.detail,
+    seed = _closest_seed(target, data)
+    if seed is None:
+        return None
+    ops = recipe_ops(seed.data, data)
+    if ext is not None and target == "read" and ext != seed.ext:
+        ops.append(["ext", ext])
+    if sum(len(o[3]) // 2 for o in ops if o[0] == "splice") > MAX_RECIPE_BYTES:
+        return None
+    recipe = {"target": target, "seed": seed.name, "seed_sha256": seed.sha256, "ops": ops,
+              "kind": outcome.kind, "signature": outcome.signature, "detail": outcome.detail,
               "found": time.strftime("%Y-%m-%d")}
+    out_dir.mkdir(parents=True, exist_ok=True)
     p = out_dir / (base + ".recipe.json")
     p.write_text(json.dumps(recipe, indent=1) + "\n")
     return p
