@@ -78,3 +78,72 @@ def run(rev: str, code: str, args: Optional[Dict[str, Any]] = None, timeout: flo
         raise RuntimeError(f"baseline {rev} failed (exit {p.returncode}):\n{p.stderr[-3000:]}")
     result: Dict[str, Any] = json.loads(lines[-1])
     return result
+
+
+#: the oracle child: ``call`` (defined by the caller's code) answers length-prefixed requests
+_SERVE = """
+import pickle, struct, sys
+sys.path.insert(0, {tree!r})
+import meteor_anim
+assert meteor_anim.__file__.startswith({tree!r}), meteor_anim.__file__
+{code}
+inp, out = sys.stdin.buffer, sys.stdout.buffer
+while True:
+    head = inp.read(4)
+    if len(head) < 4:
+        break
+    args = pickle.loads(inp.read(struct.unpack("<I", head)[0]))
+    try:
+        res = ("ok", call(*args))
+    except Exception as e:
+        res = ("raised", type(e).__name__, str(e), getattr(e, "line", None), getattr(e, "offset", None))
+    try:
+        blob = pickle.dumps(res)
+    except Exception as e:
+        blob = pickle.dumps(("unpicklable", repr(e)))
+    out.write(struct.pack("<I", len(blob)) + blob)
+    out.flush()
+"""
+
+
+class Oracle:
+    """A child process running revision ``rev``'s code, asked one call at a time: how the
+    tests compare a reader with the one it replaced, without a copy of the old reader.
+
+    ``code`` defines ``call(*args)``; ``oracle(*args)`` returns ``("ok", result)`` (the result
+    pickled across, so its classes are looked up by name in this process: today's classes
+    holding the old reader's values) or ``("raised", type name, message, line, offset)``."""
+
+    def __init__(self, rev: str, code: str) -> None:
+        where = tree(rev)
+        self.rev = rev
+        self.proc = subprocess.Popen([sys.executable, "-c", _SERVE.format(tree=str(where), code=code)], cwd=where,
+                                     env=dict(os.environ, PYTHONPATH=str(where)), stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE)
+
+    def __call__(self, *args: Any) -> Any:
+        import pickle
+        import struct
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        blob = pickle.dumps(args)
+        self.proc.stdin.write(struct.pack("<I", len(blob)) + blob)
+        self.proc.stdin.flush()
+        head = self.proc.stdout.read(4)
+        if len(head) < 4:
+            raise RuntimeError(f"the baseline {self.rev} child died (exit {self.proc.wait()})")
+        return pickle.loads(self.proc.stdout.read(struct.unpack("<I", head)[0]))
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            assert self.proc.stdin is not None
+            self.proc.stdin.close()
+            self.proc.wait(timeout=30)
+
+
+def available(rev: str) -> Optional[str]:
+    """None when revision ``rev`` can be used here, else why not (a shallow clone, no git)."""
+    try:
+        commit(rev)
+    except SystemExit as e:
+        return str(e)
+    return None

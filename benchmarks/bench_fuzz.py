@@ -11,7 +11,8 @@ the same wall-clock budget per run, on the same machine, one after the other:
 * ``bugs``: for each bug of ``fuzz/bugs.py`` (planted in the reader of both), seconds until
   the first failing input (``first_s``; ``null``: not found within the budget) and failing
   inputs per minute (``per_min``);
-* ``lines``: lines of the reader's modules (``formats/<target>.py`` and ``formats/_text.py``)
+* ``lines``: lines of the reader's modules (``formats/<target>.py`` or ``formats/<target>/``,
+  and ``formats/_text.py``)
   executed by all the inputs of one run, both measured by coverage.py in the run (the same
   tracer slows both alike).
 
@@ -82,7 +83,8 @@ def atheris_run(target: str, seconds: float, bug: str = "", lines: bool = False)
 
 
 def _count(lines: Dict[str, int], target: str) -> int:
-    return sum(n for f, n in lines.items() if f in LINE_FILES or f == f"formats/{target}.py")
+    return sum(n for f, n in lines.items()
+               if f in LINE_FILES or f == f"formats/{target}.py" or f.startswith(f"formats/{target}/"))
 
 
 def main(argv: List[str] = None) -> int:  # type: ignore[assignment]

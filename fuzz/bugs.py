@@ -3,8 +3,9 @@ never used by the test suite's slice or a campaign unless ``--bug`` names one.
 
 Each bug wraps a reader: after the real parse accepts a file, a condition on what it read
 raises IndexError (what an unchecked table index would).  The conditions are the kinds a
-reader gets wrong: a field at a value the game never writes (``bnc-children7``,
-``amb-fps25``) and a structure larger than the seed's (``bnc-nodes37``: one node more).
+reader gets wrong: a field beyond what the game writes (``bnc-children4``: a bone with more
+than three children), at one value it never writes (``bnc-children7``, ``amb-fps25``), and a
+structure larger than the seed's (``bnc-nodes37``: one node more).
 The predicates are instrumented when atheris is present (their comparisons guide it, as
 the reader's own would); the blind engine runs them as they are.
 """
@@ -14,6 +15,10 @@ import importlib
 from typing import Any, Callable, Dict, Tuple
 
 import numpy as np
+
+
+def _children_over3(obj: Any) -> bool:
+    return bool((np.asarray(obj.children) > 3).any())
 
 
 def _children7(obj: Any) -> bool:
@@ -30,6 +35,7 @@ def _nodes37(obj: Any) -> bool:
 
 #: name -> (reader module, predicate on an accepted file)
 BUGS: Dict[str, Tuple[str, Callable[[Any], bool]]] = {
+    "bnc-children4": ("meteor_anim.formats.bnc", _children_over3),
     "bnc-children7": ("meteor_anim.formats.bnc", _children7),
     "amb-fps25": ("meteor_anim.formats.amb", _fps25),
     "bnc-nodes37": ("meteor_anim.formats.bnc", _nodes37),

@@ -175,6 +175,11 @@ def main(argv: Optional[List[str]] = None) -> int:
             os._exit(0)
         run.inputs += 1
         out = target.run(data, run.inputs)
+        if out.kind == "slow":          # once more: a first call that compiled or loaded something
+            again = target.run(data, run.inputs)          # is not the input's cost
+            print(f"  slow input ran again: {again.status} {again.cpu:.2f} s CPU", file=sys.stderr, flush=True)
+            if again.kind != "slow":
+                out = again
         run.slowest = max(run.slowest, out.cpu)
         if out.status == "ok":
             run.accepted += 1
@@ -185,7 +190,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             if out.signature not in run.failures:
                 run.failures[out.signature] = {"kind": out.kind, "detail": out.detail[:400], "bytes": len(data),
                                                "after_s": round(time.monotonic() - run.t0, 2),
-                                               "after_inputs": run.inputs}
+                                               "after_inputs": run.inputs,
+                                               "hex": data.hex() if len(data) <= 2048 else None}
                 print(f"  FAIL {args.target}: {out.signature}: {out.detail[:200]}", file=sys.stderr, flush=True)
                 if args.save and target.keep:
                     body, ext = data, None

@@ -159,7 +159,7 @@ def dump_seeds(target: Target, folder: Path) -> List[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     out = []
     for i, s in enumerate(target.seeds()):
-        p = folder / f"{i:02d}-{s.name}"
+        p = folder / f"{i:02d}-{s.name.replace('/', '_')}"
         p.write_bytes(s.data)
         out.append(p)
     return out

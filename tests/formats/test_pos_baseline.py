@@ -1,12 +1,11 @@
-"""``pos.parse`` against the parser before issue 16, frozen in benchmarks/_pos_previous.py
-(the baseline of ``pos_parse_vs_previous`` in bench_formats.py): the same objects, every
+"""``pos.parse`` against the parser before issue 16, run from its revision in a child
+process (tests/formats/_baseline.py; the baseline of ``pos_parse_vs_previous`` in bench_formats.py): the same objects, every
 field and type, the same layout handles (so the same bytes are written back), and the same
 errors, on the real files, the sample character, random valid files and random byte
 mutations.  Guards the name-decoding changes made since and keeps the baseline honest."""
 from __future__ import annotations
 
 import random
-import sys
 from pathlib import Path
 from typing import Callable
 
@@ -20,8 +19,13 @@ from tests.conftest import real_file
 from tests.formats._mutate import mutate
 from tests.formats.test_pos import SMALL, pos_files
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import _pos_previous as previous  # noqa: E402
+from tests.formats._baseline import previous_outcome
+
+_PREVIOUS = """
+from meteor_anim.formats import pos
+def call(data, path):
+    return pos.parse(data, path)
+"""
 
 _POSE_FIELDS = ("id", "name", "name_raw", "name_codec", "source", "start", "end", "loop_start",
                 "loop_end", "effect_type", "effect_id", "link", "extra", "_name_read")
@@ -60,7 +64,7 @@ def outcome(parse: Callable[..., pos.PosFile], data: bytes):
 
 def assert_same_outcome(data: bytes):
     new = outcome(pos.parse, data)
-    old = outcome(previous.parse, data)
+    old = previous_outcome(_PREVIOUS, data, "x.pos")
     assert new[0] == old[0], (new, old)
     if new[0] == "ok":
         assert_same(new[1], old[1])

@@ -1,11 +1,10 @@
-"""The numpy ``.skc`` reader (issue 16) against the reader it replaced, frozen in
-benchmarks/_skc_previous.py: the same objects, field by field, on the real meshes, on the
+"""The numpy ``.skc`` reader (issue 16) against the reader it replaced, run from its
+revision in a child process (tests/formats/_baseline.py): the same objects, field by field, on the real meshes, on the
 sample character's mesh and on random files; the same errors on broken ones; and the same
 bytes written back."""
 from __future__ import annotations
 
 import random
-import sys
 from pathlib import Path
 from typing import Callable, Optional
 
@@ -20,8 +19,13 @@ from meteor_anim.errors import FormatError
 from tests.conftest import real_file
 from tests.formats.test_skc import REAL, _bytes, _mini, skc_files
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import _skc_previous as previous  # noqa: E402
+from tests.formats._baseline import previous_outcome
+
+_PREVIOUS = """
+from meteor_anim.formats import skc
+def call(data, path):
+    return skc.parse(data, path)
+"""
 
 _ARRAYS = ("vertices", "uvs", "influence_counts", "influence_bones", "influence_weights",
            "triangles", "triangle_materials", "vertex_lines")
@@ -54,7 +58,7 @@ def outcome(parse: Callable[[bytes], skc.SkcFile], data: bytes):
 
 def assert_same_outcome(data: bytes) -> Optional[skc.SkcFile]:
     new = outcome(lambda d: skc.parse(d, "x.skc"), data)
-    old = outcome(lambda d: previous.parse(d, "x.skc"), data)
+    old = previous_outcome(_PREVIOUS, data, "x.skc")
     assert new[0] == old[0], (new, old)
     if new[0] == "ok":
         assert_same(new[1], old[1])

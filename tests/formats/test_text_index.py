@@ -1,11 +1,9 @@
 """The numpy line index and number reader of ``_text`` (issue 16) against what they
-replaced: the per-line regex loop of the previous TextCursor (frozen in
-benchmarks/_skc_previous.py) and Python's own ``float``/``int``."""
+replaced: the per-line regex loop of the previous TextCursor (run from its revision in a
+child process, tests/formats/_baseline.py) and Python's own ``float``/``int``."""
 from __future__ import annotations
 
 import re
-import sys
-from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -17,8 +15,14 @@ from meteor_anim.formats import _text
 from meteor_anim.errors import FormatError
 from tests.conftest import real_file
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import _skc_previous as previous  # noqa: E402
+from tests.formats._baseline import previous_outcome
+
+_PREVIOUS_INDEX = """
+from meteor_anim.formats import _text
+def call(data, comment):
+    ln = _text.TextCursor(data, comment=comment).lines
+    return tuple(ln._no), tuple(ln._a), tuple(ln._b), tuple(ln._c)
+"""
 
 _BYTES = st.binary(max_size=80) | st.lists(
     st.sampled_from([b" ", b"\t", b"\r", b"\n", b"\r\n", b"\x0b", b"\x0c", b"\x1c", b"\x85", b"\xa0",
@@ -31,8 +35,8 @@ def _index(cur) -> tuple:
 
 
 def _same_index(data: bytes, comment: Optional[bytes]) -> None:
-    assert _index(_text.TextCursor(data, comment=comment)) == \
-           _index(previous.TextCursor(data, comment=comment))
+    assert ("ok", _index(_text.TextCursor(data, comment=comment))) == \
+           previous_outcome(_PREVIOUS_INDEX, data, comment)
 
 
 @pytest.mark.parametrize("name", ["P0.bnc", "P1.bnc", "p0.skc", "p1_300.skc", "P0.pos"])

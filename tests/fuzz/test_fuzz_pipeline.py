@@ -2,21 +2,11 @@
 in-process (see fuzz/pipeline.py for the property).  Needs no game data."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 
 from fuzz import pipeline
-
-SECONDS = float(os.environ.get("METEOR_FUZZ_SECONDS", "10")) / 2
-
-
-def test_fuzz_pipeline() -> None:
-    st = pipeline.fuzz_pipeline(SECONDS, rng_seed=15)
-    assert st.mutants > 5
-    assert st.accepted and st.rejected          # the mutators reach both sides
-    assert not st.failures, "\n".join(f"{k}: {v}" for k, v in st.failures.items())
 
 
 def test_pipeline_property_is_not_vacuous(tmp_path: Path) -> None:

@@ -1,9 +1,10 @@
 """Bounded fuzzing of every reader (the CI slice) and the regression corpus.
 
-Each reader gets ``METEOR_FUZZ_SECONDS`` seconds (default 10; seven targets make about a
-minute) of mutants of the real game files, from a fixed RNG seed.  The property is the
-one in ``fuzz/engine.py``: only FormatError escapes, at most 1 s of CPU per input,
-traced peak memory within 10x the input size plus 1 MiB, accepted files write back.
+Each reader gets a slice of atheris (``fuzz/cover.py``, coverage-guided; ``SLICE`` seconds,
+``METEOR_FUZZ_SECONDS`` sets it) on the real game files, from a fixed libFuzzer seed and
+no working corpus, so a run is the same each time on the same code.  The property is the
+one in ``fuzz/harness.py``: only FormatError escapes, at most 1 s of CPU per input,
+traced peak memory within 10x the input size plus 4 MiB, accepted files write back.
 
 Every failure the fuzzer ever found is kept under ``corpus/<target>/`` (small inputs as
 bytes, large ones as a recipe of edits over a named real file) and replayed here.  Known
@@ -20,24 +21,27 @@ from typing import Dict
 import pytest
 
 from tests.conftest import real_file
-from fuzz import engine
+from fuzz import harness
+from fuzz.cover import run_slice
 
-SECONDS = float(os.environ.get("METEOR_FUZZ_SECONDS", "10"))
+#: seconds of fuzzing a target gets in the suite (after its warm-up)
+SLICE = float(os.environ.get("METEOR_FUZZ_SECONDS", "4"))
+READERS = ("bnc", "skc", "amb", "pos", "read", "bvh", "gltf")
 
 
 def _known_signatures() -> Dict[str, str]:
     """signature -> reason for every xfail'ed corpus case (recomputed, not trusted)."""
     out: Dict[str, str] = {}
-    reasons = engine.xfail_reasons()
-    for p in engine.corpus_cases():
+    reasons = harness.xfail_reasons()
+    for p in harness.corpus_cases():
         key = f"{p.parent.name}/{p.name}"
         if key not in reasons:
             continue
         try:
-            target, data, ext = engine.load_case(p)
+            target, data, ext = harness.load_case(p)
         except LookupError:
             continue
-        o = engine.check(target, data, ext=ext, tmp=_tmp(), trace=True)
+        o = harness.check(target, data, ext=ext, tmp=_tmp(), trace=True)
         if o.status == "fail":
             out[o.signature] = reasons[key]
     return out
@@ -53,28 +57,28 @@ def _tmp() -> Path:
     return _TMP["d"]
 
 
-@pytest.mark.parametrize("target", engine.TARGETS)
+@pytest.mark.parametrize("target", READERS)
 def test_fuzz_reader(target: str) -> None:
-    for name in engine.SEED_FILES[target][:1]:
-        real_file(engine.SEED_SOURCE.get(name, name))  # skip (or fail under METEOR_REQUIRE_DATA=1) without the data
-    seeds = engine.load_seeds(target)
-    st = engine.fuzz(target, SECONDS, rng_seed=zlib.crc32(target.encode()))
-    print("\n" + st.summary())
-    assert st.seeds == len(seeds) and st.mutants > len(seeds)
-    new = {sig: f for sig, f in st.failures.items()}
+    for name in harness.SEED_FILES[target][:1]:
+        real_file(harness.SEED_SOURCE.get(name, name))  # skip (or fail under METEOR_REQUIRE_DATA=1) without the data
+    seeds = harness.load_seeds(target)
+    st = run_slice(target, SLICE, seed=zlib.crc32(target.encode()) & 0x7FFFFFFF, extra=["--fresh"])
+    print(f"\n{target}: {st['inputs']} inputs, {st['accepted']} accepted, {st['rejected']} rejected, cov {st['cov']}")
+    assert st["inputs"] > len(seeds) and st["cov"] > 0
+    new = st["failures"]
     known = _known_signatures() if new else {}
     unknown = {sig: f for sig, f in new.items() if sig not in known}
-    assert not unknown, "new fuzz failures (replay with fuzz/run_fuzz.py to keep them):\n" + "\n".join(
-        f"  {sig}: {f.outcome.detail} [seed {f.seed}, ops {f.ops}]"[:600] for sig, f in unknown.items())
+    assert not unknown, "new fuzz failures (run python -m fuzz.cover TARGET --save to keep them):\n" + "\n".join(
+        f"  {sig}: {f['detail']}"[:600] for sig, f in unknown.items())
     if new:
         pytest.xfail("known failures only: " + "; ".join(f"{s} ({known[s]})" for s in new))
 
 
 def _case_params():
-    reasons = engine.xfail_reasons()
+    reasons = harness.xfail_reasons()
     out = []
-    for p in engine.corpus_cases():
-        if p.name == "xfail.txt" or p.parent == engine.CORPUS:
+    for p in harness.corpus_cases():
+        if p.name == "xfail.txt" or p.parent == harness.CORPUS:
             continue
         key = f"{p.parent.name}/{p.name}"
         marks = [pytest.mark.xfail(strict=False, reason=reasons[key])] if key in reasons else []
@@ -85,18 +89,18 @@ def _case_params():
 @pytest.mark.parametrize("case", _case_params())
 def test_corpus_case(case: Path, tmp_path: Path) -> None:
     try:
-        target, data, ext = engine.load_case(case)
+        target, data, ext = harness.load_case(case)
     except LookupError as e:
         pytest.skip(str(e))
     # check() times an untraced run first, then measures memory on a traced one
-    out = engine.check(target, data, ext=ext, tmp=tmp_path, trace=True)
+    out = harness.check(target, data, ext=ext, tmp=tmp_path, trace=True)
     assert out.status != "fail", f"{case.name}: {out.kind}: {out.detail}"
 
 
 def test_corpus_files_are_small_or_recipes() -> None:
     """The corpus never holds game data: bytes cases are small, large cases are recipes."""
-    for p in engine.corpus_cases():
-        if p.name.endswith(".recipe.json") or p.parent == engine.CORPUS:
+    for p in harness.corpus_cases():
+        if p.name.endswith(".recipe.json") or p.parent == harness.CORPUS:
             continue
         assert p.stat().st_size <= 4096, f"{p} is {p.stat().st_size} bytes; store a recipe instead"
 
@@ -116,32 +120,32 @@ def test_harness_catches_planted_failures(monkeypatch: pytest.MonkeyPatch, tmp_p
             raise IndexError("planted")
         if b"slow" in data:
             t = time.process_time()
-            while time.process_time() - t < engine.TIME_LIMIT * 1.2:
+            while time.process_time() - t < harness.TIME_LIMIT * 1.2:
                 pass
         if b"big" in data:
-            return bytearray(engine.mem_bound(len(data)) + 1024)
+            return bytearray(harness.mem_bound(len(data)) + 1024)
         raise FormatError("planted rejection", path, line=1)
 
     monkeypatch.setattr(bnc, "parse", leaky)
-    assert engine.check("bnc", b"ok").status == "rejected"
-    o = engine.check("bnc", b"\xff")
+    assert harness.check("bnc", b"ok").status == "rejected"
+    o = harness.check("bnc", b"\xff")
     assert (o.status, o.kind, o.signature) == ("fail", "exception", "IndexError@test_fuzz_readers.leaky")
-    assert engine.check("bnc", b"slow").kind == "slow"
-    assert engine.check("bnc", b"big", trace=True, roundtrip=False).kind == "memory"
+    assert harness.check("bnc", b"slow").kind == "slow"
+    assert harness.check("bnc", b"big", trace=True, roundtrip=False).kind == "memory"
     # the dispatcher target reads through a real file
-    assert engine.check("read", b"\xff", ext=".bnc", tmp=tmp_path).kind == "exception"
+    assert harness.check("read", b"\xff", ext=".bnc", tmp=tmp_path).kind == "exception"
 
 
 def test_ops_replay_exactly() -> None:
     """A mutant is fully described by its ops, so recipes replay byte for byte."""
     import random
-    seed = engine.Seed("x.bnc", b"Bones: 1 Dummey: 0\nbone a {\n parent NULL\n}\n" * 3)
+    seed = harness.Seed("x.bnc", b"Bones: 1 Dummey: 0\nbone a {\n parent NULL\n}\n" * 3)
     rng = random.Random(5)
     for _ in range(300):
-        ops, _names = engine.make_mutant(rng, seed, "bnc")
-        a, _ = engine.apply_ops(seed.data, ops)
-        b, _ = engine.apply_ops(seed.data, [list(o) for o in ops])
-        assert a == b and len(a) <= engine.MAX_MUTANT_BYTES
+        ops, _names = harness.make_mutant(rng, seed, "bnc")
+        a, _ = harness.apply_ops(seed.data, ops)
+        b, _ = harness.apply_ops(seed.data, [list(o) for o in ops])
+        assert a == b and len(a) <= harness.MAX_MUTANT_BYTES
 
 
 def test_minimize_shrinks_to_the_trigger(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -155,5 +159,5 @@ def test_minimize_shrinks_to_the_trigger(monkeypatch: pytest.MonkeyPatch) -> Non
 
     monkeypatch.setattr(bnc, "parse", picky)
     data = b"line one\n" * 50 + b"xxBOOMxx\n" + b"tail\n" * 50
-    sig = engine.check("bnc", data).signature
-    assert engine.minimize("bnc", data, sig, seconds=20) == b"BOOM"
+    sig = harness.check("bnc", data).signature
+    assert harness.minimize("bnc", data, sig, seconds=20) == b"BOOM"

@@ -1,18 +1,7 @@
-"""Bounded fuzzing of the JSON scene reader (see fuzz/scene.py for the property)."""
+"""The property of the fuzz target of the JSON scene reader (its slice: tests/fuzz/test_fuzz_targets.py; see fuzz/scene.py for the property)."""
 from __future__ import annotations
 
-import os
-
 from fuzz import scene
-
-SECONDS = float(os.environ.get("METEOR_FUZZ_SECONDS", "10")) / 2
-
-
-def test_fuzz_scene_reader() -> None:
-    st = scene.fuzz_scene(SECONDS, rng_seed=11)
-    assert st.mutants > len(scene.seeds())
-    assert st.accepted and st.rejected          # the mutators reach both sides
-    assert not st.failures, "\n".join(f"{k}: {v}" for k, v in st.failures.items())
 
 
 def test_property_is_not_vacuous() -> None:

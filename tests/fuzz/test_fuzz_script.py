@@ -1,18 +1,7 @@
-"""Bounded fuzzing of the simulate script reader (see fuzz/script.py for the property)."""
+"""The property of the fuzz target of the simulate script reader (its slice: tests/fuzz/test_fuzz_targets.py; see fuzz/script.py for the property)."""
 from __future__ import annotations
 
-import os
-
 from fuzz import script
-
-SECONDS = float(os.environ.get("METEOR_FUZZ_SECONDS", "10")) / 2
-
-
-def test_fuzz_script_reader() -> None:
-    st = script.fuzz_script(SECONDS, rng_seed=13)
-    assert st.mutants > len(script.seeds())
-    assert st.accepted and st.rejected          # the mutators reach both sides
-    assert not st.failures, "\n".join(f"{k}: {v}" for k, v in st.failures.items())
 
 
 def test_property_is_not_vacuous() -> None:

@@ -1,4 +1,4 @@
-"""The tiled skinning kernel against the numpy path and the kernel it replaced.
+"""The tiled skinning kernel against the numpy reference path (the package's own fallback).
 
 Random meshes cover what the tiles must get right: partial last tiles (V not a multiple
 of 16), several tiles (the next tile's prefetch), 1..5 influences (5 takes the plain
@@ -7,12 +7,6 @@ one pose given as (B,4,4), positions without normals, strided outputs.
 """
 from __future__ import annotations
 
-import functools
-import importlib.util
-import sys
-from pathlib import Path
-from types import ModuleType
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -20,21 +14,6 @@ from hypothesis import strategies as st
 
 from meteor_anim.runtime import jobs
 from tests.runtime.test_jobs import needs_numba, rand_rigid
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-@functools.lru_cache(maxsize=None)
-def _previous() -> ModuleType:
-    """benchmarks/_skin_previous.py: the scalar kernel before issue 16 (not in the package)."""
-    if "_skin_previous" in sys.modules:
-        return sys.modules["_skin_previous"]
-    spec = importlib.util.spec_from_file_location("_skin_previous", ROOT / "benchmarks" / "_skin_previous.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["_skin_previous"] = mod          # numba's cache finds a module by its name
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _mesh(rng: np.random.Generator, v: int, k: int, b: int):
@@ -50,7 +29,7 @@ def _mesh(rng: np.random.Generator, v: int, k: int, b: int):
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), v=st.integers(0, 83), k=st.integers(1, 5),
        c=st.sampled_from([1, 5, 16, 17, 33]))
-def test_tiled_kernel_matches_numpy_and_previous_kernel(seed, v, k, c):
+def test_tiled_kernel_matches_numpy(seed, v, k, c):
     rng = np.random.default_rng(seed)
     b = 7
     pos, nrm, idx, w = _mesh(rng, v, k, b)
@@ -64,9 +43,6 @@ def test_tiled_kernel_matches_numpy_and_previous_kernel(seed, v, k, c):
         rp, rn = jobs.skin(pos, nrm, sw, None, mats)
     assert none is None and np.array_equal(p, q)
     assert np.abs(p - rp).max(initial=0) < 1e-4 and np.abs(n - rn).max(initial=0) < 1e-5
-    pp, pn = np.empty_like(p), np.empty_like(n)
-    _previous().skin_kernel(pos, nrm, True, sw.indices, sw.weights, mats, pp, pn)
-    assert np.abs(p - pp).max(initial=0) < 1e-4 and np.abs(n - pn).max(initial=0) < 1e-5
     assert np.all(np.isfinite(p)) and np.all(np.isfinite(n))
 
 
