@@ -24,9 +24,12 @@ page cache after the first run, for every contender alike).
 memory), or null when the reader module or the file is not available.  ``skc_parse_mb_per_s`` /
 ``pos_parse_mb_per_s``: megabytes (10^6 bytes) of file parsed per second of this thread's CPU
 time (best run), the per-MB figure issue 16's parser goal is stated in;
-``*_parse_previous_mb_per_s`` the same for the parsers before issue 16 (frozen in
-``_pos_previous.py`` / ``_skc_previous.py``), measured alternately in the same run, and
-``*_parse_vs_previous`` new / previous (target >= 3, in ``targets_met``).  ``parse_data`` says
+``*_parse_previous_mb_per_s`` the same for the parsers before issue 16: those of revision
+:data:`PARSE_BASELINE` (``--baseline REV`` picks another), extracted into a scratch folder and
+timed in a child process on the same bytes (``benchmarks/baseline.py``), between two rounds
+of the new parser here; ``*_parse_vs_previous`` new / previous (target >= 3, in
+``targets_met``); ``*_parse_same_as_previous`` whether both wrote the same bytes back from
+what they read.  ``parse_data`` says
 which files were parsed: the real ones, or the sample character written by the project's
 writers when there is no game data (:func:`parse_rates`).  The data folder is
 ``$METEOR_DATA``, default ``../shared/meteor-data`` beside the repository.
@@ -51,6 +54,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))      # baseline
 
 import meteor_anim  # noqa: E402
 from meteor_anim.formats import amb  # noqa: E402
@@ -152,40 +156,73 @@ def _parse_inputs() -> tuple:
     return {"pos": files["P0.pos"], "skc": files["p0.skc"]}, "synthetic sample P0.pos, p0.skc (no game data)"
 
 
-def parse_rates(runs: int = 9) -> dict:
-    """The ``.pos`` and ``.skc`` parsers against the ones before issue 16 (frozen in
-    benchmarks/_pos_previous.py and _skc_previous.py), measured in the same run,
-    alternating, as MB (10^6 bytes) per second of this thread's CPU time, best of ``runs``:
+#: the revision before issue 16 changed the .pos and .skc readers: their baseline
+PARSE_BASELINE = "55a78e5"
+
+#: the child that times the baseline's readers (ARGS: paths, runs)
+_OLD_PARSE = """
+import hashlib, time
+from meteor_anim.formats import pos, skc
+out = {}
+for fmt, mod in (("pos", pos), ("skc", skc)):
+    data = open(ARGS[fmt], "rb").read()
+    out[fmt + "_sha"] = hashlib.sha256(mod.serialize(mod.parse(data))).hexdigest()
+    best = float("inf")
+    for _ in range(ARGS["runs"]):
+        t0 = time.thread_time()
+        mod.parse(data)
+        best = min(best, time.thread_time() - t0)
+    out[fmt] = best
+emit(out)
+"""
+
+
+def parse_rates(runs: int = 9, rev: str = PARSE_BASELINE) -> dict:
+    """The ``.pos`` and ``.skc`` parsers against those of revision ``rev`` (before issue 16),
+    as MB (10^6 bytes) per second of one thread's CPU time, best of ``runs`` (the new ones
+    best of two rounds of ``runs``, before and after the child that times the old):
     ``{fmt}_parse_mb_per_s``, ``{fmt}_parse_previous_mb_per_s``, ``{fmt}_parse_vs_previous``
-    (new rate / previous rate), ``parse_data`` (which files) and
-    ``parse_targets_met`` ({fmt}_parse_vs_previous >= PARSE_TARGET).  Both readers are
-    first checked to agree on the input, or the ratio would mean nothing."""
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    import _pos_previous
-    import _skc_previous
+    (new rate / previous rate), ``{fmt}_parse_same_as_previous`` (both parsers' files written
+    back are the same bytes), ``parse_baseline`` (the revision), ``parse_data`` (which files)
+    and ``parse_targets_met`` ({fmt}_parse_vs_previous >= PARSE_TARGET)."""
+    import hashlib
+
+    import baseline
     from meteor_anim.formats import pos, skc
     inputs, which = _parse_inputs()
-    out: dict = {"parse_data": which}
+    out: dict = {"parse_data": which, "parse_baseline": baseline.commit(rev)[:12]}
     met = {}
-    for fmt, new, old in (("pos", pos.parse, _pos_previous.parse), ("skc", skc.parse, _skc_previous.parse)):
-        data = inputs[fmt]
-        assert new(data) == old(data), f"{fmt}: the new and previous parsers disagree"
-        best = {"new": float("inf"), "old": float("inf")}
-        for _ in range(runs):
-            for key, fn in (("new", new), ("old", old)):
+    mods = {"pos": pos, "skc": skc}
+    best = {fmt: float("inf") for fmt in mods}
+
+    def new_round() -> None:
+        for fmt, mod in mods.items():
+            for _ in range(runs):
                 t0 = time.thread_time()
-                fn(data)
-                best[key] = min(best[key], time.thread_time() - t0)
-        mb = len(data) / 1e6
-        out[f"{fmt}_parse_mb_per_s"] = mb / max(best["new"], 1e-9)
-        out[f"{fmt}_parse_previous_mb_per_s"] = mb / max(best["old"], 1e-9)
-        out[f"{fmt}_parse_vs_previous"] = best["old"] / max(best["new"], 1e-9)
+                mod.parse(inputs[fmt])
+                best[fmt] = min(best[fmt], time.thread_time() - t0)
+
+    new_round()
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = {}
+        for fmt in mods:
+            paths[fmt] = str(Path(tmp) / f"input.{fmt}")
+            Path(paths[fmt]).write_bytes(inputs[fmt])
+        old = baseline.run(rev, _OLD_PARSE, {**paths, "runs": runs})
+    new_round()
+    for fmt, mod in mods.items():
+        mb = len(inputs[fmt]) / 1e6
+        out[f"{fmt}_parse_mb_per_s"] = mb / max(best[fmt], 1e-9)
+        out[f"{fmt}_parse_previous_mb_per_s"] = mb / max(old[fmt], 1e-9)
+        out[f"{fmt}_parse_vs_previous"] = old[fmt] / max(best[fmt], 1e-9)
+        out[f"{fmt}_parse_same_as_previous"] = \
+            hashlib.sha256(mod.serialize(mod.parse(inputs[fmt]))).hexdigest() == old[f"{fmt}_sha"]
         met[f"{fmt}_parse_vs_previous"] = out[f"{fmt}_parse_vs_previous"] >= PARSE_TARGET
     out["parse_targets_met"] = met
     return out
 
 
-def run(quick: bool = False) -> dict:
+def run(quick: bool = False, baseline_rev: str = PARSE_BASELINE) -> dict:
     runs, naive_runs = (5, 1) if quick else (25, 3)
     res: dict = {"frames": FRAMES, "bones": BONES, "dummies": DUMMIES}
     notes = []
@@ -222,7 +259,7 @@ def run(quick: bool = False) -> dict:
         res[key] = ms
         if why:
             notes.append(why)
-    rates = parse_rates(5 if quick else 15)
+    rates = parse_rates(5 if quick else 15, baseline_rev)
     met = rates.pop("parse_targets_met")
     res.update(rates)
     res["targets_met"] = {"amb_vs_copy": res["amb_vs_copy"] <= 2, "amb_vs_struct": res["amb_vs_struct"] >= 50,
@@ -235,9 +272,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", action="store_true", help="print one JSON line")
     ap.add_argument("--quick", action="store_true", help="fewer runs (smoke test)")
+    ap.add_argument("--baseline", default=PARSE_BASELINE, metavar="REV",
+                    help=f"the revision whose .pos/.skc readers to compare with (default {PARSE_BASELINE})")
     args = ap.parse_args(argv)
     try:
-        res = run(quick=args.quick)
+        res = run(quick=args.quick, baseline_rev=args.baseline)
     except Exception as e:  # a report, not a test: say what broke and exit 0
         res = {"error": f"{type(e).__name__}: {e}"}
     if args.json:

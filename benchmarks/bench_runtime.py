@@ -5,10 +5,11 @@
 
 Keys: ``sample_fk_ms`` (1,000 characters x 36 nodes, sample + local_to_model with out=
 arrays, best tick), ``sample_fk_fused_ms`` (the same tick as one fused ``sample_to_model``
-call; ``sample_fk_fused_previous_ms`` the kernel before issue 16's lane
-transposes, kept in ``_fused_previous.py`` and timed in the same run, and
+call; ``sample_fk_fused_previous_ms`` the job before issue 16's lane transposes, that of
+revision :data:`FUSED_BASELINE`, timed on the same arrays in a child process that imports
+that revision (``benchmarks/baseline.py``; ``--baseline REV`` picks another), and
 ``sample_fk_fused_vs_previous`` the ratio), ``sample_fk_matrices_ms`` (the fused call also
-producing (C,N,4,4) model matrices, ``sample_fk_matrices_vs_previous`` against the previous kernel;
+producing (C,N,4,4) model matrices, ``sample_fk_matrices_vs_previous`` against the same revision;
 ``sample_fk_matrices_vs_separate`` its ratio to sample + local_to_model(out_mat=), timed
 interleaved), ``sample_fk_speedup`` (the same 1,000 characters through the single-character path,
 one sample + local_to_model call pair each, over the *faster* of the two batched ticks;
@@ -20,8 +21,9 @@ the same for 1, 2, 3 and 4 influences everywhere), ``skin_output_write_ms`` (onl
 two (C,V,3) outputs: the memory floor), ``skin_layout`` (how the kernel works),
 ``skin_vs_numpy`` (over the package's numpy path, ``skin_numpy_backend_ms``),
 ``skin_alloc_bytes`` (tracemalloc peak of one warm skin call with out= arrays), ``skin_vs_previous`` /
-``skin_k4_vs_previous`` (over the kernel before issue 16, kept in ``_skin_previous.py``,
-timed interleaved in the same run), ``skin_vs_einsum`` (over a plain
+``skin_k4_vs_previous`` (over the ``skin`` job before issue 16, revision :data:`SKIN_BASELINE`,
+prepared weights, the same arrays, timed in a child process like the fused job's baseline;
+with ``--baseline REV`` that revision), ``skin_vs_einsum`` (over a plain
 ``np.einsum`` implementation of the same skinning), ``tick_alloc_bytes`` (tracemalloc peak
 of one warm batched tick of separate jobs; ``fused_tick_alloc_bytes`` the same for the
 fused job), plus the raw timings behind them.  The ``.pos``/``.skc`` parse rates and their
@@ -60,11 +62,64 @@ from typing import Any, Callable, Dict, Optional, Tuple  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(Path(__file__).resolve().parent))      # _skin_previous
+sys.path.insert(0, str(Path(__file__).resolve().parent))      # baseline, bench_formats
 
 from meteor_anim.runtime import jobs, quat  # noqa: E402
 
 CHARACTERS = 1000
+#: the revision before issue 16's lane transposes of the fused job (its baseline)
+FUSED_BASELINE = "55a78e5"
+#: the revision before issue 16's tiled skinning kernel (its baseline)
+SKIN_BASELINE = "0c47118~1"
+#: the child that times a baseline revision's jobs on arrays from an .npz (ARGS: npz, repeat,
+#: job); it writes its results to ARGS["out"] for the comparison
+_OLD_JOBS = """
+import os
+for v in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[v] = "1"
+import time
+import numpy as np
+from meteor_anim.runtime import jobs
+jobs.set_backend("numba")          # at once, as the parent's warm-up has made it
+a = dict(np.load(ARGS["npz"]))
+def best(fn, n):
+    fn()
+    b = float("inf")
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        b = min(b, time.perf_counter() - t0)
+    return b
+res = {}
+if ARGS["job"] == "fused":
+    fr, fp, fm = np.empty_like(a["fr"]), np.empty_like(a["fp"]), np.empty_like(a["fm"])
+    args = (a["parents"], a["rot"], a["trans"], a["ka"], a["kb"], a["alpha"])
+    res["fused"] = best(lambda: jobs.sample_to_model(*args, out_rot=fr, out_pos=fp), ARGS["repeat"])
+    res["matrices"] = best(lambda: jobs.sample_to_model(*args, out_rot=fr, out_pos=fp, out_mat=fm), ARGS["repeat"])
+    np.savez(ARGS["out"], fr=fr, fp=fp)
+else:
+    q_p, q_n = np.empty_like(a["o_p"]), np.empty_like(a["o_n"])
+    for name, idx, w in (("previous", a["idx"], a["w"]), ("previous_k4", a["idx4"], a["w4"])):
+        sw = jobs.prepare_weights(idx, w, a["mats"].shape[1])
+        res[name] = best(lambda: jobs.skin(a["pos"], a["nrm"], sw, None, a["mats"], out_pos=q_p, out_nrm=q_n),
+                         ARGS["repeat"])
+        if name == "previous":
+            np.savez(ARGS["out"], q_p=q_p, q_n=q_n)
+emit(res)
+"""
+
+
+def time_baseline(rev: str, job: str, repeat: int, **arrays: np.ndarray) -> Tuple[Dict[str, float], Dict[str, np.ndarray]]:
+    """Best seconds of revision ``rev``'s ``job`` ("fused" or "skin") on these arrays, and
+    its outputs (see :data:`_OLD_JOBS`)."""
+    import tempfile
+
+    import baseline
+    with tempfile.TemporaryDirectory(prefix="meteor-bench-") as tmp:
+        npz, out = str(Path(tmp) / "in.npz"), str(Path(tmp) / "out.npz")
+        np.savez(npz, **arrays)
+        t = baseline.run(rev, _OLD_JOBS, {"npz": npz, "out": out, "repeat": repeat, "job": job})
+        return t, dict(np.load(out))
 SKIN_POSES = 256
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = {"cli_startup_ms": ("<=", 250.0), "sample_fk_ms": ("<=", 3.0), "sample_fk_speedup": (">=", 20.0),
@@ -150,7 +205,7 @@ def einsum_skin(pos, nrm, idx, w, mats):
 # --------------------------------------------------------------------------------------
 # the benchmark
 # --------------------------------------------------------------------------------------
-def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
+def run(repeat: int = 200, quick: bool = False, baseline_rev: Optional[str] = None) -> Dict[str, Any]:
     rng = np.random.default_rng(1234)
     inp = real_inputs() or synthetic_inputs(rng)
     parents, rot, trans = inp["parents"], inp["rot"], inp["trans"]
@@ -202,17 +257,13 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     best_fused, med_fused = best_of(fused_tick, repeat)
     out["sample_fk_fused_ms"] = best_fused * 1e3
     out["sample_fk_fused_median_ms"] = med_fused * 1e3
-    from _fused_previous import run as previous_fused   # the kernel before issue 16, same run
-
-    def previous_tick() -> None:
-        previous_fused(parents, rot, trans, ka, kb, alpha, fr, fp)
-
-    def previous_mat_tick() -> None:
-        previous_fused(parents, rot, trans, ka, kb, alpha, fr, fp, sm4)
-
-    previous_tick()
-    out["fused_previous_max_abs_diff"] = float(max(np.abs(fr - wr).max(), np.abs(fp - wp).max()))
-    out["sample_fk_fused_previous_ms"] = best_of(previous_tick, repeat)[0] * 1e3
+    # the job before issue 16, from its revision, on the same arrays (a child process)
+    fused_rev = baseline_rev or FUSED_BASELINE
+    old_t, old_out = time_baseline(fused_rev, "fused", repeat, parents=parents, rot=rot, trans=trans, ka=ka, kb=kb,
+                                   alpha=alpha, fr=fr, fp=fp, fm=fm)
+    out["fused_baseline"] = fused_rev
+    out["fused_previous_max_abs_diff"] = float(max(np.abs(old_out["fr"] - wr).max(), np.abs(old_out["fp"] - wp).max()))
+    out["sample_fk_fused_previous_ms"] = old_t["fused"] * 1e3
     out["sample_fk_fused_vs_previous"] = out["sample_fk_fused_previous_ms"] / out["sample_fk_fused_ms"]
     fused_mat_tick()
     separate_mat_tick()
@@ -224,8 +275,7 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     out["sample_fk_matrices_ms"] = min(mt["fused"]) * 1e3
     out["sample_fk_matrices_separate_ms"] = min(mt["separate"]) * 1e3
     out["sample_fk_matrices_vs_separate"] = min(mt["separate"]) / min(mt["fused"])
-    previous_mat_tick()
-    out["sample_fk_matrices_previous_ms"] = best_of(previous_mat_tick, repeat)[0] * 1e3
+    out["sample_fk_matrices_previous_ms"] = old_t["matrices"] * 1e3
     out["sample_fk_matrices_vs_previous"] = out["sample_fk_matrices_previous_ms"] / out["sample_fk_matrices_ms"]
     # the single path in 10 slices of 100 characters, each timed like the tick (best of
     # several runs), so both sides of the ratio are measured the same way
@@ -289,16 +339,17 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     }
     for kk, swx in swk.items():
         cases[f"skin_k{kk}"] = lambda swx=swx: jobs.skin(pos, nrm, swx, None, mats, out_pos=o_p, out_nrm=o_n)
-    if jobs.get_backend() == "numba":   # the kernel before issue 16, same inputs, same run
-        from _skin_previous import skin_kernel as previous
-        cases["previous"] = lambda: previous(pos, nrm, True, sw.indices, sw.weights, mats, q_p, q_n)
-        cases["previous_k4"] = lambda: previous(pos, nrm, True, sw4.indices, sw4.weights, mats, q_p, q_n)
     for fn in cases.values():
         fn()
-    if "previous" in cases:
+    old_skin: Dict[str, float] = {}
+    if jobs.get_backend() == "numba":   # the job before issue 16, from its revision, same inputs
+        skin_rev = baseline_rev or SKIN_BASELINE
+        old_skin, old_o = time_baseline(skin_rev, "skin", max(10, repeat // 4), pos=pos, nrm=nrm, idx=idx, w=w,
+                                        idx4=syn["joints"], w4=syn["weights"], mats=mats, o_p=o_p, o_n=o_n)
         cases["skin"]()
-        cases["previous"]()
-        out["skin_max_abs_diff_vs_previous"] = float(max(np.abs(o_p - q_p).max(), np.abs(o_n - q_n).max()))
+        out["skin_baseline"] = skin_rev
+        out["skin_max_abs_diff_vs_previous"] = float(max(np.abs(o_p - old_o["q_p"]).max(),
+                                                         np.abs(o_n - old_o["q_n"]).max()))
     times: Dict[str, list] = {}
     # interleaved, so load drifts hit every case alike; many rounds, because the output
     # writes (7.9 MB a call) follow the memory bus, which other processes load in bursts
@@ -306,6 +357,7 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
         for name, fn in cases.items():
             times.setdefault(name, []).append(best_of(fn, 1)[0])
     t = {name: min(ts) for name, ts in times.items()}
+    t.update(old_skin)
     if "numpy" in jobs.available_backends() and jobs.get_backend() != "numpy":
         with jobs.use_backend("numpy"):                 # the package's own fallback, same inputs
             t["numpy"] = best_of(lambda: jobs.skin(pos, nrm, sw, None, mats, out_pos=q_p, out_nrm=q_n),
@@ -351,7 +403,7 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
 
     out.update(startup(3 if quick else 7, cold=not quick))
     from bench_formats import parse_rates     # pos/skc_parse_mb_per_s, *_previous_*, *_vs_previous
-    parse = parse_rates(5 if quick else 15)
+    parse = parse_rates(5 if quick else 15, *([baseline_rev] if baseline_rev else []))
     parse_met = parse.pop("parse_targets_met")
     out.update(parse)
     out["targets_met"] = {key: (out[key] <= lim if op == "<=" else out[key] >= lim)
@@ -467,8 +519,10 @@ def main(argv: Optional[list] = None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON line")
     ap.add_argument("--repeat", type=int, default=200, help="timed runs per measurement (best is kept)")
     ap.add_argument("--quick", action="store_true", help="fewer repetitions (CI smoke run)")
+    ap.add_argument("--baseline", metavar="REV", help="the revision to compare the fused job, skinning and the "
+                    f"parsers with (default: {FUSED_BASELINE} for the fused job and parsers, {SKIN_BASELINE} for skin)")
     args = ap.parse_args(argv)
-    r = run(repeat=20 if args.quick else args.repeat, quick=args.quick)
+    r = run(repeat=20 if args.quick else args.repeat, quick=args.quick, baseline_rev=args.baseline)
     if args.json:
         print(json.dumps(r, sort_keys=True))
     else:

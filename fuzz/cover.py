@@ -14,8 +14,10 @@ rejected, failures, libFuzzer's coverage count (``cov``, edges) and features (``
 
 Mutation: half of the mutants are libFuzzer's own (byte-level, guided by the comparisons
 the instrumented code made), half the project's format-aware mutators
-(:func:`fuzz.harness.mutate`: huge counts, nesting, long lines, keywords);
-``--mutator libfuzzer|project`` uses one kind only (to measure them apart).
+(:func:`fuzz.harness.mutate`: huge counts, nesting, long lines, keywords), a quarter of
+them made from a seed rather than from the corpus entry (:data:`RESTART`);
+``--mutator libfuzzer|project`` uses one kind only (to measure them apart; ``libfuzzer``
+is atheris as it comes, no custom mutator at all).
 
 The working corpus (inputs that reached new coverage) holds game bytes, so it lives outside
 the repository: ``$METEOR_FUZZ_CACHE/<target>`` (default ``~/.cache/meteor-anim/fuzz``);
@@ -39,6 +41,10 @@ if str(ROOT) not in sys.path:
 
 NAMES = ("bnc", "skc", "amb", "pos", "read", "bvh", "gltf", "script", "scene", "world", "pipeline", "movie")
 MUTATORS = ("both", "libfuzzer", "project")
+#: the share of mutants made from a seed instead of the corpus entry libFuzzer picked: its
+#: corpus fills with broken files (every new error path is new coverage), and a reader's
+#: deeper paths start from files it accepts
+RESTART = 0.25
 
 
 def cache_dir() -> Path:
@@ -202,8 +208,12 @@ def main(argv: Optional[List[str]] = None) -> int:
                     if p:
                         run.saved.append(str(p.relative_to(ROOT)))
 
+    seed_bytes = [p.read_bytes() for p in seeds]
+
     def mutator(data: bytes, max_size: int, seed: int) -> bytes:
         rng = random.Random(seed)
+        if rng.random() < RESTART:
+            data = rng.choice(seed_bytes)
         if args.mutator == "libfuzzer" or (args.mutator == "both" and rng.random() < 0.5):
             return atheris.Mutate(data, max_size)
         if target.selector and data:
@@ -212,7 +222,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         return harness.mutate(rng, data, dialect_of(target, data), max_size)
 
     flags = [sys.argv[0], f"-seed={args.seed}",
-             f"-max_len={max_len}", "-timeout=60", "-rss_limit_mb=4096", "-print_final_stats=1",
+             f"-max_len={max_len}", "-mutate_depth=2", "-timeout=60", "-rss_limit_mb=4096", "-print_final_stats=1",
              f"-artifact_prefix={work}/", "-reload=0"]
     atheris.Setup(flags + [str(corpus), str(seed_dir)], one,
                   custom_mutator=None if args.mutator == "libfuzzer" else mutator)
