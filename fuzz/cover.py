@@ -240,6 +240,8 @@ def run_slice(target: str, seconds: float, *, seed: int = 1, extra: Optional[Lis
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True,
                        timeout=timeout if timeout is not None else 120 + 4 * seconds)
     lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
+    if not lines and p.returncode == 2:         # no seeds (the readers without METEOR_DATA)
+        return {"target": target, "exit": 2, "inputs": 0, "failures": {}, "log_tail": p.stderr[-1500:]}
     if not lines:
         raise RuntimeError(f"fuzz.cover {target} gave no summary (exit {p.returncode}):\n{p.stderr[-3000:]}")
     out: Dict[str, Any] = json.loads(lines[-1])

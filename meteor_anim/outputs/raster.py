@@ -65,6 +65,29 @@ def _texel(flat: np.ndarray, off: int, tw: int, th: int, u: float, v: float, out
                 out[c] += w * flat[base + c]
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _box(x0: float, y0: float, x1: float, y1: float, x2: float, y2: float, w: int, h: int
+         ) -> Tuple[float, int, int, int, int]:
+    """Twice the signed area of a screen triangle and the columns xa..xb, rows ya..yb of its
+    bounding box clamped to a w x h frame (empty when it is off screen): what the drawing
+    and the coverage loops both start a triangle with."""
+    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+    xa = max(int(math.floor(min(x0, min(x1, x2)))), 0)
+    xb = min(int(math.ceil(max(x0, max(x1, x2)))), w - 1)
+    ya = max(int(math.floor(min(y0, min(y1, y2)))), 0)
+    yb = min(int(math.ceil(max(y0, max(y1, y2)))), h - 1)
+    return area, xa, xb, ya, yb
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _bary(gx: float, gy: float, x0: float, y0: float, x1: float, y1: float, x2: float, y2: float,
+          inv: float) -> Tuple[float, float]:
+    """The barycentric weights of corners 1 and 2 at the point (gx, gy); ``inv`` is one
+    over the triangle's doubled signed area."""
+    return (((gx - x0) * (y2 - y0) - (x2 - x0) * (gy - y0)) * inv,
+            ((x1 - x0) * (gy - y0) - (gx - x0) * (y1 - y0)) * inv)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def draw_triangles(tris: np.ndarray, order: np.ndarray, px: np.ndarray, py: np.ndarray, depth: np.ndarray,
                    shade: np.ndarray, uv: np.ndarray, tri_tex: np.ndarray, tri_mode: np.ndarray,
@@ -78,13 +101,9 @@ def draw_triangles(tris: np.ndarray, order: np.ndarray, px: np.ndarray, py: np.n
         t = order[oi]
         i, j, k = tris[t, 0], tris[t, 1], tris[t, 2]
         x0, y0, x1, y1, x2, y2 = px[i], py[i], px[j], py[j], px[k], py[k]
-        area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+        area, xa, xb, ya, yb = _box(x0, y0, x1, y1, x2, y2, w, h)
         if abs(area) < 1e-12:
             continue
-        xa = max(int(math.floor(min(x0, min(x1, x2)))), 0)
-        xb = min(int(math.ceil(max(x0, max(x1, x2)))), w - 1)
-        ya = max(int(math.floor(min(y0, min(y1, y2)))), 0)
-        yb = min(int(math.ceil(max(y0, max(y1, y2)))), h - 1)
         if xa > xb or ya > yb:
             continue
         tex = tri_tex[t]
@@ -94,9 +113,7 @@ def draw_triangles(tris: np.ndarray, order: np.ndarray, px: np.ndarray, py: np.n
         for yy in range(ya, yb + 1):
             gy = yy + 0.5
             for xx in range(xa, xb + 1):
-                gx = xx + 0.5
-                b1 = ((gx - x0) * (y2 - y0) - (x2 - x0) * (gy - y0)) * inv
-                b2 = ((x1 - x0) * (gy - y0) - (gx - x0) * (y1 - y0)) * inv
+                b1, b2 = _bary(xx + 0.5, gy, x0, y0, x1, y1, x2, y2, inv)
                 b0 = 1.0 - b1 - b2
                 if b0 < 0.0 or b1 < 0.0 or b2 < 0.0:
                     continue
@@ -128,20 +145,14 @@ def cover_triangles(tris: np.ndarray, px: np.ndarray, py: np.ndarray, mask: np.n
     for t in range(tris.shape[0]):
         i, j, k = tris[t, 0], tris[t, 1], tris[t, 2]
         x0, y0, x1, y1, x2, y2 = px[i], py[i], px[j], py[j], px[k], py[k]
-        area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+        area, xa, xb, ya, yb = _box(x0, y0, x1, y1, x2, y2, w, h)
         if abs(area) < 1e-12:
             continue
-        xa = max(int(math.floor(min(x0, min(x1, x2)))), 0)
-        xb = min(int(math.ceil(max(x0, max(x1, x2)))), w - 1)
-        ya = max(int(math.floor(min(y0, min(y1, y2)))), 0)
-        yb = min(int(math.ceil(max(y0, max(y1, y2)))), h - 1)
         inv = 1.0 / area
         for yy in range(ya, yb + 1):
             gy = yy + 0.5
             for xx in range(xa, xb + 1):
-                gx = xx + 0.5
-                b1 = ((gx - x0) * (y2 - y0) - (x2 - x0) * (gy - y0)) * inv
-                b2 = ((x1 - x0) * (gy - y0) - (gx - x0) * (y1 - y0)) * inv
+                b1, b2 = _bary(xx + 0.5, gy, x0, y0, x1, y1, x2, y2, inv)
                 if b1 >= 0.0 and b2 >= 0.0 and b1 + b2 <= 1.0:
                     mask[yy, xx] = 1.0
 

@@ -36,7 +36,7 @@ path through a small accumulator, with the same sums in the same order.
 from __future__ import annotations
 
 import math
-from typing import Any, List, Sequence
+from typing import Any, List, Sequence, Tuple
 
 import numpy as np
 from llvmlite import ir
@@ -103,6 +103,17 @@ def _i64(context: Any, builder: Any, val: Any, ty: Any) -> Any:
     return context.cast(builder, val, ty, types.int64)
 
 
+def _unpack(context: Any, builder: Any, signature: Any, args: Any, arrays: Tuple[int, ...], ints: Tuple[int, ...]
+            ) -> Tuple[List[Any], List[Any]]:
+    """The start of a tile intrinsic's code: the kernel marked to vectorise 16 wide (:func:`_wide`), the data
+    pointers of the array arguments at positions ``arrays`` and the integer arguments at
+    ``ints`` as int64."""
+    _wide(builder)
+    ptrs = [context.make_array(signature.args[i])(context, builder, args[i]).data for i in arrays]
+    vals = [_i64(context, builder, args[i], signature.args[i]) for i in ints]
+    return ptrs, vals
+
+
 @intrinsic
 def _vertex_lanes(typingctx, T, bones, weights, S, j, x, y, z, qx, qy, qz, has_nrm):
     """One vertex for every pose lane: blend its k bones' transposed rows (``T`` floats
@@ -158,14 +169,7 @@ def _store_tile(typingctx, S, row0, out, base, stride, nl):
     sig = types.void(S, row0, out, base, stride, nl)
 
     def codegen(context, builder, signature, args):
-        aS, arow, aout, abase, astride, anl = args
-        _wide(builder)
-        s_data = context.make_array(signature.args[0])(context, builder, aS).data
-        o_data = context.make_array(signature.args[2])(context, builder, aout).data
-        r0 = _i64(context, builder, arow, signature.args[1])
-        bs = _i64(context, builder, abase, signature.args[3])
-        st = _i64(context, builder, astride, signature.args[4])
-        nlv = _i64(context, builder, anl, signature.args[5])
+        (s_data, o_data), (r0, bs, st, nlv) = _unpack(context, builder, signature, args, (0, 2), (1, 3, 4, 5))
         for q in range(3):                       # three 16x16 blocks
             rows = [builder.load(_vptr(builder, s_data, builder.mul(builder.add(r0, _c(16 * q + i)), _c(L))), align=4)
                     for i in range(L)]
@@ -190,14 +194,7 @@ def _load_block(typingctx, mats, base, stride, nl, T, toff):
     sig = types.void(mats, base, stride, nl, T, toff)
 
     def codegen(context, builder, signature, args):
-        am, abase, astride, anl, aT, atoff = args
-        _wide(builder)
-        m_data = context.make_array(signature.args[0])(context, builder, am).data
-        t_data = context.make_array(signature.args[4])(context, builder, aT).data
-        bs = _i64(context, builder, abase, signature.args[1])
-        st = _i64(context, builder, astride, signature.args[2])
-        nlv = _i64(context, builder, anl, signature.args[3])
-        to = _i64(context, builder, atoff, signature.args[5])
+        (m_data, t_data), (bs, st, nlv, to) = _unpack(context, builder, signature, args, (0, 4), (1, 2, 3, 5))
         zero = ir.Constant(_V, [0.0] * L)
         rows = []
         for lane in range(L):                  # lanes past nl read pose 0 and are zeroed

@@ -59,6 +59,7 @@ def _tmp() -> Path:
 
 @pytest.mark.parametrize("target", READERS)
 def test_fuzz_reader(target: str) -> None:
+    pytest.importorskip("atheris", reason="the fuzz slice runs on atheris (the test extra; CPython on Linux)")
     for name in harness.SEED_FILES[target][:1]:
         real_file(harness.SEED_SOURCE.get(name, name))  # skip (or fail under METEOR_REQUIRE_DATA=1) without the data
     seeds = harness.load_seeds(target)

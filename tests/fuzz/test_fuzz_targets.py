@@ -22,6 +22,7 @@ KNOWN = {
 
 @pytest.mark.parametrize("target", ["script", "scene", "world", "pipeline", "movie"])
 def test_fuzz_target(target: str) -> None:
+    pytest.importorskip("atheris", reason="the fuzz slice runs on atheris (the test extra; CPython on Linux)")
     st = run_slice(target, SLICE, seed=zlib.crc32(target.encode()) & 0x7FFFFFFF, extra=["--fresh"])
     print(f"\n{target}: {st['inputs']} inputs, {st['accepted']} accepted, {st['rejected']} rejected, cov {st['cov']}")
     assert st["inputs"] > len(TARGETS[target].seeds()) and st["cov"] > 0
