@@ -113,7 +113,8 @@ class Run:
 def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("target", choices=NAMES)
-    ap.add_argument("--seconds", type=float, default=60.0, help="wall time after the warm-up (default 60)")
+    ap.add_argument("--seconds", type=float, default=60.0,
+                    help="wall time of mutation, after the warm-up and the starting corpus (default 60)")
     ap.add_argument("--runs", type=int, default=-1, help="stop after this many inputs (default: no limit)")
     ap.add_argument("--seed", type=int, default=1, help="libFuzzer's -seed (default 1; printed for replay)")
     ap.add_argument("--mutator", choices=MUTATORS, default="both")
@@ -172,10 +173,22 @@ def main(argv: Optional[List[str]] = None) -> int:
             args.report.write_text(text + "\n")
         print(text, flush=True)
 
-    deadline = run.t0 + args.seconds
+    # the budget counts from libFuzzer's first mutant: the pass over the starting corpus
+    # (the seeds, and any grown corpus) is not fuzzing, and on a loaded machine a slow
+    # target's seeds alone could use a short slice up
+    clock = {"deadline": float("inf"), "started": False}
+
+    def start() -> None:
+        if not clock["started"]:
+            clock["started"] = True
+            run.t0 = time.monotonic()
+            clock["deadline"] = run.t0 + args.seconds
+
+    if args.mutator == "libfuzzer":          # no custom mutator to say when mutation starts
+        start()
 
     def one(data: bytes) -> None:
-        if time.monotonic() >= deadline or run.inputs == args.runs:
+        if time.monotonic() >= clock["deadline"] or run.inputs == args.runs:
             report()                        # libFuzzer's own exit skips Python's atexit
             sys.stdout.flush()
             os._exit(0)
@@ -211,6 +224,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     seed_bytes = [p.read_bytes() for p in seeds]
 
     def mutator(data: bytes, max_size: int, seed: int) -> bytes:
+        start()
         rng = random.Random(seed)
         if rng.random() < RESTART:
             data = rng.choice(seed_bytes)

@@ -19,6 +19,8 @@ from pathlib import Path
 from typing import Dict
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tests.conftest import real_file
 from fuzz import harness
@@ -162,3 +164,22 @@ def test_minimize_shrinks_to_the_trigger(monkeypatch: pytest.MonkeyPatch) -> Non
     data = b"line one\n" * 50 + b"xxBOOMxx\n" + b"tail\n" * 50
     sig = harness.check("bnc", data).signature
     assert harness.minimize("bnc", data, sig, seconds=20) == b"BOOM"
+
+
+_LINES = st.lists(st.sampled_from([b"bone a\n", b"{\n", b"}\n", b"children 1\n", b"\r\n", b"x", b""]), max_size=30)
+
+
+@settings(max_examples=300, deadline=None)
+@given(_LINES.map(b"".join), _LINES.map(b"".join))
+def test_recipe_ops_rebuild_the_input(seed: bytes, data: bytes) -> None:
+    """A failure kept as a recipe replays to the very input: the ops over the seed give it back."""
+    ops = harness.recipe_ops(seed, data)
+    assert harness.apply_ops(seed, ops)[0] == data
+    assert all(op[0] == "splice" for op in ops)
+
+
+def test_recipe_holds_only_the_edits() -> None:
+    seed = b"".join(b"line %d\n" % i for i in range(2000))
+    data = seed.replace(b"line 700\n", b"children 2147483648\n")
+    ops = harness.recipe_ops(seed, data)
+    assert len(ops) == 1 and bytes.fromhex(ops[0][3]) == b"children 2147483648\n"
