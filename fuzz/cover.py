@@ -212,6 +212,11 @@ def main(argv: Optional[List[str]] = None) -> int:
                                                "after_inputs": run.inputs,
                                                "hex": data.hex() if len(data) <= 2048 else None}
                 print(f"  FAIL {args.target}: {out.signature}: {out.detail[:200]}", file=sys.stderr, flush=True)
+                keep_dir = work / "failures"          # every target's first input per signature
+                keep_dir.mkdir(exist_ok=True)
+                kept = keep_dir / f"{harness._slug(out.signature)}.bin"
+                kept.write_bytes(data)
+                run.failures[out.signature]["file"] = str(kept)
                 if args.save and target.keep:
                     body, ext = data, None
                     if target.selector:

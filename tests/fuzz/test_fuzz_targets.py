@@ -17,6 +17,10 @@ KNOWN = {
     "OverflowError@movie.encode": "issue 27: outputs/movie.py (branch harden)",
     # a tiny fps makes ffmpeg write no file, and _mp4 reads it anyway
     "FileNotFoundError@movie._mp4": "issue 27: outputs/movie.py (branch harden)",
+    # a mesh whose faces are not triangles: reshape(-1, 3) raises ValueError
+    "ValueError@scene.read_mesh": "issue 27: motion/scene.py read_mesh (branch harden)",
+    # a 6 KB GLB made trimesh allocate 808 MB (a count taken from the file)
+    "memory@world.glb": "issue 27: world meshes through trimesh (branch harden)",
 }
 
 
