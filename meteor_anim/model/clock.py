@@ -7,7 +7,7 @@ so one call answers for every character at once, without a Python loop over char
 * :meth:`TimingTable.advance`: one game tick (sample time, current frame, new clock, loop snap
   and exit, end of pose), PoseStatus.UpdateAnimation2 / PlayNextKeyFrame;
 * :meth:`TimingTable.locate`: the one key locator (keys and interpolation weight at a clock
-  time); Timeline-style and bank-wide sampling both go through it;
+  time); per-pose (PoseTiming) and bank-wide sampling both go through it;
 * :meth:`TimingTable.frame_at`, :meth:`input_open`, :meth:`decide`, :meth:`attack_at`,
   :meth:`start_time`: the game's current frame and the window rules.
 

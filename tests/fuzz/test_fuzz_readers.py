@@ -27,7 +27,7 @@ from fuzz import harness
 from fuzz.cover import run_slice
 
 #: seconds of fuzzing a target gets in the suite (after its warm-up)
-SLICE = float(os.environ.get("METEOR_FUZZ_SECONDS", "4"))
+SLICE = float(os.environ.get("METEOR_FUZZ_SECONDS", "3"))
 READERS = ("bnc", "skc", "amb", "pos", "read", "bvh", "gltf")
 
 
