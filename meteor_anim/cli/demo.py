@@ -107,7 +107,8 @@ def _run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.P
         pos[:, :2] = 0.0                        # a camera that follows the character
         frames = render_sequence(ch, rot, trans, positions=pos, facing_deg=face,
                                  options=PreviewOptions(size=GIF_SIZE, yaw=90.0))
-        path = out / f"p{character}_walk_attack.gif"
+        # named for what it shows: without a playable attack (a game folder lacking character.amb) a walk
+        path = out / (f"p{character}_walk_attack.gif" if attack is not None else f"p{character}_walk.gif")
         data = gif_bytes(frames, GIF_FPS)
         atomic_write_bytes(path, data, overwrite=True)
         what = f"pose {walk} into {attack}" if attack is not None else f"pose {walk} (no playable attack)"
@@ -232,7 +233,8 @@ def run_demo_command(args: argparse.Namespace) -> int:
         raise MeteorError(f"{args.out}: a non-empty folder that holds no earlier demo (no demo.json); "
                           "choose another --out, or use --force to write into it")
     if args.folder is not None and not args.folder.is_dir():
-        raise MeteorError(f"{args.folder}: not a folder")
+        from ..model.folder import folder_error
+        raise folder_error(args.folder)
     r = run_demo(args.out, args.folder, 0, progress=lambda line: print(line, flush=True))
     for note in r.notes:
         print(f"note: {note}", file=sys.stderr)
