@@ -15,6 +15,10 @@ Spaces (``SPACES``):
 ``"unity"``
     The seed article's left-handed, Y-up convention: the *mirror* ``(x, y, z) -> (x, z, y)``,
     quaternions ``(w, x, y, z) -> (w, -x, -z, -y)``; scale :data:`DEFAULT_UNITY_SCALE` = 1.
+``"blender"``
+    The Blender add-on's scene (``meteor_anim.blender``): Blender is right-handed and Z up
+    like the files, so the axes stay; metres at the glTF scale (0.05 per game unit), which is
+    also what Blender's glTF importer makes of an export (its Y-up to Z-up turn undoes ours).
 
 Every space is ``p_space = s * A @ p_native`` for an orthogonal 3x3 ``A`` (the
 :func:`basis` from native) and a length scale ``s``.  Converting ``src -> dst`` therefore is
@@ -41,13 +45,14 @@ __all__ = ["SPACES", "DEFAULT_GLTF_SCALE", "DEFAULT_UNITY_SCALE", "DEFAULT_SCALE
            "length_factor", "convert_positions", "convert_directions", "convert_rotations", "convert_matrices",
            "convert_pose", "convert_triangles", "convert_mesh", "check_space"]
 
-SPACES: Tuple[str, ...] = ("native", "gltf", "unity")
+SPACES: Tuple[str, ...] = ("native", "gltf", "unity", "blender")
 
 #: metres per game unit for glTF: a standing character (~37 units) becomes ~1.85 m
 DEFAULT_GLTF_SCALE = 0.05
 #: Unity units per game unit (the article keeps game units)
 DEFAULT_UNITY_SCALE = 1.0
-DEFAULT_SCALES: Dict[str, float] = {"native": 1.0, "gltf": DEFAULT_GLTF_SCALE, "unity": DEFAULT_UNITY_SCALE}
+DEFAULT_SCALES: Dict[str, float] = {"native": 1.0, "gltf": DEFAULT_GLTF_SCALE, "unity": DEFAULT_UNITY_SCALE,
+                                    "blender": DEFAULT_GLTF_SCALE}
 
 # A: native -> space, p_space = s * A @ p_native
 _FROM_NATIVE: Dict[str, np.ndarray] = {
@@ -58,6 +63,7 @@ _FROM_NATIVE: Dict[str, np.ndarray] = {
     "unity": np.array([[1.0, 0.0, 0.0],
                        [0.0, 0.0, 1.0],
                        [0.0, 1.0, 0.0]]),   # (x, y, z) -> (x, z, y): a mirror
+    "blender": np.eye(3),                   # Z up, right-handed, like the files
 }
 
 ScaleArg = Union[None, float, Tuple[float, float], Sequence[float]]

@@ -29,7 +29,7 @@ from ..formats.pos import Pose, PosFile
 from ..model.clip import SOURCE_OWN, SOURCE_SHARED
 from ..model.skeleton import Skeleton
 from .retarget import BoneMapArg, map_joints, retarget
-from .source import read_source
+from .source import SampledRig, read_source
 from .table import carry as carry_table
 
 __all__ = ["ImportedAnimation", "import_animation", "import_files", "dummy_tags", "DEFAULT_FPS",
@@ -140,7 +140,10 @@ def _fps(fps: Any) -> int:
     return int(fps)
 
 
-def import_animation(skeleton: SkeletonArg, animation_file: Union[str, "os.PathLike[str]"], *,
+AnimationArg = Union[str, "os.PathLike[str]", SampledRig]
+
+
+def import_animation(skeleton: SkeletonArg, animation_file: AnimationArg, *,
                      animation: Union[None, int, str] = None, bone_map: BoneMapArg = None,
                      fps: int = DEFAULT_FPS, first_frame: int = 1, pose_id: int = 0, name: Optional[str] = None,
                      source: int = SOURCE_OWN, name_codec: str = "big5",
@@ -229,7 +232,7 @@ def _table_codec(table: PosFile) -> str:
     return "gbk" if gbk > big5 else "big5"
 
 
-def import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: Union[str, "os.PathLike[str]"],
+def import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: AnimationArg,
                  out_amb: Union[str, "os.PathLike[str]"], *, pos: Optional[Union[str, "os.PathLike[str]"]] = None,
                  pose_id: Optional[int] = None, name: Optional[str] = None,
                  animation: Union[None, int, str] = None, append_to: Optional[Union[str, "os.PathLike[str]"]] = None,

@@ -219,7 +219,7 @@ def retarget(skeleton: Skeleton, src: SourceMotion, jm: JointMap, unit_scale: Op
     height = max(_height(w0p[0]), 1e-9)
     mode = "rest"
     unit = unit_scale if unit_scale is not None else src.unit_scale
-    if src.format == "bvh":
+    if src.format in ("bvh", "blender"):     # the add-on's armature is the skeleton itself
         fit = _offsets_match(skeleton, src, jm, height)
         if fit is not None:
             mode = "local"

@@ -14,14 +14,14 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
 from ..errors import FormatError, MeteorError
 from .table import CarriedPose, read_entry, table_version
 
-__all__ = ["SourceMotion", "read_source", "MAX_SECONDS", "MAX_IMPORT_FRAMES", "ANIM_EXTENSIONS"]
+__all__ = ["SourceMotion", "SampledRig", "read_source", "MAX_SECONDS", "MAX_IMPORT_FRAMES", "ANIM_EXTENSIONS"]
 
 #: Longest animation imported (the game's longest move lasts a few seconds; a whole
 #: motion-capture session is not a move).
@@ -80,17 +80,40 @@ class SourceMotion:
         return int(len(self.times))
 
 
-def _frame_count(duration: float, fps: float, closed: bool, path: str) -> int:
+def _frame_count(duration: float, fps: float, closed: bool, path: str, rate: Optional[float] = None,
+                 warns: Optional[List[str]] = None) -> int:
     """Frames on the ``1/fps`` grid.  ``closed``: the last key is a pose of its own (frames
-    up to and including it); else the animation lasts ``duration`` (frames before it)."""
+    up to and including it); else the animation lasts ``duration`` (frames before it).
+
+    A closed animation whose last key falls between two frames of the grid (its keys are
+    ``rate`` per second, another rate: a Blender scene at 24 fps) gets the frame after it
+    too, holding the last key, so no part of it is dropped (89/30 s at 24 fps ends at
+    71/24 = 2.958 s: 90 frames, not 89), and ``warns`` says it was resampled."""
     if not (math.isfinite(duration) and duration >= 0):
         raise FormatError(f"animation duration {duration!r} is not a number of seconds", path)
     if duration > MAX_SECONDS:
         raise MeteorError(f"{path}: the animation lasts {duration:.1f} s; at most {MAX_SECONDS:g} s are imported")
     n = int(math.floor(duration * fps + _TIME_EPS)) + 1 if closed else max(1, int(math.ceil(duration * fps - _TIME_EPS)))
+    if closed:
+        up = int(math.ceil(duration * fps - _TIME_EPS)) + 1
+        if up > n:
+            if warns is not None:
+                at = f"its keys are {rate:g} per second" if rate is not None else "its keys are off the grid"
+                warns.append(f"{path}: the last key ({duration:.4f} s) falls between two frames at {fps:g} fps "
+                             f"({at}): resampled to {fps:g} fps, {up} frames, the last holding the last key")
+            n = up
     if n > MAX_IMPORT_FRAMES:
         raise MeteorError(f"{path}: {n} frames at {fps:g} fps; at most {MAX_IMPORT_FRAMES} are imported")
     return n
+
+
+def _key_rate(times: List[np.ndarray]) -> Optional[float]:
+    """Keys per second of the most-keyed channel (the median step), None with < 3 keys."""
+    best = max(times, key=len, default=None)
+    if best is None or len(best) < 3:
+        return None
+    step = float(np.median(np.diff(best)))
+    return 1.0 / step if step > 0 else None
 
 
 def _check_work(frames: int, joints: int, path: str) -> None:
@@ -175,7 +198,8 @@ def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int
         dur = _marker_duration(entry)
         # version 2: the export's last key is a pose of its own, at the key time of End;
         # version 1 held End one frame (a closing key at the duration, not a frame of its own)
-        n = _frame_count(an.end - start if dur is None else dur, fps, version != 1 or dur is None, str(path))
+        n = _frame_count(an.end - start if dur is None else dur, fps, version != 1 or dur is None, str(path),
+                         _key_rate([c.times for c in an.channels]), warns if dur is None else None)
         times = np.arange(n, dtype=np.float64) / fps
     _check_work(len(times), scene.num_nodes, str(path))
     rot, tr, sc, moves = G.sample_locals(scene, an, (start + times).tolist())
@@ -329,7 +353,8 @@ def _bvh_source(data: bytes, path: Path, fps: float, animation: Union[None, int,
     if carried is not None:
         times = carried.key_times        # the pose's keys, on the clip's frames (1/30 s apart)
     else:
-        n = _frame_count((count - 1) * ft, fps, True, str(path))   # frames up to and including the last
+        n = _frame_count((count - 1) * ft, fps, True, str(path),   # frames up to and including the last
+                         1.0 / ft if ft > 0 else None, warns)
         times = np.arange(n, dtype=np.float64) / fps
     n = len(times)
     _check_work(max(n, count), bv.num_joints, str(path))
@@ -379,10 +404,74 @@ def _root_of(parents: np.ndarray, k: int) -> int:
     return k
 
 
-def read_source(path: Union[str, "os.PathLike[str]"], fps: float, animation: Union[None, int, str] = None,
-                carry: bool = True) -> SourceMotion:
+# ---------------------------------------------------------------------------------------
+# a rig that samples itself (the Blender add-on's armature)
+# ---------------------------------------------------------------------------------------
+@dataclass(eq=False)
+class SampledRig:
+    """An animation that is not a file: a rig (the skeleton's nodes, native space, game
+    units) and a function giving its local pose at any times, e.g. an action of the
+    Blender add-on's armature evaluated by Blender.  ``rate``: the frames per second it was
+    made at (the scene's); another rate than the ``.amb``'s is resampled with a warning.
+    ``marker``/``table``: the pose entry and table it carries (the add-on keeps them on the
+    action as custom properties), read like an export's."""
+
+    path: str                       # what messages call it ("Blender action '20 walk'")
+    animation: str
+    names: List[str]
+    parents: np.ndarray
+    rest_rot: np.ndarray            # (J,4) native
+    rest_pos: np.ndarray            # (J,3) native, game units
+    duration: float                 # seconds from the first key to the last
+    rate: float
+    sample: Callable[[np.ndarray], Tuple[np.ndarray, np.ndarray]]   # times (F,) -> (F,J,4), (F,J,3)
+    marker: Optional[Dict[str, Any]] = None
+    table: Optional[Dict[str, Any]] = None
+
+
+def _sampled_source(rig: SampledRig, fps: float, carry: bool) -> SourceMotion:
+    warns: List[str] = []
+    entry = rig.marker if isinstance(rig.marker, dict) else None
+    where = f"{rig.animation}: {MARKER_PROPERTY}"
+    version = None if entry is None else table_version(rig.table, rig.path, where)
+    if not (math.isfinite(rig.rate) and rig.rate > 0):
+        raise MeteorError(f"{rig.path}: frame rate {rig.rate!r} is not a number of frames per second")
+    if abs(rig.rate - fps) > 1e-6 * fps:
+        warns.append(f"{rig.path}: the scene is at {rig.rate:g} fps, the game's clock at {fps:g}: "
+                     f"resampled to {fps:g} fps (no frame dropped)")
+    carried = _carried(entry, version, rig.table, fps, carry, rig.path, where, rig.duration, None, warns)
+    if carried is not None:
+        times = np.asarray(carried.key_times, np.float64)
+    else:
+        n = _frame_count(rig.duration, fps, True, rig.path, rig.rate, None)
+        times = np.arange(n, dtype=np.float64) / fps
+    j = len(rig.names)
+    _check_work(len(times), j, rig.path)
+    rot, pos = rig.sample(np.minimum(times, rig.duration))
+    rot, pos = np.asarray(rot, np.float64), np.asarray(pos, np.float64)
+    if rot.shape != (len(times), j, 4) or pos.shape != (len(times), j, 3):
+        raise MeteorError(f"{rig.path}: sampled {rot.shape}/{pos.shape}, expected ({len(times)}, {j}, 4/3)")
+    ok = np.isfinite(rot).all(axis=(1, 2)) & np.isfinite(pos).all(axis=(1, 2))
+    if not ok.all():
+        raise MeteorError(f"{rig.path}: the pose at {times[int(np.argmin(ok))]:.4f} s is not finite")
+    return SourceMotion(rig.path, "blender", rig.animation, list(rig.names), np.asarray(rig.parents, np.int64),
+                        np.asarray(rig.rest_rot, np.float64), np.asarray(rig.rest_pos, np.float64), np.ones(j),
+                        times, rot, pos, np.ones((len(times), j)), np.ones(j, bool), np.ones(j, bool), False,
+                        unit_scale=1.0, marker=entry, space="native", warnings=warns, table_version=version,
+                        carried=carried, marker_file=rig.path, marker_where=where)
+
+
+#: the custom property of a Blender action that holds its pose entry (JSON)
+MARKER_PROPERTY = "meteor_anim_pose"
+
+
+def read_source(path: Union[str, "os.PathLike[str]", SampledRig], fps: float,
+                animation: Union[None, int, str] = None, carry: bool = True) -> SourceMotion:
     """The chosen animation of a ``.glb``/``.gltf``/``.bvh`` file sampled at ``j / fps``, or,
-    when ``carry`` and the file is this project's export at that fps, at its pose's keys."""
+    when ``carry`` and the file is this project's export at that fps, at its pose's keys.
+    A :class:`SampledRig` is sampled the same way."""
+    if isinstance(path, SampledRig):
+        return _sampled_source(path, fps, carry)
     from ..formats import read_bytes
     p = Path(path)
     ext = p.suffix.lower()

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, List, Optional
+from typing import Callable, List, Optional, Tuple
 
 import numpy as np
 
@@ -45,6 +45,10 @@ class Mesh:
     triangle_materials: np.ndarray  # (T,) int32
     materials: List[MeshMaterial]
     _influences: Optional[SkinWeights] = field(default=None, repr=False)
+    #: the file's skins in merge order, (name, vertices, triangles, materials) each, and its
+    #: header lines: what a mesh sent back needs to be the same .skc (inputs.mesh)
+    skins: List[Tuple[str, int, int, int]] = field(default_factory=list)
+    header: List[str] = field(default_factory=list)
 
     @property
     def influences(self) -> SkinWeights:
@@ -111,4 +115,5 @@ def build_mesh(skc: SkcFile, skeleton: Skeleton, resolve_texture: Callable[[str]
     triangles = np.concatenate(tri).astype(np.int32)
     return Mesh(positions, vertex_normals(positions, triangles), np.concatenate(uv).astype(np.float32),
                 joints.astype(np.int32), influences.weights, triangles,
-                np.concatenate(tmat).astype(np.int32), mats, influences)
+                np.concatenate(tmat).astype(np.int32), mats, influences,
+                [(s.name, s.num_vertices, s.num_triangles, len(s.materials)) for s in skins], list(skc.header))

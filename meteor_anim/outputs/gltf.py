@@ -327,7 +327,15 @@ def _add_mesh(gltf: G.GLTF2, blob: _Blob, character: "Character", scale: float, 
     if not prims:
         warnings.append(f"character {character.number}: mesh has no triangles; no mesh written")
         return None
-    gltf.meshes.append(G.Mesh(name=f"p{character.number}", primitives=prims))
+    from ..formats.skc_json import material_to_dict, run_lengths
+    # what import-mesh needs to give back the same .skc: the whole material table (unused
+    # ones too), the skins, the header, and the triangles' material order (the primitives
+    # group them by material)
+    skc_extras = {"header": list(mesh.header), "materials": [material_to_dict(mm.material) for mm in mesh.materials],
+                  "skins": [{"name": n, "vertices": a, "triangles": b, "materials": c} for n, a, b, c in mesh.skins],
+                  "triangle_materials": run_lengths(tmat)}
+    gltf.meshes.append(G.Mesh(name=f"p{character.number}", primitives=prims,
+                              extras={"meteor_anim": {"skc": skc_extras}}))
     gltf.nodes.append(G.Node(name=f"p{character.number}_mesh", mesh=0))
     return len(gltf.nodes) - 1
 

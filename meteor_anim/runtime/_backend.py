@@ -54,7 +54,10 @@ _forced = False          # numba asked for explicitly: no numpy fallback for sma
 def _numba_installed() -> bool:
     if _numba_missing or os.environ.get("NUMBA_DISABLE_JIT", "0").strip() not in ("", "0"):
         return False
-    return importlib.util.find_spec("numba") is not None
+    try:    # a blocked import (sys.modules["numba"] = None, an import hook) counts as absent
+        return importlib.util.find_spec("numba") is not None
+    except (ImportError, ValueError):
+        return False
 
 
 def available_backends() -> Tuple[str, ...]:
