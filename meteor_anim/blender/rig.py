@@ -18,7 +18,6 @@ import numpy as np
 from .. import spaces
 from ..model.skeleton import Skeleton
 from ..runtime import quat
-from ..runtime.local_to_model import local_to_model
 
 __all__ = ["SPACE", "FIRST_FRAME", "scale_of", "rest_world", "bone_length", "basis_from_local",
            "local_from_basis", "continuous", "key_frames"]
@@ -35,10 +34,17 @@ def scale_of(scale: Optional[float] = None) -> float:
 
 def rest_world(skeleton: Skeleton, scale: Optional[float] = None) -> Tuple[np.ndarray, np.ndarray]:
     """(N,4) rotations and (N,3) positions (metres) of every node at rest, in Blender space."""
-    w = local_to_model(skeleton.parents, skeleton.rest_rotations.astype(np.float64)[None],
-                       skeleton.rest_translations.astype(np.float64)[None])
-    rot, pos = spaces.convert_pose(np.asarray(w.rot[0], np.float64), np.asarray(w.pos[0], np.float64),
-                                   "native", SPACE, scale)
+    n = skeleton.num_nodes
+    lr = skeleton.rest_rotations.astype(np.float64)
+    lt = skeleton.rest_translations.astype(np.float64)
+    wr, wp = np.empty((n, 4)), np.empty((n, 3))
+    for i, p in enumerate(skeleton.parents.tolist()):       # parents first (Skeleton's order)
+        if p < 0:
+            wr[i], wp[i] = lr[i], lt[i]
+        else:
+            wr[i] = quat.mul(wr[p], lr[i])
+            wp[i] = wp[p] + quat.rotate(wr[p], lt[i])
+    rot, pos = spaces.convert_pose(wr, wp, "native", SPACE, scale)
     return rot, pos
 
 

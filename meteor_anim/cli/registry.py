@@ -10,12 +10,12 @@ from __future__ import annotations
 import argparse
 
 from .. import __version__
-from . import demo, export, import_anim, info, poses, render, sample, simulate, view
+from . import blender_addon, demo, export, import_anim, import_mesh, info, poses, render, sample, simulate, view
 from .args import Parser
 
 __all__ = ["COMMANDS", "build_parser"]
 
-COMMANDS = (info, poses, sample, export, view, render, import_anim, simulate, demo)
+COMMANDS = (info, poses, sample, export, view, render, import_anim, simulate, demo, import_mesh, blender_addon)
 
 
 def build_parser() -> argparse.ArgumentParser:
