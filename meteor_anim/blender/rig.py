@@ -27,6 +27,12 @@ SPACE = "blender"
 FIRST_FRAME = 1
 
 
+def _rest_rot(skeleton: Skeleton) -> np.ndarray:
+    """Rest rotations as unit quaternions in float64 (float32 ones are unit to ~1e-7, and a
+    rotation by a quaternion a hair off unit length scales what it turns)."""
+    return np.asarray(quat.normalize(skeleton.rest_rotations.astype(np.float64)), np.float64)
+
+
 def scale_of(scale: Optional[float] = None) -> float:
     """Metres per game unit (default the glTF scale, 0.05)."""
     return spaces.length_factor("native", SPACE, scale)
@@ -35,7 +41,7 @@ def scale_of(scale: Optional[float] = None) -> float:
 def rest_world(skeleton: Skeleton, scale: Optional[float] = None) -> Tuple[np.ndarray, np.ndarray]:
     """(N,4) rotations and (N,3) positions (metres) of every node at rest, in Blender space."""
     n = skeleton.num_nodes
-    lr = skeleton.rest_rotations.astype(np.float64)
+    lr = _rest_rot(skeleton)
     lt = skeleton.rest_translations.astype(np.float64)
     wr, wp = np.empty((n, 4)), np.empty((n, 3))
     for i, p in enumerate(skeleton.parents.tolist()):       # parents first (Skeleton's order)
@@ -75,7 +81,7 @@ def basis_from_local(skeleton: Skeleton, rot: np.ndarray, trans: np.ndarray,
     """Pose-bone channels (rotation_quaternion (K,N,4) w x y z, location (K,N,3) metres)
     from local keys in native space (K,N,4)/(K,N,3)."""
     f = scale_of(scale)
-    rr = skeleton.rest_rotations.astype(np.float64)
+    rr = _rest_rot(skeleton)
     rt = skeleton.rest_translations.astype(np.float64)
     inv = quat.conj(rr)
     qb = quat.mul(np.broadcast_to(inv, rot.shape), np.asarray(rot, np.float64))
@@ -87,7 +93,7 @@ def local_from_basis(skeleton: Skeleton, qb: np.ndarray, tb: np.ndarray,
                      scale: Optional[float] = None) -> Tuple[np.ndarray, np.ndarray]:
     """The inverse of :func:`basis_from_local`: local (K,N,4)/(K,N,3) in native space."""
     f = scale_of(scale)
-    rr = np.broadcast_to(skeleton.rest_rotations.astype(np.float64), np.shape(qb))
+    rr = np.broadcast_to(_rest_rot(skeleton), np.shape(qb))
     rt = skeleton.rest_translations.astype(np.float64)
     q = np.asarray(quat.normalize(quat.mul(rr, np.asarray(qb, np.float64))), np.float64)
     t = np.asarray(quat.rotate(rr, np.asarray(tb, np.float64) / f), np.float64) + rt

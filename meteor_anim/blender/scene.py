@@ -94,7 +94,7 @@ def _armature(name: str, sk: Skeleton, scale: float) -> Any:
     rot, pos = rig.rest_world(sk, scale)
     length = rig.bone_length(sk, scale)
     bpy.ops.object.mode_set(mode="EDIT")
-    bones = []
+    bones: List[Any] = []
     for i, nm in enumerate(sk.names):
         eb = arm.edit_bones.new(nm)
         eb.head = (0.0, 0.0, 0.0)
@@ -250,7 +250,7 @@ def load_character_into_scene(filepath: str, character: int = -1, poses: str = "
     by_id = {e["id"]: e for e in table["poses"]}
     ad = arm.animation_data_create()
     first = None
-    last_frame = rig.FIRST_FRAME
+    last_frame = float(rig.FIRST_FRAME)
     for p in chosen:
         clip = ch.clip(p.id)
         qb, tb = rig.basis_from_local(sk, clip.rotations, clip.translations, scale)
@@ -373,9 +373,9 @@ def mesh_arrays(obj: Any, arm: Any, sk: Skeleton) -> MeshArrays:
     scale = rig.scale_of()
     rel = arm.matrix_world.inverted() @ obj.matrix_world
     v = len(me.vertices)
-    co = np.empty(v * 3)
-    me.vertices.foreach_get("co", co)
-    co = co.reshape(v, 3)
+    flat_co = np.empty(v * 3)
+    me.vertices.foreach_get("co", flat_co)
+    co = flat_co.reshape(v, 3)
     m = np.array(rel)
     co = co @ m[:3, :3].T + m[:3, 3]
     me.calc_loop_triangles()
@@ -389,9 +389,9 @@ def mesh_arrays(obj: Any, arm: Any, sk: Skeleton) -> MeshArrays:
     loop_vert = np.empty(len(me.loops), np.int32)
     me.loops.foreach_get("vertex_index", loop_vert)
     if me.uv_layers.active is not None:
-        uvl = np.empty(len(me.loops) * 2)
-        me.uv_layers.active.data.foreach_get("uv", uvl)
-        uvl = uvl.reshape(-1, 2)
+        flat = np.empty(len(me.loops) * 2)
+        me.uv_layers.active.data.foreach_get("uv", flat)
+        uvl = flat.reshape(-1, 2)
     else:
         uvl = np.zeros((len(me.loops), 2))
     # one .skc vertex per (Blender vertex, UV), in Blender's vertex order (a seam's copies

@@ -30,7 +30,7 @@ def register(sub: Any) -> None:
 
 
 def run_import_mesh(args: argparse.Namespace) -> int:
-    from ..inputs.mesh import import_mesh_files
+    from ..inputs.gltf_mesh import import_mesh_files
     r = import_mesh_files(args.skeleton, args.model, args.out, force=args.force, max_influences=args.max_influences)
     for n in r["notes"]:
         print(f"meteor-anim: note: {n}", file=sys.stderr)

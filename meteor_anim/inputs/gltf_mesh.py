@@ -18,15 +18,15 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
-from ..errors import FormatError, MeteorError
+from ..errors import FormatError, MeteorError, OutputError
 from ..formats.skc import Material
 from ..formats.skc_json import from_run_lengths, material_from_dict
 from ..model.skeleton import Skeleton
 from . import gltf as G
-from .mesh import MeshArrays, SkinLayout
+from .mesh import GAME_MAX_INFLUENCES, MeshArrays, SkinLayout, build_skc
 from .retarget import normalize_name
 
-__all__ = ["read_gltf_mesh", "MAX_MESH_VERTICES"]
+__all__ = ["read_gltf_mesh", "import_mesh_files", "MAX_MESH_VERTICES"]
 
 #: most vertices (and triangles) read: the game's meshes have ~1,300; a million bounds memory
 MAX_MESH_VERTICES = 1_000_000
@@ -331,3 +331,33 @@ def _plain_material(raw: Dict[str, Any], gm: Dict[str, Any]) -> Material:
     alpha = gm.get("alphaMode") in ("MASK", "BLEND")
     return Material(tex, diffuse=diffuse, opacity=opacity, option="ALPHA" if alpha else "NONE",  # type: ignore[arg-type]
                     two_side=bool(gm.get("doubleSided", False)))
+
+
+def import_mesh_files(skeleton_path: Union[str, "os.PathLike[str]"], mesh_file: Union[str, "os.PathLike[str]"],
+                      out: Union[str, "os.PathLike[str]"], *, force: bool = False,
+                      max_influences: int = GAME_MAX_INFLUENCES) -> Dict[str, Any]:
+    """``meteor-anim import-mesh``: the skinned mesh of ``mesh_file`` (glTF/GLB) as the
+    ``.skc`` ``out`` for the skeleton ``skeleton_path``; returns the summary."""
+    from .. import _atomic, formats
+    from ..formats import skc as skc_mod
+    out = Path(out)
+    if out.suffix.lower() != ".skc":
+        raise MeteorError(f"{out}: the output must be a .skc file")
+    if out.exists() and not force:
+        raise OutputError(f"{out} exists; pass --force to replace it")
+    if Path(skeleton_path).suffix.lower() != ".bnc":
+        raise MeteorError(f"{skeleton_path}: the skeleton must be a .bnc file")
+    sk = Skeleton.from_bnc(formats.read(skeleton_path))
+    arrays = read_gltf_mesh(mesh_file, sk)
+    skc, notes = build_skc(sk, arrays, max_influences=max_influences, where=str(mesh_file))
+    data = skc_mod.serialize(skc)
+    back = skc_mod.parse(data, out, num_bones=sk.num_bones)      # what is written reads back
+    if not out.parent.is_dir() and str(out.parent):
+        raise OutputError(f"{out}: cannot write: folder {out.parent} does not exist")
+    _atomic.atomic_write_bytes(out, data, overwrite=force)
+    return {"skc": str(out), "skins": len(back.skins), "vertices": sum(s.num_vertices for s in back.skins),
+            "triangles": sum(s.num_triangles for s in back.skins),
+            "materials": sum(len(s.materials) for s in back.skins),
+            "max_influences": max((s.max_influences for s in back.skins), default=0),
+            "textures": sorted({m.texture for s in back.skins for m in s.materials if m.has_texture}),
+            "notes": notes}

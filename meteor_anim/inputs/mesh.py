@@ -8,8 +8,8 @@ weight).  The ``.skc`` stores no normals; the game and this project compute them
 the triangles.  Values are rounded to the file's decimals when they are that close to them
 (a GLB keeps float32), so an exported mesh comes back as the numbers it was.
 
-:func:`import_mesh_files` is ``meteor-anim import-mesh``: it reads the mesh
-(:mod:`.gltf_mesh`), builds the ``.skc``, checks it reads back and writes it atomically.
+``meteor-anim import-mesh`` is :func:`.gltf_mesh.import_mesh_files`: it reads the mesh,
+builds the ``.skc`` here, checks it reads back and writes it atomically.
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ from ..formats.skc import MAX_INFLUENCES, Material, SkcFile, Skin
 from ..formats.skc_json import material_from_dict, material_to_dict
 from ..model.skeleton import Skeleton
 
-__all__ = ["GAME_MAX_INFLUENCES", "MeshArrays", "SkinLayout", "build_skc", "import_mesh_files",
+__all__ = ["GAME_MAX_INFLUENCES", "MeshArrays", "SkinLayout", "build_skc",
            "material_from_dict", "material_to_dict"]
 
 #: The most influences a vertex of the game's meshes has: "Influence counts up to 5 per
@@ -185,34 +185,3 @@ def build_skc(skeleton: Skeleton, mesh: MeshArrays, *, max_influences: int = GAM
         v0, t0, m0 = v0 + s.vertices, t0 + s.triangles, m0 + s.materials
     header = DEFAULT_HEADER if mesh.header is None else list(mesh.header)
     return SkcFile(skins, header=header), notes
-
-
-def import_mesh_files(skeleton_path: Union[str, "os.PathLike[str]"], mesh_file: Union[str, "os.PathLike[str]"],
-                      out: Union[str, "os.PathLike[str]"], *, force: bool = False,
-                      max_influences: int = GAME_MAX_INFLUENCES) -> Dict[str, Any]:
-    """``meteor-anim import-mesh``: the skinned mesh of ``mesh_file`` (glTF/GLB) as the
-    ``.skc`` ``out`` for the skeleton ``skeleton_path``; returns the summary."""
-    from .. import _atomic, formats
-    from ..formats import skc as skc_mod
-    from .gltf_mesh import read_gltf_mesh
-    out = Path(out)
-    if out.suffix.lower() != ".skc":
-        raise MeteorError(f"{out}: the output must be a .skc file")
-    if out.exists() and not force:
-        raise OutputError(f"{out} exists; pass --force to replace it")
-    if Path(skeleton_path).suffix.lower() != ".bnc":
-        raise MeteorError(f"{skeleton_path}: the skeleton must be a .bnc file")
-    sk = Skeleton.from_bnc(formats.read(skeleton_path))
-    arrays = read_gltf_mesh(mesh_file, sk)
-    skc, notes = build_skc(sk, arrays, max_influences=max_influences, where=str(mesh_file))
-    data = skc_mod.serialize(skc)
-    back = skc_mod.parse(data, out, num_bones=sk.num_bones)      # what is written reads back
-    if not out.parent.is_dir() and str(out.parent):
-        raise OutputError(f"{out}: cannot write: folder {out.parent} does not exist")
-    _atomic.atomic_write_bytes(out, data, overwrite=force)
-    return {"skc": str(out), "skins": len(back.skins), "vertices": sum(s.num_vertices for s in back.skins),
-            "triangles": sum(s.num_triangles for s in back.skins),
-            "materials": sum(len(s.materials) for s in back.skins),
-            "max_influences": max((s.max_influences for s in back.skins), default=0),
-            "textures": sorted({m.texture for s in back.skins for m in s.materials if m.has_texture}),
-            "notes": notes}

@@ -1,0 +1,107 @@
+"""The add-on in Blender 4.2 run as a Python module (the ``bpy`` package, ``pip install
+-e '.[blender]'``): the zip built by ``meteor-anim blender-addon`` installed the way a user
+does (``extensions.package_install_files``), with numba and Pillow absent as in Blender's
+Python, then P0 and P1 imported, moves and the mesh exported back (``_scenarios.py``, one
+Blender process for all of it, ~5 s)."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from meteor_anim.blender.build import build_addon
+
+HERE = Path(__file__).resolve().parent
+HAVE_BPY = importlib.util.find_spec("bpy") is not None
+pytestmark = pytest.mark.skipif(not HAVE_BPY, reason="bpy (Blender as a Python module) is not installed: "
+                                                     "pip install -e '.[blender]' (Python 3.11)")
+
+
+@pytest.fixture(scope="module")
+def blender(data_dir: Path, tmp_path_factory) -> dict:
+    tmp = tmp_path_factory.mktemp("blender")
+    zip_path = tmp / "meteor_blade.zip"
+    build_addon(zip_path)
+    work = tmp / "work"
+    work.mkdir()
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp / "user"))
+    r = subprocess.run([sys.executable, str(HERE / "_scenarios.py"), str(zip_path), str(data_dir), str(work)],
+                       capture_output=True, text=True, timeout=600, env=env)
+    line = next((ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")), None)
+    assert line is not None, (r.returncode, r.stdout[-2000:], r.stderr[-2000:])
+    out = json.loads(line[7:])
+    assert "crash" not in out, out["crash"]
+    out["work"] = str(work)
+    out["log"] = r.stdout
+    return out
+
+
+def test_the_zip_installs_and_runs_without_numba_or_pillow(blender):
+    assert blender["installed"] == ["FINISHED"]
+    assert blender["library_from_zip"]           # the vendored copy, not this checkout
+    assert blender["backend"] == "numpy"
+    assert not blender["numba_imported"] and not blender["pil_imported"]
+
+
+@pytest.mark.parametrize("n", [0, 1])
+def test_import_matches_the_library_bone_for_bone(blender, n):
+    r = blender[f"p{n}"]
+    assert r["fps"] == 30 and r["bones"] == 36
+    assert r["actions"] == r["nla_tracks"] >= 9
+    assert r["checked"] >= 20
+    assert r["worst_m"] < 1e-4, r["worst_m"]      # world positions against play.character.sample_world
+    assert r["meshes"] == 1 and r["images"] == 2
+    assert "20 異常狀態" in r["names"]                # <id> <name>, the Chinese name readable
+    props = r["pose_props"]
+    assert props["Start"] <= props["End"]
+
+
+def test_import_marks_loops_and_cutouts(blender):
+    marks = blender["p1"]["markers"]
+    assert "loop start" in marks["140"] and "loop end" in marks["140"]
+    assert blender["p0"]["cutout"]                 # p0's ALPHA materials: alpha > 0.5
+
+
+def test_import_reports_unplayable_poses(blender):
+    assert "poses are not playable" in blender["log"] and "need character.amb, not found" in blender["log"]
+
+
+@pytest.mark.parametrize("pid", ["0", "140"])
+def test_an_action_goes_back_as_the_same_frames(blender, pid):
+    e = blender["export"][pid]
+    assert e["frames"] == e["orig_frames"]
+    assert e["rot"] < 1e-4 and e["root"] < 1e-4 and e["dummy"] < 1e-4
+    assert e["segments"]
+    assert e["loop"] == e["loop_shifted"]          # the table moved onto the new frame numbers
+
+
+def test_a_24_fps_scene_is_resampled_with_a_warning(blender):
+    r = blender["fps24"]
+    assert "the scene is at 24 fps" in r["log"] and "resampled to 30 fps" in r["log"]
+    assert r["frames"] == r["orig_frames"] == 91   # none dropped
+    assert r["rot"] < 1e-4
+
+
+def test_bad_input_is_one_line_and_writes_nothing(blender):
+    bad = blender["bad"]
+    assert "no characters found" in bad["no_characters"]
+    assert "no p1.bnc skeleton" in bad["no_skeleton"]
+    assert "another skeleton" in bad["other_skeleton"]
+    assert "bones missing from the armature" in bad["bones_missing"]
+    assert all("\n" not in v for k, v in bad.items() if isinstance(v, str))
+    assert bad["unchanged"]
+
+
+def test_the_mesh_goes_back_as_the_same_skc(blender):
+    m = blender["mesh"]
+    assert m["skins"] == [1, 1] and m["vertices"][0] == m["vertices"][1]
+    assert m["pos"] <= 1e-5 and m["uv"] <= 1e-5
+    assert m["triangles"] and m["tri_materials"] and m["bones"] and m["weights"] <= 1e-5 + 1e-12
+    assert m["materials"] and m["header"] and m["name"]
+    from meteor_anim.cli.main import main
+    assert main(["info", str(Path(blender["work"]) / "p0_back.skc")]) == 0
