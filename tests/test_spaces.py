@@ -38,8 +38,8 @@ def test_documented_formulas():
 
 
 def test_unknown_space_names_the_valid_ones():
-    with pytest.raises(ValueError, match="native, gltf, unity"):
-        spaces.convert_positions(np.zeros(3), "native", "blender")
+    with pytest.raises(ValueError, match="native, gltf, unity, blender"):
+        spaces.convert_positions(np.zeros(3), "native", "maya")
     with pytest.raises(ValueError, match="valid"):
         spaces.basis("maya", "native")
 
@@ -162,3 +162,13 @@ def test_matrix_conversion_handles_general_affine():
         # transforming converted points = converting transformed points (homogeneous)
         conv_pts = np.c_[spaces.convert_positions(pts[:, :3], "native", dst, 0.5), np.ones(5)]
         assert np.allclose(conv_pts @ mc.T, (pts @ m.T) @ s.T)
+
+
+def test_blender_space_is_blenders_gltf_import_of_an_export():
+    """The add-on's space: the files' axes in metres; Blender's glTF importer turns glTF's
+    (x, y, z) into (x, -z, y), which is what native -> gltf -> blender gives."""
+    p = np.array([[1.0, 2.0, 3.0]])
+    assert np.allclose(spaces.convert_positions(p, "native", "blender"), p * 0.05)
+    g = spaces.convert_positions(p, "native", "gltf")
+    assert np.allclose(spaces.convert_positions(g, "gltf", "blender", (0.05, 0.05)), g[:, [0, 2, 1]] * [1, -1, 1])
+    assert not spaces.flips_handedness("native", "blender")

@@ -86,7 +86,8 @@ def _frame_count(duration: float, fps: float, closed: bool, path: str, rate: Opt
     up to and including it); else the animation lasts ``duration`` (frames before it).
 
     A closed animation whose last key falls between two frames of the grid (its keys are
-    ``rate`` per second, another rate: a Blender scene at 24 fps) gets the frame after it
+    ``rate`` per second, another rate: a Blender scene at 24 fps; 0: unknown; None: the
+    duration is a recorded one, not the last key's) gets the frame after it
     too, holding the last key, so no part of it is dropped (89/30 s at 24 fps ends at
     71/24 = 2.958 s: 90 frames, not 89), and ``warns`` says it was resampled."""
     if not (math.isfinite(duration) and duration >= 0):
@@ -94,11 +95,11 @@ def _frame_count(duration: float, fps: float, closed: bool, path: str, rate: Opt
     if duration > MAX_SECONDS:
         raise MeteorError(f"{path}: the animation lasts {duration:.1f} s; at most {MAX_SECONDS:g} s are imported")
     n = int(math.floor(duration * fps + _TIME_EPS)) + 1 if closed else max(1, int(math.ceil(duration * fps - _TIME_EPS)))
-    if closed:
+    if closed and rate is not None:       # the duration is the file's last key, not a recorded one
         up = int(math.ceil(duration * fps - _TIME_EPS)) + 1
         if up > n:
             if warns is not None:
-                at = f"its keys are {rate:g} per second" if rate is not None else "its keys are off the grid"
+                at = f"its keys are {rate:g} per second" if rate > 0 else "its keys are off the grid"
                 warns.append(f"{path}: the last key ({duration:.4f} s) falls between two frames at {fps:g} fps "
                              f"({at}): resampled to {fps:g} fps, {up} frames, the last holding the last key")
             n = up
@@ -199,7 +200,7 @@ def _gltf_source(data: bytes, path: Path, fps: float, animation: Union[None, int
         # version 2: the export's last key is a pose of its own, at the key time of End;
         # version 1 held End one frame (a closing key at the duration, not a frame of its own)
         n = _frame_count(an.end - start if dur is None else dur, fps, version != 1 or dur is None, str(path),
-                         _key_rate([c.times for c in an.channels]), warns if dur is None else None)
+                         (_key_rate([c.times for c in an.channels]) or 0.0) if dur is None else None, warns)
         times = np.arange(n, dtype=np.float64) / fps
     _check_work(len(times), scene.num_nodes, str(path))
     rot, tr, sc, moves = G.sample_locals(scene, an, (start + times).tolist())
