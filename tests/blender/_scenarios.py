@@ -159,6 +159,20 @@ def main() -> None:
                                         - 1).max()) if len(idx) == len(oidx) else None,
                     "log": buf.getvalue()}
     bpy.context.scene.render.fps = 30
+    # ---- the path: an export through Blender's own glTF importer and exporter in a
+    # 24 fps scene (its last key lands between two 30 fps frames); import-anim runs outside
+    glb = WORK / "p1_pose0.glb"
+    if glb.exists():
+        fresh()
+        bpy.context.scene.render.fps = 24
+        bpy.ops.import_scene.gltf(filepath=str(glb))
+        OUT["gltf24_range"] = list(bpy.data.actions[0].frame_range)
+        bpy.ops.export_scene.gltf(filepath=str(WORK / "blender24.glb"), export_format="GLB")
+        bpy.context.scene.render.fps = 30
+        fresh()
+        bpy.ops.import_scene.meteor_blade(filepath=str(chars / "P1.pos"), poses="0")
+        arm = bpy.data.objects["p1"]
+        act = bpy.data.actions[0]
     # ---- bad inputs: one line, nothing written
     bad = {}
     bad["no_characters"] = op_error(bpy.ops.import_scene.meteor_blade, filepath=str(WORK))
@@ -195,6 +209,18 @@ def main() -> None:
     from bl_ext.user_default.meteor_blade.meteor_anim.formats.skc import _used_influences
     ab, aw = _used_influences(sa)
     bb, bw = _used_influences(sb)
+    # an edited mesh: a vertex weighted to 7 bones; written with 5, a note says so
+    mesh = bpy.data.objects["p0_mesh"]
+    for g in list(mesh.vertex_groups)[:7]:
+        g.add([0], 0.2, "REPLACE")
+    import io
+    import contextlib
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        bpy.ops.export_mesh.meteor_blade(filepath=str(WORK / "p0_edited.skc"))
+    ed = formats.read(WORK / "p0_edited.skc").skins[0]
+    OUT["mesh_edited"] = {"log": buf.getvalue(), "max_influences": ed.max_influences,
+                          "sum": float(ed.influence_weights[0].sum())}
     OUT["mesh"] = {"skins": [len(a.skins), len(b.skins)], "vertices": [sa.num_vertices, sb.num_vertices],
                    "pos": float(np.abs(sa.vertices - sb.vertices).max()) if sa.num_vertices == sb.num_vertices else None,
                    "uv": float(np.abs(sa.uvs - sb.uvs).max()) if sa.num_vertices == sb.num_vertices else None,

@@ -29,6 +29,9 @@ def blender(data_dir: Path, tmp_path_factory) -> dict:
     build_addon(zip_path)
     work = tmp / "work"
     work.mkdir()
+    from meteor_anim.cli.main import main
+    assert main(["export", str(data_dir), "-c", "1", "--poses", "0", "-o", str(tmp / "glb"), "-q"]) == 0
+    (tmp / "glb" / "p1.glb").rename(work / "p1_pose0.glb")
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp / "user"))
     r = subprocess.run([sys.executable, str(HERE / "_scenarios.py"), str(zip_path), str(data_dir), str(work)],
                        capture_output=True, text=True, timeout=600, env=env)
@@ -105,3 +108,22 @@ def test_the_mesh_goes_back_as_the_same_skc(blender):
     assert m["materials"] and m["header"] and m["name"]
     from meteor_anim.cli.main import main
     assert main(["info", str(Path(blender["work"]) / "p0_back.skc")]) == 0
+
+
+def test_a_glb_through_blender_at_24_fps_keeps_every_frame(blender, chars_dir, tmp_path, capsys):
+    """The issue's 90 -> 89: pose 0 of P1 (65 frames, 64/30 s) through Blender's glTF importer
+    and exporter in a 24 fps scene ends at 51/24 s = 2.125 s, between two 30 fps frames; it
+    came back as 64 frames in silence, now as 65 with a warning."""
+    from meteor_anim.cli.main import main
+    assert blender["gltf24_range"][1] == pytest.approx(64 / 30 * 24, abs=1e-3)
+    glb = Path(blender["work"]) / "blender24.glb"
+    assert main(["import-anim", str(chars_dir / "P1.bnc"), str(glb), "-o", str(tmp_path / "x.amb")]) == 0
+    out, err = capsys.readouterr()
+    assert "65 frames at 30 fps" in out
+    assert "falls between two frames at 30 fps (its keys are 24 per second)" in err
+
+
+def test_an_edited_mesh_keeps_the_games_influences(blender):
+    m = blender["mesh_edited"]
+    assert m["max_influences"] == 5 and abs(m["sum"] - 1) < 1e-9
+    assert "more than 5 influences" in m["log"] and "renormalised" in m["log"]
