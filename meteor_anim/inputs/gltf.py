@@ -312,10 +312,10 @@ class _Buffers:
         if getattr(a, "sparse", None) is not None:
             raise FormatError(f"{where}: sparse accessors are not read", self.path)
         ctype = getattr(a, "componentType", None)
-        if ctype not in _CTYPES:
+        if not isinstance(ctype, int) or ctype not in _CTYPES:
             raise FormatError(f"{where}: componentType {str(ctype)[:20]} is not one of glTF's", self.path)
         atype = getattr(a, "type", None)
-        if atype not in _NCOMP:
+        if not isinstance(atype, str) or atype not in _NCOMP:
             raise FormatError(f"{where}: type {str(atype)[:20]!r} is not one of glTF's", self.path)
         k = _NCOMP[atype]
         count = _int(getattr(a, "count", None), f"{where} count", 1, MAX_KEYS, self.path)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import os
-import warnings
+import re
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple, Union
 
@@ -26,10 +26,36 @@ from . import gltf as G
 from .mesh import GAME_MAX_INFLUENCES, MeshArrays, SkinLayout, build_skc
 from .retarget import normalize_name
 
+#: a skin name as the .skc writes it: one word of printable bytes
+_NAME = re.compile(r"^[^\x00-\x20\x7f-\xff{}]+$")
+
 __all__ = ["read_gltf_mesh", "import_mesh_files", "MAX_MESH_VERTICES"]
 
 #: most vertices (and triangles) read: the game's meshes have ~1,300; a million bounds memory
 MAX_MESH_VERTICES = 1_000_000
+
+
+class _Obj:
+    """A JSON object read by attribute (a missing key is None), as _Buffers reads
+    pygltflib's objects; building pygltflib's for every accessor costs ~1 s a GLB."""
+
+    def __init__(self, d: Any) -> None:
+        self.__dict__.update({str(k): v for k, v in d.items()} if isinstance(d, dict) else {})
+
+    def __getattr__(self, name: str) -> Any:
+        return None
+
+
+class _Doc:
+    def __init__(self, raw: Dict[str, Any]) -> None:
+        self.buffers = [_Obj(b) for b in _l(raw.get("buffers"))]
+        self.bufferViews = [_Obj(b) for b in _l(raw.get("bufferViews"))]
+        self.accessors = [_Obj(b) for b in _l(raw.get("accessors"))]
+
+
+def _marker(extras: Any) -> Optional[Dict[str, Any]]:
+    m = _d(extras).get(G.MARKER)
+    return m if isinstance(m, dict) and m.get("schema") == G.SCHEMA else None
 
 
 def _d(v: Any) -> Dict[str, Any]:
@@ -86,8 +112,16 @@ def read_gltf_mesh(path: Union[str, "os.PathLike[str]"], skeleton: Skeleton) -> 
         raise MeteorError(f"{p}: a mesh is read from a .glb or .gltf file")
     data = read_bytes(p, G.MAX_GLTF_BYTES)
     where = str(p)
-    scene = G.parse(data, where, base_dir=p.parent, select=lambda names: [])
     raw, blob = _raw(data, where)
+    # the node tree through the animation reader's checked parse, handed only what it needs
+    # (the export's pose table in extras is 500 poses of JSON; its scale is all we read)
+    head: Dict[str, Any] = {k: raw[k] for k in ("asset", "nodes") if k in raw}
+    marker = _marker(raw.get("extras")) or next(
+        (m for m in (_marker(_d(x).get("extras")) for x in _l(raw.get("scenes"))) if m), None)
+    if marker is not None:
+        head["extras"] = {G.MARKER: {"schema": G.SCHEMA, "scale": marker.get("scale")}}
+    head["skins"] = [{"joints": _d(sk).get("joints")} for sk in _l(raw.get("skins"))]
+    scene = G.parse(json.dumps(head).encode(), where, select=lambda names: [])
     nodes = _l(raw.get("nodes"))
     meshes = _l(raw.get("meshes"))
     skins = _l(raw.get("skins"))
@@ -107,14 +141,7 @@ def read_gltf_mesh(path: Union[str, "os.PathLike[str]"], skeleton: Skeleton) -> 
     if not isinstance(joints_nodes, list) or not joints_nodes:
         raise FormatError(f"skin {s_i} has no joints", where)
     jn = np.array([G._int(j, f"skin {s_i} joint", 0, scene.num_nodes - 1, where) for j in joints_nodes], np.int64)
-    import pygltflib
-    part = {k: raw[k] for k in ("asset", "buffers", "bufferViews", "accessors") if k in raw}
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            doc = pygltflib.GLTF2.from_dict(part, infer_missing=True)
-    except Exception as e:
-        raise FormatError(f"not a glTF document: {type(e).__name__}: {str(e)[:200]}", where) from None
+    doc = _Doc(raw)        # the buffers, views and accessors _Buffers reads, as attributes
     n_acc = len(raw.get("accessors") or [])
     bufs = G._Buffers(doc, blob, where, p.parent, list(range(n_acc)))
     ibm = np.tile(np.eye(4), (len(jn), 1, 1))
@@ -150,6 +177,11 @@ def read_gltf_mesh(path: Union[str, "os.PathLike[str]"], skeleton: Skeleton) -> 
         at = pr["attributes"]
         if "POSITION" not in at or "JOINTS_0" not in at or "WEIGHTS_0" not in at:
             raise FormatError(f"{pw} lacks POSITION, JOINTS_0 or WEIGHTS_0 (not a skinned mesh)", where)
+        for a in ("POSITION", "TEXCOORD_0", "JOINTS_0", "WEIGHTS_0", "JOINTS_1", "WEIGHTS_1"):
+            if a in at:
+                G._int(at[a], f"{pw} attribute {a}", 0, max(n_acc - 1, 0), where)
+        if ("JOINTS_1" in at) != ("WEIGHTS_1" in at):
+            raise FormatError(f"{pw}: JOINTS_1 and WEIGHTS_1 come together", where)
         key = tuple(at.get(a) for a in ("POSITION", "TEXCOORD_0", "JOINTS_0", "WEIGHTS_0", "JOINTS_1", "WEIGHTS_1"))
         if key not in groups:
             pos, _ = bufs.accessor(at["POSITION"], f"{pw} POSITION")
@@ -173,8 +205,9 @@ def read_gltf_mesh(path: Union[str, "os.PathLike[str]"], skeleton: Skeleton) -> 
                 ww, norm = bufs.accessor(at[f"WEIGHTS_{s}"], f"{pw} WEIGHTS_{s}")
                 if jj.shape != (v, 4) or ww.shape != (v, 4):
                     raise FormatError(f"{pw} JOINTS_{s}/WEIGHTS_{s}: expected ({v}, 4) each", where)
-                if norm:
-                    ww = ww / float(ww.max() if ww.max() > 1 else 1.0) if ww.max() > 1 else ww
+                if norm:        # normalized UNSIGNED_BYTE / UNSIGNED_SHORT weights
+                    ct = _d(_l(raw.get("accessors"))[at[f"WEIGHTS_{s}"]]).get("componentType")
+                    ww = ww / {5121: 255.0, 5123: 65535.0}.get(ct if isinstance(ct, int) else 0, 1.0)
                 if (jj < 0).any() or (jj >= len(jn)).any() or (jj != np.round(jj)).any():
                     raise FormatError(f"{pw} JOINTS_{s}: an index outside the skin's {len(jn)} joints", where)
                 js.append(jj.astype(np.int64))
@@ -265,7 +298,9 @@ def _materials(raw: Dict[str, Any], mesh: Dict[str, Any], m_i: int, mat_of_prim:
     gmats = _l(raw.get("materials"))
     if isinstance(skc, dict):
         w = f"{where}: meshes[{m_i}].extras.{G.MARKER}.skc"
-        table = [material_from_dict(d, f"{w}.materials[{i}]") for i, d in enumerate(skc.get("materials") or [])]
+        if not isinstance(skc.get("materials"), list):
+            raise FormatError(f"{w}.materials: expected a list of materials")
+        table = [material_from_dict(d, f"{w}.materials[{i}]") for i, d in enumerate(skc["materials"])]
         tmat = from_run_lengths(skc.get("triangle_materials"), f"{w}.triangle_materials", len(tri))
         counts = np.bincount(tmat, minlength=len(table)) if len(tmat) else np.zeros(0, np.int64)
         used = [m for m in range(len(counts)) if counts[m]]
@@ -275,14 +310,20 @@ def _materials(raw: Dict[str, Any], mesh: Dict[str, Any], m_i: int, mat_of_prim:
         if fits:
             layout = None
             sk = skc.get("skins")
-            if isinstance(sk, list) and sk and all(isinstance(s, dict) for s in sk):
-                try:
-                    layout = [SkinLayout(str(s["name"]), int(s["vertices"]), int(s["triangles"]), int(s["materials"]))
-                              for s in sk]
-                except (KeyError, TypeError, ValueError):
-                    raise FormatError(f"{w}.skins: each needs name, vertices, triangles, materials") from None
+            if isinstance(sk, list) and sk:
+                ok = all(isinstance(s, dict) and isinstance(s.get("name"), str) and _NAME.match(s["name"])
+                         and all(isinstance(s.get(k), int) and not isinstance(s.get(k), bool) and s[k] >= 0
+                                 for k in ("vertices", "triangles", "materials")) for s in sk)
+                if not ok:
+                    raise FormatError(f"{w}.skins: each needs a name (one word) and vertices, triangles and "
+                                      "materials counts")
+                layout = [SkinLayout(s["name"], s["vertices"], s["triangles"], s["materials"]) for s in sk]
             hd = skc.get("header")
-            header = [str(h) for h in hd] if isinstance(hd, list) else None
+            header = None
+            if isinstance(hd, list) and all(isinstance(h, str) and (not h.strip() or h.lstrip().startswith("#"))
+                                            and "\n" not in h and "\r" not in h and all(ord(c) < 256 for c in h)
+                                            for h in hd):
+                header = list(hd)
             return table, tmat, layout, header
         notes.append(f"{w}: does not fit the mesh's primitives (edited); materials taken from the primitives")
     out: List[Material] = []
@@ -350,7 +391,10 @@ def import_mesh_files(skeleton_path: Union[str, "os.PathLike[str]"], mesh_file: 
     sk = Skeleton.from_bnc(formats.read(skeleton_path))
     arrays = read_gltf_mesh(mesh_file, sk)
     skc, notes = build_skc(sk, arrays, max_influences=max_influences, where=str(mesh_file))
-    data = skc_mod.serialize(skc)
+    try:
+        data = skc_mod.serialize(skc)
+    except ValueError as e:        # a name or header the .skc cannot hold
+        raise MeteorError(f"{mesh_file}: cannot be written as a .skc: {e}") from None
     back = skc_mod.parse(data, out, num_bones=sk.num_bones)      # what is written reads back
     if not out.parent.is_dir() and str(out.parent):
         raise OutputError(f"{out}: cannot write: folder {out.parent} does not exist")

@@ -83,3 +83,52 @@ def test_weights_on_a_dummy_are_refused(chars_dir):
 @given(st.lists(st.integers(0, 5), max_size=60))
 def test_run_lengths_round_trip(values):
     assert from_run_lengths(run_lengths(values), "t", 1000).tolist() == values
+
+
+def _glb(doc: dict, blob: bytes) -> bytes:
+    import json
+    import struct
+    js = json.dumps(doc).encode()
+    js += b" " * (-len(js) % 4)
+    blob += b"\0" * (-len(blob) % 4)
+    return (struct.pack("<4sII", b"glTF", 2, 28 + len(js) + len(blob)) + struct.pack("<II", len(js), 0x4E4F534A)
+            + js + struct.pack("<II", len(blob), 0x004E4942) + blob)
+
+
+_VALUES = st.one_of(st.integers(-3, 70000), st.none(), st.text(max_size=3), st.floats(allow_nan=True),
+                    st.lists(st.integers(-1, 5), max_size=3), st.just({}))
+
+
+@settings(max_examples=50, deadline=None)
+@given(data=st.data())
+def test_a_mangled_glb_is_a_clean_error(p0_glb, chars_dir, tmp_path_factory, data):
+    """Any field of the mesh, skin, accessors or extras set to anything: the result or a
+    MeteorError (FormatError) naming the file, never another exception."""
+    import json
+    import struct
+    from meteor_anim.errors import MeteorError
+    from meteor_anim.inputs.gltf_mesh import read_gltf_mesh
+    raw = p0_glb.read_bytes()
+    n = struct.unpack_from("<I", raw, 12)[0]
+    doc = json.loads(raw[20:20 + n])
+    blob = raw[20 + n + 8:]
+    doc.pop("animations", None)
+    doc.pop("extras", None)                       # the 574-pose table: not the mesh's
+    for sc in doc.get("scenes", []):
+        sc.pop("extras", None)
+    targets = [("meshes", 0, "primitives", 0, "attributes"), ("meshes", 0, "primitives", 1), ("skins", 0),
+               ("accessors", 0), ("accessors", 3), ("nodes", len(doc["nodes"]) - 1),
+               ("meshes", 0, "extras", "meteor_anim", "skc")]
+    path = data.draw(st.sampled_from(targets))
+    obj = doc
+    for k in path:
+        obj = obj[k]
+    key = data.draw(st.sampled_from(sorted(obj)))
+    obj[key] = data.draw(_VALUES)
+    sk = Skeleton.from_bnc(ma.read(chars_dir / "P0.bnc"))
+    f = tmp_path_factory.mktemp("m") / "m.glb"
+    f.write_bytes(_glb(doc, blob))
+    try:
+        read_gltf_mesh(f, sk)
+    except MeteorError as e:
+        assert "m.glb" in str(e)
