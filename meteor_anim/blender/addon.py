@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, List
 
 import bpy
-from bpy.props import EnumProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from ..errors import MeteorError
@@ -75,7 +75,10 @@ class EXPORT_OT_meteor_blade_move(bpy.types.Operator, ExportHelper):
     name: StringProperty(name="Name", default="",  # type: ignore[valid-type]
                          description="Pose name (empty: the action's pose table, else the action's name)")
     append_to: StringProperty(name="Append to", default="", subtype="FILE_PATH",  # type: ignore[valid-type]
-                              description="An existing .amb whose frames are kept, the new ones after them")
+                              description="An existing .amb whose frames are kept, the new ones after them "
+                                          "(empty: the output itself when it exists)")
+    replace: BoolProperty(name="Replace the .amb", default=False,  # type: ignore[valid-type]
+                          description="Write a new .amb instead of appending to the existing one")
 
     def execute(self, context: Any) -> Any:
         from ..inputs import import_files
@@ -87,9 +90,11 @@ class EXPORT_OT_meteor_blade_move(bpy.types.Operator, ExportHelper):
             if action is None:
                 raise MeteorError(f"armature {obj.name!r} has no active action to export")
             rig = S.action_rig(obj, action, sk)
+            # a character's .amb holds its other moves: an existing output is appended to
+            append = self.append_to or (self.filepath if Path(self.filepath).is_file() and not self.replace else "")
             r = import_files(bnc, rig, self.filepath, pos=self.pos or None,
                              pose_id=None if self.pose_id < 0 else self.pose_id, name=self.name or None,
-                             append_to=self.append_to or None, force=True)
+                             append_to=append or None, force=True)
         except MeteorError as e:
             self.report({"ERROR"}, _one_line(e))
             return {"CANCELLED"}

@@ -133,6 +133,15 @@ def main() -> None:
                            "loop_shifted": None if orig_p.loop_start is None else
                            [orig_p.loop_start + p.start - orig_p.start, orig_p.loop_end + p.start - orig_p.start]}
     OUT["export"] = export
+    # exporting into an existing .amb appends (its frames kept byte for byte); the table gains the pose
+    before = (WORK / "back0.amb").read_bytes()
+    arm.animation_data.action = next(a for a in bpy.data.actions if a.get("pose_id") == 140)
+    bpy.ops.export_anim.meteor_blade(filepath=str(WORK / "back0.amb"), pos=str(WORK / "back0.pos"))
+    after = (WORK / "back0.amb").read_bytes()
+    OUT["append"] = {"kept": after[17:len(before)] == before[17:], "frames": formats.read(WORK / "back0.amb").num_frames,
+                     "before": formats.read_bytes(WORK / "back0.amb", 1 << 30) is not None and
+                     int.from_bytes(before[13:17], "little"),
+                     "poses": [p.id for p in formats.read(WORK / "back0.pos").poses]}
     # ---- a 24 fps scene: resampled with a warning, no frame dropped
     # the pose re-timed for a 24 fps scene (as Blender's glTF importer does): same seconds
     src_act = next(a for a in bpy.data.actions if a.get("pose_id") == 140)

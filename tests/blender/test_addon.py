@@ -127,3 +127,9 @@ def test_an_edited_mesh_keeps_the_games_influences(blender):
     m = blender["mesh_edited"]
     assert m["max_influences"] == 5 and abs(m["sum"] - 1) < 1e-9
     assert "more than 5 influences" in m["log"] and "renormalised" in m["log"]
+
+
+def test_exporting_into_an_existing_amb_appends(blender):
+    a = blender["append"]
+    assert a["kept"] and a["frames"] == a["before"] + 91      # pose 140's 91 frames after the 66 there
+    assert a["poses"] == [600, 601]                           # the table gains the pose (one past the highest)
