@@ -53,7 +53,9 @@ def main(argv: list) -> int:
     n = next(iter(folder.characters))
     cf = folder.character(n)
     skc = cf.skc_for(None)
-    if importlib.util.find_spec("bpy") is not None:
+    runs = importlib.util.find_spec("bpy") is not None and subprocess.run(
+        [sys.executable, "-c", "import bpy"], capture_output=True).returncode == 0
+    if runs:
         env = dict(os.environ, BLENDER_USER_RESOURCES=str(out / "blender-user"))
         subprocess.run([sys.executable, "-c", IN_BLENDER, str(r["zip"]), str(game), str(out)], check=True, env=env)
         back = formats.read(out / "mesh.skc")

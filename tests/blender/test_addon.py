@@ -17,9 +17,19 @@ import pytest
 from meteor_anim.blender.build import build_addon
 
 HERE = Path(__file__).resolve().parent
-HAVE_BPY = importlib.util.find_spec("bpy") is not None
-pytestmark = pytest.mark.skipif(not HAVE_BPY, reason="bpy (Blender as a Python module) is not installed: "
-                                                     "pip install -e '.[blender]' (Python 3.11)")
+
+
+def _bpy_problem() -> str:
+    """Why Blender's bpy module cannot run here ('' when it can): not installed, or its
+    system libraries missing (it is imported in a child process, ~0.7 s)."""
+    if importlib.util.find_spec("bpy") is None:
+        return "bpy (Blender as a Python module) is not installed: pip install -e '.[blender]' (Python 3.11)"
+    r = subprocess.run([sys.executable, "-c", "import bpy"], capture_output=True, text=True, timeout=120)
+    return "" if r.returncode == 0 else f"bpy does not import: {(r.stderr.strip().splitlines() or ['?'])[-1]}"
+
+
+BPY_PROBLEM = _bpy_problem()
+pytestmark = pytest.mark.skipif(bool(BPY_PROBLEM), reason=BPY_PROBLEM or "bpy runs")
 
 
 @pytest.fixture(scope="module")
