@@ -77,7 +77,8 @@ class EditSession:
         if p is None:
             raise EditError(f"character {self.number}: no pose {pose_id}", "id")
         tm = self.character.timing(p)
-        row = timeline_row(p, tm, self.character.is_playable(p))
+        why = self.character.why_not_playable(p)
+        row = timeline_row(p, tm, why is None, reason=why)
         return _clean(row)
 
     def viewer_row(self, pose_id: int) -> Dict[str, Any]:
