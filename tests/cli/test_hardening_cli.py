@@ -47,6 +47,8 @@ BASE = {
     "view": ["view", "F"],
     "render": ["render", "F", "-c", "0", "-o", "O/x.gif"],
     "import-anim": ["import-anim", "a.bnc", "b.bvh", "-o", "O/x.amb"],
+    "import-mesh": ["import-mesh", "a.bnc", "b.glb", "-o", "O/x.skc"],
+    "edit-pose": ["edit-pose", "F.pos", "--pose", "0", "--set", "start=1"],
     "simulate": ["simulate", "F", "-c", "0", "--script", "s.json"],
 }
 
