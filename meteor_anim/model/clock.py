@@ -22,7 +22,7 @@ import numpy as np
 
 from ..formats.errors import MeteorError
 from ..runtime.locate import locate_keys, search_keys
-from .timing import AT_BLEND, AT_END, BLEND_EPSILON, NOW, PoseTiming, current_frame, wrap_time
+from .timing import AT_BLEND, AT_END, BLEND_EPSILON, FRAME_SLACK, NOW, PoseTiming, current_frame, wrap_time
 
 ArrayLike = Union[float, int, bool, np.ndarray, Sequence[float]]
 
@@ -234,9 +234,8 @@ class TimingTable:
         lp = hl if looping is None else looping & hl
         sample = wrap_time(t, dur, lp, self._loop_t0[p], self._loop_t1[p])
         clamped = np.clip(t, 0.0, dur)
-        left, right = self._search(sample + base)      # one search for both, unless the times differ
-        if not np.array_equal(sample, clamped):       # (a looping clock past LoopEnd, a time out of range)
-            left = self._search(clamped + base)[0]
+        right = self._search(sample + base)[1]        # the keys at the sample
+        left = self._search(clamped - FRAME_SLACK + base)[0]   # the frame (timing.current_frame's slack)
         ka, kb, al = locate_keys(self.key_times, self.axis, first, first + count - 1, sample, right=right)
         frame = current_frame(self.axis, first, count, self.start[p], self.end[p], clamped, left=left)
         return ka, kb, al, frame
@@ -264,7 +263,8 @@ class TimingTable:
                            leave: Optional[np.ndarray] = None, exit_now: Optional[np.ndarray] = None) -> Tick:
         lp = looping & self.has_loop[p]
         sample = wrap_time(t, self.duration[p], lp, self._loop_t0[p], self._loop_t1[p])
-        left, right = self._search(sample + self.base[p])      # one search for both
+        right = self._search(sample + self.base[p])[1]
+        left = self._search(sample - FRAME_SLACK + self.base[p])[0]
         first = self.offsets[p]
         frame = current_frame(self.axis, first, self.counts[p], self.start[p], self.end[p], sample, left=left)
         ka, kb, alpha = locate_keys(self.key_times, self.axis, first, first + self.counts[p] - 1, sample,

@@ -52,8 +52,15 @@ NOW = "now"              # cut in at once
 AT_BLEND = "at_blend"    # wait until the current frame enters a Blend segment
 AT_END = "at_end"        # wait for the end of the pose
 
+#: a key time within this below a clock value does not count as passed (current_frame)
+FRAME_SLACK = 1e-9
 #: the pose the game falls to when a move ends in the air (CommonAction.JumpFall)
 FALL_POSE = 152
+#: struggle poses (CommonAction.Struggle0 / Struggle): they never end by themselves
+#: (PoseStatus.OnActionFinished returns for them, P 394-395) ...
+STRUGGLE_POSES = (112, 113)
+#: ... and starting one sets a stun of at least this many seconds (ChangeActionCore, P 1357-1360)
+STRUGGLE_STUN = 0.32
 
 
 class NotPlayableError(MeteorError, ValueError):
@@ -137,9 +144,11 @@ def current_frame(axis: np.ndarray, offset: Any, count: Any, start: Any, end: An
                   base: Any = 0.0, left: Optional[np.ndarray] = None) -> np.ndarray:
     """The game's "current frame" at clock time ``tt`` (in 0..duration): the upper frame of
     the interval being interpolated, ``Start + max(1, keys before tt)``, never past End
-    (PoseState.EvaluatePoseClamp and Pose.GetFrame); ``Start + 1`` at t = 0."""
+    (PoseState.EvaluatePoseClamp and Pose.GetFrame); ``Start + 1`` at t = 0.  A key less
+    than :data:`FRAME_SLACK` below ``tt`` is not before it (a clock of n ticks that meets a
+    key time exactly on paper; ``left`` given: searched at ``tt - FRAME_SLACK``)."""
     if left is None:
-        left = np.searchsorted(axis, tt + base, side="left")
+        left = np.searchsorted(axis, tt - FRAME_SLACK + base, side="left")
     below = np.clip(left - offset, 0, count)
     return np.minimum(start + np.maximum(below, 1), end)
 
