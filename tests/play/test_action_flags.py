@@ -49,6 +49,7 @@ def test_crossfade_from_flagged_pose_takes_only_the_new_poses_motion(sample) -> 
             pl.update(DT)
         start = pl.position
         pl.play(144, blend=0.3)
+        pl.update(DT)                # a new pose's first shown tick moves nothing (P 1072)
         pl.update(DT)
         return pl.position - start
     d_all, d_run = run(None), run(ActionFlags(ignore_move={140}))

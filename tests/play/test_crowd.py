@@ -28,7 +28,7 @@ def run(player: ActionPlayer, seconds: float, dt: float = DT) -> List[dict]:
 
 
 def test_walk_loop_travels_its_speed_and_never_steps_back(sample, sample_table) -> None:
-    pl = ActionPlayer(sample, table=sample_table)
+    pl = ActionPlayer(sample, table=sample_table, root="smooth")    # the loop-safe option (the game steps back)
     pl.play(140)
     run(pl, 1.0)                                            # the 2 s measured cross LoopEnd (2.17 s)
     start = pl.position
@@ -44,8 +44,9 @@ def test_walk_loop_travels_its_speed_and_never_steps_back(sample, sample_table) 
 
 def test_walk_loop_with_a_tick_that_does_not_divide_the_cycle(sample, sample_table) -> None:
     """dt = 0.0333 (the script example): the overshoot at each wrap is dropped, as in the game,
-    and the wrap adds the loop's last stretch: never a step back, never more than one tick's worth."""
-    pl = ActionPlayer(sample, table=sample_table)
+    and the wrap adds the loop's last stretch (``root="smooth"``): never a step back, never more
+    than one tick's worth."""
+    pl = ActionPlayer(sample, table=sample_table, root="smooth")
     pl.play(140)
     prev = pl.position @ FWD
     for _ in range(150):
@@ -69,8 +70,9 @@ def test_half_speed_segment_covers_the_distance_in_the_longer_time(tmp_path, sam
     walk.segments[0].speed = 0.5
     formats.write(pos, tmp_path / "P0.pos")
     slow = load_character(tmp_path, 0, with_mesh=False)
-    pl = ActionPlayer(slow, poses=[0, 140])
+    pl = ActionPlayer(slow, poses=[0, 140], root="smooth")
     pl.play(140)
+    pl.update(DT)                    # the first tick shows the clock at 0: nothing moves yet
     start = pl.position
     run(pl, 2.0)
     assert (pl.position - start) @ FWD == pytest.approx(WALK_SPEED, abs=0.01)
@@ -87,7 +89,7 @@ def test_freeze_blend_holds_the_entry_frame_and_nothing_moves(sample, sample_tab
     entry = pt.entry(after_attack=False)
     here = pl.position
     frames, shown = [], []
-    for t in run(pl, 0.3):
+    for t in run(pl, 0.3 + DT):                             # 9 blend ticks, then the hold (P 996-999)
         assert np.array_equal(t["position"], here)          # nothing moves
         assert pl.clock == pt.key_time(entry)               # clock frozen at the entry frame
         frames.append(t["frame"])
@@ -117,16 +119,20 @@ def test_events_fire_at_the_clock_key_times(sample, sample_table) -> None:
     for e in events:
         if e.t > t0 or e.kind == "pose_started":
             first.setdefault(e.kind, e)
-    assert first["attack_on"].t == pytest.approx(t0 + pt.attacks[0].t0, abs=1e-9)
-    assert first["attack_off"].t == pytest.approx(t0 + pt.attacks[0].t1, abs=1e-9)
+    # the game shows a pose's clock one tick late (sampled, then + dt: P 929-930): the clock
+    # is 0 on the tick after the play, so an edge at clock time x is at t0 + dt + x
+    shown = t0 + DT
+    assert first["attack_on"].t == pytest.approx(shown + pt.attacks[0].t0, abs=1e-9)
+    assert first["attack_off"].t == pytest.approx(shown + pt.attacks[0].t1, abs=1e-9)
     assert first["attack_on"].info["bones"] == ["bau_R_Hand", "bau_R_Forearm"]
     d0, d1 = pt.drag_seconds
-    assert first["drag_on"].t == pytest.approx(t0 + d0, abs=1e-9)
-    assert first["drag_off"].t == pytest.approx(t0 + d1, abs=1e-9)
+    assert first["drag_on"].t == pytest.approx(shown + d0, abs=1e-9)
+    assert first["drag_off"].t == pytest.approx(shown + d1, abs=1e-9)
     n0, n1 = pt.next_pose_seconds
-    assert first["next_pose_open"].t == pytest.approx(t0 + n0, abs=1e-9)
-    assert first["next_pose_close"].t == pytest.approx(t0 + n1, abs=1e-9)
-    assert first["pose_finished"].t == pytest.approx(t0 + pt.duration, abs=1e-9)
+    assert first["next_pose_open"].t == pytest.approx(shown + n0, abs=1e-9)
+    assert first["next_pose_close"].t == pytest.approx(shown + n1, abs=1e-9)
+    # it ends on the tick whose clock, after its + dt, reaches End (OnActionFinished, P 844-846)
+    assert first["pose_finished"].t == pytest.approx(t0 + np.ceil(pt.duration / DT - 1e-6) * DT, abs=1e-9)
     assert first["pose_finished"].pose == 295 and not first["pose_finished"].info["interrupted"]
     ended = [e for e in events if e.kind == "pose_started" and e.t > t0][0]
     assert first["pose_started"].pose == 295 and first["pose_started"].t == t0
@@ -256,7 +262,8 @@ def test_crossfade_and_inertialize_start_the_new_pose_at_once(sample, sample_tab
         run(pl, 0.5)
         pl.play(144, blend=0.3, mode=mode)
         c0 = pl.clock
-        pl.update(DT)
+        pl.update(DT)                                       # shows the entry frame's clock
+        pl.update(DT)                                       # then it runs, blending
         assert pl.clock > c0 and pl.blending
         run(pl, 0.3)
         assert not pl.blending
@@ -319,6 +326,7 @@ def test_root_motion_turns_with_the_facing(sample, sample_table) -> None:
     pl = ActionPlayer(sample, table=sample_table)
     pl.face(90)
     pl.play(140, blend=0)
+    pl.update(DT)                    # a pose's first shown tick (its clock at 0) moves nothing
     run(pl, 1.0)
     # forward is -Y; turned 90 degrees counter-clockwise about +Z it is +X
     assert pl.position[0] == pytest.approx(WALK_SPEED, abs=0.01)
@@ -355,6 +363,7 @@ def test_move_scale_scales_root_motion(sample, sample_table) -> None:
     pl = ActionPlayer(sample, table=sample_table)
     pl.crowd.move_scale[0] = 2.0
     pl.play(140, blend=0)
+    pl.update(DT)                    # a pose's first shown tick (its clock at 0) moves nothing
     run(pl, 1.0)
     assert (pl.position @ FWD) == pytest.approx(2 * WALK_SPEED, abs=0.01)
 
@@ -461,6 +470,8 @@ def test_starts_counts_every_pose_start_a_replay_and_a_chain_too(sample) -> None
     cr.play(295, [0], blend=0)                     # the same pose again
     assert cr.starts.tolist() == [2, 0]
     cr.play(151, [1], blend=0)                     # the jump links to 152, 152 to 180
-    for _ in range(int(round(0.7 / DT))):
+    for _ in range(int(round(2.0 / DT))):
         cr.update(DT)
+        if int(cr.pose_ids[1]) == 180:
+            break
     assert int(cr.pose_ids[1]) == 180 and cr.starts[1] == 3

@@ -9,6 +9,7 @@ import pytest
 
 from meteor_anim.model.character import Character, load_character
 from meteor_anim.play import ActionPlayer, Crowd, PoseTable
+from meteor_anim.runtime import jobs
 
 DT = 1.0 / 30.0
 _CACHE: Dict[Tuple[str, int], Tuple[Character, PoseTable]] = {}
@@ -100,11 +101,16 @@ def test_real_attack_windows_fire_at_the_clock_key_times(real) -> None:
                 if e.pose == p.id:
                     first.setdefault(e.kind, e.t)
         a = pt.attacks[0]
-        assert first["attack_on"] == pytest.approx(t0 + a.t0, abs=1e-9), p.id
-        assert first["attack_off"] == pytest.approx(min(t0 + a.t1, t0 + pt.duration), abs=1e-9), p.id
-        assert first["pose_finished"] == pytest.approx(t0 + pt.duration, abs=1e-9), p.id
+        # the clock is shown one tick late (P 929-930): clock time x is at t0 + DT + x; the pose
+        # ends on the tick whose clock, after its + dt, reaches End (P 844-846), and its windows
+        # close then
+        shown = t0 + DT
+        end = t0 + np.ceil(pt.duration / DT - 1e-6) * DT
+        assert first["attack_on"] == pytest.approx(shown + a.t0, abs=1e-9), p.id
+        assert first["attack_off"] == pytest.approx(min(shown + a.t1, end), abs=1e-9), p.id
+        assert first["pose_finished"] == pytest.approx(end, abs=1e-9), p.id
         if pt.next_pose_seconds and pt.next_pose_seconds[0] > 0:
-            assert first["next_pose_open"] == pytest.approx(t0 + pt.next_pose_seconds[0], abs=1e-9), p.id
+            assert first["next_pose_open"] == pytest.approx(shown + pt.next_pose_seconds[0], abs=1e-9), p.id
 
 
 def test_real_queued_move_cuts_in_at_the_first_blend_frame(real) -> None:
@@ -142,6 +148,13 @@ def test_real_crowd_equals_players(real) -> None:
     rng = np.random.default_rng(2)
     ids = tb.pose_ids
     n = 24
+    # bit for bit on one backend (docs/player.md: the poses of the two backends differ by float32
+    # rounding, and a crowd of 24 may load numba where a player of one stays on numpy)
+    with jobs.use_backend("numpy"):
+        _crowd_equals_players(ch, tb, rng, ids, n)
+
+
+def _crowd_equals_players(ch, tb, rng, ids, n) -> None:
     crowd = Crowd(ch, n, table=tb, mode="crossfade")
     players = [ActionPlayer(ch, table=tb, mode="crossfade") for _ in range(n)]
     for k in range(60):

@@ -28,8 +28,9 @@ def test_ticks_fields_and_times(sample) -> None:
     assert [t["t"] for t in ticks] == [round(i / 30, 9) for i in range(61)]
     assert ticks[0]["position"] == [10.0, 20.0, 0.0] and ticks[0]["pose"] == 140
     assert [e["type"] for e in ticks[0]["events"]] == ["pose_finished", "pose_started"]
-    # no lag: after 1 s of walking the character is 60 units ahead (forward is -Y)
-    assert ticks[30]["position"][1] == pytest.approx(20 - WALK_SPEED, abs=1e-6)
+    # as the game: tick 1 shows the walk's clock at 0 (its first shown tick moves nothing,
+    # P 929-930, 1072), so after 1 s the character is 29 ticks' worth ahead (forward is -Y)
+    assert ticks[30]["position"][1] == pytest.approx(20 - WALK_SPEED * 29 / 30, abs=1e-6)
     assert ticks[30]["velocity"][1] == pytest.approx(-WALK_SPEED, abs=1e-6)
     assert all(t["on_ground"] and not t["touching_wall"] for t in ticks)
 
