@@ -167,11 +167,13 @@ def _simulate_step(ch: Any, out: Path, character: int) -> Tuple[Path, str]:
     jump = 151 if ch.poses is not None and any(p.id == 151 for p in ch.playable_poses()) else None
     world = World.from_scene(WALL_SCENE, "wall_scene.json")
     doc = wall_script(walk, jump)
-    res = simulate(ch, check_script(doc, "wall_script.json"), world)
+    # the synthetic walk travels by d_base: its loop wraps the loop-safe way (the game's
+    # own walks do not move d_base, and the game's wrap would step the synthetic one back)
+    res = simulate(ch, check_script(doc, "wall_script.json"), world, root="smooth")
     stick = max(abs(tk["position"][1]) for tk in res["ticks"]) < 1.0
     if stick:        # the walk's frames do not move d_base (the game's do not): walk by the stick
         doc = wall_script(walk, jump, stick=True)
-        res = simulate(ch, check_script(doc, "wall_script.json"), world)
+        res = simulate(ch, check_script(doc, "wall_script.json"), world, root="smooth")
     for name, obj in (("wall_scene.json", WALL_SCENE), ("wall_script.json", doc)):
         atomic_write_bytes(out / name, (json.dumps(obj, indent=1) + "\n").encode(), overwrite=True)
     path = out / f"p{character}_wall_jump.json"

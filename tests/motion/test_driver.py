@@ -23,7 +23,7 @@ WALK, LUNGE = 140, 295          # the sample's walk (d_base at 60 u/s along the 
 
 def _crowd(ch, w: World, facing_deg: float = 0.0, **mover):
     m = WorldMover(w, 1, **mover)
-    cr = Crowd(ch, 1, mover=m)
+    cr = Crowd(ch, 1, mover=m, root="smooth")     # the synthetic walk travels by d_base: loop-safe wrap
     cr.set_facing(facing_deg)
     m.bind(cr)
     return cr, m
