@@ -666,10 +666,11 @@ class Crowd:
         cf = np.nonzero(self.blend_mode == _CROSSFADE)[0]
         if cf.size:
             op = self.old_pose[cf]
+            # the old pose too: shown at its clock (old_clock, sampled by _sample), then + dt
             o_s = ck._wrap_unchecked(op, self.old_clock[cf], self.old_looping[cf])
-            o_t, o_lp, o_fin, o_end = ck._step_unchecked(op, self.old_clock[cf], dt, self.old_looping[cf])
-            self.old_clock[cf] = np.where(o_fin, ck.duration[op], o_t)
-            self.old_looping[cf] = o_lp
+            o_t, o_lp, o_fin, _ = ck._step_unchecked(op, self.old_clock[cf], dt, self.old_looping[cf])
+            o_next = np.where(o_fin, ck.duration[op], o_t)
+            self.old_clock[cf] = o_s
             oka, okb, oal = ck._locate_unchecked(op, o_s, self.old_looping[cf])
             o_cur = rm.sample_track(tb.track, oka, okb, oal)
             d_old = o_cur - self.old_prev[cf]
@@ -686,6 +687,8 @@ class Crowd:
         self._prev_trans[...] = self._pair_trans[c:]
         self._prev_valid = True
         self._sample(None, locate=False)
+        if cf.size:
+            self.old_clock[cf], self.old_looping[cf] = o_next, o_lp
         if o_done.size:
             self._log.add("blend_done", o_done, t1, tb.pose_ids[self.pose[o_done]])
             self.blend_mode[o_done] = _NONE

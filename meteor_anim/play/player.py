@@ -22,7 +22,8 @@ class ActionPlayer:
     """Plays a character's poses: :meth:`play`, :meth:`queue`, :meth:`update`.
 
     Keyword arguments are those of :class:`Crowd` (``poses``, ``idle``, ``fall``, ``mode``,
-    ``loop``, ``mover``, ``turn_with_root``, ``table``, ``flags``).
+    ``loop``, ``mover``, ``turn_with_root``, ``table``, ``flags``, ``swallow``, ``replay``,
+    ``root``).
     """
 
     def __init__(self, character: Character, **options: Any) -> None:
@@ -36,6 +37,16 @@ class ActionPlayer:
     def queue(self, pose: int, blend: Optional[float] = None, mode: Optional[str] = None) -> bool:
         """Ask for ``pose`` next, the game's way; False if the playing pose refused it."""
         return bool(self.crowd.queue(pose, None, blend, mode)[0])
+
+    def accepts(self) -> str:
+        """Why a queued move would be refused now (``"ok"`` when it would be taken):
+        :data:`meteor_anim.model.input_gate.REASONS`."""
+        from ..model.input_gate import REASONS
+        return REASONS[int(self.crowd.accepts(0)[0])]
+
+    def stun(self, seconds: float) -> None:
+        """Stun the character for ``seconds`` (a hit's LockTime; see :meth:`Crowd.set_stun`)."""
+        self.crowd.set_stun(seconds)
 
     def update(self, dt: float) -> List[Event]:
         """Advance by ``dt`` seconds; the events of the tick, in order."""
@@ -72,6 +83,11 @@ class ActionPlayer:
     @property
     def blending(self) -> bool:
         return bool(self.crowd.blending[0])
+
+    @property
+    def stunned(self) -> float:
+        """Seconds of stun left (0 when none)."""
+        return max(0.0, float(self.crowd.stun[0]))
 
     @property
     def position(self) -> np.ndarray:

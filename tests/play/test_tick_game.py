@@ -49,9 +49,11 @@ def _crowd_events(cr: Crowd, rec) -> List[Tuple[str, int, Any]]:
     return out
 
 
-def run_both(p0, dt: float, ticks: int, policy: Policy, **options: Any) -> List[Dict[str, Any]]:
+def run_both(p0, dt: float, ticks: int, policy: Policy, hits: Optional[Dict[int, float]] = None,
+             **options: Any) -> List[Dict[str, Any]]:
     """Play a scenario on the crowd and on the remake model; assert every tick agrees;
-    returns the ticks (state, events, answers of the presses)."""
+    returns the ticks (state, events, answers of the presses).  ``hits``: a play of these
+    poses comes with a stun of that many seconds (a hit's LockTime, MU 2541-2737)."""
     ch, tb, rposes = p0
     cr = Crowd(ch, 1, table=tb, **options)
     rm = Remake(rposes)
@@ -68,6 +70,9 @@ def run_both(p0, dt: float, ticks: int, policy: Policy, **options: Any) -> List[
             if what == "play":
                 cr.play(pose)
                 rm.change_action(pose, 0.0)
+                if hits and pose in hits:
+                    cr.set_stun(hits[pose])
+                    rm.straight = hits[pose]
             else:
                 why = cr.accepts(0)[0]
                 took = bool(cr.queue(pose, 0)[0])
@@ -198,3 +203,22 @@ def test_a_blend_lasts_one_hold_frame_more(p0) -> None:
     entry = ticks[s]["clock"]
     assert [t["clock"] for t in ticks[s + 1:s + 8]] == pytest.approx([entry] * 7)     # shown at entry on s+7
     assert ticks[s + 8]["clock"] == pytest.approx(entry + 1 / 30)
+
+
+@pytest.mark.parametrize("dt", DTS)
+@pytest.mark.parametrize("stun", [0.0, 0.2, 0.45])
+def test_a_stun_holds_the_hurt_pose_loop_then_lets_go(p0, dt, stun) -> None:
+    """Hurt 91 (a hold loop at its End) hit with a stun (LockTime, MU 2574: the attack's
+    TargetValue): it holds from its first LoopEnd until the stun has counted down
+    (P 819-828, 1124-1128), refusing moves (MC 1932), then ends into idle."""
+    def policy(pose: int, k: int) -> List[Tuple[str, int]]:
+        return [("play", 91)] if k == 0 else [("press", 295)] if pose == 91 else []
+    ticks = run_both(p0, dt, int(1.5 / dt), policy, hits={91: stun})
+    held = [t for t in ticks if t["pose"] == 91]
+    hold = sum(dt for t in held if t["frame"] == 1720)
+    answers = [a for t in held for a, _ in t["answers"]]
+    if stun == 0.0:
+        assert hold < 0.1 and set(answers) == {"pose_refuses"}
+    else:                                # stunned first, then a hurt pose refusing till its end
+        assert hold >= stun - 1e-9 and answers[0] == "stunned" and set(answers) == {"stunned", "pose_refuses"}
+    assert ticks[-1]["pose"] == 0 and ticks[-1]["stun"] <= 0.0
