@@ -234,8 +234,13 @@ class TimingTable:
         lp = hl if looping is None else looping & hl
         sample = wrap_time(t, dur, lp, self._loop_t0[p], self._loop_t1[p])
         clamped = np.clip(t, 0.0, dur)
-        right = self._search(sample + base)[1]        # the keys at the sample
-        left = self._search(clamped - FRAME_SLACK + base)[0]   # the frame (timing.current_frame's slack)
+        q = sample + base
+        right = self._search(q)[1]                      # the keys at the sample
+        if np.array_equal(sample, clamped):             # the frame's search from the same one: keys are
+            below = self.axis[np.maximum(right - 1, 0)]  # far apart, so at most the key just below is
+            left = right - ((right > 0) & (below >= q - FRAME_SLACK))   # within the slack
+        else:                                           # (a looping clock past LoopEnd, a time out of range)
+            left = self._search(clamped - FRAME_SLACK + base)[0]
         ka, kb, al = locate_keys(self.key_times, self.axis, first, first + count - 1, sample, right=right)
         frame = current_frame(self.axis, first, count, self.start[p], self.end[p], clamped, left=left)
         return ka, kb, al, frame

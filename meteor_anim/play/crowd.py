@@ -164,6 +164,7 @@ class Crowd:
         self._locked = np.zeros(c, bool)     # the stun counts down in the loop (LockCurrentFrame)
         self._rm_same = np.zeros(c, bool)    # the pose was shown last tick (lastPosIdx == pose)
         self._jumped = np.ones(c, bool)      # the clock was set (start, snap): no crossing to date
+        self._c0 = np.full(c, np.nan)        # during a tick: the clocks shown by the last one (NaN: jumped)
         self._wrapped = np.zeros(c, bool)    # the clock snapped to LoopStart at the last tick
         # blends
         self.blend_mode = np.zeros(c, np.int8)
@@ -537,24 +538,28 @@ class Crowd:
             self._world_mat[rows] = w.mat
 
     # windows -------------------------------------------------------------------------------
-    def _window_state(self, sel: Union[slice, np.ndarray], shown: bool) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Attack block, NextPose window, trail of ``sel``: at the shown time when the clock
-        ran this tick (``shown``), else (blending, just started) no attack and no trail; the
-        NextPose window always at the current frame (what AcceptInput reads, MC 296-302)."""
+    def _window_state(self, sel: Union[slice, np.ndarray], shown: Union[bool, np.ndarray]
+                      ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Attack block, NextPose window, trail of ``sel``: at the shown time where the clock
+        ran this tick (``shown``, one flag or one per row), else (blending, just started) no
+        attack and no trail; the NextPose window always at the current frame (what
+        AcceptInput reads, MC 296-302)."""
         ck, tb = self.table.clock, self.table
         p = self.pose[sel]
         nxt = ck._input_open_unchecked(p, self.frame[sel])
-        if not shown:
-            none = np.zeros(p.shape, bool)
-            return np.full(p.shape, -1, np.int64), nxt, none
+        if shown is False:
+            return np.full(p.shape, -1, np.int64), nxt, np.zeros(p.shape, bool)
         t = self.clock[sel]
         attack = ck._attack_at_unchecked(p, t)
         span = np.take(tb.drag_times, p, axis=0)
         drag = (span[:, 0] <= t) & (t <= span[:, 1])
+        if shown is not True:
+            attack = np.where(shown, attack, -1)
+            drag &= shown
         return attack, nxt, drag
 
     def _windows(self, mask: Optional[np.ndarray], t0: Optional[float], c0: Optional[np.ndarray],
-                 shown: bool = True) -> None:
+                 shown: Union[bool, np.ndarray] = True) -> None:
         """Compare windows of ``mask`` rows (all when None) with their last state and emit
         on/off events.  With ``t0``/``c0`` (tick start time and clocks; NaN where the clock
         did not run smoothly), an edge is dated where the clock crossed it, else at ``self.time``."""
@@ -692,12 +697,13 @@ class Crowd:
         if o_done.size:
             self._log.add("blend_done", o_done, t1, tb.pose_ids[self.pose[o_done]])
             self.blend_mode[o_done] = _NONE
-        # 4. windows at the shown time (ChangeAttack, ChangeWeaponTrail, P 796-797)
-        self._windows(run, t0, np.where(cont, c_prev, np.nan), shown=True)
-        # 5. TestInputLink (P 815), loops (P 818-842), OnActionFinished (P 844-846)
+        # 5. TestInputLink (P 815), loops (P 818-842), OnActionFinished (P 844-846); the
+        # windows of a pose left are taken at its shown time first (_start_changes)
+        self._c0 = np.where(cont, c_prev, np.nan)
         self._advance(r, p, t1)
-        # windows of the characters that did not show their pose's clock (blending, started)
-        self._windows(~run | self.fresh, t0, None, shown=False)
+        # 4. windows at the shown time (ChangeAttack, ChangeWeaponTrail, P 796-797); none for
+        # the characters that did not show their pose's clock (blending, just started)
+        self._windows(None, t0, self._c0, shown=run & ~self.fresh)
         # 6. kinematics and the move
         self._kinematics()
         moved = self.mover.move(self.position, world, dt)
@@ -718,7 +724,10 @@ class Crowd:
         mode = np.full(r.size, self.default_mode, np.int8)
         early = np.zeros(r.size, bool)               # PlayNextKeyFrame returned before its end
         # TestInputLink: a move waiting for a Blend segment cuts in when the frame is in one
-        wq = (self.q_wait[r] == _WAIT_BLEND) & self._in_blend(p, self.frame[r])
+        wq = self.q_wait[r] == _WAIT_BLEND
+        if wq.any():
+            wi = np.nonzero(wq)[0]
+            wq[wi] = self._in_blend(p[wi], self.frame[r[wi]])
         if wq.any():
             qp = self.q_pose[r[wq]]
             new[wq] = qp
@@ -746,10 +755,10 @@ class Crowd:
             if reach.any():                           # PlayPosEvent (P 1122-1169)
                 stunned = reach & (self.stun[r] > 0.0)
                 self._locked[r[stunned]] = True
+                leave = np.zeros(r.size, bool)
                 if self.loop == "game":
-                    leave = reach & ~stunned & T.leaves_loop(self._leaves[p], self.on_ground[r])
-                else:
-                    leave = np.zeros(r.size, bool)
+                    ri = np.nonzero(reach & ~stunned)[0]
+                    leave[ri] = T.leaves_loop(self._leaves[p[ri]], self.on_ground[r[ri]])
                 stay = reach & ~leave
                 self.looping[r[leave]] = False
                 n_clock = np.where(stay, t_ls, np.where(leave, t_le, n_clock))
@@ -801,6 +810,11 @@ class Crowd:
         """Start the poses a tick chose; a replay cuts (ChangeAction, P 771-772)."""
         if not rows.size:
             return
+        ran = rows[~self.fresh[rows]]            # windows of the pose left, at its shown time first
+        if ran.size:
+            m = np.zeros(self.count, bool)
+            m[ran] = True
+            self._windows(m, t - self._last_dt, self._c0, shown=True)
         keep = self.replay == "asked"
         explicit = ~np.isnan(self.q_blend[rows]) if keep else np.zeros(rows.size, bool)
         b = np.where((new == self.pose[rows]) & ~explicit, 0.0, blend)
