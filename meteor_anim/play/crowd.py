@@ -341,7 +341,7 @@ class Crowd:
         self.q_wait[wait] = wait_kind[take]
         self.q_blend[wait] = np.nan if blend is None else self._check_blend(blend)
         self.q_mode[wait] = self._mode_arg(mode, 1)[0]
-        self._log.add("queued", rows[~now], self.time, ids[p[~now]], ids[q[~now]], code=wait_kind[~now])
+        self._log.add("queued", wait, self.time, ids[p[take]], ids[q[take]], code=wait_kind[take])
         cut = rows[now]
         if cut.size:
             new = q[now]
