@@ -12,6 +12,8 @@ from typing import Any, Callable, Dict, List, Sequence
 
 import numpy as np
 
+from ..model.input_gate import REASONS
+
 __all__ = ["KINDS", "EVENT_DTYPE", "Event", "EventLog", "kind_code", "rows_for", "describe"]
 
 #: event kinds, in the order they are listed when two happen at the same time
@@ -22,6 +24,10 @@ KINDS = (
     "queued", "queue_refused",
 )
 _CODE = {k: i for i, k in enumerate(KINDS)}
+
+#: what a ``queued`` move waits for (its ``code``): a Blend segment, the end of an attack pose,
+#: the end of another pose with NextPose (where the game swallows it)
+_WAITS = (None, "blend", "end", "end_swallowed")
 
 #: one event: character row, time (s), kind code, pose id, an argument (attack block index,
 #: the pose a ``pose_started`` came from, the queued pose ...; -1 when none), a small code
@@ -44,7 +50,8 @@ class Event:
 
     ``info`` holds what the kind carries: ``pose_started``: ``from`` (previous pose or
     None), ``blend`` (s), ``mode``; ``attack_on``: ``attack`` (block index), ``bones``,
-    ``attack_type`` and the block's values; ``queued``/``queue_refused``: ``queued`` (pose).
+    ``attack_type`` and the block's values; ``queued``/``queue_refused``: ``queued`` (pose) and
+    ``waits`` (``"blend"``, ``"end"``, ``"end_swallowed"``) / ``reason`` (model.input_gate.REASONS).
     """
 
     t: float
@@ -116,8 +123,10 @@ def describe(records: np.ndarray, info: Callable[[str, int, int], Dict[str, Any]
                      "mode": modes[int(r["code"])]}
         elif kind == "pose_finished":
             extra = {"interrupted": bool(r["code"])}
-        elif kind in ("queued", "queue_refused"):
-            extra = {"queued": arg}
+        elif kind == "queued":
+            extra = {"queued": arg, "waits": _WAITS[int(r["code"])] if 0 <= int(r["code"]) < len(_WAITS) else None}
+        elif kind == "queue_refused":
+            extra = {"queued": arg, "reason": REASONS[int(r["code"])] if 0 <= int(r["code"]) < len(REASONS) else None}
         else:
             extra = info(kind, pose, arg)
         out.append(Event(float(r["t"]), kind, pose, extra))

@@ -21,15 +21,24 @@ _CACHE: Dict[str, Tuple[Character, PoseTable, Dict[int, RPose]]] = {}
 Policy = Callable[[int, int], List[Tuple[str, int]]]
 
 
-@pytest.fixture(scope="module")
-def p0(synth_folder) -> Tuple[Character, PoseTable, Dict[int, RPose]]:
-    key = str(synth_folder)
+def _character(folder, number: int) -> Tuple[Character, PoseTable, Dict[int, RPose]]:
+    key = f"{folder}:{number}"
     if key not in _CACHE:
-        ch = load_character(synth_folder, 0, with_mesh=False)
+        ch = load_character(folder, number, with_mesh=False)
         tb = PoseTable.build(ch)
         rposes = {int(i): RPose(ch.pose(int(i)), ch.clip(int(i)).fps) for i in tb.pose_ids}
         _CACHE[key] = (ch, tb, rposes)
     return _CACHE[key]
+
+
+@pytest.fixture(scope="module")
+def p0(synth_folder) -> Tuple[Character, PoseTable, Dict[int, RPose]]:
+    return _character(synth_folder, 0)
+
+
+@pytest.fixture(scope="module", params=[0, 1])
+def p01(request, synth_folder) -> Tuple[Character, PoseTable, Dict[int, RPose]]:
+    return _character(synth_folder, request.param)
 
 
 def _crowd_state(cr: Crowd) -> Dict[str, Any]:
@@ -132,6 +141,13 @@ def test_hurt_and_boomerang_poses_refuse_queued_moves(p0, dt, hurt) -> None:
                      lambda pose, k: [("play", hurt)] if k == 0 else [("press", 295)] if pose == hurt else [])
     answers = [a for t in ticks if t["pose"] == hurt for a, _ in t["answers"]]
     assert answers and set(answers) == {"pose_refuses"}
+    ch, tb, _ = p0                                  # the event says why
+    cr = Crowd(ch, 1, table=tb)
+    cr.play(hurt)
+    cr.update(dt)
+    cr.queue(295)
+    ev = [e for e in cr.events(0, cr.take_events()) if e.kind == "queue_refused"]
+    assert ev and ev[0].info == {"queued": 295, "reason": "pose_refuses"}
     assert 295 not in [t["pose"] for t in ticks]
 
 
@@ -172,11 +188,15 @@ def test_taking_the_swallowed_move_is_an_option(p0) -> None:
     ch, tb, _ = p0
     cr = Crowd(ch, 1, table=tb, swallow="take")
     cr.play(526)
-    for _ in range(60):
+    seen = []
+    for _ in range(90):
         cr.update(1 / 30)
+        seen.append(int(cr.pose_ids[0]))
         if cr.pose_ids[0] == 526:
-            cr.queue(295)
-    assert 295 in [e.pose for e in cr.events(0)] or cr.pose_ids[0] == 295 or cr.starts[0] >= 2
+            assert cr.queue(295)[0]
+    after = seen[seen.index(526):]
+    first_other = next(p for p in after if p != 526)
+    assert first_other == 295 and after.count(295) > 10     # it plays instead of being replaced
 
 
 @pytest.mark.parametrize("dt", DTS)
@@ -222,3 +242,25 @@ def test_a_stun_holds_the_hurt_pose_loop_then_lets_go(p0, dt, stun) -> None:
     else:                                # stunned first, then a hurt pose refusing till its end
         assert hold >= stun - 1e-9 and answers[0] == "stunned" and set(answers) == {"stunned", "pose_refuses"}
     assert ticks[-1]["pose"] == 0 and ticks[-1]["stun"] <= 0.0
+
+
+def _follow_ups(tb: PoseTable) -> List[Tuple[int, int]]:
+    """(pose, next move) pairs of real P0 chains: each pose with NextPose whose id + 1 plays."""
+    ck, ids = tb.clock, [int(i) for i in tb.pose_ids]
+    have = set(ids)
+    return [(i, i + 1) for k, i in enumerate(ids) if ck.has_next[k] and i + 1 in have and i >= 200][::6][:14]
+
+
+@pytest.mark.parametrize("dt", DTS)
+@pytest.mark.parametrize("every", [1, 4, 9])
+def test_real_chains_pressed_early_late_and_on_time(p01, dt, every) -> None:
+    """Many real P0 and P1 chains, the next move pressed every ``every`` ticks from the start
+    (too early, in the window, too late, past the last Blend): tick for tick as the remake."""
+    p0 = p01
+    _, tb, _ = p0
+    pairs = _follow_ups(tb)
+    assert len(pairs) >= 10
+    for a, b in pairs:
+        def policy(pose: int, k: int, a: int = a, b: int = b) -> List[Tuple[str, int]]:
+            return [("play", a)] if k == 0 else [("press", b)] if pose == a and k % every == 0 else []
+        run_both(p0, dt, int(2.5 / dt), policy)
