@@ -14,8 +14,10 @@ import numpy as np
 
 from ..model.combos import REASONS as PRESS_REASONS
 from ..model.controls import DEFENCE, JUMP, KEY_SEQUENCES
+from ..model.input_gate import REASONS
 
-__all__ = ["QUEUE_REASONS", "SEQUENCE_NAMES", "PRESS_REASONS", "KINDS", "EVENT_DTYPE", "Event", "EventLog", "kind_code", "rows_for", "describe"]
+__all__ = ["QUEUE_REASONS", "SEQUENCE_NAMES", "PRESS_REASONS", "KINDS", "EVENT_DTYPE", "Event", "EventLog", "kind_code",
+           "rows_for", "describe"]
 
 #: event kinds, in the order they are listed when two happen at the same time
 KINDS = (
@@ -26,6 +28,10 @@ KINDS = (
     "pressed", "press_unanswered",                   # keys pressed (play/controls.py), before the queue's answer
 )
 _CODE = {k: i for i, k in enumerate(KINDS)}
+
+#: what a ``queued`` move waits for (its ``code``): a Blend segment, the end of an attack pose,
+#: the end of another pose with NextPose (where the game swallows it)
+_WAITS = (None, "blend", "end", "end_swallowed")
 
 #: one event: character row, time (s), kind code, pose id, an argument (attack block index,
 #: the pose a ``pose_started`` came from, the queued pose ...; -1 when none), a small code
@@ -48,7 +54,8 @@ class Event:
 
     ``info`` holds what the kind carries: ``pose_started``: ``from`` (previous pose or
     None), ``blend`` (s), ``mode``; ``attack_on``: ``attack`` (block index), ``bones``,
-    ``attack_type`` and the block's values; ``queued``/``queue_refused``: ``queued`` (pose).
+    ``attack_type`` and the block's values; ``queued``/``queue_refused``: ``queued`` (pose) and
+    ``waits`` (``"blend"``, ``"end"``, ``"end_swallowed"``) / ``reason`` (model.input_gate.REASONS).
     """
 
     t: float
@@ -99,9 +106,9 @@ class EventLog:
         return rec[order]
 
 
-#: why Crowd.queue refused a move: the ``code`` of its ``queue_refused`` events
-QUEUE_REASONS = ("ok", "window_shut", "table_refuses")
-_QUEUE_REASONS = QUEUE_REASONS
+#: why Crowd.queue refused a move: the ``code`` of its ``queue_refused`` events (the input
+#: gate's reasons, model.input_gate.REASONS, then the combo table's)
+QUEUE_REASONS = REASONS + ("table_refuses",)
 
 
 #: ``pressed`` codes: 1-20 the key map's sequences (model.controls.KEY_SEQUENCES), 21 jump, 22 defence
@@ -138,10 +145,10 @@ def describe(records: np.ndarray, info: Callable[[str, int, int], Dict[str, Any]
         elif kind == "pose_finished":
             extra = {"interrupted": bool(r["code"])}
         elif kind == "queued":
-            extra = {"queued": arg}
+            extra = {"queued": arg, "waits": _WAITS[int(r["code"])] if 0 <= int(r["code"]) < len(_WAITS) else None}
         elif kind == "queue_refused":
-            extra = {"queued": arg, "reason": _QUEUE_REASONS[int(r["code"])] if int(r["code"]) < len(_QUEUE_REASONS)
-                     else str(int(r["code"]))}
+            extra = {"queued": arg, "reason": QUEUE_REASONS[int(r["code"])] if 0 <= int(r["code"]) < len(QUEUE_REASONS)
+                     else None}
         elif kind in ("pressed", "press_unanswered"):
             extra = _press_info(kind, int(r["code"]), arg)
         else:

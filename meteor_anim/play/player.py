@@ -22,7 +22,8 @@ class ActionPlayer:
     """Plays a character's poses: :meth:`play`, :meth:`queue`, :meth:`press`, :meth:`update`.
 
     Keyword arguments are those of :class:`Crowd` (``poses``, ``idle``, ``fall``, ``mode``,
-    ``loop``, ``mover``, ``turn_with_root``, ``table``, ``flags``, ``combos``).
+    ``loop``, ``mover``, ``turn_with_root``, ``table``, ``flags``, ``swallow``, ``replay``,
+    ``root``, ``combos``).
     """
 
     def __init__(self, character: Character, **options: Any) -> None:
@@ -47,6 +48,16 @@ class ActionPlayer:
                      stance: Optional[int] = None) -> None:
         """The weapon, anger and stance :meth:`press` picks with (see :meth:`Crowd.set_controls`)."""
         self.crowd.set_controls(weapon=weapon, anger=anger, stance=stance)
+
+    def accepts(self) -> str:
+        """Why a queued move would be refused now (``"ok"`` when it would be taken):
+        :data:`meteor_anim.model.input_gate.REASONS`."""
+        from ..model.input_gate import REASONS
+        return REASONS[int(self.crowd.accepts(0)[0])]
+
+    def stun(self, seconds: float) -> None:
+        """Stun the character for ``seconds`` (a hit's LockTime; see :meth:`Crowd.set_stun`)."""
+        self.crowd.set_stun(seconds)
 
     def update(self, dt: float) -> List[Event]:
         """Advance by ``dt`` seconds; the events of the tick, in order."""
@@ -83,6 +94,11 @@ class ActionPlayer:
     @property
     def blending(self) -> bool:
         return bool(self.crowd.blending[0])
+
+    @property
+    def stunned(self) -> float:
+        """Seconds of stun left (0 when none)."""
+        return max(0.0, float(self.crowd.stun[0]))
 
     @property
     def position(self) -> np.ndarray:
