@@ -64,7 +64,9 @@ def run_both(p0, dt: float, ticks: int, policy: Policy, hits: Optional[Dict[int,
     returns the ticks (state, events, answers of the presses).  ``hits``: a play of these
     poses comes with a stun of that many seconds (a hit's LockTime, MU 2541-2737)."""
     ch, tb, rposes = p0
-    cr = Crowd(ch, 1, table=tb, **options)
+    # the remake model has no combo table: the crowd plays without one (the table's check of
+    # a queued move is issue 30's, tests/play/test_controls.py)
+    cr = Crowd(ch, 1, table=tb, combos=None, **options)
     rm = Remake(rposes)
     out: List[Dict[str, Any]] = []
     for k in range(ticks):
@@ -186,7 +188,7 @@ def test_a_move_queued_in_526_is_swallowed(p0, dt) -> None:
 
 def test_taking_the_swallowed_move_is_an_option(p0) -> None:
     ch, tb, _ = p0
-    cr = Crowd(ch, 1, table=tb, swallow="take")
+    cr = Crowd(ch, 1, table=tb, swallow="take", combos=None)
     cr.play(526)
     seen = []
     for _ in range(90):
