@@ -23,7 +23,8 @@ from ..errors import MeteorError
 from ..formats.characteract import CharacterAct
 from . import controls as K
 
-__all__ = ["ComboGraph", "Choice", "REASONS", "select", "accepts_input", "parse_keys", "completes", "load_combos", "move_list",
+__all__ = ["ComboGraph", "Choice", "REASONS", "select", "accepts_input", "parse_keys", "completes", "load_combos",
+           "move_list",
            "check_weapon"]
 
 
@@ -237,17 +238,22 @@ def select(graph: ComboGraph, pose: int, keys: str, *, on_ground: bool = True, w
 
 def accepts_input(graph: Optional[ComboGraph], pose: int, frame: int, next_window: Optional[Tuple[int, int]]) -> bool:
     """MeteorController.AcceptInput: whether ``pose`` at ``frame`` takes a press at all
-    (``next_window``: its NextPose (start, end) frames, or None)."""
+    (``next_window``: its NextPose (start, end) frames, or None).  The pose-id rules and the
+    window are the input gate's (:mod:`meteor_anim.model.input_gate`, one table); what it
+    leaves to the key table is decided here: a pose none of its rules names and without
+    NextPose takes input only when the table lists moves for it (MC 309-318)."""
+    import numpy as np
+
+    from . import input_gate as G
     p = int(pose)
-    if p in K.NO_INPUT:
-        return False
-    if p in K.ALWAYS_INPUT:
-        return True
-    if next_window is not None:
-        open_ = next_window[0] < frame < next_window[1]
-    else:
-        open_ = graph is not None and bool(graph.targets(p))
-    return open_ and p not in K.NO_COMBO_INPUT
+    has_next = next_window is not None
+    kind = G.gate_kind(np.array([p]), np.array([has_next]))
+    lo, hi = next_window if next_window is not None else (0, 0)
+    ok = int(G.gate(kind, np.array([int(frame)]), np.array([lo]), np.array([hi]), np.zeros(1))[0]) == G.OK
+    named = any(a <= p <= b for a, b, _, _ in G.POSE_GATE)
+    if ok and not has_next and not named:
+        ok = graph is not None and bool(graph.targets(p))
+    return ok
 
 
 def load_combos(path: Union[str, os.PathLike]) -> ComboGraph:

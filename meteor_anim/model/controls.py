@@ -21,10 +21,10 @@ module records it, so the library needs no remake file:
   first pose of every group may start, as from idle (pose 0).
 * :data:`AS_IDLE`: InputBase.cs ``Check`` (about 95-105): dodges, rolls (164-179), lying on
   the floor (112-113) and ready poses are looked up as idle.
-* :data:`NO_INPUT` / :data:`ALWAYS_INPUT`: MeteorController.cs ``AcceptInput`` (about
-  257-325): poses that never take input, and poses that always do; any other pose takes
-  input inside its NextPose window, or (without one) when the table lists moves for it;
-  changing weapon (24, 36) never.
+* which poses take input at all (MeteorController.cs ``AcceptInput``) is the input gate's
+  table, :mod:`meteor_anim.model.input_gate`; what it leaves to the key table (a pose
+  without NextPose takes input when the table lists moves for it) is
+  :func:`meteor_anim.model.combos.accepts_input`.
 * :data:`JUMP_POSES`, :data:`DEFENCE_POSES`: the remake's ``CommonAction`` ids (ActionInterrupt.cs
   about 24-157) for the jump (``K``, InputBase.cs about 262 names it) and defence keys.
 
@@ -41,7 +41,7 @@ from typing import Dict, FrozenSet, Optional, Tuple
 
 __all__ = ["KeySequence", "KEY_SEQUENCES", "KEYS", "DIRECTIONS", "ATTACK", "JUMP", "DEFENCE",
            "WEAPONS", "WEAPON_NAMES", "WeaponRow", "WEAPON_ROWS", "START_POSES", "AS_IDLE", "IDLE",
-           "NO_INPUT", "ALWAYS_INPUT", "NO_COMBO_INPUT", "JUMP_POSES", "DEFENCE_POSES", "row_weapons"]
+           "JUMP_POSES", "DEFENCE_POSES", "row_weapons"]
 
 #: the game's letters: directions relative to the facing, attack, jump, defence
 DIRECTIONS = "WASD"
@@ -160,12 +160,6 @@ START_POSES: FrozenSet[int] = _ids(10, _READY, range(40, 89), 112, 113, 117, ran
                                    range(501, 513), range(176, 180))
 #: looked up as idle by InputItem.Check (dodges and rolls 164-179, on the floor 112-113, ready poses)
 AS_IDLE: FrozenSet[int] = _ids(range(164, 180), 112, 113, _READY)
-#: AcceptInput: boomerang 218-225, defence hits 40-88, hurt 90-121 (but 112-113) take no input
-NO_INPUT: FrozenSet[int] = _ids(range(218, 226), range(40, 89), range(90, 112), range(114, 122))
-#: AcceptInput: idle, gun idle 213, ready, jumps 151-160, run 144 / 150, rolls 176-179, floor 112-113
-ALWAYS_INPUT: FrozenSet[int] = _ids(0, 213, _READY, range(151, 161), 144, 150, range(176, 180), 112, 113)
-#: AcceptInput: changing weapon (24 on the ground, 36 in the air) takes no combo input
-NO_COMBO_INPUT: FrozenSet[int] = _ids(24, 36)
 
 #: K: CommonAction Jump 151 (forward / no direction), JumpRight 153, JumpLeft 155, JumpBack 157
 JUMP_POSES: Dict[str, int] = {"": 151, "W": 151, "D": 153, "A": 155, "S": 157}
