@@ -39,7 +39,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-NAMES = ("bnc", "skc", "amb", "pos", "read", "bvh", "gltf", "script", "scene", "world", "pipeline", "movie")
+NAMES = ("bnc", "skc", "amb", "pos", "characteract", "read", "bvh", "gltf", "script", "scene", "world", "pipeline",
+         "movie")
 MUTATORS = ("both", "libfuzzer", "project")
 #: the share of mutants made from a seed instead of the corpus entry libFuzzer picked: its
 #: corpus fills with broken files (every new error path is new coverage), and a reader's

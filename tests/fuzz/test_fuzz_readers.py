@@ -28,7 +28,7 @@ from fuzz.cover import run_slice
 
 #: seconds of fuzzing a target gets in the suite (after its warm-up)
 SLICE = float(os.environ.get("METEOR_FUZZ_SECONDS", "3"))
-READERS = ("bnc", "skc", "amb", "pos", "read", "bvh", "gltf")
+READERS = ("bnc", "skc", "amb", "pos", "characteract", "read", "bvh", "gltf")
 
 
 def _known_signatures() -> Dict[str, str]:
