@@ -13,7 +13,7 @@ from hypothesis import given, settings, strategies as st
 
 from meteor_anim import formats
 from meteor_anim.formats import characteract as ca
-from meteor_anim.formats.errors import FormatError
+from meteor_anim.errors import FormatError
 from meteor_anim.model.folder import GameFolder
 from tests.conftest import real_file
 
