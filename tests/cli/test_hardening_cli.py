@@ -49,6 +49,7 @@ BASE = {
     "import-anim": ["import-anim", "a.bnc", "b.bvh", "-o", "O/x.amb"],
     "import-mesh": ["import-mesh", "a.bnc", "b.glb", "-o", "O/x.skc"],
     "edit-pose": ["edit-pose", "F.pos", "--pose", "0", "--set", "start=1"],
+    "combos": ["combos", "F", "-c", "0"],
     "simulate": ["simulate", "F", "-c", "0", "--script", "s.json"],
 }
 
