@@ -23,7 +23,7 @@ PKG = ROOT / "meteor_anim"
 
 #: top-level name -> rank; a module may import only lower ranks (or its own top-level name)
 LAYERS: Dict[str, int] = {
-    "errors": 0, "_lazy": 0, "_atomic": 1, "runtime": 2, "spaces": 3, "formats": 4, "model": 5, "play": 6, "motion": 7,
+    "errors": 0, "_lazy": 0, "_atomic": 1, "_budget": 1, "runtime": 2, "spaces": 3, "formats": 4, "model": 5, "play": 6, "motion": 7,
     "outputs": 8, "inputs": 8, "synthetic": 8, "cli": 9,
     "__init__": 10, "__main__": 10,   # the package's face: may use anything
 }

@@ -9,7 +9,9 @@ from typing import Any, Dict, List, Sequence
 def emit(obj: Any, as_json: bool, human: str) -> None:
     """Print JSON (one document) or the human-readable text."""
     if as_json:
-        json.dump(obj, sys.stdout, ensure_ascii=False)
+        # an stdout that cannot hold every character (cp1252, ASCII) gets \u escapes: valid JSON
+        enc = (getattr(sys.stdout, "encoding", None) or "").lower().replace("-", "").replace("_", "")
+        json.dump(obj, sys.stdout, ensure_ascii=enc not in ("utf8", "utf8sig"))
         sys.stdout.write("\n")
     else:
         sys.stdout.write(human.rstrip("\n") + "\n")

@@ -14,12 +14,12 @@ from typing import Any, Callable, List, NoReturn, Optional, Sequence, Tuple
 
 from ..errors import excerpt
 from ..model.folder import LODS
-from ..outputs.options import ALPHA_MODES, parse_pose_list
+from ..outputs.options import ALPHA_MODES, MAX_SCALE, MIN_SCALE, parse_pose_list
 from ..play.modes import ROOT_MOTION_MODES
 
 __all__ = ["number", "positive", "at_least_one", "pose_list", "CHARACTER", "PORT", "POSE_ID", "FRAME",
            "Parser", "needs", "excludes", "check_rules",
-           "add_folder", "add_character", "add_lod", "add_poses", "add_root_motion", "add_alpha", "add_json"]
+           "memory_size", "add_folder", "add_character", "add_lod", "add_poses", "add_root_motion", "add_alpha", "add_json"]
 
 
 def number(kind: type, lo: float, hi: float, what: str = "the value", *, lo_open: bool = False) -> Callable[[str], Any]:
@@ -46,8 +46,18 @@ def number(kind: type, lo: float, hi: float, what: str = "the value", *, lo_open
     return parse
 
 
-#: Scales (metres or units per game unit): the game's unit is about a centimetre.
-positive = number(float, 0.0, 1e6, "the scale", lo_open=True)
+def memory_size(text: str) -> int:
+    """``--memory``: a size such as ``512M`` or ``4G`` (:func:`meteor_anim._budget.parse_size`)."""
+    from .._budget import parse_size
+    try:
+        return parse_size(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"--memory: {e}") from None
+
+
+#: Scales (metres or units per game unit): the game's unit is about a centimetre; 1e-6..1e6
+#: keeps every position a normal float32 (``export --scale 1e-300`` wrote all zeros).
+positive = number(float, MIN_SCALE, MAX_SCALE, "the scale")
 #: Worker counts.
 at_least_one = number(int, 1, 256, "the number of workers")
 #: A character number, 0-9999 (the game's are 0..21; file names allow more digits).

@@ -11,7 +11,7 @@ import argparse
 
 from .. import __version__
 from . import demo, export, import_anim, info, poses, render, sample, simulate, view
-from .args import Parser
+from .args import Parser, memory_size
 
 __all__ = ["COMMANDS", "build_parser"]
 
@@ -25,6 +25,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Read, inspect, play and export Meteor Blade (流星蝴蝶剑) characters.",
         epilog="Run 'meteor-anim COMMAND --help' for the options of one command.")
     p.add_argument("--version", action="version", version=f"meteor-anim {__version__}")
+    p.add_argument("--memory", type=memory_size, default=None, metavar="SIZE",
+                   help="memory budget of heavy requests (render buffers, worlds, scripts, viewer builds), "
+                        "e.g. 512M or 4G; default 2G or half the machine's memory, or METEOR_ANIM_MEMORY "
+                        "(docs/robustness.md)")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for command in COMMANDS:

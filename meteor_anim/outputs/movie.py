@@ -8,14 +8,14 @@ import io
 import os
 import tempfile
 from pathlib import Path
-from typing import List, Sequence, Union
+from typing import List, Optional, Sequence, Union
 
 import numpy as np
 
 from .._atomic import atomic_write_bytes
 from ..errors import MeteorError, OutputError
 
-__all__ = ["EXTENSIONS", "ANIMATED", "render_format", "encode", "write_render"]
+__all__ = ["EXTENSIONS", "ANIMATED", "render_format", "encode", "write_render", "mp4_index_problem"]
 
 #: output extensions and their format
 EXTENSIONS = {".png": "png", ".gif": "gif", ".webp": "webp", ".mp4": "mp4"}
@@ -82,32 +82,131 @@ def encode(frames: Sequence[np.ndarray], fmt: str, fps: float = 30.0) -> bytes:
     return buf.getvalue()
 
 
-def _mp4(rgb: List[np.ndarray], fps: float) -> bytes:
-    h, w = rgb[0].shape[:2]
-    if w % 2 or h % 2:
-        raise MeteorError(f"an MP4 needs an even width and height, not {w}x{h}")
+#: seconds ffmpeg may take per frame (plus a minute), then it is killed
+MP4_SECONDS_PER_FRAME = 2.0
+#: the last bytes of ffmpeg's messages kept for an error
+_LOG_TAIL = 600
+
+
+def _ffmpeg() -> str:
+    """The ffmpeg to run: ``IMAGEIO_FFMPEG_EXE`` when set (it must name a program that
+    exists), else the one the imageio-ffmpeg wheel ships."""
+    import shutil
+    exe = os.environ.get("IMAGEIO_FFMPEG_EXE")
+    if exe:
+        found = shutil.which(exe) if os.sep not in exe else (exe if os.access(exe, os.X_OK) and
+                                                            os.path.isfile(exe) else None)
+        if found is None:
+            raise OutputError(f"IMAGEIO_FFMPEG_EXE={exe[:200]}: no such program; writing .mp4 needs ffmpeg "
+                              f"(unset the variable to use the one imageio-ffmpeg ships)")
+        return found
     try:
         import imageio_ffmpeg
     except ImportError:
         raise MeteorError("writing .mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg)") from None
+    try:
+        return str(imageio_ffmpeg.get_ffmpeg_exe())
+    except (RuntimeError, OSError) as e:
+        raise OutputError(f"writing .mp4 needs ffmpeg: {e}") from None
+
+
+def mp4_index_problem(data: bytes) -> Optional[str]:
+    """None when ``data`` is an MP4 whose top-level boxes tile the file and include ``ftyp``,
+    ``moov`` (the index a player needs) and ``mdat``; else what is wrong.  A full disk once
+    left an 8 KB file with no ``moov`` that replaced a good movie."""
+    seen = []
+    at, n = 0, len(data)
+    while at < n:
+        if n - at < 8:
+            return f"a {n - at}-byte tail at byte {at} is not a box"
+        size, kind = int.from_bytes(data[at:at + 4], "big"), data[at + 4:at + 8]
+        head = 8
+        if size == 1:
+            if n - at < 16:
+                return f"box at byte {at} is cut short"
+            size, head = int.from_bytes(data[at + 8:at + 16], "big"), 16
+        elif size == 0:
+            size = n - at
+        if size < head or at + size > n:
+            return f"box {kind!r} at byte {at} claims {size} bytes; {n - at} are left"
+        seen.append(kind)
+        at += size
+    for need in (b"ftyp", b"moov", b"mdat"):
+        if need not in seen:
+            return f"no {need.decode()} box" + (" (the index: the encode did not finish)" if need == b"moov" else "")
+    return None
+
+
+def _mp4(rgb: List[np.ndarray], fps: float) -> bytes:
+    """H.264 through ffmpeg (the command imageio-ffmpeg's writer builds, run here so its exit
+    status, its messages and a missing program are seen), the result's index checked."""
+    import subprocess
+    from fractions import Fraction
+    h, w = rgb[0].shape[:2]
+    if w % 2 or h % 2:
+        raise MeteorError(f"an MP4 needs an even width and height, not {w}x{h}")
+    exe = _ffmpeg()
+    rate = Fraction(float(fps)).limit_denominator()
     with tempfile.TemporaryDirectory(prefix="meteor-anim-mp4-") as tmp:
         path = os.path.join(tmp, "out.mp4")
-        writer = imageio_ffmpeg.write_frames(path, (w, h), fps=float(fps), codec="libx264", pix_fmt_in="rgb24",
-                                             pix_fmt_out="yuv420p", macro_block_size=2, quality=8,
-                                             ffmpeg_log_level="error",
-                                             output_params=["-movflags", "+faststart"])
+        cmd = [exe, "-y", "-f", "rawvideo", "-vcodec", "rawvideo", "-s", f"{w}x{h}", "-pix_fmt", "rgb24",
+               "-r", str(rate), "-i", "-", "-an", "-vcodec", "libx264", "-pix_fmt", "yuv420p", "-crf", "10",
+               "-v", "error", "-movflags", "+faststart", path]
+        log_path = os.path.join(tmp, "ffmpeg.log")
+        with open(log_path, "wb") as log:
+            try:
+                proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=log)
+            except OSError as e:
+                raise OutputError(f"cannot run ffmpeg ({exe[:200]}): {e.strerror or e}") from None
+            broken = False
+            try:
+                assert proc.stdin is not None
+                for f in rgb:
+                    try:
+                        proc.stdin.write(np.ascontiguousarray(f).tobytes())
+                    except (BrokenPipeError, ConnectionResetError):
+                        broken = True       # ffmpeg stopped reading: its status and log say why
+                        break
+                try:
+                    proc.stdin.close()
+                except (BrokenPipeError, OSError):
+                    broken = True
+                code = proc.wait(timeout=60 + MP4_SECONDS_PER_FRAME * len(rgb))
+            except subprocess.TimeoutExpired:
+                raise OutputError(f"ffmpeg did not finish {len(rgb)} frames in time") from None
+            finally:
+                if proc.poll() is None:     # an error or a signal above: never leave ffmpeg running
+                    proc.kill()
+                    proc.wait()
+        said = _tail(log_path)
+        if code != 0 or broken:
+            raise OutputError(f"ffmpeg failed (exit status {code}): {said or 'no message'}")
         try:
-            writer.send(None)
-            for f in rgb:
-                writer.send(np.ascontiguousarray(f))
-        finally:
-            writer.close()
-        return Path(path).read_bytes()
+            data = Path(path).read_bytes()
+        except OSError as e:
+            raise OutputError(f"ffmpeg wrote no movie: {e.strerror or e}") from None
+        problem = mp4_index_problem(data)
+        if problem is not None:
+            raise OutputError(f"ffmpeg's movie is not usable ({problem})" + (f": {said}" if said else ""))
+        return data
+
+
+def _tail(path: str) -> str:
+    """The end of ffmpeg's messages, one line."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            f.seek(max(0, f.tell() - _LOG_TAIL))
+            text = f.read().decode("utf-8", "replace")
+    except OSError:
+        return ""
+    return " ".join(text.split())
 
 
 def write_render(path: Union[str, "os.PathLike[str]"], frames: Sequence[np.ndarray], *, fps: float = 30.0,
                  overwrite: bool = False) -> Path:
-    """Encode ``frames`` by the extension of ``path`` and write it atomically."""
+    """Encode ``frames`` by the extension of ``path`` and write it atomically (the encoder's
+    result checked first: a failed encode never replaces a good file)."""
     fmt = render_format(path)
     if not overwrite and Path(path).exists():
         raise OutputError(f"{path}: exists; use --force to overwrite")

@@ -29,6 +29,11 @@ ALPHA_MODES = ("mask", "blend")
 MAX_POSE_IDS = 100_000
 
 
+#: scales (output units per game unit) accepted: a game position (at most ~1e4 units) times
+#: the scale stays a normal float32 with its precision; 1e-300 made every position 0
+MIN_SCALE, MAX_SCALE = 1e-6, 1e6
+
+
 @dataclass
 class ExportOptions:
     """What an export writes; the CLI flags map one to one onto these fields."""
@@ -49,8 +54,8 @@ class ExportOptions:
                               f"{', '.join(ROOT_MOTION_MODES)}")
         if self.alpha not in ALPHA_MODES:
             raise MeteorError(f"unknown alpha mode {self.alpha!r}; expected one of {', '.join(ALPHA_MODES)}")
-        if self.scale is not None and not (math.isfinite(self.scale) and self.scale > 0):
-            raise MeteorError(f"scale must be a positive number, not {self.scale!r}")
+        if self.scale is not None and not (math.isfinite(self.scale) and MIN_SCALE <= self.scale <= MAX_SCALE):
+            raise MeteorError(f"scale must be a number in {MIN_SCALE:g}..{MAX_SCALE:g}, not {self.scale!r}")
 
     @property
     def resolved_scale(self) -> float:
