@@ -21,6 +21,7 @@ right, ``[right, forward]`` or null; optional ``speed``) are character motion's;
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -28,16 +29,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
-from ..errors import MeteorError
+from ..errors import FormatError, MeteorError
 
 __all__ = ["ScriptError", "Script", "Command", "ACTIONS", "MODES", "script_schema", "read_script",
-           "parse_script", "MAX_TICKS", "MAX_SCRIPT_BYTES"]
+           "parse_script", "MAX_TICKS", "MAX_SCRIPT_BYTES", "MAX_COMMANDS", "MAX_DEPTH"]
 
 #: blend modes of ``play``/``queue`` (see meteor_anim.play.blend)
 MODES = ("freeze", "crossfade", "inertialize")
-#: longest simulation a script may ask for (ticks), and largest script file read
-MAX_TICKS = 1_000_000
+#: longest simulation a script may ask for (ticks; 100,000 is 55 minutes at 30 ticks/s), and
+#: the largest script file read.  Sized so the output stays bounded (issue 27): the tick
+#: rows are kept and printed, ~270 bytes of JSON and ~6 KB of memory a tick (measured on the
+#: sample character), so 100,000 ticks print ~27 MB; the old 1,000,000 ran 381 s, 286 MB
+MAX_TICKS = 100_000
 MAX_SCRIPT_BYTES = 16 * 1024 * 1024
+#: most commands one script may hold (each is schema-checked: ~50 us; 100,000 take ~5 s)
+MAX_COMMANDS = 100_000
 #: limits of the numbers a script holds (game units, seconds)
 MAX_COORD = 1.0e7
 MAX_SECONDS = 86_400.0
@@ -95,7 +101,7 @@ def script_schema() -> Dict[str, Any]:
             "duration": {"type": "number", "minimum": 0, "maximum": MAX_SECONDS},
             "start": {"type": "object", "additionalProperties": False,
                       "properties": {"position": vec3, "facing_deg": _ANGLE}},
-            "commands": {"type": "array", "items": {"type": "object", "oneOf": variants}},
+            "commands": {"type": "array", "maxItems": MAX_COMMANDS, "items": {"type": "object", "oneOf": variants}},
         },
     }
 
@@ -133,31 +139,6 @@ def _where(path: Sequence[Union[str, int]]) -> str:
     return out or "script"
 
 
-def _best_error(errors: List[Any]) -> Any:
-    """The most useful error: for a command matching no variant, the one of the variant
-    named by the command's action key."""
-    from jsonschema.exceptions import best_match
-    err = best_match(errors)
-    if err is not None and err.validator == "oneOf" and isinstance(err.instance, dict):
-        keys = [k for k in err.instance if k in ACTIONS]
-        if len(keys) == 1:
-            idx = list(ACTIONS).index(keys[0])
-            sub = [e for e in err.context if e.relative_schema_path and e.relative_schema_path[0] == idx]
-            if sub:
-                return _best_error(sub)
-        elif not keys:
-            return _Msg(list(err.absolute_path), f"needs one action: {', '.join(ACTIONS)}")
-        else:
-            return _Msg(list(err.absolute_path), f"has {len(keys)} actions ({', '.join(keys)}); give one per command")
-    return err
-
-
-@dataclass
-class _Msg:
-    absolute_path: List[Union[str, int]]
-    message: str
-
-
 def _no_constants(name: str) -> float:
     raise ValueError(f"{name} is not a number JSON allows")
 
@@ -177,24 +158,126 @@ def parse_script(text: Union[str, bytes], where: str = "<script>") -> Script:
         doc = json.loads(text, parse_constant=_no_constants, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as e:
         raise ScriptError(f"{where}: line {e.lineno} column {e.colno}: not valid JSON: {e.msg}") from None
-    except (ValueError, RecursionError) as e:
+    except RecursionError:
+        raise ScriptError(f"{where}: not valid JSON: nested too deeply") from None
+    except ValueError as e:
         raise ScriptError(f"{where}: not valid JSON: {e}") from None
     return check_script(doc, where)
 
 
-def check_script(doc: Any, where: str = "<script>") -> Script:
-    """Validate a parsed JSON document against :func:`script_schema` and build the Script."""
+#: deepest nesting of arrays/objects a script may hold (a script needs 4: the document, the
+#: command list, a command, a vector); deeper is refused before the schema check recurses
+MAX_DEPTH = 32
+#: estimated bytes of Python objects per byte of script JSON (measured: 7.8 MB of commands
+#: -> ~190 MB after json.loads, ~24x), for the memory budget
+SCRIPT_BYTES_FACTOR = 32
+#: estimated bytes the simulation keeps per tick (its tick rows and the JSON of them;
+#: measured ~6 KB on the sample character)
+BYTES_PER_TICK = 8192
+
+
+def _depth_problem(doc: Any) -> Optional[List[Union[str, int]]]:
+    """The path to a value nested deeper than :data:`MAX_DEPTH`, or None (iterative: a deep
+    document cannot exhaust the stack here; the path is worked out only for a failure)."""
+    return _deep_path(doc) if _too_deep(doc, MAX_DEPTH) else None
+
+
+def _deep_path(doc: Any) -> List[Union[str, int]]:
+    path: List[Union[str, int]] = []
+    value = doc
+    while len(path) <= MAX_DEPTH:
+        items = list(value.items()) if isinstance(value, dict) else list(enumerate(value)) \
+            if isinstance(value, list) else []
+        nested = [(k, v) for k, v in items if isinstance(v, (dict, list))]
+        deep = [(k, v) for k, v in nested if _too_deep(v, MAX_DEPTH - len(path) - 1)]
+        if not deep:
+            break
+        path.append(deep[0][0])
+        value = deep[0][1]
+    return path
+
+
+def _too_deep(doc: Any, limit: int) -> bool:
+    """Whether ``doc`` nests deeper than ``limit``."""
+    stack: List[Tuple[Any, int]] = [(doc, 0)]
+    while stack:
+        value, depth = stack.pop()
+        if depth > limit:
+            return True
+        if isinstance(value, dict):
+            stack.extend((v, depth + 1) for v in value.values())
+        elif isinstance(value, list):
+            stack.extend((v, depth + 1) for v in value)
+    return False
+
+
+@functools.lru_cache(maxsize=1)
+def _validators() -> Tuple[Any, Dict[str, Any]]:
+    """A validator of the script without its commands' contents, and one per action (a command
+    is checked against the variant its action key names: one check, not seven)."""
     import jsonschema
-    validator = jsonschema.Draft202012Validator(script_schema())
-    errors = list(validator.iter_errors(doc))
-    if errors:
-        err = _best_error(errors)
+    schema = script_schema()
+    top = dict(schema, properties=dict(schema["properties"], commands={"type": "array", "maxItems": MAX_COMMANDS}))
+    per_action = {}
+    for i, variant in enumerate(schema["properties"]["commands"]["items"]["oneOf"]):
+        per_action[list(ACTIONS)[i]] = jsonschema.Draft202012Validator(variant)
+    return jsonschema.Draft202012Validator(top), per_action
+
+
+def _first_error(validator: Any, doc: Any, prefix: Sequence[Union[str, int]] = ()) -> Optional[Tuple[str, str]]:
+    """(where, message) of the best of the errors of ``doc``, or None.  Errors are collected
+    for one value only (a command, or the top level): a file of 12,000 bad commands stops at
+    the first one instead of ranking all of them."""
+    from jsonschema.exceptions import best_match
+    err = best_match(validator.iter_errors(doc))
+    if err is None:
+        return None
+    if err.validator == "maxItems":     # the message would quote the whole list
+        msg = f"holds {len(err.instance)} items; at most {err.validator_value} are allowed"
+    else:
         msg = err.message if len(err.message) <= 160 else err.message[:157] + "..."
-        raise ScriptError(f"{where}: {_where(list(err.absolute_path))}: {msg}")
+    return _where(list(prefix) + list(err.absolute_path)), msg
+
+
+@functools.lru_cache(maxsize=1)
+def _object_validator() -> Any:
+    import jsonschema
+    return jsonschema.Draft202012Validator({"type": "object"})
+
+
+def check_script(doc: Any, where: str = "<script>") -> Script:
+    """Validate a parsed JSON document against :func:`script_schema` and build the Script.
+
+    Bounded in time and memory by the first error: the top level is checked, then each
+    command against its own action's variant, and the first bad one is reported."""
+    from .._budget import check as budget_check
+    deep = _depth_problem(doc)
+    if deep is not None:
+        raise ScriptError(f"{where}: {_where(deep[:3])}...: nested more than {MAX_DEPTH} deep")
+    top, per_action = _validators()
+    found = _first_error(top, doc)
+    if found is None:
+        for i, c in enumerate(doc.get("commands", [])):
+            if not isinstance(c, dict):
+                found = _first_error(_object_validator(), c, ["commands", i])
+                break
+            keys = [k for k in c if k in ACTIONS]
+            if not keys:
+                found = (f"commands[{i}]", f"needs one action: {', '.join(ACTIONS)}")
+            elif len(keys) > 1:
+                found = (f"commands[{i}]", f"has {len(keys)} actions ({', '.join(keys)}); give one per command")
+            else:
+                found = _first_error(per_action[keys[0]], c, ["commands", i])
+            if found is not None:
+                break
+    if found is not None:
+        raise ScriptError(f"{where}: {found[0]}: {found[1]}")
     dt, duration = float(doc["dt"]), float(doc["duration"])
     if duration / dt > MAX_TICKS:
         raise ScriptError(f"{where}: duration: {duration:g} s at dt {dt:g} s is {duration / dt:.0f} ticks; "
                           f"at most {MAX_TICKS} are allowed")
+    budget_check((duration / dt + 1) * BYTES_PER_TICK, f"{where}: {duration / dt + 1:.0f} ticks",
+                 "duration or raise dt in the script")
     start = doc.get("start", {})
     pos = tuple(float(v) for v in start.get("position", (0.0, 0.0, 0.0)))
     cmds = []
@@ -217,7 +300,12 @@ def read_script(path: Union[str, "os.PathLike[str]"]) -> Script:
         size = p.stat().st_size
         if size > MAX_SCRIPT_BYTES:
             raise ScriptError(f"{p}: {size} bytes; a script may have at most {MAX_SCRIPT_BYTES}")
-        raw = p.read_bytes()
+        from .._budget import check as budget_check
+        budget_check(size * SCRIPT_BYTES_FACTOR, f"{p}: a {size}-byte script", "the script's size")
+        from ..formats.files import read_bytes
+        raw = read_bytes(p, MAX_SCRIPT_BYTES)       # a regular file (a FIFO would block), size-bounded
+    except FormatError as e:
+        raise ScriptError(str(e)) from None
     except OSError as e:
         raise ScriptError(f"{p}: cannot read: {e.strerror or e}") from None
     try:
