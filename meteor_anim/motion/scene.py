@@ -32,6 +32,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from .._budget import check as budget_check
 from ..errors import FormatError, read_error
 from .. import spaces
 
@@ -39,6 +40,21 @@ PathLike = Union[str, "os.PathLike[str]"]
 
 #: most shapes (boxes + planes) one JSON scene may hold
 MAX_SHAPES = 100_000
+#: most triangles one JSON scene may make (a box is 12, a plane 2): 20,833 boxes; the
+#: benchmark room has 996.  99,999 boxes (under MAX_SHAPES) took ~1.6 GB and 45 s
+MAX_SCENE_TRIANGLES = 250_000
+#: most triangles of a world mesh file
+MAX_MESH_TRIANGLES = 2_000_000
+#: largest mesh file read (bytes), and largest file a mesh may name (a .gltf buffer, an
+#: .obj's mtllib or texture); a .gltf buffer is read only up to its declared byteLength
+MAX_MESH_BYTES = 256 << 20
+MAX_ASSET_BYTES = 256 << 20
+#: memory estimates for the budget (meteor_anim._budget), measured: a World keeps ~1.1 KB a
+#: triangle (two coal hierarchies and the per-triangle lists of its inner loop: 1.2M
+#: triangles -> 1.3 GB); json.loads of a scene ~35x its bytes; trimesh ~20x a mesh file
+WORLD_BYTES_PER_TRIANGLE = 1200
+SCENE_JSON_FACTOR = 40
+MESH_FILE_FACTOR = 20
 #: largest JSON scene read, bytes
 MAX_SCENE_BYTES = 64 << 20
 #: largest |coordinate| accepted anywhere
@@ -204,15 +220,22 @@ def parse_scene(text: Union[str, bytes], path: Optional[str] = None) -> Triangle
     if up not in ("z", "y"):
         raise c.fail("up", f"expected \"z\" or \"y\", found {up!r}")
     parts: List[Triangles] = []
-    count = 0
-    for key, make in (("boxes", _scene_box), ("planes", _scene_plane)):
+    count = triangles = 0
+    for key, per in (("boxes", 12), ("planes", 2)):
         items = doc.get(key, [])
         if not isinstance(items, list):
             raise c.fail(key, f"expected a list, found {type(items).__name__}")
         count += len(items)
+        triangles += per * len(items)
         if count > MAX_SHAPES:
             raise c.fail(key, f"at most {MAX_SHAPES} shapes per scene, found more")
-        parts.extend(make(c, item, f"{key}[{i}]") for i, item in enumerate(items))
+    if triangles > MAX_SCENE_TRIANGLES:     # counted before any is made
+        raise c.fail("scene", f"{len(doc.get('boxes', []))} boxes and {len(doc.get('planes', []))} planes make "
+                              f"{triangles} triangles; a scene may make at most {MAX_SCENE_TRIANGLES}")
+    budget_check(triangles * WORLD_BYTES_PER_TRIANGLE, f"{path or 'the scene'}: a world of {triangles} triangles",
+                 f"the shapes of {path or 'the scene'}")
+    for key, make in (("boxes", _scene_box), ("planes", _scene_plane)):
+        parts.extend(make(c, item, f"{key}[{i}]") for i, item in enumerate(doc.get(key, [])))
     if not parts:
         raise c.fail("scene", "no boxes or planes: nothing to collide with")
     v, f = concat(parts)
@@ -234,6 +257,7 @@ def read_scene(path: PathLike) -> Triangles:
     from ..formats.files import read_bytes
     p = str(path)
     data = read_bytes(p, MAX_SCENE_BYTES)    # a regular file (a FIFO would block), size-bounded
+    budget_check(len(data) * SCENE_JSON_FACTOR, f"{p}: a {len(data)}-byte JSON scene", f"the size of {p}")
     return parse_scene(data, p)
 
 
@@ -261,18 +285,34 @@ def read_mesh(path: PathLike, up: Optional[str] = None, scale: Optional[float] =
         scale = spaces.DEFAULT_GLTF_SCALE if ext in _Y_UP_BY_FORMAT else 1.0
     if not (math.isfinite(scale) and scale > 0):
         raise ValueError(f"scale must be finite and > 0, got {scale!r}")
+    import io
+
+    from ..formats.files import read_bytes
+    data = read_bytes(p, MAX_MESH_BYTES)     # a regular file (a FIFO would block), size-bounded
+    budget_check(len(data) * MESH_FILE_FACTOR, f"{p}: a {len(data)}-byte mesh", f"the size of {p}")
+    resolver = _resolver(p, _buffer_lengths(data, ext))
     try:
-        from ..formats.files import open_regular
-        open_regular(p).close()      # a regular file, checked before trimesh opens it (no FIFO hang)
-        loaded = trimesh.load(str(p), force="mesh", process=False)
+        # the bytes read above, not the path: what was checked is what trimesh parses; every
+        # file the mesh names (buffers, mtllib, textures) comes through the checked resolver
+        loaded = trimesh.load(io.BytesIO(data), file_type=ext[1:], resolver=resolver, force="mesh",
+                              process=False)
+    except FormatError:
+        raise
     except OSError as e:
-        raise read_error(str(p), e) from None
+        raise resolver.problem or read_error(str(p), e) from None
     except Exception as e:   # trimesh raises many kinds on bad files; one error family out
+        if resolver.problem is not None:
+            raise resolver.problem from None
         raise FormatError(f"cannot read mesh: {type(e).__name__}: {e}".splitlines()[0][:300], str(p)) from None
+    if resolver.problem is not None:        # refused, though trimesh carried on without the file
+        raise resolver.problem
     v = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64).reshape(-1, 3)
     f = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
     if len(f) == 0:
         raise FormatError("mesh has no triangles", str(p))
+    if len(f) > MAX_MESH_TRIANGLES:
+        raise FormatError(f"mesh has {len(f)} triangles; a world may have at most {MAX_MESH_TRIANGLES}", str(p))
+    budget_check(len(f) * WORLD_BYTES_PER_TRIANGLE, f"{p}: a world of {len(f)} triangles", f"the mesh {p}")
     if not np.isfinite(v).all():
         raise FormatError("mesh has non-finite vertex coordinates", str(p))
     if f.min() < 0 or f.max() >= len(v):
@@ -281,6 +321,99 @@ def read_mesh(path: PathLike, up: Optional[str] = None, scale: Optional[float] =
     if np.abs(v).max() > MAX_COORD:
         raise FormatError(f"mesh coordinates beyond +-{MAX_COORD:g} game units (wrong scale?)", str(p))
     return v, f
+
+
+def _buffer_lengths(data: bytes, ext: str) -> Dict[str, int]:
+    """``{uri: byteLength}`` of the external buffers a .gltf (or a .glb's JSON chunk) names;
+    {} when the document cannot be read (trimesh then says what is wrong)."""
+    import struct
+    try:
+        if ext == ".glb":
+            if len(data) < 20 or data[:4] != b"glTF" or data[16:20] != b"JSON":
+                return {}
+            (n,) = struct.unpack_from("<I", data, 12)
+            doc = json.loads(data[20:20 + n].decode("utf-8"))
+        elif ext == ".gltf":
+            doc = json.loads(data.decode("utf-8-sig"))
+        else:
+            return {}
+        out: Dict[str, int] = {}
+        for b in doc.get("buffers", []) if isinstance(doc, dict) else []:
+            uri, n = (b.get("uri"), b.get("byteLength")) if isinstance(b, dict) else (None, None)
+            if isinstance(uri, str) and not uri.startswith("data:") and isinstance(n, int) and n >= 0:
+                from urllib.parse import unquote
+                for key in (uri, unquote(uri)):
+                    out[key] = min(out.get(key, n), n) if key in out else n
+        return out
+    except (ValueError, RecursionError, struct.error, UnicodeDecodeError, AttributeError):
+        return {}
+
+
+class _Refused(Exception):
+    """Carries a FormatError through trimesh (which may wrap what its resolver raises)."""
+
+    def __init__(self, error: FormatError) -> None:
+        super().__init__(str(error))
+        self.error = error
+
+
+def _make_resolver_class() -> Any:
+    from trimesh.resolvers import FilePathResolver
+
+    class SafeResolver(FilePathResolver):     # type: ignore[misc, valid-type]
+        """trimesh's file resolver with this project's checks: a named file must be a regular
+        file (a FIFO would block the read forever), at most :data:`MAX_ASSET_BYTES`, and a
+        .gltf buffer is read only up to its declared ``byteLength`` (a 36-byte buffer naming a
+        1 GiB file read the whole file)."""
+
+        def __init__(self, source: Path, lengths: Dict[str, int]) -> None:
+            super().__init__(str(source))
+            self.source = source
+            self.lengths = lengths
+
+        def get(self, name: str) -> bytes:
+            from ..formats.files import open_regular
+            limit = self.lengths.get(name, self.lengths.get(name.strip()))
+            for candidate in (name.strip(), name.strip().lstrip("/"), os.path.split(name)[-1]):
+                try:
+                    path = self.absolute(candidate)
+                except ValueError:
+                    continue
+                if not os.path.lexists(path):
+                    continue
+                try:
+                    with open_regular(path) as f:
+                        size = os.fstat(f.fileno()).st_size
+                        if limit is None and size > MAX_ASSET_BYTES:
+                            raise FormatError(f"names {candidate!r}, {size} bytes; a file a world names may have "
+                                              f"at most {MAX_ASSET_BYTES}", str(self.source))
+                        want = size if limit is None else min(size, limit)
+                        budget_check(want * 2, f"{self.source}: {candidate!r} ({want} bytes)",
+                                     f"the files {self.source} names")
+                        return bytes(f.read(want))
+                except FormatError as e:
+                    self.problem = self.problem or e
+                    raise _Refused(e) from None
+                except OSError as e:
+                    self.problem = self.problem or read_error(str(path), e)
+                    raise _Refused(self.problem) from None
+            return super().get(name)      # not found: trimesh's own error
+
+    return SafeResolver
+
+
+_RESOLVER: List[Any] = []
+
+
+def _resolver(source: Path, lengths: Dict[str, int]) -> Any:
+    """A checked resolver for the files ``source`` names (the class is made on first use:
+    trimesh is imported only to read a mesh).  Its ``problem`` is the first refusal, kept
+    because trimesh swallows some resolver errors (an .obj's mtllib) and loads on."""
+    if not _RESOLVER:
+        _RESOLVER.append(_make_resolver_class())
+    r = _RESOLVER[0](source, lengths)
+    r.problem = None
+    return r
 
 
 def read_world_file(path: PathLike, up: Optional[str] = None, scale: Optional[float] = None) -> Triangles:

@@ -87,6 +87,9 @@ class World:
             raise ValueError("world vertices must be finite")
         if f.min() < 0 or f.max() >= len(v):
             raise ValueError("world face index out of range")
+        from .._budget import check as budget_check
+        budget_check(len(f) * _scene.WORLD_BYTES_PER_TRIANGLE, f"{source}: a world of {len(f)} triangles",
+                     f"the triangles of {source}")
         self.vertices, self.faces, self.source = v, f, source
         fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
         ln = np.linalg.norm(fn, axis=1)
@@ -165,8 +168,28 @@ class World:
         for i in range(n):
             c = get(i)
             nx, ny, nz = c.normal.tolist()
-            out.append((c.penetration_depth, -nx, -ny, -nz, idx[c.b2]))
+            d = c.penetration_depth
+            if not (-1e300 < d < 1e300 and -2.0 < nx + ny + nz < 2.0):   # also false for NaN
+                out.append(self._repair(shape, x, y, z, idx[c.b2]))
+                continue
+            out.append((d, -nx, -ny, -nz, idx[c.b2]))
         return out, n < MAX_CONTACTS
+
+    def _repair(self, shape, x: float, y: float, z: float, tri: int) -> tuple:
+        """A contact coal could not compute: a shape whose axis lies in a triangle's plane (a
+        wall plane through the start point) comes back with a NaN normal and -DBL_MAX depth.
+        The triangle's own plane answers instead: the normal is its face normal turned toward
+        the shape's centre (the face normal itself when the centre is on the plane), the
+        distance the centre's height over the plane minus the shape's reach along the normal
+        (capsule: radius + half length x |n_z|; sphere: radius).  Finite, and pushes the shape
+        out of the wall like any other overlap."""
+        fn = self.face_normals[tri]
+        a = self.vertices[self.faces[tri, 0]]
+        h = float((x - a[0]) * fn[0] + (y - a[1]) * fn[1] + (z - a[2]) * fn[2])
+        sign = -1.0 if h < 0.0 else 1.0
+        nx, ny, nz = (sign * float(v) for v in fn)
+        reach = float(getattr(shape, "radius", 0.0)) + float(getattr(shape, "halfLength", 0.0)) * abs(nz)
+        return (abs(h) - reach, nx, ny, nz, tri)
 
     def _contact(self, raw: tuple) -> Contact:
         d, nx, ny, nz, tri = raw
