@@ -290,6 +290,47 @@ def _on_floor(p: np.ndarray, floor: float) -> np.ndarray:
 # ---------------------------------------------------------------------------------------
 # public API
 # ---------------------------------------------------------------------------------------
+#: bytes per supersampled pixel (measured: a 1024x1024 still at supersample 4, 16.8M
+#: pixels, peaked 867 MB over the baseline, 52 bytes a pixel): shared by every frame (the
+#: ground's colour and depth, its cleaned depth) and held by each frame being drawn (depth,
+#: colour, the shadow mask and its blur)
+SHARED_BYTES_PER_PIXEL = 29
+FRAME_BYTES_PER_PIXEL = 34
+#: bytes kept per output pixel of each finished frame (the RGBA frame, the encoder's copy)
+KEPT_BYTES_PER_PIXEL = 8
+
+
+def render_memory(opt: PreviewOptions, frames: int = 1, threads: int = 1) -> int:
+    """Estimated peak bytes of drawing ``frames`` pictures ``threads`` at a time."""
+    w, h = opt.dims
+    ss = int(opt.supersample)
+    big = (w * ss) * (h * ss)
+    return big * (SHARED_BYTES_PER_PIXEL + FRAME_BYTES_PER_PIXEL * max(1, min(threads, frames))) \
+        + frames * w * h * KEPT_BYTES_PER_PIXEL
+
+
+def check_memory(opt: PreviewOptions, frames: int = 1, threads: int = 1) -> None:
+    """:class:`meteor_anim._budget.BudgetError` before anything is drawn when the buffers
+    would be over the memory budget (``--size 4096 --supersample 8`` asked for 32768x32768
+    buffers, ~50 GB)."""
+    from .._budget import check
+    w, h = opt.dims
+    ss = int(opt.supersample)
+    what = f"render {w}x{h} at --supersample {ss} ({w * ss}x{h * ss} buffers" + \
+        (f", {frames} frames)" if frames > 1 else ")")
+    check(render_memory(opt, frames, 1), what, "--size or --supersample" + (" or --frames" if frames > 1 else ""))
+
+
+def _threads_within_budget(opt: PreviewOptions, frames: int, threads: int) -> int:
+    """``threads`` lowered until the frames drawn at once fit the memory budget (the same
+    pictures either way; :func:`check_memory` made sure one fits)."""
+    from .._budget import memory_budget
+    budget = memory_budget()
+    while threads > 1 and render_memory(opt, frames, threads) > budget:
+        threads -= 1
+    return threads
+
+
 def render(ch: Character, *, options: Optional[PreviewOptions] = None,
            bounds: Optional[Bounds] = None, **pose) -> np.ndarray:
     """(H,W,4) uint8 RGBA image of ``ch`` at ``pose`` (``rest=True``, ``pose=P, time=T``,
@@ -297,6 +338,7 @@ def render(ch: Character, *, options: Optional[PreviewOptions] = None,
     ``bounds`` (screen-space lo, hi) fixes the framing."""
     from ..play.character import local_pose
     opt = options or PreviewOptions()
+    check_memory(opt)
     p, n = _skinned_many(ch, [local_pose(ch, **pose)])
     sc = _scene(ch, p, opt) if bounds is None else _Scene(ch, opt, bounds, p[0].mean(axis=0)[:2])
     return sc.draw(p[0], n[0])
@@ -333,6 +375,7 @@ def _draw_all(sc: _Scene, p: np.ndarray, n: np.ndarray, threads: Optional[int],
     t = default_threads() if threads is None else int(threads)
     if t < 1:
         raise MeteorError(f"threads must be at least 1, not {threads}")
+    t = _threads_within_budget(sc.opt, count, t)
     sc.ground_cached()                     # shared by every frame: made before the threads start
     out: List[np.ndarray] = []
     if t == 1 or count < 2:
@@ -358,6 +401,7 @@ def render_frames(ch: Character, pose_id: int, times: Union[Sequence[float], np.
     once (default: the cores, at most 4; the same images either way); ``progress(done,
     total)`` is called as frames are done."""
     opt = options or PreviewOptions()
+    check_memory(opt, len(times))
     p, n = _skinned_many(ch, _pose_locals(ch, pose_id, times))
     sc = _scene(ch, p, opt)
     return _draw_all(sc, p, n, threads, progress)
@@ -429,6 +473,7 @@ def render_sequence(ch: Character, local_rot: np.ndarray, local_trans: np.ndarra
     if rot.ndim != 3 or trans.shape != rot.shape[:2] + (3,):
         raise ValueError(f"local poses must be (F,N,4) and (F,N,3), got {rot.shape} and {trans.shape}")
     f = len(rot)
+    check_memory(options or PreviewOptions(), f)
     p, n = _skinned_many(ch, [(rot[i], trans[i]) for i in range(f)])
     if facing_deg is not None:
         a = np.radians(np.asarray(facing_deg, np.float64).reshape(f))
