@@ -251,3 +251,91 @@ def atomic_write_files(files: Sequence[Tuple[Union[str, os.PathLike], bytes]], *
     for folder in {p.parent if str(p.parent) else Path(".") for p, _ in items}:
         _fsync_dir(folder)
     return [p for p, _ in items]
+
+
+# ---------------------------------------------------------------------------------------
+# locks beside a user's files: read-modify-write serialised (issue 27)
+# ---------------------------------------------------------------------------------------
+#: how long a writer waits for another one's lock before giving up, seconds
+LOCK_TIMEOUT = 600.0
+
+
+def lock_path(path: Union[str, os.PathLike]) -> Path:
+    """The lock file of ``path``: ``.NAME.lock`` in the same folder."""
+    p = Path(path)
+    return p.with_name(f".{p.name[:_TMP_NAME_CHARS]}.lock")
+
+
+def _lock_one(path: Path, deadline: float) -> int:
+    import time
+    try:
+        import fcntl
+    except ImportError:          # pragma: no cover  (Windows: no flock; nothing is serialised)
+        return -1
+    lock = lock_path(path)
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666 & ~_umask())
+        except OSError as e:
+            if e.errno in (errno.ENOENT, errno.ENOTDIR, errno.EACCES, errno.EPERM, errno.EROFS):
+                return -1     # no folder, or one nobody can write here: the write itself says so
+            err = OutputError(f"{path}: cannot lock for writing ({lock.name}): {e.strerror or e}")
+            err.errno = e.errno
+            raise err from None
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    os.close(fd)
+                    raise OutputError(f"{path}: another writer holds {lock.name}; gave up after "
+                                      f"{LOCK_TIMEOUT:g} s") from None
+                time.sleep(0.02)
+        try:   # the holder before us removes the file as it lets go: ours must still be the one named
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except OSError:
+            same = False
+        if same:
+            return fd
+        os.close(fd)
+
+
+def _unlock_one(path: Path, fd: int) -> None:
+    if fd < 0:
+        return
+    try:
+        os.unlink(lock_path(path))      # removed while still held: a waiter sees it gone and retries
+    except OSError:
+        pass
+    os.close(fd)
+
+
+class locked:
+    """``with locked([a, b]): ...`` holds an exclusive lock (``flock`` on ``.NAME.lock``
+    beside each file) for a read-modify-write of a user's files: two ``import-anim
+    --append-to`` on the same files run one after the other, the second reading what the
+    first wrote.  Locks are taken in one order (sorted paths), so two writers cannot
+    deadlock; the lock files are removed when released.  Advisory: only writers that lock
+    are serialised."""
+
+    def __init__(self, paths: Sequence[Union[str, os.PathLike, None]], timeout: float = LOCK_TIMEOUT) -> None:
+        self.paths = sorted({Path(os.path.abspath(p)) for p in paths if p is not None})
+        self.timeout = timeout
+        self._held: List[Tuple[Path, int]] = []
+
+    def __enter__(self) -> "locked":
+        import time
+        deadline = time.monotonic() + self.timeout
+        try:
+            for p in self.paths:
+                self._held.append((p, _lock_one(p, deadline)))
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        while self._held:
+            p, fd = self._held.pop()
+            _unlock_one(p, fd)

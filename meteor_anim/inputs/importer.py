@@ -249,7 +249,23 @@ def import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: 
     - ``pos``: a new table holding the pose, or, when the file exists and ``force`` is
       set, that table with the pose added (every other pose's bytes kept) or replaced.
     - Nothing is written unless every check passes; existing outputs need ``force``.
+    - The files read and written (``append_to``, ``out_amb``, ``pos``) are locked for the
+      whole read-modify-write (:class:`meteor_anim._atomic.locked`, a ``.NAME.lock`` beside
+      each): a second import on the same files waits, then reads the first one's result.
     """
+    from .._atomic import locked
+    with locked([out_amb, pos, append_to]):
+        return _import_files(skeleton_path, animation_file, out_amb, pos=pos, pose_id=pose_id, name=name,
+                             animation=animation, append_to=append_to, bone_map=bone_map, fps=fps, force=force,
+                             carry=carry)
+
+
+def _import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: Union[str, "os.PathLike[str]"],
+                  out_amb: Union[str, "os.PathLike[str]"], *, pos: Optional[Union[str, "os.PathLike[str]"]],
+                  pose_id: Optional[int], name: Optional[str], animation: Union[None, int, str],
+                  append_to: Optional[Union[str, "os.PathLike[str]"]], bone_map: BoneMapArg, fps: Optional[int],
+                  force: bool, carry: bool) -> Dict[str, Any]:
+    """:func:`import_files` under its locks: every file is read here, after they were taken."""
     from .. import formats
     out_amb = Path(out_amb)
     if out_amb.suffix.lower() != ".amb":
