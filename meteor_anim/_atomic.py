@@ -178,6 +178,37 @@ def make_output_dir(folder: Union[str, os.PathLike]) -> Path:
     return out
 
 
+class output_dir:
+    """``with output_dir(folder): write...`` -- :func:`make_output_dir`, and when the block
+    fails, the folders it created are removed again if they are still empty (a failed
+    ``demo --out DIR`` or a BVH export on a full disk left an empty folder).  Only folders
+    this call made, deepest first, and only with ``rmdir`` (which refuses a non-empty one:
+    a concurrent writer's file is never touched)."""
+
+    def __init__(self, folder: Union[str, os.PathLike]) -> None:
+        self.folder = Path(folder)
+        self.created: List[Path] = []
+
+    def __enter__(self) -> Path:
+        missing = []
+        p = self.folder
+        while not p.exists() and p.parent != p:
+            missing.append(p)
+            p = p.parent
+        make_output_dir(self.folder)
+        self.created = [m for m in missing if m.is_dir()]     # deepest first
+        return self.folder
+
+    def __exit__(self, kind: object, *rest: object) -> None:
+        if kind is None:
+            return
+        for d in self.created:
+            try:
+                d.rmdir()
+            except OSError:
+                break
+
+
 def atomic_write_files(files: Sequence[Tuple[Union[str, os.PathLike], bytes]], *,
                        overwrite: bool = True) -> List[Path]:
     """Write several files (e.g. a ``.bvh`` and its ``.bvh.json``) so that either all are

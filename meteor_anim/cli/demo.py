@@ -58,8 +58,9 @@ def run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.Pa
     The jobs run on their numpy ``backend``: for one small character the compiled kernels'
     first-use compilation (tens of seconds on a fresh install) would cost far more than it
     saves (benchmarks/bench_demo.py measures both)."""
+    from .._atomic import output_dir
     from ..runtime import use_backend
-    with use_backend(backend):
+    with use_backend(backend), output_dir(out_dir):     # a failed demo leaves no empty folder
         return _run_demo(out_dir, folder, character, progress, steps)
 
 
@@ -74,7 +75,6 @@ def _run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.P
     from ..outputs.preview import PreviewOptions, gif_bytes, render_sequence
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     total = len(steps)
     n = 0
     result = DemoResult(Path(folder) if folder is not None else out / "sample", int(character))

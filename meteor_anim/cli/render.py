@@ -132,7 +132,7 @@ def register(sub: Any) -> None:
 def run_render(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .._atomic import check_output_dir, make_output_dir
+    from .._atomic import check_output_dir, output_dir
     from ..errors import MeteorError
     from ..model.character import load_character
     from ..outputs.movie import ANIMATED, render_format, write_render
@@ -172,8 +172,8 @@ def run_render(args: argparse.Namespace) -> int:
         frames = [np.pad(f, ((0, f.shape[0] % 2), (0, f.shape[1] % 2), (0, 0)), mode="edge") for f in frames]
     for note in ch.notes[notes_before:] if not args.quiet else ():
         print(f"meteor-anim: warning: {note}", file=sys.stderr)
-    make_output_dir(args.out.parent)
-    write_render(args.out, frames, fps=fps, overwrite=args.force)
+    with output_dir(args.out.parent):      # a failed encode or write leaves no empty folder
+        write_render(args.out, frames, fps=fps, overwrite=args.force)
     height, width = frames[0].shape[:2]
     info = {"path": str(args.out), "format": fmt, "width": int(width), "height": int(height),
             "frames": len(frames), "fps": fps, "character": args.character, **mode}

@@ -2,11 +2,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 from pathlib import Path
 from typing import Any
 
-from .._atomic import atomic_write_bytes, check_output_dir, make_output_dir
+from .._atomic import atomic_write_files, check_output_dir, output_dir
 from ..errors import OutputError
 from ._table import emit as _emit
 from .args import CHARACTER
@@ -40,6 +41,9 @@ def run_simulate(args: argparse.Namespace) -> int:
     from ._table import render
     from ..motion.simulate import simulate as simulate_motion, to_csv
     from ..motion.world import World
+    if args.csv is not None and args.plot is not None and \
+            os.path.realpath(args.csv) == os.path.realpath(args.plot):
+        raise OutputError(f"--csv and --plot name the same file ({args.csv}); give each its own")
     script = read_script(args.script)          # a bad script fails before the game is loaded
     world = World.load(args.world, up=args.up) if args.world is not None else None
     for out_path in (args.csv, args.plot):
@@ -51,15 +55,18 @@ def run_simulate(args: argparse.Namespace) -> int:
             check_output_dir(out_path.parent)      # export's rule: checked first, made after the work
     ch = load_character(args.folder, args.character, with_mesh=False)
     out = simulate_motion(ch, script, world)
-    for out_path in (args.csv, args.plot):
-        if out_path is not None:
-            make_output_dir(out_path.parent)
+    files = []
     if args.csv is not None:
-        atomic_write_bytes(args.csv, to_csv(out).encode("utf-8"), overwrite=args.force)
+        files.append((args.csv, to_csv(out).encode("utf-8")))
     if args.plot is not None:
-        from ..outputs.trajectory_plot import write_plot
-        write_plot(args.plot, out, world if world is not None else World.endless_floor(),
-                   title=f"{args.script.name}: character {args.character}", overwrite=args.force)
+        from ..outputs.trajectory_plot import plot_png
+        files.append((args.plot, plot_png(out, world if world is not None else World.endless_floor(),
+                                          title=f"{args.script.name}: character {args.character}")))
+    if files:      # both new or both as before (a full disk once left a new CSV beside the old plot)
+        with contextlib.ExitStack() as folders:      # a failed write leaves no empty folder
+            for folder in dict.fromkeys(p.parent for p, _ in files):
+                folders.enter_context(output_dir(folder))
+            atomic_write_files(files, overwrite=args.force)
     rows = [{"t": f"{r['t']:.3f}", "x": f"{r['position'][0]:.2f}", "y": f"{r['position'][1]:.2f}",
              "z": f"{r['position'][2]:.2f}", "facing": f"{r['facing_deg']:.1f}", "pose": r["pose"],
              "frame": r["frame"], "blending": r["blending"],

@@ -118,19 +118,29 @@ def _records(skeleton: Skeleton, rot: np.ndarray, pos: np.ndarray, fps: int, fir
                                dummy_positions=pos[:, dn], dummy_rotations=rot[:, dn])
 
 
+#: longest pose name written, bytes in its codec (the game's are under 70; the .pos
+#: reader's line limit is 64 KB, and a 70,000-character name was refused by the read-back
+#: check with an error naming the user's table)
+MAX_NAME_BYTES = 255
+
+
 def _check_name(name: Optional[str], codec: str) -> Optional[str]:
+    from ..errors import excerpt
     if name is None:
         return None
     name = str(name).strip()
     if not name:
         return None
     if any(ord(c) < 32 or c in "{}" for c in name):
-        raise MeteorError(f"pose name {name!r}: no control characters or braces")
+        raise MeteorError(f"pose name {excerpt(name)}: no control characters or braces")
     probe = Pose(0, name=name, name_codec=codec)
     try:
-        probe.written_name()
+        written = probe.written_name()
     except ValueError as e:
         raise MeteorError(str(e)) from None
+    if written is not None and len(written) > MAX_NAME_BYTES:
+        raise MeteorError(f"pose name {excerpt(name)}: {len(written)} bytes in {codec}; a name may have at most "
+                          f"{MAX_NAME_BYTES}")
     return name
 
 
@@ -337,7 +347,8 @@ def _import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file:
                 k = next((i for i, p in enumerate(table.poses) if p.id > imp.pose.id), len(table.poses))
                 table.poses.insert(k, imp.pose)
         pos_bytes = pos_mod.serialize(table)
-        back = pos_mod.parse(pos_bytes, pos_path).get(imp.pose.id)
+        # the table as it would be written (not the user's file, which is untouched)
+        back = pos_mod.parse(pos_bytes, f"{pos_path} (as it would be written)").get(imp.pose.id)
         if back != imp.pose:       # what the file carried must read back as it was carried
             raise FormatError(f"pose {imp.pose.id} does not read back as imported from {animation_file}", pos_path)
         imp.warnings.extend(_dangling(imp.pose, table, pos_path))

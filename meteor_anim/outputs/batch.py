@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 
-from .._atomic import check_output_dir, make_output_dir
+from .._atomic import check_output_dir, output_dir
 from ..errors import MeteorError, OutputError
 from ..model.folder import GameFolder
 from .bvh import export_bvh, sidecar_path
@@ -126,15 +126,15 @@ def export_character(folder: Union[PathLike, GameFolder], number: int, out_dir: 
     prep = prepare_export(folder, number, opts, with_mesh=opts.format != "bvh", on_selected=selected,
                           progress=step)
     ch, clips, warnings = prep.character, prep.clips, prep.warnings
-    make_output_dir(out)                   # only now: the inputs were read and are usable
     scale = opts.resolved_scale
-    if opts.format == "bvh":
-        stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion, overwrite=opts.force,
-                           on_built=step)
-    else:
-        stats = export_gltf(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
-                            binary=opts.format == "glb", overwrite=opts.force, on_built=step,
-                            alpha=opts.alpha)
+    with output_dir(out):                  # only now: the inputs were read and are usable; a failed
+        if opts.format == "bvh":           # write (a full disk) leaves no empty folder behind
+            stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
+                               overwrite=opts.force, on_built=step)
+        else:
+            stats = export_gltf(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
+                                binary=opts.format == "glb", overwrite=opts.force, on_built=step,
+                                alpha=opts.alpha)
     step()
     warnings = list(dict.fromkeys(warnings + list(stats.pop("warnings", []))))
     return ExportResult(number=number, ok=True, paths=[str(p) for p in paths], animations=len(clips),
