@@ -3,8 +3,9 @@
 A request whose size the user picks (``render --size --supersample``, a world file, a
 simulate script, a viewer build) is estimated *before* anything is allocated and refused
 with one line when the estimate is over the budget: the line names what to change (an
-option or a file) and how to raise the budget.  The budget is 2 GiB, or half of the
-machine's memory when that is less; ``METEOR_ANIM_MEMORY`` (``512M``, ``4G``, bytes) or
+option or a file) and how to raise the budget.  The budget is 4 GiB, or less when the
+machine has less than twice that or the process runs under an address-space limit
+(``ulimit -v``: 80% of what the limit leaves); ``METEOR_ANIM_MEMORY`` (``512M``, ``4G``, bytes) or
 ``meteor-anim --memory SIZE`` sets another.  docs/robustness.md lists the estimates.
 """
 from __future__ import annotations
@@ -20,8 +21,9 @@ __all__ = ["BudgetError", "ENV", "DEFAULT_BUDGET", "memory_budget", "set_budget"
 
 #: environment variable that sets the budget
 ENV = "METEOR_ANIM_MEMORY"
-#: the budget when nothing sets one (capped at half of the physical memory)
-DEFAULT_BUDGET = 2 << 30
+#: the budget when nothing sets one (capped at half of the physical memory and by an
+#: address-space limit); ``render --size 2048`` at the default supersample 3 fits (~2.2 GiB)
+DEFAULT_BUDGET = 4 << 30
 #: the smallest and largest budgets accepted (64 MiB .. 1 TiB)
 MIN_BUDGET, MAX_BUDGET = 64 << 20, 1 << 40
 
@@ -51,9 +53,27 @@ def _physical() -> Optional[int]:
         return None
 
 
+def _address_space_left() -> Optional[int]:
+    """What an address-space limit (RLIMIT_AS) leaves this process, or None when unlimited."""
+    try:
+        import resource
+        soft, _hard = resource.getrlimit(resource.RLIMIT_AS)
+    except (ImportError, ValueError, OSError, AttributeError):
+        return None
+    if soft == resource.RLIM_INFINITY or soft <= 0:
+        return None
+    try:
+        with open("/proc/self/statm", "rb") as f:
+            used = int(f.read().split()[0]) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (OSError, ValueError, IndexError):
+        used = 0
+    return max(0, soft - used)
+
+
 def memory_budget() -> int:
     """Bytes a heavy request may plan to use: :func:`set_budget`, else ``METEOR_ANIM_MEMORY``,
-    else :data:`DEFAULT_BUDGET` (at most half of the physical memory)."""
+    else :data:`DEFAULT_BUDGET` (at most half of the physical memory, and 80% of what an
+    address-space limit leaves)."""
     if _override is not None:
         return _override
     env = os.environ.get(ENV)
@@ -62,8 +82,14 @@ def memory_budget() -> int:
             return parse_size(env)
         except ValueError as e:
             raise BudgetError(f"{ENV}: {e}") from None
+    out = DEFAULT_BUDGET
     phys = _physical()
-    return DEFAULT_BUDGET if phys is None else max(MIN_BUDGET, min(DEFAULT_BUDGET, phys // 2))
+    if phys is not None:
+        out = min(out, phys // 2)
+    left = _address_space_left()
+    if left is not None:
+        out = min(out, int(left * 0.8))
+    return max(MIN_BUDGET, out)
 
 
 def set_budget(nbytes: Optional[int]) -> None:

@@ -27,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"meteor-anim {__version__}")
     p.add_argument("--memory", type=memory_size, default=None, metavar="SIZE",
                    help="memory budget of heavy requests (render buffers, worlds, scripts, viewer builds), "
-                        "e.g. 512M or 4G; default 2G or half the machine's memory, or METEOR_ANIM_MEMORY "
+                        "e.g. 512M or 8G; default 4G (less on a small machine or under ulimit -v), or METEOR_ANIM_MEMORY "
                         "(docs/robustness.md)")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True

@@ -90,7 +90,16 @@ def transition_fields(pose: "Pose", timeline: Optional[PoseTiming], fps: float) 
 @dataclass
 class _Entry:
     key: str
-    resource: Resource
+    resource: Optional[Resource]
+    error: Optional[BaseException] = None     # a failed build, answered again without rebuilding
+
+
+#: estimated peak bytes of one model build per byte of the files it reads (measured: the
+#: real P0 and P1 peaked at 10.6-13.9x their files, ~13 MB), for the memory budget
+BUILD_BYTES_FACTOR = 32
+#: models built at once by one catalogue (80 concurrent requests for every model and LOD
+#: built them all at once: 566 MB; the builds are CPU-bound Python, one at a time loses nothing)
+MAX_CONCURRENT_BUILDS = 1
 
 
 class Catalogue:
@@ -111,6 +120,8 @@ class Catalogue:
         self._lock = threading.Lock()
         self._building: Dict[Tuple[int, str], threading.Lock] = {}
         self._cache: Dict[Tuple[str, int, str], _Entry] = {}
+        self._build_slots = threading.BoundedSemaphore(MAX_CONCURRENT_BUILDS)
+        self.failed_builds = 0   # builds that raised (each is cached with its error)
         self._file_hash: Dict[Tuple[str, int, int], str] = {}
         self.builds = 0          # models actually built (tests check the cache with it)
         self.warnings: Dict[int, List[str]] = {}
@@ -163,8 +174,10 @@ class Catalogue:
             return self._get(n, "json", None) if n in self.numbers else None
         m = _MODEL.fullmatch(path)
         if m:
-            n = int(m.group(1))
-            return self._get(n, "glb", m.group(2)) if n in self.numbers else None
+            n, lod = int(m.group(1)), m.group(2)
+            if n not in self.numbers or (lod is not None and lod not in self.folder.character(n).skc):
+                return None      # no such character, or no such mesh detail: 404, not a failed build
+            return self._get(n, "glb", lod)
         return None
 
     def glb(self, number: int, lod: Optional[str] = None) -> bytes:
@@ -173,25 +186,64 @@ class Catalogue:
     def pose_table(self, number: int) -> Dict[str, Any]:
         return dict(json.loads(self._get(number, "json", None).body))
 
+    def _cached(self, kind: str, number: int, lod: Optional[str], key: str) -> Optional[Resource]:
+        """The cached resource for ``key``; a cached failure is raised again (no rebuild)."""
+        with self._lock:
+            hit = self._cache.get((kind, number, lod or ""))
+        if hit is None or hit.key != key:
+            return None
+        if hit.error is not None:
+            import copy
+            raise copy.copy(hit.error).with_traceback(None)
+        return hit.resource
+
     def _get(self, number: int, kind: str, lod: Optional[str]) -> Resource:
         lod = lod or self.options.lod
         key = self.content_key(number, lod)
+        hit = self._cached(kind, number, lod, key)
+        if hit is not None:
+            return hit
         with self._lock:
-            hit = self._cache.get((kind, number, lod or ""))
-            if hit is not None and hit.key == key:
-                return hit.resource
             gate = self._building.setdefault((number, lod or ""), threading.Lock())
         with gate:   # one build per character at a time; others wait for it
-            with self._lock:
-                hit = self._cache.get((kind, number, lod or ""))
-                if hit is not None and hit.key == key:
-                    return hit.resource
-            glb, table = self._build(number, lod)
+            hit = self._cached(kind, number, lod, key)
+            if hit is not None:
+                return hit
+            try:
+                with self._build_slots:       # and at most MAX_CONCURRENT_BUILDS in all
+                    self._check_budget(number)
+                    glb, table = self._build(number, lod)
+            except Exception as e:   # noqa: BLE001  (cached with its error until the files change)
+                with self._lock:
+                    self.failed_builds += 1
+                    for k in ("glb", "json"):
+                        self._cache[(k, number, lod or "")] = _Entry(key, None, e)
+                raise
             with self._lock:
                 self._cache[("glb", number, lod or "")] = _Entry(key, Resource(glb, GLB_TYPE))
                 body = json.dumps(table, ensure_ascii=False, allow_nan=False).encode("utf-8")
                 self._cache[("json", number, lod or "")] = _Entry(key, Resource(body, JSON_TYPE))
-                return self._cache[(kind, number, lod or "")].resource
+                out = self._cache[(kind, number, lod or "")].resource
+                assert out is not None
+                return out
+
+    def _check_budget(self, number: int) -> None:
+        """A build's estimated peak (:data:`BUILD_BYTES_FACTOR` x the files it reads) against
+        the memory budget, before it starts."""
+        from ..._budget import check
+        cf = self.folder.character(number)
+        files = [v for v in cf.files().values() if v]
+        if self.folder.shared_amb is not None:
+            files.append(str(self.folder.shared_amb))
+        files += sorted({str(p) for p in self.folder.textures.values()})
+        size = 0
+        for f in files:
+            try:
+                size += Path(f).stat().st_size
+            except OSError:
+                pass
+        check(size * BUILD_BYTES_FACTOR, f"the viewer's model of character {number} ({size} bytes of files)",
+              f"the files of character {number}")
 
     def _build(self, number: int, lod: Optional[str]) -> Tuple[bytes, Dict[str, Any]]:
         """(GLB, pose table) of one character."""

@@ -150,6 +150,10 @@ class _Handler(socketserver.BaseRequestHandler):
                 self._drain(sock, n - len(rest), time.monotonic() + srv.request_timeout)
             except (OSError, _HeadError):
                 return
+        refused = srv.cross_site(target, headers)
+        if refused is not None:
+            self._respond(sock, 403, method, target, text=f"forbidden: {refused}\n")
+            return
         try:
             res = srv.lookup(target)
         except Exception as e:  # noqa: BLE001  (a model that cannot be built: say why, keep serving)
@@ -341,6 +345,27 @@ class ViewerServer(ThreadingHTTPServer):
         if h in ("0.0.0.0", "[::]"):
             h = "127.0.0.1" if h == "0.0.0.0" else "[::1]"
         return f"http://{h}:{self.port}/"
+
+    def cross_site(self, target: str, headers: Any) -> Optional[str]:
+        """Why a request that would do work (anything the resolver answers: model builds) is
+        refused as coming from another site, or None.  ``Host`` stops DNS rebinding; this stops
+        any web page the user has open from making the viewer build every model and LOD (80
+        concurrent model requests once took 566 MB): ``Sec-Fetch-Site`` (sent by every current
+        browser) must be ``same-origin`` or ``none`` (typed or bookmarked), and an ``Origin``
+        must be this server's.  The fixed pages stay reachable from anywhere (a link to the
+        viewer is fine); only the work is refused."""
+        path = target.split("?", 1)[0].split("#", 1)[0]
+        if path in self.routes:
+            return None
+        site = headers.get("Sec-Fetch-Site")
+        if site is not None and site.strip().lower() not in ("same-origin", "none"):
+            return f"Sec-Fetch-Site {site.strip()[:40]!r}: models are built only for this server's own page"
+        origin = headers.get("Origin")
+        if origin is not None:
+            o = origin.strip().lower()
+            if not (o.startswith("http://") and o[len("http://"):] in self.allowed_hosts):
+                return f"Origin {origin.strip()[:80]!r} is not this server"
+        return None
 
     def lookup(self, target: str) -> Optional[Resource]:
         """The resource for a request target: its path (query dropped) looked up verbatim.
