@@ -360,7 +360,7 @@ class _Refused(Exception):
 def _make_resolver_class() -> Any:
     from trimesh.resolvers import FilePathResolver
 
-    class SafeResolver(FilePathResolver):     # type: ignore[misc, valid-type]
+    class SafeResolver(FilePathResolver):
         """trimesh's file resolver with this project's checks: a named file must be a regular
         file (a FIFO would block the read forever), at most :data:`MAX_ASSET_BYTES`, and a
         .gltf buffer is read only up to its declared ``byteLength`` (a 36-byte buffer naming a
@@ -370,6 +370,7 @@ def _make_resolver_class() -> Any:
             super().__init__(str(source))
             self.source = source
             self.lengths = lengths
+            self.problem: Optional[FormatError] = None
 
         def get(self, name: str) -> bytes:
             from ..formats.files import open_regular
@@ -411,9 +412,7 @@ def _resolver(source: Path, lengths: Dict[str, int]) -> Any:
     because trimesh swallows some resolver errors (an .obj's mtllib) and loads on."""
     if not _RESOLVER:
         _RESOLVER.append(_make_resolver_class())
-    r = _RESOLVER[0](source, lengths)
-    r.problem = None
-    return r
+    return _RESOLVER[0](source, lengths)
 
 
 def read_world_file(path: PathLike, up: Optional[str] = None, scale: Optional[float] = None) -> Triangles:
