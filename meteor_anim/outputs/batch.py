@@ -215,6 +215,10 @@ def _worker_init(parent: Optional[int] = None) -> None:
     # The pool's worker loop survives a KeyboardInterrupt raised in a task and would go
     # on with the next one; the flag makes every task still queued a no-op instead.
     signal.signal(signal.SIGINT, _on_sigint)
+    # the CLI's SIGTERM/SIGHUP handler (unwind, then exit) is the parent's: a forked worker dies at once
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            signal.signal(sig, signal.SIG_DFL)
     if parent is not None:
         _die_with_parent(parent)
 
