@@ -1,7 +1,7 @@
 """The package's shape, read from the source with ``ast`` (nothing is imported).
 
 - Layers: a module imports only from layers to its left (and its own package):
-  errors, _atomic -> runtime -> spaces -> formats -> model -> play -> motion ->
+  errors, _atomic, _budget -> runtime -> spaces -> formats -> model -> play -> motion ->
   outputs | inputs | synthetic (siblings: none imports another) -> cli.
 - No import circle between modules (imports inside functions and under TYPE_CHECKING count:
   they are dependencies all the same).

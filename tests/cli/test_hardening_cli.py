@@ -48,6 +48,7 @@ BASE = {
     "render": ["render", "F", "-c", "0", "-o", "O/x.gif"],
     "import-anim": ["import-anim", "a.bnc", "b.bvh", "-o", "O/x.amb"],
     "simulate": ["simulate", "F", "-c", "0", "--script", "s.json"],
+    "edit-pose": ["edit-pose", "F.pos", "--set", "link=1"],      # --set is required
 }
 
 
