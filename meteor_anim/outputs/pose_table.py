@@ -50,14 +50,16 @@ def _window(timing: Optional["PoseTiming"], first: Optional[int], last: Optional
 
 
 def timeline_row(pose: "Pose", tm: Optional["PoseTiming"], playable: Optional[bool],
-                 timeline: bool = True) -> Dict[str, Any]:
+                 timeline: bool = True, *, reason: Optional[str] = None) -> Dict[str, Any]:
     """One row of ``meteor-anim poses`` (public JSON contract), ``timeline`` adding the
     clock's key times, loop seconds, windows, entry frames and the pose's editable ``table``
-    (:func:`meteor_anim.formats.pos.edit.pose_table`); the viewer's editor answers with it."""
+    (:func:`meteor_anim.formats.pos.edit.pose_table`); the viewer's editor answers with it.
+    ``playable`` None means unknown (a .pos file alone); ``reason`` says why a pose cannot
+    play (:meth:`meteor_anim.model.character.Character.why_not_playable`), None when it can."""
     row: Dict[str, Any] = {"id": pose.id, "name": pose.name, "source": pose.source, "start": pose.start,
                            "end": pose.end, "duration": None if tm is None else round(tm.duration, 6),
                            "loop": None if tm is None or tm.loop is None else list(tm.loop),
-                           "playable": playable}
+                           "playable": playable, "reason": reason}
     if timeline:
         from ..formats.pos.edit import pose_table as editable
         ls = None if tm is None else tm.loop_seconds

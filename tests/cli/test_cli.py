@@ -68,6 +68,8 @@ def test_poses_json(capsys, data_dir: Path):
     assert r0["playable"] is True and r0["loop"] == [1, 65] and r0["duration"] == pytest.approx(64 / 30)
     r24 = next(r for r in rows if r["id"] == 24)
     assert r24["playable"] is False and r24["duration"] == pytest.approx(30 / 60)   # 30 steps at speed 2
+    assert r0["reason"] is None and r24["reason"] == "needs character.amb, not found"
+    assert next(r for r in rows if r["id"] == 101)["reason"] == "empty (no frame source)"
     assert next(r for r in rows if r["id"] == 101)["duration"] is None
 
 
@@ -76,7 +78,7 @@ def test_poses_of_a_pos_file_with_timeline(capsys, chars_dir: Path):
     rows = {r["id"]: r for r in json.loads(out)}
     assert code == 0 and len(rows) == 574
     r = rows[271]             # docs/timing.md's worked example
-    assert set(r) == {"id", "name", "source", "start", "end", "duration", "loop", "playable", "key_times",
+    assert set(r) == {"id", "name", "source", "start", "end", "duration", "loop", "playable", "reason", "key_times",
                       "loop_seconds", "windows", "entry_frame", "entry_frame_after_attack", "table"}
     assert r["table"]["start"] == r["start"] and r["table"]["next_poses"] == [{"start": 10185, "end": 10207, "time": 0.3}]
     assert r["duration"] == pytest.approx(50.75 / 30, abs=1e-6) and len(r["key_times"]) == 39
@@ -87,8 +89,32 @@ def test_poses_of_a_pos_file_with_timeline(capsys, chars_dir: Path):
     assert (r["entry_frame"], r["entry_frame_after_attack"]) == (10179, 10183)
     assert rows[0]["loop"] == [1, 65] and rows[0]["loop_seconds"] == pytest.approx([0, 64 / 30], abs=1e-6)
     assert rows[101]["key_times"] is None and rows[101]["windows"] is None and rows[101]["playable"] is False
+    # a .pos file alone cannot know whether the frames exist: unknown (null), not yes
+    assert r["playable"] is None and r["reason"] is None and rows[101]["reason"] == "empty (no frame source)"
+    assert {x["playable"] for x in rows.values()} == {None, False}
     code, out, _ = run(capsys, "poses", chars_dir / "P0.pos")
-    assert code == 0 and "574 poses" in out
+    assert code == 0 and "574 poses" in out and "cannot say whether their frames exist" in out
+
+
+def test_one_reason_per_unplayable_pose_in_every_command(capsys, data_dir: Path, tmp_path: Path):
+    """Issue 26: pose 295 needs character.amb, which the real folder lacks: poses (text and
+    JSON), export, render, sample and simulate say so in the same words."""
+    why = "needs character.amb, not found"
+    rows = json.loads(run(capsys, "poses", data_dir, "-c", "0", "--json")[1])
+    assert next(r for r in rows if r["id"] == 295)["reason"] == why
+    text = run(capsys, "poses", data_dir, "-c", "0")[1]
+    line = next(ln for ln in text.splitlines() if ln.startswith("295 "))
+    assert line.rstrip().endswith("no        " + why)
+    code, _, err = run(capsys, "export", data_dir, "-c", "0", "--poses", "0,295", "-o", tmp_path)
+    assert code == 0 and f"character 0: pose 295 skipped: {why}" in err
+    code, _, err = run(capsys, "render", data_dir, "-c", "0", "--pose", "295", "-o", tmp_path / "x.png")
+    assert code == 2 and f"character 0: pose 295 is not playable: {why}" in err
+    code, _, err = run(capsys, "sample", data_dir, "-c", "0", "--pose", "295", "--time", "0.1")
+    assert code == 2 and f"character 0: pose 295 is not playable: {why}" in err
+    script = tmp_path / "s.json"
+    script.write_text(json.dumps({"dt": 0.05, "duration": 0.2, "commands": [{"t": 0, "play": 295}]}))
+    code, _, err = run(capsys, "simulate", data_dir, "-c", "0", "--script", script)
+    assert code == 2 and f"character 0: pose 295 is not playable: {why}" in err
 
 
 def test_poses_refuses_a_huge_end_in_bounded_memory(capsys, tmp_path: Path):
@@ -106,7 +132,8 @@ def test_poses_refuses_a_huge_end_in_bounded_memory(capsys, tmp_path: Path):
     rows = json.loads(out)
     assert code == 0 and peak < 64 << 20
     assert rows[0]["playable"] is False and rows[0]["duration"] is None and rows[0]["key_times"] is None
-    assert rows[1]["playable"] is True and rows[1]["duration"] == pytest.approx(9 / 30)
+    assert rows[0]["reason"] == "2147483647 frames (Start 1, End 2147483647) exceed the limit of 100000"
+    assert rows[1]["playable"] is None and rows[1]["duration"] == pytest.approx(9 / 30)   # a .pos alone: unknown
 
 
 def test_poses_argument_errors_are_one_line_exit_2(capsys, data_dir: Path, chars_dir: Path):
@@ -172,3 +199,67 @@ def test_sample_frame_and_spaces(capsys, data_dir: Path):
 def test_sample_source0_missing_is_clear(capsys, data_dir: Path):
     code, _, err = run(capsys, "sample", data_dir, "-c", "0", "--pose", "23", "--json")
     assert code == 2 and "character.amb" in err
+
+
+@pytest.mark.parametrize("argv, want", [
+    (["exprot", "x"], "invalid choice: 'exprot'"),
+    (["export", "G", "-c", "0", "-o", "O", "--formt", "bvh"], "meteor-anim export: error: unrecognized arguments: "
+                                                            "--formt bvh; did you mean --format? "
+                                                            "(see meteor-anim export --help)"),
+    (["render", "G", "-c", "0", "-o", "x.png", "--tme=3"], "did you mean --time?"),
+    (["export", "G", "-c", "0", "-o", "O", "--format", "bvhh"], "invalid choice: 'bvhh'"),
+    (["export", "G", "-c", "0", "-o", "O", "--formt", "bvh", "--forse"], "did you mean --formt -> --format, "
+                                                                       "--forse -> --force?"),
+])
+def test_did_you_mean_for_mistyped_commands_options_and_choices(capsys, argv, want):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and want in err and err.count("\n") == 1
+    if "invalid choice" in want:
+        assert ("did you mean 'export'?" if argv[0] == "exprot" else "did you mean 'bvh'?") in err
+
+
+def test_no_did_you_mean_when_nothing_is_close(capsys):
+    with pytest.raises(SystemExit):
+        main(["poses", "x", "--zzzzzz"])
+    err = capsys.readouterr().err
+    assert "unrecognized arguments: --zzzzzz" in err and "did you mean" not in err
+
+
+@pytest.mark.parametrize("command", [["info"], ["poses", "-c", "0"], ["sample", "-c", "0", "--pose", "0"],
+                                     ["export", "-c", "0", "-o", "OUT"], ["render", "-c", "0", "-o", "x.png"],
+                                     ["view", "-c", "0"], ["demo"]])
+def test_a_missing_folder_is_no_such_file_or_folder(capsys, tmp_path: Path, command):
+    missing = tmp_path / "no" / "such" / "dir"
+    argv = [command[0], str(missing), *[str(tmp_path / a) if a in ("OUT", "x.png") else a for a in command[1:]]]
+    if command[0] == "demo":
+        argv += ["--out", str(tmp_path / "demo")]
+    assert main(argv) == 2
+    assert f"{missing}: no such file or folder" in capsys.readouterr().err
+
+
+def test_render_and_sample_say_when_a_time_was_wrapped_or_clamped(capsys, sample_folder: Path, tmp_path: Path):
+    from meteor_anim.model.character import load_character
+    ch = load_character(sample_folder, 0, with_mesh=False)
+    walk = ch.clip(140).timing                     # the sample's walk loops
+    ls = walk.loop_seconds
+    assert ls is not None and ls[1] > ls[0]
+    t = ls[1] + 10.25 * (ls[1] - ls[0])            # ten and a quarter cycles past the loop's end
+    code, out, err = run(capsys, "sample", sample_folder, "-c", "0", "--pose", "140", "--time", f"{t!r}", "--json")
+    doc = json.loads(out)
+    assert code == 0 and doc["time"] == t and doc["time_used"] == pytest.approx(float(walk.wrap(t)), abs=1e-9)
+    assert ls[0] <= doc["time_used"] <= ls[1] and "wrapped into the loop" in err
+    # the sampled pose is the one at the time used
+    at_used = json.loads(run(capsys, "sample", sample_folder, "-c", "0", "--pose", "140", "--time",
+                             f"{doc['time_used']!r}", "--json")[1])
+    assert at_used["nodes"] == doc["nodes"] and capsys.readouterr().err == ""
+    once = next(p for p in ch.poses if p.loop_start is None and ch.is_playable(p))
+    d = ch.clip(once.id).duration
+    code, out, err = run(capsys, "render", sample_folder, "-c", "0", "--pose", once.id, "--time", d + 3,
+                         "--size", "32x32", "--supersample", "1", "-o", tmp_path / "r.png", "--json")
+    doc = json.loads(out)
+    assert code == 0 and doc["time_used"] == pytest.approx(d, abs=1e-6) and "clamped to its end" in err
+    code, out, err = run(capsys, "render", sample_folder, "-c", "0", "--pose", once.id, "--time", d / 2,
+                         "--size", "32x32", "--supersample", "1", "-o", tmp_path / "s.png", "--json")
+    assert code == 0 and json.loads(out)["time_used"] == pytest.approx(d / 2) and "note" not in err
