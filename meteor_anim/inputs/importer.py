@@ -273,7 +273,7 @@ def import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: 
                              carry=carry)
 
 
-def _import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: Union[str, "os.PathLike[str]"],
+def _import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: AnimationArg,
                   out_amb: Union[str, "os.PathLike[str]"], *, pos: Optional[Union[str, "os.PathLike[str]"]],
                   pose_id: Optional[int], name: Optional[str], animation: Union[None, int, str],
                   append_to: Optional[Union[str, "os.PathLike[str]"]], bone_map: BoneMapArg, fps: Optional[int],
