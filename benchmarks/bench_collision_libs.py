@@ -16,7 +16,14 @@ the same 2,000 random capsule positions in the benchmark room (996 triangles):
   crashed in our trial);
 * ``pybullet``: ``getClosestPoints`` within the margin (all points, per triangle) and
   ``rayTestBatch``;
-* ``embreex``: rays only (Embree has no shape queries), batched.
+* ``embreex``: rays only (Embree has no shape queries), batched;
+* ``bvh``: this project's own (``meteor_anim/motion/bvh.py``): a BVH over the triangles and
+  numba kernels answering the margin query, the least distance and the sweep for all 2,000
+  capsules in one call each (``bvh_*_us`` is per capsule), exact segment-triangle geometry;
+  ``bvh_max_err`` is over every reported triangle's distance, ``bvh_missed`` counts triangles
+  one of coal and bvh reports within the margin and the other not, ``coal_sweep_us`` and
+  ``bvh_sweep_us`` are World.sweep one by one and the batched sweep (random directions,
+  lengths up to 100).
 
 Keys: ``<lib>_<query>_us`` (microseconds per query, best of 3 rounds, from Python, in CPU time
 of this process: the development machine is shared), and
@@ -67,7 +74,42 @@ def bench_coal(world: World, pts: np.ndarray, out: Dict[str, Any]) -> np.ndarray
     cap = capsule_shape(R, H)
     out["coal_margin_us"] = _best(lambda: [world._raw(cap, *p, MARGIN) for p in pts.tolist()], len(pts))
     out["coal_distance_us"] = _best(lambda: [world.distance(cap, p) for p in pts], len(pts))
+    u, length = _sweeps(len(pts))
+    out["coal_sweep_us"] = _best(lambda: [world.sweep(cap, p, d, n, 0.01) for p, d, n in zip(pts, u, length)],
+                                 len(pts))
     return np.array([world.distance(cap, p) for p in pts])
+
+
+def _sweeps(n: int):
+    rng = np.random.default_rng(2)
+    u = rng.normal(size=(n, 3))
+    return u / np.linalg.norm(u, axis=1)[:, None], rng.uniform(0.0, 100.0, n)
+
+
+def bench_bvh(world: World, pts: np.ndarray, ref: np.ndarray, out: Dict[str, Any]) -> None:
+    from meteor_anim.motion.bvh import TriangleTree, tree_of
+    from meteor_anim.motion.world import capsule_shape
+    tree_of(world).near(pts[:2], R, H, MARGIN)           # compiled (or loaded from numba's cache)
+    t = time.process_time()
+    tree = TriangleTree(world.vertices, world.faces)
+    out["bvh_build_ms"] = (time.process_time() - t) * 1e3
+    out["bvh_margin_us"] = _best(lambda: tree.near(pts, R, H, MARGIN), len(pts))
+    out["bvh_distance_us"] = _best(lambda: tree.distance(pts, R, H), len(pts))
+    u, length = _sweeps(len(pts))
+    tree.sweep(pts[:2], u[:2], length[:2], R, H, 0.01)
+    out["bvh_sweep_us"] = _best(lambda: tree.sweep(pts, u, length, R, H, 0.01), len(pts))
+    d = tree.distance(pts, R, H)
+    out["bvh_distance_max_err"] = float(np.abs(d - ref).max())
+    res = tree.near(pts, R, H, MARGIN)
+    cap = capsule_shape(R, H)
+    err, missed = 0.0, 0
+    for i, p in enumerate(pts):
+        found, _complete = world.contacts(cap, p, MARGIN)
+        want = {c.triangle: c.distance for c in found}
+        got = {int(res.triangle[i, k]): float(res.distance[i, k]) for k in range(res.counts[i])}
+        missed += len(set(want) ^ set(got))
+        err = max([err] + [abs(want[k] - got[k]) for k in set(want) & set(got)])
+    out["bvh_max_err"], out["bvh_missed"] = err, missed
 
 
 def bench_fcl(world: World, pts: np.ndarray, ref: np.ndarray, out: Dict[str, Any]) -> None:
@@ -148,7 +190,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     pts = _positions(world)
     out: Dict[str, Any] = {"triangles": world.triangle_count, "positions": POSITIONS, "margin": MARGIN}
     ref = bench_coal(world, pts, out)
-    for name, fn in (("fcl", lambda: bench_fcl(world, pts, ref, out)),
+    for name, fn in (("bvh", lambda: bench_bvh(world, pts, ref, out)),
+                     ("fcl", lambda: bench_fcl(world, pts, ref, out)),
                      ("pybullet", lambda: bench_pybullet(world, pts, ref, out)),
                      ("embreex", lambda: bench_embree(world, pts, out))):
         try:

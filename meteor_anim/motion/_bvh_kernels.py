@@ -292,6 +292,14 @@ def _depth(p0x, p0y, p0z, p1x, p1y, p1z, t):
 
 
 @njit(inline="always", **_JIT)
+def _box_misses(t, bx0, by0, bz0, bx1, by1, bz1):
+    """Whether triangle ``t``'s own box misses the query box (a cheap test before the exact one)."""
+    return (max(t[0], t[3], t[6]) < bx0 or min(t[0], t[3], t[6]) > bx1
+            or max(t[1], t[4], t[7]) < by0 or min(t[1], t[4], t[7]) > by1
+            or max(t[2], t[5], t[8]) < bz0 or min(t[2], t[5], t[8]) > bz1)
+
+
+@njit(inline="always", **_JIT)
 def _box_overlaps(lo, hi, node, bx0, by0, bz0, bx1, by1, bz1):
     return not (lo[node, 0] > bx1 or hi[node, 0] < bx0 or lo[node, 1] > by1 or hi[node, 1] < by0
                 or lo[node, 2] > bz1 or hi[node, 2] < bz0)
@@ -327,6 +335,8 @@ def _near(tri, lo, hi, fn, cx, cy, cz, half, radius, margin, out_d, out_n, out_t
         s0 = (node - first_leaf) * LEAF
         for s in range(s0, min(s0 + LEAF, ntri)):
             t = tri[s]
+            if _box_misses(t, bx0, by0, bz0, bx1, by1, bz1):
+                continue
             d, sx, sy, sz, qx, qy, qz = segment_triangle(cx, cy, p0z, cx, cy, p1z, t)
             dist = d - radius
             if dist > margin:
@@ -335,9 +345,15 @@ def _near(tri, lo, hi, fn, cx, cy, cz, half, radius, margin, out_d, out_n, out_t
                 out_d[row, found] = dist
                 out_t[row, found] = s
                 if d > 0.0:
-                    out_n[row, found, 0] = (sx - qx) / d
-                    out_n[row, found, 1] = (sy - qy) / d
-                    out_n[row, found, 2] = (sz - qz) / d
+                    # normalised after scaling by the largest component: a distance of 1e-161
+                    # squares to a subnormal, and dividing by its root is off by 1e-3
+                    nx, ny, nz = sx - qx, sy - qy, sz - qz
+                    m = max(abs(nx), abs(ny), abs(nz))
+                    nx, ny, nz = nx / m, ny / m, nz / m
+                    ln = math.sqrt(nx * nx + ny * ny + nz * nz)
+                    out_n[row, found, 0] = nx / ln
+                    out_n[row, found, 1] = ny / ln
+                    out_n[row, found, 2] = nz / ln
                 else:
                     # the axis crosses the triangle: the penetration depth (coal answers with EPA)
                     pd, nx, ny, nz = _depth(cx, cy, p0z, cx, cy, p1z, t)
@@ -426,19 +442,24 @@ def overlaps_many(tri, lo, hi, centers, half, radius, out):
 
 
 @njit(**_JIT)
-def sweep_many(tri, lo, hi, fn, starts, dirs, lengths, gap, half, radius, max_margin, tol, max_steps,
-               buf_d, buf_n, buf_t, travel, hit_tri, hit_n, ties):
+def sweep_many(tri, lo, hi, fn, starts, dirs, lengths, gap, half, radius, max_margin, tol, max_steps, cap,
+               tie_d, tie_n, tie_t, travel, hit_tri, hit_n, ties):
     """Conservative advancement for every capsule (row i: from ``starts[i]`` along unit
     ``dirs[i]`` by up to ``lengths[i]``, stopping ``gap`` short), World.sweep's rule for rule:
     each step is the least of ``(d_k - gap) / (u . -n_k)`` over the triangles ``k`` within the
     step's margin, so no step passes through anything.
 
     Out: ``travel[i]``; ``hit_tri[i]`` (tree order; -1: nothing met) with its normal, and
-    ``ties[i]`` how many contacts stopped it at the same place (they are the first ones of
-    row i of ``buf_*``, most head-on first).  A row whose list overflowed ``buf`` falls back
-    to the exact least distance for its step (always safe), as World.sweep does."""
+    ``ties[i]`` how many contacts stopped it at the same place, the first of them (at most
+    the rows of ``tie_*`` hold) in row i of ``tie_*``, most head-on first.  A step whose list
+    of ``cap`` contacts overflowed falls back to the exact least distance (always safe), as
+    World.sweep does.  One capsule's contacts at a time, in a buffer of its own (small: it
+    stays in the cache)."""
     stack = np.empty(STACK, np.int64)
-    cap = buf_d.shape[1]
+    buf_d = np.empty((1, cap))
+    buf_n = np.empty((1, cap, 3))
+    buf_t = np.empty((1, cap), np.int64)
+    keep = tie_d.shape[1]
     lim_t = np.empty(cap)
     lim_a = np.empty(cap)
     one = np.empty((1, 3))
@@ -457,7 +478,7 @@ def sweep_many(tri, lo, hi, fn, starts, dirs, lengths, gap, half, radius, max_ma
                 break
             margin = (left if left < max_margin else max_margin) + gap
             qx, qy, qz = px + moved * ux, py + moved * uy, pz + moved * uz
-            found = _near(tri, lo, hi, fn, qx, qy, qz, half, radius, margin, buf_d, buf_n, buf_t, i, stack)
+            found = _near(tri, lo, hi, fn, qx, qy, qz, half, radius, margin, buf_d, buf_n, buf_t, 0, stack)
             if found == 0:      # (the row keeps the last ties: what held it back before)
                 step = min(left, margin - gap)
                 moved += step
@@ -474,12 +495,12 @@ def sweep_many(tri, lo, hi, fn, starts, dirs, lengths, gap, half, radius, max_ma
             else:
                 step = margin - gap
             for k in range(kept):
-                a = -(ux * buf_n[i, k, 0] + uy * buf_n[i, k, 1] + uz * buf_n[i, k, 2])
+                a = -(ux * buf_n[0, k, 0] + uy * buf_n[0, k, 1] + uz * buf_n[0, k, 2])
                 lim_a[k] = a
                 if a <= APPROACH_EPS:
                     lim_t[k] = np.inf
                     continue
-                t = (buf_d[i, k] - gap) / a
+                t = (buf_d[0, k] - gap) / a
                 if t < 0.0:
                     t = 0.0
                 lim_t[k] = t
@@ -494,9 +515,9 @@ def sweep_many(tri, lo, hi, fn, starts, dirs, lengths, gap, half, radius, max_ma
                 if lim_t[k] <= step + tol:
                     # insertion by -a into the front of the row (a swap keeps the rest intact)
                     j = nties
-                    _swap(buf_d, buf_n, buf_t, lim_a, lim_t, i, k, j)
+                    _swap(buf_d, buf_n, buf_t, lim_a, lim_t, 0, k, j)
                     while j > 0 and lim_a[j - 1] < lim_a[j]:
-                        _swap(buf_d, buf_n, buf_t, lim_a, lim_t, i, j - 1, j)
+                        _swap(buf_d, buf_n, buf_t, lim_a, lim_t, 0, j - 1, j)
                         j -= 1
                     nties += 1
             if nties > 0:
@@ -511,9 +532,14 @@ def sweep_many(tri, lo, hi, fn, starts, dirs, lengths, gap, half, radius, max_ma
                 break
         travel[i] = moved
         ties[i] = nties
+        for k in range(min(nties, keep)):
+            tie_d[i, k] = buf_d[0, k]
+            tie_t[i, k] = buf_t[0, k]
+            for j in range(3):
+                tie_n[i, k, j] = buf_n[0, k, j]
         if nties > 0:
-            hit_tri[i] = buf_t[i, 0]
-            hit_n[i, 0], hit_n[i, 1], hit_n[i, 2] = buf_n[i, 0, 0], buf_n[i, 0, 1], buf_n[i, 0, 2]
+            hit_tri[i] = buf_t[0, 0]
+            hit_n[i, 0], hit_n[i, 1], hit_n[i, 2] = buf_n[0, 0, 0], buf_n[0, 0, 1], buf_n[0, 0, 2]
         else:
             hit_tri[i] = -1
             hit_n[i, 0] = hit_n[i, 1] = hit_n[i, 2] = 0.0

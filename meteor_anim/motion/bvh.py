@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import time
 import weakref
-from typing import NamedTuple, Optional, Union
+from typing import NamedTuple, Optional, Tuple, Union
 
 import numpy as np
 
@@ -30,12 +30,16 @@ MAX_CONTACTS = 256
 #: most doubles them, and a complete tree has twice as many nodes as leaves: 48)
 BYTES_PER_TRIANGLE = 72 + 24 + 8 + 48
 
+#: tied contacts a sweep reports per capsule (more are counted in ``ties``, not kept)
+MAX_TIES = 16
+
 ArrayLike = Union[np.ndarray, "list[list[float]]"]
 
 
 class Near(NamedTuple):
     """Every triangle within the margin of each capsule (row i: its first ``counts[i]`` entries,
-    at most ``MAX_CONTACTS``; ``complete[i]`` False when there were more)."""
+    at most ``MAX_CONTACTS``; ``complete[i]`` False when there were more).  ``distance`` and
+    ``normal`` are the tree's scratch rows: the next query overwrites them (copy to keep)."""
     distance: np.ndarray   # (N, K) signed (negative: overlap)
     normal: np.ndarray     # (N, K, 3) unit, pushing the capsule away from the triangle
     triangle: np.ndarray   # (N, K) the world's triangle index
@@ -45,8 +49,8 @@ class Near(NamedTuple):
 
 class Sweeps(NamedTuple):
     """Sweeps of N capsules: how far each went and what stopped it (``triangle`` -1: nothing);
-    ``ties[i]`` contacts stopped it at the same place, the first ``ties[i]`` of row i of
-    ``near``, most head-on first."""
+    ``ties[i]`` contacts stopped it at the same place, the first ``near.counts[i]`` of them
+    (at most :data:`MAX_TIES`) in row i of ``near``, most head-on first."""
     travel: np.ndarray     # (N,)
     triangle: np.ndarray   # (N,)
     normal: np.ndarray     # (N, 3)
@@ -102,6 +106,7 @@ class TriangleTree:
         #: the world's index of each triangle in tree order
         self.index = keep[order]
         self.face_normals = np.ascontiguousarray(fnorm[self.index] / ln[self.index, None])
+        self._rows: Optional[Tuple[np.ndarray, np.ndarray, np.ndarray]] = None
         self.build_seconds = time.perf_counter() - t0
 
     @property
@@ -122,9 +127,7 @@ class TriangleTree:
         n = len(c)
         m = _per_row(margin, n, "margin")
         half = _half(radius, height)
-        d = np.empty((n, max_contacts))
-        nn = np.empty((n, max_contacts, 3))
-        t = np.empty((n, max_contacts), np.int64)
+        d, nn, t = self._scratch(n, max_contacts)
         count = np.empty(n, np.int64)
         _k.near_many(self.tri, self.lo, self.hi, self.face_normals, c, half, float(radius), m, d, nn, t, count)
         complete = count <= max_contacts
@@ -157,18 +160,29 @@ class TriangleTree:
         if len(u) != n:
             raise ValueError(f"directions: {len(u)} rows for {n} starts")
         ln = _per_row(lengths, n, "lengths")
-        d = np.empty((n, max_contacts))
-        nn = np.empty((n, max_contacts, 3))
-        t = np.zeros((n, max_contacts), np.int64)
+        d = np.empty((n, MAX_TIES))
+        nn = np.empty((n, MAX_TIES, 3))
+        t = np.zeros((n, MAX_TIES), np.int64)
         travel = np.empty(n)
         hit = np.empty(n, np.int64)
         hn = np.empty((n, 3))
         ties = np.empty(n, np.int64)
         _k.sweep_many(self.tri, self.lo, self.hi, self.face_normals, s, u, ln, float(gap), _half(radius, height),
-                      float(radius), MAX_MARGIN, SWEEP_TOL, MAX_SWEEP_STEPS, d, nn, t, travel, hit, hn, ties)
-        near = Near(d, nn, self._world_index(t, ties), ties.copy(), np.ones(n, np.bool_))
+                      float(radius), MAX_MARGIN, SWEEP_TOL, MAX_SWEEP_STEPS, int(max_contacts), d, nn, t, travel, hit,
+                      hn, ties)
+        kept = np.minimum(ties, MAX_TIES)
+        near = Near(d, nn, self._world_index(t, kept), kept, ties <= MAX_TIES)
         tri = np.where(hit >= 0, self.index[np.maximum(hit, 0)], -1)
         return Sweeps(travel, tri, hn, ties, near)
+
+    def _scratch(self, n: int, k: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The kernels' (n, k) contact rows, kept between calls: fresh arrays of 256 contacts
+        for 1,000 capsules are 10 MB, and the page faults of touching them cost more than the
+        queries (measured: 15 -> 6.5 us a query)."""
+        have = self._rows
+        if have is None or have[0].shape[0] < n or have[0].shape[1] != k:
+            have = self._rows = (np.empty((n, k)), np.empty((n, k, 3)), np.zeros((n, k), np.int64))
+        return have[0][:n], have[1][:n], have[2][:n]
 
     def _world_index(self, t: np.ndarray, count: np.ndarray) -> np.ndarray:
         valid = np.arange(t.shape[1])[None, :] < count[:, None]

@@ -155,7 +155,7 @@ def test_sweeps_are_worlds(kind: int, seed: int, gap: float) -> None:
         assert abs(hit.travel - sw.travel[i]) < TOL
         assert (hit.contact is None) == (sw.triangle[i] < 0)
         if hit.contact is not None:
-            ours = {int(sw.near.triangle[i, k]): sw.near.normal[i, k] for k in range(sw.ties[i])}
+            ours = {int(sw.near.triangle[i, k]): sw.near.normal[i, k] for k in range(sw.near.counts[i])}
             theirs = {t.triangle: t.normal for t in hit.ties}
             # the same contacts, but for triangles met at a shared edge or corner (the same
             # point, the same normal): there either library may list one or both
