@@ -15,11 +15,14 @@ from __future__ import annotations
 
 import time
 import weakref
-from typing import NamedTuple, Optional, Tuple, Union
+from typing import TYPE_CHECKING, NamedTuple, Optional, Tuple, Union
 
 import numpy as np
 
 from . import _bvh_kernels as _k
+
+if TYPE_CHECKING:
+    from .world import World
 
 #: contacts one capsule keeps per query (as World's MAX_CONTACTS: a fuller list is cut and
 #: marked incomplete, and a sweep then falls back to the exact least distance)
@@ -206,3 +209,63 @@ def tree_of(world: "object") -> TriangleTree:
         w = world
         tree = _TREES[world] = TriangleTree(w.vertices, w.faces, w._tri_index)  # type: ignore[attr-defined]
     return tree
+
+
+# ---------------------------------------------------------------------------- one at a time
+def _capsule_of(shape: object) -> Tuple[float, float]:
+    """(radius, total height) of the coal capsule or sphere the controller passes."""
+    r = float(shape.radius)  # type: ignore[attr-defined]
+    half = float(getattr(shape, "halfLength", 0.0))
+    return r, 2.0 * half + 2.0 * r
+
+
+class TreeWorld:
+    """A :class:`~meteor_anim.motion.world.World` whose queries (``contacts``, ``distance``,
+    ``overlaps``, ``sweep``, ``ray``) are answered by the tree instead of coal, one capsule a
+    call: the per-body controller on the batched engine, to compare trajectories with coal's
+    (``docs/motion.md``).  Build with :meth:`of`."""
+
+    @staticmethod
+    def of(world: "World") -> "World":
+        from .world import Contact, Hit, World
+
+        class _TreeWorld(World):
+            def _raw(self, shape, x, y, z, margin):
+                self.queries += 1
+                r, h = _capsule_of(shape)
+                c = self._tw_c
+                c[0, 0], c[0, 1], c[0, 2] = x, y, z
+                res = self._tw.near(c, r, h, margin)
+                n = int(res.counts[0])
+                d, nn, t = res.distance[0], res.normal[0], res.triangle[0]
+                return ([(float(d[k]), float(nn[k, 0]), float(nn[k, 1]), float(nn[k, 2]), int(t[k]))
+                         for k in range(n)], bool(res.complete[0]))
+
+            def overlaps(self, shape, x, y, z):
+                self.queries += 1
+                r, h = _capsule_of(shape)
+                c = self._tw_c
+                c[0, 0], c[0, 1], c[0, 2] = x, y, z
+                return bool(self._tw.overlaps(c, r, h)[0])
+
+            def distance(self, shape, center):
+                self.queries += 1
+                r, h = _capsule_of(shape)
+                return float(self._tw.distance(np.asarray(center, dtype=np.float64).reshape(1, 3), r, h)[0])
+
+            def sweep(self, shape, start, direction, length, gap=0.0, memo=None):
+                self.queries += 1
+                r, h = _capsule_of(shape)
+                s = self._tw.sweep(np.asarray(start, dtype=np.float64).reshape(1, 3),
+                                   np.asarray(direction, dtype=np.float64).reshape(1, 3), float(length), r, h, gap)
+                if s.triangle[0] < 0:
+                    return Hit(float(s.travel[0]), None, ())
+                ties = tuple(Contact(float(s.near.distance[0, k]), s.near.normal[0, k].copy(),
+                                     int(s.near.triangle[0, k]), self.face_normals[int(s.near.triangle[0, k])])
+                             for k in range(int(s.near.counts[0])))
+                return Hit(float(s.travel[0]), ties[0], ties)
+
+        tw = _TreeWorld(world.vertices, world.faces, world.source + " (tree)")
+        tw._tw = tree_of(tw)  # type: ignore[attr-defined]
+        tw._tw_c = np.zeros((1, 3))  # type: ignore[attr-defined]
+        return tw

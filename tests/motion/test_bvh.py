@@ -223,3 +223,39 @@ def test_bad_input_is_named() -> None:
         tree.sweep(np.zeros((2, 3)), np.zeros((1, 3)), 1.0, R, H)
     with pytest.raises(ValueError, match="nonzero area"):
         TriangleTree(np.zeros((3, 3)), np.array([[0, 1, 2]]))
+
+
+def _soak(world: World, ticks: int) -> np.ndarray:
+    """test_body's random soak (random commands, random dt), positions of one Body."""
+    import math
+    from meteor_anim.motion import Body
+    rng = np.random.default_rng(7)
+    b = Body.at(world, (0, 0, 0))
+    out = []
+    for _ in range(ticks):
+        dt = float(rng.uniform(1 / 120, 1 / 10))
+        speed = float(rng.choice([0.0, 145.0, 600.0, 3000.0]))
+        a = float(rng.uniform(0, 2 * math.pi))
+        rm = np.array([math.cos(a), math.sin(a), rng.uniform(-0.5, 0.5)]) * speed * dt
+        jump = 368.8 if rng.random() < 0.02 else None
+        if rng.random() < 0.05:
+            b.yaw = float(rng.uniform(-math.pi, math.pi))
+        if rng.random() < 0.01:
+            b.velocity[:2] = rng.uniform(-500, 500, 2)
+        r = b.step(dt, rm, jump=jump, stick=bool(rng.random() < 0.8))
+        assert b.controller.distance() > -1e-6
+        out.append(r.position.copy())
+    return np.array(out)
+
+
+def test_a_body_on_the_tree_moves_as_on_coal_until_a_tie() -> None:
+    """The per-body controller on TreeWorld: the soak's first 40 ticks as on coal within 1e-6
+    (they part at tick 43, by 5e-5: a sweep over a crate's rim or a tie taken in another
+    order, see docs/motion.md), and 600 ticks never inside anything."""
+    from meteor_anim.motion.bvh import TreeWorld
+    room = closed_room(size=300, height=150, crates=20, seed=3)
+    coal_path = _soak(World.from_scene(room), 40)
+    tree_world = TreeWorld.of(World.from_scene(room))
+    assert np.abs(_soak(tree_world, 40) - coal_path).max() < 1e-6
+    p = _soak(tree_world, 600)
+    assert (np.abs(p[:, :2]) < 150).all() and (p[:, 2] >= 0).all()
