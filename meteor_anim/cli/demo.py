@@ -107,7 +107,8 @@ def _run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.P
         pos[:, :2] = 0.0                        # a camera that follows the character
         frames = render_sequence(ch, rot, trans, positions=pos, facing_deg=face,
                                  options=PreviewOptions(size=GIF_SIZE, yaw=90.0))
-        path = out / f"p{character}_walk_attack.gif"
+        # named for what it shows: without a playable attack (a game folder lacking character.amb) a walk
+        path = out / (f"p{character}_walk_attack.gif" if attack is not None else f"p{character}_walk.gif")
         data = gif_bytes(frames, GIF_FPS)
         atomic_write_bytes(path, data, overwrite=True)
         what = f"pose {walk} into {attack}" if attack is not None else f"pose {walk} (no playable attack)"
@@ -167,11 +168,13 @@ def _simulate_step(ch: Any, out: Path, character: int) -> Tuple[Path, str]:
     jump = 151 if ch.poses is not None and any(p.id == 151 for p in ch.playable_poses()) else None
     world = World.from_scene(WALL_SCENE, "wall_scene.json")
     doc = wall_script(walk, jump)
-    res = simulate(ch, check_script(doc, "wall_script.json"), world)
+    # the synthetic walk travels by d_base: its loop wraps the loop-safe way (the game's
+    # own walks do not move d_base, and the game's wrap would step the synthetic one back)
+    res = simulate(ch, check_script(doc, "wall_script.json"), world, root="smooth")
     stick = max(abs(tk["position"][1]) for tk in res["ticks"]) < 1.0
     if stick:        # the walk's frames do not move d_base (the game's do not): walk by the stick
         doc = wall_script(walk, jump, stick=True)
-        res = simulate(ch, check_script(doc, "wall_script.json"), world)
+        res = simulate(ch, check_script(doc, "wall_script.json"), world, root="smooth")
     for name, obj in (("wall_scene.json", WALL_SCENE), ("wall_script.json", doc)):
         atomic_write_bytes(out / name, (json.dumps(obj, indent=1) + "\n").encode(), overwrite=True)
     path = out / f"p{character}_wall_jump.json"
@@ -232,7 +235,8 @@ def run_demo_command(args: argparse.Namespace) -> int:
         raise MeteorError(f"{args.out}: a non-empty folder that holds no earlier demo (no demo.json); "
                           "choose another --out, or use --force to write into it")
     if args.folder is not None and not args.folder.is_dir():
-        raise MeteorError(f"{args.folder}: not a folder")
+        from ..model.folder import folder_error
+        raise folder_error(args.folder)
     r = run_demo(args.out, args.folder, 0, progress=lambda line: print(line, flush=True))
     for note in r.notes:
         print(f"note: {note}", file=sys.stderr)

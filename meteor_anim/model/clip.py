@@ -14,7 +14,7 @@ from typing import Mapping, Optional, Tuple, Union
 import numpy as np
 
 from ..formats.amb import MAX_ABS_FLOAT, AmbFile, check_values
-from ..formats.errors import MeteorError, MissingDataError
+from ..errors import MeteorError, MissingDataError
 from ..formats.pos import Pose
 from .skeleton import Skeleton
 from .timing import NotPlayableError, PoseTiming, check_frames
@@ -160,6 +160,34 @@ def pose_frame_indices(pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> 
         return amb.frame_indices(np.arange(pose.start, pose.end + 1, dtype=np.int64))
     except (KeyError, IndexError, ValueError, MeteorError):
         return None
+
+
+def unplayable_reason(pose: Pose, sources: Mapping[int, Optional[AmbFile]],
+                      labels: Optional[Mapping[int, str]] = None) -> Optional[str]:
+    """None when ``pose`` can play, else the one short reason every command shows for it
+    (``poses`` text and JSON ``reason``, ``export``, ``render``, ``sample``, ``view``,
+    ``simulate``), e.g. ``"needs character.amb, not found"``.  ``labels`` names the sources
+    (default :data:`SOURCE_FILES`; a character passes ``p{N}.amb`` for its own)."""
+    names = {**SOURCE_FILES, **(labels or {})}
+    if pose.source is None:
+        return "empty (no frame source)"
+    label = names.get(pose.source, f"source {pose.source}")
+    try:
+        check_frames(pose.id, pose.start, pose.end)
+    except NotPlayableError as e:
+        return str(e).split("not playable: ", 1)[-1]
+    amb = sources.get(pose.source)
+    if amb is None:
+        return f"needs {label}, not found"
+    first, last = amb.first_frame, amb.last_frame
+    if amb.num_frames == 0 or first is None or last is None:
+        return f"{label} holds no frames"
+    assert pose.start is not None and pose.end is not None     # check_frames said so
+    if not (first <= pose.start and pose.end <= last):
+        return f"frames {pose.start}..{pose.end} are not all in {label} (frames {first}..{last})"
+    if pose_frame_indices(pose, sources) is None:
+        return f"frames {pose.start}..{pose.end} are not all in {label} (some are missing)"
+    return None
 
 
 def pose_playable(pose: Pose, sources: Mapping[int, Optional[AmbFile]]) -> bool:
