@@ -73,10 +73,14 @@ def morton_codes(v, f):
                 lo[k] = v[i, k]
             if v[i, k] > hi[k]:
                 hi[k] = v[i, k]
+    # one scale for the three axes (a cube round the world): a level is flat, and scaling its
+    # few units of height to the full 21 bits would sort it by height first (measured on the
+    # million-triangle terrain: queries 2.5x slower than on a 10,000-triangle one)
+    ext = max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2])
+    s = 2097151.0 / ext if ext > 0.0 else 0.0
     scale = np.empty(3)
     for k in range(3):
-        ext = hi[k] - lo[k]
-        scale[k] = 2097151.0 / ext if ext > 0.0 else 0.0
+        scale[k] = s
     out = np.empty(n, np.uint64)
     for t in range(n):
         code = np.uint64(0)
