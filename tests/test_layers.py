@@ -1,7 +1,7 @@
 """The package's shape, read from the source with ``ast`` (nothing is imported).
 
 - Layers: a module imports only from layers to its left (and its own package):
-  errors, _atomic -> runtime -> spaces -> formats -> model -> play -> motion ->
+  errors, _atomic, _budget -> runtime -> spaces -> formats -> model -> play -> motion ->
   outputs | inputs | synthetic (siblings: none imports another) -> cli.
 - No import circle between modules (imports inside functions and under TYPE_CHECKING count:
   they are dependencies all the same).
@@ -24,8 +24,8 @@ PKG = ROOT / "meteor_anim"
 
 #: top-level name -> rank; a module may import only lower ranks (or its own top-level name)
 LAYERS: Dict[str, int] = {
-    "errors": 0, "_lazy": 0, "_atomic": 1, "runtime": 2, "spaces": 3, "formats": 4, "model": 5, "play": 6, "motion": 7,
-    "outputs": 8, "inputs": 8, "synthetic": 8, "blender": 9, "cli": 10,
+    "errors": 0, "_lazy": 0, "_atomic": 1, "_budget": 1, "runtime": 2, "spaces": 3, "formats": 4, "model": 5,
+    "play": 6, "motion": 7, "outputs": 8, "inputs": 8, "synthetic": 8, "blender": 9, "cli": 10,
     "__init__": 11, "__main__": 11,   # the package's face: may use anything
 }
 MAX_LINES = 900

@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
-from .._atomic import check_output_dir, make_output_dir
+from .._atomic import check_output_dir, output_dir
 from ..errors import MeteorError, OutputError
 from ..model.folder import GameFolder
 from .bvh import export_bvh, sidecar_path
@@ -153,26 +153,26 @@ def export_character(folder: Union[PathLike, GameFolder], number: int, out_dir: 
     prep = prepare_export(folder, number, opts, with_mesh=opts.format != "bvh", on_selected=selected,
                           progress=step)
     ch, clips, warnings = prep.character, prep.clips, prep.warnings
-    make_output_dir(out)                   # only now: the inputs were read and are usable
     scale = opts.resolved_scale
     kept: List[str] = []
-    if opts.split:
-        stats, paths, kept, redo_split = _export_split(ch, clips, out, opts, step)
-        redo += redo_split
-        if not paths and kept:
-            return ExportResult(number=number, ok=True, skipped=True, paths=kept, kept=kept,
-                                seconds=time.perf_counter() - t0, warnings=warnings)
-    elif opts.format == "bvh":
-        stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion, overwrite=overwrite,
-                           on_built=step)
-    elif opts.separate:
-        stats = export_gltf_separate(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
-                                     overwrite=overwrite, on_built=step, alpha=opts.alpha)
-        paths = [Path(p) for p in stats.pop("files")]
-    else:
-        stats = export_gltf(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
-                            binary=opts.format == "glb", overwrite=overwrite, on_built=step,
-                            alpha=opts.alpha)
+    with output_dir(out):                  # only now: the inputs were read and are usable; a failed
+        if opts.split:                     # write (a full disk) leaves no empty folder behind
+            stats, paths, kept, redo_split = _export_split(ch, clips, out, opts, step)
+            redo += redo_split
+            if not paths and kept:
+                return ExportResult(number=number, ok=True, skipped=True, paths=kept, kept=kept,
+                                    seconds=time.perf_counter() - t0, warnings=warnings)
+        elif opts.format == "bvh":
+            stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
+                               overwrite=overwrite, on_built=step)
+        elif opts.separate:
+            stats = export_gltf_separate(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
+                                         overwrite=overwrite, on_built=step, alpha=opts.alpha)
+            paths = [Path(p) for p in stats.pop("files")]
+        else:
+            stats = export_gltf(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
+                                binary=opts.format == "glb", overwrite=overwrite, on_built=step,
+                                alpha=opts.alpha)
     step()
     warnings = list(dict.fromkeys(warnings + redo + list(stats.pop("warnings", []))))
     return ExportResult(number=number, ok=True, paths=[str(p) for p in paths], animations=len(clips),
@@ -287,6 +287,10 @@ def _worker_init(parent: Optional[int] = None) -> None:
     # The pool's worker loop survives a KeyboardInterrupt raised in a task and would go
     # on with the next one; the flag makes every task still queued a no-op instead.
     signal.signal(signal.SIGINT, _on_sigint)
+    # the CLI's SIGTERM/SIGHUP handler (unwind, then exit) is the parent's: a forked worker dies at once
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            signal.signal(sig, signal.SIG_DFL)
     if parent is not None:
         _die_with_parent(parent)
 

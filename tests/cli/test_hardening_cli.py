@@ -51,6 +51,7 @@ BASE = {
     "edit-pose": ["edit-pose", "F.pos", "--pose", "0", "--set", "start=1"],
     "combos": ["combos", "F", "-c", "0"],
     "simulate": ["simulate", "F", "-c", "0", "--script", "s.json"],
+    "edit-pose": ["edit-pose", "F.pos", "--set", "link=1"],      # --set is required
 }
 
 

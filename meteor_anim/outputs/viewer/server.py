@@ -162,9 +162,10 @@ class _Handler(socketserver.BaseRequestHandler):
                 self._drain(sock, n - len(rest), time.monotonic() + srv.request_timeout)
             except (OSError, _HeadError):
                 return
-        if srv.routes.get(target.split("?", 1)[0]) is None and not srv.site_allowed(headers):
-            # work on demand (model builds, previews) only for the viewer's own page
-            self._respond(sock, 403, method, target, text="forbidden: not a request of the viewer's own page\n")
+        refused = srv.cross_site(target, headers)
+        if refused is not None:      # work on demand (model builds, previews) only for the viewer's own page
+            self._respond(sock, 403, method, target, text=f"forbidden: not a request of the viewer's own page "
+                                                          f"({refused})\n")
             return
         try:
             res = srv.lookup(target)
@@ -431,6 +432,23 @@ class ViewerServer(ThreadingHTTPServer):
         if h in ("0.0.0.0", "[::]"):
             h = "127.0.0.1" if h == "0.0.0.0" else "[::1]"
         return f"http://{h}:{self.port}/"
+
+    def cross_site(self, target: str, headers: Any) -> Optional[str]:
+        """Why a request that would do work (anything the resolver answers: model builds) is
+        refused as coming from another site, or None.  ``Host`` stops DNS rebinding; this stops
+        any web page the user has open from making the viewer build every model and LOD (80
+        concurrent model requests once took 566 MB): ``Sec-Fetch-Site`` (sent by every current
+        browser) must be ``same-origin`` or ``none`` (typed or bookmarked), and an ``Origin``
+        must be this server's.  The fixed pages stay reachable from anywhere (a link to the
+        viewer is fine); only the work is refused."""
+        path = target.split("?", 1)[0].split("#", 1)[0]
+        if path in self.routes:
+            return None
+        if not self.site_allowed(headers):
+            return f"Sec-Fetch-Site {headers.get('Sec-Fetch-Site', '').strip()[:40]!r}"
+        if not self.origin_allowed(headers):
+            return f"Origin {headers.get('Origin', '').strip()[:80]!r} is not this server"
+        return None
 
     def lookup(self, target: str) -> Optional[Resource]:
         """The resource for a request target: its path (query dropped) looked up verbatim.
