@@ -16,9 +16,10 @@ __all__ = ["register", "file_info", "folder_info"]
 
 def register(sub: Any) -> None:
     p = sub.add_parser("info", help="describe a game file or a game folder",
-                       description="Counts of a .bnc/.skc/.amb/.pos file, or the characters of a game folder "
+                       description="Counts of a .bnc/.skc/.amb/.pos file, the textures, shaders, objects, dummies, "
+                                   "vertices and faces of a .gmb/.gmc/.des weapon or object, or the characters of a game folder "
                                    "with the files found, what is missing and how many poses can play.")
-    p.add_argument("path", type=Path, help="a .bnc, .skc, .amb or .pos file, or a game folder")
+    p.add_argument("path", type=Path, help="a .bnc, .skc, .amb, .pos, .gmb, .gmc or .des file, or a game folder")
     add_json(p)
     p.set_defaults(func=run_info)
 
@@ -43,7 +44,47 @@ def file_info(path: Path) -> Dict[str, Any]:
     elif ext == "pos":
         out["poses"] = [{"id": p.id, "name": p.name, "source": p.source, "start": p.start, "end": p.end}
                         for p in obj.poses]
+    elif ext in ("gmb", "gmc", "des"):
+        out.update(model_info(path, obj))
     return out
+
+
+def _sibling_des(path: Path) -> Any:
+    """The ``.des`` beside a mesh (same stem, any letter case), parsed, or None."""
+    try:
+        for q in path.parent.iterdir():
+            if q.suffix.lower() == ".des" and q.stem.lower() == path.stem.lower() and q.is_file():
+                return formats.read(q)
+    except OSError:
+        return None
+    return None
+
+
+def model_info(path: Path, obj: Any) -> Dict[str, Any]:
+    """``textures``, ``shaders``, ``objects`` and ``dummies`` (names), ``vertices``, ``faces``
+    of a .gmb/.gmc (dummies from the .des beside it) or a .des (public JSON contract)."""
+    if path.suffix.lower() == ".des":
+        n_obj = obj.declared[0]
+        return {"textures": [], "shaders": [], "objects": [i.name for i in obj.items[:n_obj]],
+                "dummies": [i.name for i in obj.items[n_obj:]], "vertices": None, "faces": None,
+                "hidden": [i.name for i in obj.items if not i.visible],
+                "declared": {"objects": obj.declared[0], "dummies": obj.declared[1]},
+                "object_details": [{"name": i.name, "position": list(i.position),
+                                    "quaternion": list(i.quaternion), "visible": i.visible,
+                                    "custom": list(i.custom)} for i in obj.items]}
+    des = _sibling_des(path)
+    declared = (dict(zip(("objects", "dummies", "vertices", "faces"), obj.declared))
+                if isinstance(obj.declared, tuple) else dict(obj.declared))
+    return {"textures": list(obj.textures),
+            "shaders": [{"texture": s.texture, "mode": s.mode, "two_side": s.two_side, "blend": s.blend,
+                         "opaque": s.opaque} for s in obj.shaders],
+            "objects": [o.name for o in obj.objects],
+            "dummies": [] if des is None else [i.name for i in des.items[len(obj.objects):]],
+            "vertices": obj.num_vertices, "faces": obj.num_faces,
+            "hidden": [] if des is None else [i.name for i in des.items[:len(obj.objects)] if not i.visible],
+            "declared": declared,
+            "object_details": [{"name": o.name, "vertices": o.num_vertices, "faces": o.num_faces}
+                               for o in obj.objects]}
 
 
 def folder_info(path: Path) -> Dict[str, Any]:
@@ -84,7 +125,14 @@ def run_info(args: argparse.Namespace) -> int:
     if not path.exists():
         raise MeteorError(f"{path}: no such file or folder")
     info = file_info(path)
-    if info["format"] == "pos":
+    if info["format"] in ("gmb", "gmc", "des"):
+        human = (f"{path}: {len(info['objects'])} object(s), {len(info['dummies'])} dummies"
+                 + ("" if info["vertices"] is None else f", {info['vertices']} vertices, {info['faces']} faces")
+                 + (f"\ntextures: {', '.join(info['textures'])}" if info["textures"] else "")
+                 + f"\nobjects: {', '.join(info['objects']) or '-'}"
+                 + f"\ndummies: {', '.join(info['dummies']) or '-'}"
+                 + (f"\nhidden (visible=0): {', '.join(info['hidden'])}" if info["hidden"] else ""))
+    elif info["format"] == "pos":
         human = f"{path}: {len(info['poses'])} poses\n" + render(info["poses"], ["id", "name", "source", "start", "end"])
     else:
         human = "\n".join(f"{k:15} {v}" for k, v in info.items())

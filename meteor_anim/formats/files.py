@@ -1,4 +1,5 @@
-"""Read or write any of the four formats, choosing the module by the file's extension.
+"""Read or write any of the game's formats (the four character files, the weapon and
+object meshes ``.gmb``/``.gmc`` and their ``.des``), choosing the module by the file's extension.
 
 Every read first checks that the path is a regular file no larger than its format's
 limit, so a link to a device or a huge file is refused before a byte is read.
@@ -16,7 +17,8 @@ from ..errors import FormatError, read_error
 __all__ = ["read", "write", "read_bytes", "open_regular", "EXTENSIONS", "MAX_FILE_BYTES"]
 
 #: extension -> module name
-EXTENSIONS = {".bnc": "bnc", ".skc": "skc", ".amb": "amb", ".pos": "pos"}
+EXTENSIONS = {".bnc": "bnc", ".skc": "skc", ".amb": "amb", ".pos": "pos",
+              ".gmb": "gmb", ".gmc": "gmc", ".des": "des"}
 
 
 def _module(ext: str, path: Union[str, os.PathLike, None] = None):
@@ -28,7 +30,8 @@ def _module(ext: str, path: Union[str, os.PathLike, None] = None):
 
 
 #: Largest file each reader accepts (the shared character.amb is ~12 MB, text files < 1 MB).
-MAX_FILE_BYTES = {"amb": 1 << 30, "bnc": 64 << 20, "skc": 256 << 20, "pos": 64 << 20}
+MAX_FILE_BYTES = {"amb": 1 << 30, "bnc": 64 << 20, "skc": 256 << 20, "pos": 64 << 20,
+                  "gmb": 256 << 20, "gmc": 256 << 20, "des": 64 << 20}
 
 
 _KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
@@ -87,7 +90,7 @@ def read_bytes(path: Union[str, os.PathLike], limit: int) -> bytes:
 
 
 def read(path: Union[str, os.PathLike]) -> Any:
-    """Read a .bnc, .skc, .amb or .pos file, choosing the reader by extension."""
+    """Read a .bnc, .skc, .amb, .pos, .gmb, .gmc or .des file, choosing the reader by extension."""
     p = Path(path)
     mod = _module(p.suffix, p)
     return mod.parse(read_bytes(p, MAX_FILE_BYTES[EXTENSIONS[p.suffix.lower()]]), p)
