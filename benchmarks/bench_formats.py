@@ -26,7 +26,9 @@ memory), or null when the reader module or the file is not available.  ``skc_par
 time (best run), the per-MB figure issue 16's parser goal is stated in;
 ``*_parse_previous_mb_per_s`` the same for the parsers before issue 16 (frozen in
 ``_pos_previous.py`` / ``_skc_previous.py``), measured alternately in the same run, and
-``*_parse_vs_previous`` new / previous (target >= 3, in ``targets_met``).  ``parse_data`` says
+``*_parse_vs_previous`` new / previous (target >= 3, in ``targets_met``).
+``gmb_parse_mb_per_s`` / ``gmc_parse_mb_per_s``: the same rate for the biggest shared weapon
+or object mesh of each kind (issue 23; null without the data).  ``parse_data`` says
 which files were parsed: the real ones, or the sample character written by the project's
 writers when there is no game data (:func:`parse_rates`).  The data folder is
 ``$METEOR_DATA``, default ``../shared/meteor-data`` beside the repository.
@@ -185,6 +187,23 @@ def parse_rates(runs: int = 9) -> dict:
     return out
 
 
+def model_rates(runs: int = 9) -> dict:
+    """``gmb_parse_mb_per_s`` / ``gmc_parse_mb_per_s`` (issue 23): MB of the biggest shared
+    ``.gmb`` and ``.gmc`` (weapons/ and objects/ of the data folder) parsed per second of CPU,
+    best of ``runs``; null without the data."""
+    out: dict = {}
+    for fmt in ("gmb", "gmc"):
+        files = [p for sub in ("weapons", "objects") if (data_dir() / sub).is_dir()
+                 for p in (data_dir() / sub).iterdir() if p.suffix.lower() == "." + fmt]
+        if not files:
+            out[f"{fmt}_parse_mb_per_s"] = None
+            continue
+        biggest = max(files, key=lambda p: p.stat().st_size)
+        out[f"{fmt}_parse_mb_per_s"] = parse_rate(fmt, biggest, runs)
+        out[f"{fmt}_parse_file"] = biggest.name
+    return out
+
+
 def run(quick: bool = False) -> dict:
     runs, naive_runs = (5, 1) if quick else (25, 3)
     res: dict = {"frames": FRAMES, "bones": BONES, "dummies": DUMMIES}
@@ -225,6 +244,7 @@ def run(quick: bool = False) -> dict:
     rates = parse_rates(5 if quick else 15)
     met = rates.pop("parse_targets_met")
     res.update(rates)
+    res.update(model_rates(5 if quick else 15))
     res["targets_met"] = {"amb_vs_copy": res["amb_vs_copy"] <= 2, "amb_vs_struct": res["amb_vs_struct"] >= 50,
                           **met}
     res["notes"] = notes
@@ -261,7 +281,9 @@ def main(argv=None) -> int:
             ("  new / previous (target >= 3)", res.get("skc_parse_vs_previous")),
             ("parse P0.pos (MB/s, CPU)", res.get("pos_parse_mb_per_s")),
             ("  previous parser (MB/s)", res.get("pos_parse_previous_mb_per_s")),
-            ("  new / previous (target >= 3)", res.get("pos_parse_vs_previous"))]
+            ("  new / previous (target >= 3)", res.get("pos_parse_vs_previous")),
+            ("parse biggest .gmb (MB/s, CPU)", res.get("gmb_parse_mb_per_s")),
+            ("parse biggest .gmc (MB/s, CPU)", res.get("gmc_parse_mb_per_s"))]
     for label, v in rows:
         print(f"  {label:<30}{fmt(v)}")
     for n in res["notes"]:

@@ -150,6 +150,19 @@ class LineReader:
         text = ln.decode("latin-1").rstrip("\r")
         return self.i, text.split(), text
 
+    def block(self, n: int) -> Optional[List[bytes]]:
+        """The next ``n`` lines if none of them is blank or a comment (the bulk path), else None."""
+        seg = self.raw[self.i:self.i + n]
+        if len(seg) != n or any(self._skippable(ln) for ln in seg):
+            return None
+        return seg
+
+    def commit(self, lines: List[bytes], keys: List[Hashable]) -> None:
+        """Record a block taken by :meth:`block` under ``keys`` and move past it."""
+        self.kept.lines.update(zip(keys, lines))
+        self.i += len(lines)
+        self.last = self.i
+
     def finish(self) -> None:
         """Keep the comment/blank lines after the last content line; anything else is an error."""
         while self.i < len(self.raw):

@@ -30,6 +30,7 @@ import numpy as np
 
 from ._geometry import GeoObject, Shader, check_geometry, objects_equal, shader_equal
 from ._kept import KeptLines, LineReader, integer, num
+from ._limits import MAX_ABS_FLOAT
 from ..errors import FormatError, PathArg, excerpt
 
 __all__ = ["GmcFile", "FILE_TYPE", "parse", "serialize", "DECLARED_KEYS"]
@@ -109,6 +110,77 @@ def _object(r: LineReader, k: int, unclosed_ok: bool = True) -> GeoObject:
     if nv + nf > r.remaining():
         raise FormatError(f"object {excerpt(name)} declares {nv} vertices and {nf} faces but only "
                           f"{r.remaining()} lines are left", path, line=line)
+    fast = _vertices_fast(r, k, nv)
+    if fast is not None:
+        vals, cols = fast
+    else:
+        vals, cols = _vertices_slow(r, k, nv, name)
+    fast_f = _faces_fast(r, k, nf, nv)
+    if fast_f is not None:
+        faces, fn = fast_f
+    else:
+        faces, fn = _faces_slow(r, k, nf, nv, name)
+    if not r.at_end() or not unclosed_ok:
+        r.expect(("obj}", k), "}", f"the '}}' of object {name}")
+    has = ~np.isnan(fn[:, 0])
+    return GeoObject(name, vals[:, 0:3], vals[:, 3:6], cols, vals[:, 6:8], faces[:, 0], faces[:, 1:],
+                     fn if has.any() else None)
+
+
+_VCOLS = [1, 2, 3, 5, 6, 7, 14, 15]
+
+
+def _vertices_fast(r: LineReader, k: int, nv: int):
+    """All of an object's vertex lines at once (numpy), or None to take the line-by-line
+    path, which finds and names the first bad line."""
+    block = r.block(nv)
+    if block is None:
+        return None
+    rows = [ln.split() for ln in block]
+    if any(len(w) != 16 for w in rows):
+        return None
+    a = np.array(rows, dtype=bytes).reshape(nv, 16)
+    if not ((a[:, 0] == b"v").all() and (a[:, 4] == b"n").all() and (a[:, 8] == b"c").all()
+            and np.isin(a[:, 13], [b"t", b"vt"]).all()):
+        return None
+    try:
+        vals = a[:, _VCOLS].astype(np.float64)
+        cols = a[:, 9:13].astype(np.int64)
+    except ValueError:
+        return None
+    if not (np.isfinite(vals).all() and (np.abs(vals) <= MAX_ABS_FLOAT).all()
+            and ((cols >= 0) & (cols <= 255)).all()):
+        return None
+    r.commit(block, [("v", k, j) for j in range(nv)])
+    return vals, cols.astype(np.uint8)
+
+
+def _faces_fast(r: LineReader, k: int, nf: int, nv: int):
+    block = r.block(nf)
+    if block is None:
+        return None
+    rows = [ln.split() for ln in block]
+    width = len(rows[0]) if rows else 5
+    if width not in (5, 8) or any(len(w) != width for w in rows):
+        return None
+    a = np.array(rows, dtype=bytes).reshape(nf, width)
+    if not (a[:, 0] == b"f").all():
+        return None
+    try:
+        ints = a[:, 1:5].astype(np.int64)
+        fn = a[:, 5:8].astype(np.float64) if width == 8 else np.full((nf, 3), np.nan)
+    except ValueError:
+        return None
+    if nf and (ints[:, 1:].min() < 0 or ints[:, 1:].max() >= nv or np.abs(ints[:, 0]).max() >= 2 ** 31 - 1):
+        return None
+    if width == 8 and not (np.isfinite(fn).all() and (np.abs(fn) <= MAX_ABS_FLOAT).all()):
+        return None
+    r.commit(block, [("f", k, j) for j in range(nf)])
+    return ints.astype(np.int32), fn
+
+
+def _vertices_slow(r: LineReader, k: int, nv: int, name: str):
+    path = r.path
     vals = np.empty((nv, 12), np.float64)
     cols = np.empty((nv, 4), np.uint8)
     for j in range(nv):
@@ -120,6 +192,11 @@ def _object(r: LineReader, k: int, unclosed_ok: bool = True) -> GeoObject:
             vals[j, c] = num(w[i], path, line, f"vertex {j} of {name}")
         for c in range(4):
             cols[j, c] = integer(w[9 + c], path, line, "colour", 0, 255)
+    return vals, cols
+
+
+def _faces_slow(r: LineReader, k: int, nf: int, nv: int, name: str):
+    path = r.path
     faces = np.empty((nf, 4), np.int32)
     fn = np.full((nf, 3), np.nan)
     for j in range(nf):
@@ -134,11 +211,7 @@ def _object(r: LineReader, k: int, unclosed_ok: bool = True) -> GeoObject:
             raise FormatError(f"face {j} of {name} has corners but the object has no vertices", path, line=line)
         if len(w) == 8:
             fn[j] = [num(x, path, line, f"normal of face {j}") for x in w[5:8]]
-    if not r.at_end() or not unclosed_ok:
-        r.expect(("obj}", k), "}", f"the '}}' of object {name}")
-    has = ~np.isnan(fn[:, 0])
-    return GeoObject(name, vals[:, 0:3], vals[:, 3:6], cols, vals[:, 6:8], faces[:, 0], faces[:, 1:],
-                     fn if has.any() else None)
+    return faces, fn
 
 
 def parse(data: bytes, path: PathArg = None) -> GmcFile:
