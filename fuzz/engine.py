@@ -56,14 +56,22 @@ RATIO_MIN_BYTES = 64 << 10
 #: (a whole .pos takes ~0.1 s to write) one time in four.
 ROUNDTRIP_ALWAYS_BYTES = 64 << 10
 
-TARGETS = ("bnc", "skc", "amb", "pos", "read", "bvh", "gltf")
-EXT = {"bnc": ".bnc", "skc": ".skc", "amb": ".amb", "pos": ".pos", "bvh": ".bvh", "gltf": ".glb"}
+TARGETS = ("bnc", "skc", "amb", "pos", "gmb", "gmc", "des", "read", "bvh", "gltf")
+EXT = {"bnc": ".bnc", "skc": ".skc", "amb": ".amb", "pos": ".pos", "bvh": ".bvh", "gltf": ".glb",
+       "gmb": ".gmb", "gmc": ".gmc", "des": ".des"}
 SEED_FILES: Dict[str, Tuple[str, ...]] = {
     "bnc": ("P0.bnc", "P1.bnc"),
     "skc": ("p0_300.skc", "p1_300.skc", "p0_800.skc", "p1_800.skc", "p0.skc", "p1.skc"),
     "amb": ("p0.amb", "p1.amb"),
     "pos": ("P0.pos", "P1.pos"),
 }
+#: weapon and object files (issue 23) live beside characters/: a name with a folder is
+#: relative to the data folder itself (see seed_path)
+SEED_FILES.update({
+    "gmb": ("weapons/W10_0l.gmb", "weapons/w2_0.gmb", "objects/BBox01.gmb"),
+    "gmc": ("weapons/w7_15.GMC", "weapons/w10_4l.GMC", "weapons/W0_10.GMC"),
+    "des": ("weapons/w7_15.des", "objects/Desk02.des"),
+})
 SEED_FILES["read"] = tuple(n for t in ("bnc", "skc", "amb", "pos") for n in SEED_FILES[t])
 #: the importers' readers (meteor_anim.inputs) are seeded with files the project's own
 #: exporters make at run time from the real characters (two short poses, no mesh): name ->
@@ -106,6 +114,12 @@ class Seed:
         return hashlib.sha256(self.data).hexdigest()
 
 
+def seed_path(name: str, base: Optional[Path] = None) -> Path:
+    """Where a seed file is: under characters/, or under the data folder when the name has a folder."""
+    base = base or data_dir()
+    return base / name if "/" in name else base / "characters" / name
+
+
 def load_seeds(target: str, folder: Optional[Path] = None) -> List[Seed]:
     """The real files a target mutates (missing ones are skipped)."""
     base = folder or data_dir()
@@ -116,7 +130,7 @@ def load_seeds(target: str, folder: Optional[Path] = None) -> List[Seed]:
             if (folder / SEED_SOURCE[name]).is_file():
                 out.append(Seed(name, _generated(name, base)))
             continue
-        p = folder / name
+        p = seed_path(name, base)
         if p.is_file():
             out.append(Seed(name, p.read_bytes()))
     return out

@@ -19,7 +19,7 @@ from typing import Dict
 
 import pytest
 
-from tests.conftest import real_file
+from tests.conftest import _need, real_file
 from fuzz import engine
 
 SECONDS = float(os.environ.get("METEOR_FUZZ_SECONDS", "10"))
@@ -56,7 +56,8 @@ def _tmp() -> Path:
 @pytest.mark.parametrize("target", engine.TARGETS)
 def test_fuzz_reader(target: str) -> None:
     for name in engine.SEED_FILES[target][:1]:
-        real_file(engine.SEED_SOURCE.get(name, name))  # skip (or fail under METEOR_REQUIRE_DATA=1) without the data
+        src = engine.SEED_SOURCE.get(name, name)  # skip (or fail under METEOR_REQUIRE_DATA=1) without the data
+        _need(engine.seed_path(src)) if "/" in src else real_file(src)
     seeds = engine.load_seeds(target)
     st = engine.fuzz(target, SECONDS, rng_seed=zlib.crc32(target.encode()))
     print("\n" + st.summary())
