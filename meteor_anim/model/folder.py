@@ -24,6 +24,33 @@ AMB_ALIASES: Dict[int, int] = {11: 9}
 MAX_DEPTH = 12
 
 _CHAR_RE = re.compile(r"^p(\d{1,3})(?:_(800|300))?\.(bnc|skc|amb|pos)$", re.IGNORECASE)
+#: the weapon and scene-object files (issue 23): a mesh (.gmb binary, .gmc text) and its .des
+MODEL_EXTS = (".gmb", ".gmc", ".des")
+#: a weapon model's name: w<type>_<n> with an optional form letter (l/r hands, a/b forms)
+WEAPON_NAME_RE = re.compile(r"^w\d+_\d+[a-z]?$", re.IGNORECASE)
+
+
+@dataclass
+class ModelFiles:
+    """The files found for one weapon or scene-object model (matched by stem, any case)."""
+
+    name: str                        # the stem as the first file found spells it
+    gmb: Optional[Path] = None
+    gmc: Optional[Path] = None
+    des: Optional[Path] = None
+
+    @property
+    def mesh(self) -> Optional[Path]:
+        """The mesh the remake loads: the ``.gmc`` when present, else the ``.gmb``
+        (WeaponLoader.cs about 303-317)."""
+        return self.gmc or self.gmb
+
+    @property
+    def is_weapon(self) -> bool:
+        return bool(WEAPON_NAME_RE.match(self.name))
+
+    def files(self) -> Dict[str, Optional[str]]:
+        return {"gmb": _s(self.gmb), "gmc": _s(self.gmc), "des": _s(self.des)}
 
 
 @dataclass
@@ -61,6 +88,8 @@ class GameFolder:
     """A folder of game files, indexed recursively and case-insensitively.
 
     ``GameFolder(path).characters`` maps character number -> :class:`CharacterFiles`;
+    ``models`` maps a lower-case model stem -> :class:`ModelFiles` (weapons and scene
+    objects: ``.gmb``/``.gmc`` + ``.des``);
     ``shared_amb`` is ``character.amb`` (source 0) or None; ``textures`` maps lower-case
     base name (``nm001f01``) and lower-case file name (``nm001f01.jpg``) to a path.
     """
@@ -72,6 +101,8 @@ class GameFolder:
         self.characters: Dict[int, CharacterFiles] = {}
         self.textures: Dict[str, Path] = {}
         self.shared_amb: Optional[Path] = None
+        #: lower-case stem -> the weapon / scene-object files of that name
+        self.models: Dict[str, ModelFiles] = {}
         self._index()
 
     def _index(self) -> None:
@@ -90,6 +121,12 @@ class GameFolder:
                 if ext in TEXTURE_EXTS:
                     self.textures.setdefault(low, p)
                     self.textures.setdefault(os.path.splitext(low)[0], p)
+                    continue
+                if ext in MODEL_EXTS:
+                    stem = os.path.splitext(fn)[0]
+                    mf = self.models.setdefault(stem.lower(), ModelFiles(stem))
+                    if getattr(mf, ext[1:]) is None:
+                        setattr(mf, ext[1:], p)
                     continue
                 m = _CHAR_RE.match(fn)
                 if not m:
@@ -115,6 +152,29 @@ class GameFolder:
         except KeyError:
             have = ", ".join(map(str, self.characters)) or "none"
             raise MeteorError(f"{self.path}: no files for character {number} (characters found: {have})") from None
+
+    def weapons(self) -> List[str]:
+        """Names of the weapon models found (``w7_15``, ``W8_0l``, ...), sorted."""
+        return sorted((m.name for m in self.models.values() if m.is_weapon and m.mesh), key=str.lower)
+
+    def objects(self) -> List[str]:
+        """Names of the scene-object models found (every model not named like a weapon)."""
+        return sorted((m.name for m in self.models.values() if not m.is_weapon and m.mesh), key=str.lower)
+
+    def model(self, name: str) -> ModelFiles:
+        """The files of model ``name`` (any letter case, an extension ignored); MeteorError
+        naming close names when there is none."""
+        stem = name
+        if os.path.splitext(name)[1].lower() in MODEL_EXTS:
+            stem = os.path.splitext(name)[0]
+        mf = self.models.get(Path(stem).name.lower())
+        if mf is None or mf.mesh is None:
+            import difflib
+            close = difflib.get_close_matches(stem.lower(), list(self.models), n=4)
+            hint = f" (close: {', '.join(self.models[c].name for c in close)})" if close else ""
+            what = "no .gmb/.gmc mesh" if mf is not None else "no weapon or object"
+            raise MeteorError(f"{self.path}: {what} named {name!r}{hint}")
+        return mf
 
     def texture(self, name: Optional[str]) -> Optional[Path]:
         """Resolve a texture name from a mesh (any letter case; ``NULL`` means none)."""

@@ -6,7 +6,7 @@ The jobs know arrays only; this module knows which arrays a Character holds.  (I
 """
 from __future__ import annotations
 
-from typing import Optional, Tuple
+from typing import Any, Optional, Tuple
 
 import numpy as np
 
@@ -44,13 +44,24 @@ def local_pose(ch: Character, *, rest: bool = False, pose: Optional[int] = None,
 
 
 def sample_world(ch: Character, *, space: str = "native", scale: Optional[float] = None,
-                 **mode) -> Tuple[np.ndarray, np.ndarray]:
-    """World rotations (N,4) and positions (N,3) of every node, converted to ``space``."""
+                 weapon: Optional[Any] = None, **mode) -> Tuple[np.ndarray, np.ndarray]:
+    """World rotations (N,4) and positions (N,3) of every node, converted to ``space``.
+
+    With ``weapon`` (a :class:`~meteor_anim.model.weapon.Weapon` or a
+    :class:`~meteor_anim.play.weapons.HeldWeapon`) the weapon's nodes follow the skeleton's
+    rows: its holders (the meshes' transforms) and dummies such as the trail points, named
+    by ``play.weapons.hold(...).names``, placed as the remake places them."""
     rot, trans = local_pose(ch, **mode)
     world = local_to_model(ch.skeleton.parents, rot, trans)
+    wr, wp = world.rot, world.pos
+    if weapon is not None:
+        from .weapons import HeldWeapon, hold, weapon_world
+        held = weapon if isinstance(weapon, HeldWeapon) else hold(ch.skeleton, weapon)
+        r2, p2 = weapon_world(held, wr, wp)
+        wr, wp = np.concatenate([wr, r2]), np.concatenate([wp, p2])
     if space == "native":
-        return world.rot, world.pos
-    return spaces.convert_pose(world.rot, world.pos, "native", space, scale=scale)
+        return wr, wp
+    return spaces.convert_pose(wr, wp, "native", space, scale=scale)
 
 
 def skin_pose(ch: Character, local_rot: np.ndarray, local_trans: np.ndarray,
