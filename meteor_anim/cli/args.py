@@ -19,7 +19,8 @@ from ..play.modes import ROOT_MOTION_MODES
 
 __all__ = ["number", "positive", "at_least_one", "pose_list", "CHARACTER", "PORT", "POSE_ID", "FRAME",
            "Parser", "needs", "excludes", "check_rules",
-           "add_folder", "add_character", "add_lod", "add_poses", "add_root_motion", "add_alpha", "add_json"]
+           "add_folder", "add_character", "add_lod", "add_poses", "add_root_motion", "add_alpha", "add_json",
+           "weapon_spec", "add_weapon"]
 
 
 def number(kind: type, lo: float, hi: float, what: str = "the value", *, lo_open: bool = False) -> Callable[[str], Any]:
@@ -183,6 +184,27 @@ def add_root_motion(p: argparse.ArgumentParser, help: str = "d_base motion, as f
 def add_alpha(p: argparse.ArgumentParser,
               help: str = "\"ALPHA\" materials: mask = alpha test at 0.5 (default), blend = glTF BLEND") -> None:
     p.add_argument("--alpha", choices=ALPHA_MODES, default="mask", help=help)
+
+
+#: a weapon spec: default / none / a model name (w7_15, W8_0l) or item id (541, item:541)
+_WEAPON_RE = re.compile(r"^(?:default|none|item:\d{1,6}|\d{1,6}|[A-Za-z0-9_.-]{1,64})$", re.IGNORECASE)
+
+
+def weapon_spec(text: str) -> str:
+    """An argparse type for ``--weapon``: checked for form at parse time (whether the
+    folder holds it is checked when the folder is read)."""
+    t = text.strip()
+    if not _WEAPON_RE.match(t):
+        raise argparse.ArgumentTypeError(
+            f"--weapon {text!r}: expected default, none, a model name like w7_15 or an item id like 541")
+    return t
+
+
+def add_weapon(p: argparse.ArgumentParser, default: str = "default",
+               help: str = "the weapon in the hands: default = the character's own (the remake's tables; none "
+                           "when they give none), none = empty hands, or a model name (w7_15, any case; one "
+                           "of a pair brings both hands) or weapon-item id (541)") -> None:
+    p.add_argument("--weapon", type=weapon_spec, default=default, metavar="NAME|default|none", help=help)
 
 
 def add_json(p: argparse.ArgumentParser, help: str = "print JSON for scripts") -> None:

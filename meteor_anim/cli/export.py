@@ -9,7 +9,7 @@ from typing import Any, Dict, List
 from ..model.folder import GameFolder
 from ..outputs.options import FORMATS, ROOT_MOTION_MODES, ExportOptions
 from ._table import emit
-from .args import add_alpha, add_character, add_lod, add_poses, at_least_one, needs, positive
+from .args import add_alpha, add_character, add_lod, add_poses, add_weapon, at_least_one, needs, positive
 from .progress import bar, step_bar
 
 
@@ -35,6 +35,7 @@ def register(sub: Any) -> None:
                    help="metres per game unit (default: meteor_anim.spaces.DEFAULT_GLTF_SCALE)")
     add_alpha(p, help="\"ALPHA\" materials: mask = alpha test at 0.5 (default; their alpha is 0 or 255), "
                       "blend = glTF BLEND")
+    add_weapon(p)
     p.add_argument("--jobs", type=at_least_one, default=None, metavar="J", help="worker processes for --all "
                    "(default min(cpu, 4))")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
@@ -51,7 +52,8 @@ def run_export(args: argparse.Namespace) -> int:
     # lazy: the writers (pygltflib) would add ~0.3 s to every meteor-anim start
     from ..outputs.batch import export_character, export_folder
     opts = ExportOptions(format=args.format, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
-                         scale=args.scale, force=args.force, alpha=args.alpha)
+                         scale=args.scale, force=args.force, alpha=args.alpha,
+                         weapon=args.weapon)
     if args.all:
         folder = GameFolder(args.folder)   # scanned once: the workers get this index
         n_chars = len(folder.characters)

@@ -37,7 +37,7 @@ from .mesh import vertex_normals
 from .weapon_table import WeaponItem, item_for_model, own_weapon, weapon_item
 
 __all__ = ["ModelPart", "ModelDummy", "ModelMaterial", "GameModel", "Weapon", "build_model", "load_model",
-           "load_weapon", "default_weapon_name", "floor4", "TRAIL_DUMMIES", "HANDS"]
+           "load_weapon", "default_weapon_name", "choose_weapon", "load_file_model", "floor4", "TRAIL_DUMMIES", "HANDS"]
 
 #: side -> (trail start dummy, trail end dummy)
 TRAIL_DUMMIES = {"R": ("d_wpnRS", "d_wpnRE"), "L": ("d_wpnLS", "d_wpnLE")}
@@ -155,10 +155,7 @@ def build_model(name: str, mesh, des: DesFile, resolve_texture: Callable[[str], 
     for i, item in enumerate(des.items):
         if i < n_mesh:
             if i < len(mesh.objects):
-                o = mesh.objects[i]
-                if o.name.lower() != item.name.lower():
-                    notes.append(f"{name}: .des object {i} is {item.name!r}, the mesh's is {o.name!r} "
-                                 "(matched by index, as the remake does)")
+                o = mesh.objects[i]      # by index: the names often differ (w1_5: wpnLD02 / 1.obj33S01)
                 pos = np.asarray(o.positions, np.float32)
                 tri = np.asarray(o.faces, np.int32)
                 parts.append(ModelPart(item.name, pos, vertex_normals(pos, tri), np.asarray(o.uvs, np.float32),
@@ -218,6 +215,26 @@ class Weapon:
     @property
     def notes(self) -> List[str]:
         return [n for _, m in self.hands() for n in m.notes]
+
+    def describe(self) -> dict:
+        """What exports and sidecars say about the weapon (JSON-ready)."""
+        return {"name": self.name, "models": self.models,
+                "hands": {s: m.name for s, m in self.hands()},
+                "item": None if self.item is None else self.item.id,
+                "item_name": None if self.item is None else self.item.name,
+                "type": None if self.item is None else self.item.type, "weapon_pose": self.pose}
+
+
+def choose_weapon(folder: GameFolder, character: int, spec: Optional[str]) -> Optional[Weapon]:
+    """The weapon an export, render or viewer shows: ``"none"`` (or None) = empty hands,
+    ``"default"`` = the character's own (:func:`default_weapon_name`; none when the table
+    gives none or its files are absent), else a name or item id for :func:`load_weapon`."""
+    if spec is None or spec.lower() == "none":
+        return None
+    if spec.lower() == "default":
+        name = default_weapon_name(folder, character)
+        return None if name is None else load_weapon(folder, name)
+    return load_weapon(folder, spec)
 
 
 def _side_of(model: str, item: Optional[WeaponItem], pose: int) -> str:

@@ -24,6 +24,8 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 from .._atomic import check_output_dir, make_output_dir
 from ..errors import MeteorError, OutputError
 from ..model.folder import GameFolder
+from ..model.weapon import choose_weapon
+from ..play.weapons import hold
 from .bvh import export_bvh, sidecar_path
 from .gltf import export_gltf
 from .options import FORMATS, ExportOptions
@@ -126,15 +128,18 @@ def export_character(folder: Union[PathLike, GameFolder], number: int, out_dir: 
     prep = prepare_export(folder, number, opts, with_mesh=opts.format != "bvh", on_selected=selected,
                           progress=step)
     ch, clips, warnings = prep.character, prep.clips, prep.warnings
+    weapon = choose_weapon(ch.folder, number, opts.weapon)     # before any write: a bad name is exit 2
+    if weapon is not None:
+        warnings = warnings + weapon.notes
     make_output_dir(out)                   # only now: the inputs were read and are usable
     scale = opts.resolved_scale
     if opts.format == "bvh":
         stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion, overwrite=opts.force,
-                           on_built=step)
+                           on_built=step, weapon=None if weapon is None else weapon.describe())
     else:
         stats = export_gltf(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
                             binary=opts.format == "glb", overwrite=opts.force, on_built=step,
-                            alpha=opts.alpha)
+                            alpha=opts.alpha, weapon=None if weapon is None else hold(ch.skeleton, weapon))
     step()
     warnings = list(dict.fromkeys(warnings + list(stats.pop("warnings", []))))
     return ExportResult(number=number, ok=True, paths=[str(p) for p in paths], animations=len(clips),

@@ -218,13 +218,16 @@ def _end_site(offset: np.ndarray, height: float) -> np.ndarray:
 
 def export_bvh(character: "Character", clips: Sequence[ExportClip], path: os.PathLike, *, scale: float,
                root_motion: str = "keep", overwrite: bool = False, fps: int = BVH_FPS,
-               on_built: Optional[Callable[[], None]] = None) -> Dict[str, Any]:
+               on_built: Optional[Callable[[], None]] = None,
+               weapon: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
     """Write ``path`` and its sidecar ``path + ".json"`` as a pair
     (:func:`meteor_anim._atomic.atomic_write_files`): after a failure both are the old
-    files (or both absent).  ``on_built()`` is called between building and writing."""
+    files (or both absent).  ``weapon`` (``Weapon.describe()`` or None) goes into the sidecar.  ``on_built()`` is called between building and writing."""
     path = Path(path)
     side_path = sidecar_path(path)
     build = build_bvh(character, clips, scale=scale, root_motion=root_motion, fps=fps, name=path.name)
+    # the BVH is the skeleton only; the sidecar names the weapon the character holds (issue 23)
+    build.sidecar["weapon"] = weapon
     side = json.dumps(build.sidecar, ensure_ascii=False, indent=1).encode("utf-8")
     if on_built is not None:
         on_built()

@@ -49,6 +49,7 @@ from .rest import rest_pose
 if TYPE_CHECKING:
     from ..model.character import Character
     from ..model.mesh import MeshMaterial
+    from ..play.weapons import HeldWeapon
 
 __all__ = ["build_gltf", "export_gltf", "gltf_bytes", "document_json", "GltfBuild", "texture_image"]
 
@@ -211,11 +212,12 @@ class GltfBuild:
 
 
 def build_gltf(character: "Character", clips: Sequence[ExportClip], *, scale: float, root_motion: str = "keep",
-               alpha: str = "mask") -> GltfBuild:
+               alpha: str = "mask", weapon: Optional["HeldWeapon"] = None) -> GltfBuild:
     """The glTF document of ``character`` with one animation per clip (see module doc).
     ``alpha``: "mask" writes "ALPHA" materials as ``MASK`` with cutoff 0.5 (their texture
     alpha is 0 or 255, and ``BLEND`` would turn off depth writes, so back faces such as the
-    back of the hair would cover the face); "blend" keeps ``BLEND``."""
+    back of the hair would cover the face); "blend" keeps ``BLEND``.  ``weapon``: a weapon
+    bound to the skeleton, written as rigid meshes under the hand nodes (outputs/weapon_gltf.py)."""
     sk = character.skeleton
     n = sk.num_nodes
     warnings: List[str] = []
@@ -254,10 +256,17 @@ def build_gltf(character: "Character", clips: Sequence[ExportClip], *, scale: fl
             scene_nodes.append(mesh_node)
             n_prims = len(gltf.meshes[0].primitives)
 
+    # weapon (rigid, under the hand nodes) ------------------------------------------------
+    weapon_info = None
+    if weapon is not None:
+        from .weapon_gltf import add_weapon
+        weapon_info = add_weapon(gltf, blob, weapon, scale, warnings)
+
     # animations ----------------------------------------------------------------------
     channels = _add_animations(gltf, blob, character, clips, height, scale)
 
     table = clips_table(character, clips, fmt="gltf", scale=scale, root_motion=root_motion)
+    table["weapon"] = weapon_info
     by_id = {e["id"]: e for e in table["poses"]}
     for i, c in enumerate(clips):
         gltf.animations[i].extras = {"meteor_anim": by_id[c.pose.id]}
@@ -270,7 +279,8 @@ def build_gltf(character: "Character", clips: Sequence[ExportClip], *, scale: fl
     gltf.buffers.append(G.Buffer(byteLength=len(data)))
     stats = {"nodes": n, "joints": n if gltf.skins else 0, "primitives": n_prims,
              "materials": len(gltf.materials), "images": len(gltf.images), "animations": len(gltf.animations),
-             "channels": channels, "buffer_bytes": len(data)}
+             "channels": channels, "buffer_bytes": len(data),
+             "weapon": None if weapon_info is None else weapon_info["name"]}
     return GltfBuild(gltf, data, warnings, stats)
 
 
@@ -529,13 +539,14 @@ def gltf_bytes(build: GltfBuild, binary: bool = True) -> bytes:
 
 def export_gltf(character: "Character", clips: Sequence[ExportClip], path: os.PathLike, *, scale: float,
                 root_motion: str = "keep", binary: Optional[bool] = None, overwrite: bool = False,
-                on_built: Optional[Callable[[], None]] = None, alpha: str = "mask") -> Dict[str, Any]:
+                on_built: Optional[Callable[[], None]] = None, alpha: str = "mask",
+                weapon: Optional["HeldWeapon"] = None) -> Dict[str, Any]:
     """Build and write ``path`` atomically (GLB unless it ends in ``.gltf``); returns stats.
     ``on_built()`` is called between building and writing (progress bars)."""
     path = Path(path)
     if binary is None:
         binary = path.suffix.lower() != ".gltf"
-    build = build_gltf(character, clips, scale=scale, root_motion=root_motion, alpha=alpha)
+    build = build_gltf(character, clips, scale=scale, root_motion=root_motion, alpha=alpha, weapon=weapon)
     data = gltf_bytes(build, binary)
     if on_built is not None:
         on_built()

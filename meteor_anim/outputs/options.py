@@ -40,6 +40,9 @@ class ExportOptions:
     scale: Optional[float] = None            # metres per game unit; None = spaces.DEFAULT_GLTF_SCALE
     force: bool = False                      # overwrite existing files
     alpha: str = "mask"                      # "mask" | "blend": glTF alphaMode of "ALPHA" materials
+    #: "default" (the character's own weapon, model/weapon_table.py) | "none" | a model name
+    #: or weapon-item id (model/weapon.py load_weapon)
+    weapon: str = "default"
 
     def __post_init__(self) -> None:
         if self.format not in FORMATS:
@@ -49,6 +52,8 @@ class ExportOptions:
                               f"{', '.join(ROOT_MOTION_MODES)}")
         if self.alpha not in ALPHA_MODES:
             raise MeteorError(f"unknown alpha mode {self.alpha!r}; expected one of {', '.join(ALPHA_MODES)}")
+        if not isinstance(self.weapon, str) or not self.weapon.strip():
+            raise MeteorError(f"weapon must be 'default', 'none' or a weapon name, not {self.weapon!r}")
         if self.scale is not None and not (math.isfinite(self.scale) and self.scale > 0):
             raise MeteorError(f"scale must be a positive number, not {self.scale!r}")
 

@@ -4,6 +4,7 @@
 project's own writers, plus the shared ``character.amb`` and a texture::
 
     out_dir/P0.bnc  p0.skc  p0.amb  P0.pos  character.amb  textures/sample01.tga
+    out_dir/weapons/w0_90.gmb  w0_90.gmc  w0_90.des  textures/w0_90.tga   (the sample sword)
 
 Nothing is read from game data: names and hierarchy follow the game's skeleton, every
 number is generated.  The same seed gives the same bytes.  The poses, their frames and
@@ -28,6 +29,7 @@ from .mesh import TEXTURE_NAME, build_skc, texture_bytes
 from .motion import build_own_amb, build_shared_amb
 from .poses import build_pos
 from .skeleton import build_skeleton
+from .weapon import weapon_files
 
 #: Character number of the sample (its files are P0.* / p0.*).
 SAMPLE_CHARACTER = 0
@@ -54,6 +56,7 @@ class Sample:
             f"P{number}.pos": pos_fmt.serialize(self.pos),
             "character.amb": amb_fmt.serialize(self.shared_amb),
             f"textures/{TEXTURE_NAME}": self.texture,
+            **weapon_files(),      # the generated sword (synthetic/weapon.py)
         }
 
 

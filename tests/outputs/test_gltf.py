@@ -57,7 +57,9 @@ def test_nodes_joints_and_animations(real_glb, real_character, synth_glb, synth_
         playable = ch.playable_poses()
         assert len(g.animations) == len(playable)
         assert [a.name for a in g.animations] == [f"{p.id} {p.name}" if p.name else f"{p.id}" for p in playable]
-        mesh_nodes = [i for i, n in enumerate(g.nodes) if n.mesh is not None]
+        # the skinned character mesh; a weapon's rigid parts (P1 holds its own, issue 23) hang under a hand
+        mesh_nodes = [i for i, n in enumerate(g.nodes) if n.mesh is not None
+                      and (n.extras or {}).get("kind") != "weapon_part"]
         assert len(mesh_nodes) == 1 and mesh_nodes[0] in g.scenes[0].nodes
         assert g.nodes[mesh_nodes[0]].skin == 0
     assert len(GltfFile(synth_glb, "json").gltf.animations) > 450   # the shared frames make ~480 playable

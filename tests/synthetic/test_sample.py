@@ -20,7 +20,10 @@ from meteor_anim.synthetic.skeleton import BONE_NAMES, DUMMY_NAMES
 
 from ..conftest import real_file
 
-MODULES = {".bnc": bnc_fmt, ".skc": skc_fmt, ".amb": amb_fmt, ".pos": pos_fmt}
+from meteor_anim.formats import des as des_fmt, gmb as gmb_fmt, gmc as gmc_fmt  # noqa: E402
+
+MODULES = {".bnc": bnc_fmt, ".skc": skc_fmt, ".amb": amb_fmt, ".pos": pos_fmt, ".gmb": gmb_fmt, ".gmc": gmc_fmt,
+           ".des": des_fmt}
 TABLE = {p.id: p for p in POSES}
 
 
@@ -36,17 +39,19 @@ def ch(sample_character):
 
 def test_folder_holds_the_four_formats_and_a_texture(sample_dir: Path):
     names = sorted(str(p.relative_to(sample_dir)) for p in sample_dir.rglob("*") if p.is_file())
-    assert names == ["P0.bnc", "P0.pos", "character.amb", "p0.amb", "p0.skc", "textures/sample01.tga"]
+    assert names == ["P0.bnc", "P0.pos", "character.amb", "p0.amb", "p0.skc", "textures/sample01.tga",
+                     "textures/w0_90.tga", "weapons/w0_90.des", "weapons/w0_90.gmb", "weapons/w0_90.gmc"]
 
 
-@pytest.mark.parametrize("name", ["P0.bnc", "p0.skc", "p0.amb", "character.amb", "P0.pos"])
+@pytest.mark.parametrize("name", ["P0.bnc", "p0.skc", "p0.amb", "character.amb", "P0.pos",
+                                  "weapons/w0_90.gmb", "weapons/w0_90.gmc", "weapons/w0_90.des"])
 def test_every_file_reads_back_and_round_trips_byte_identical(sample_dir: Path, name: str, tmp_path: Path):
     path = sample_dir / name
     obj = formats.read(path)
     mod = MODULES[path.suffix]
     assert isinstance(obj, mod.FILE_TYPE)
     assert mod.serialize(obj) == path.read_bytes()
-    out = formats.write(obj, tmp_path / name)
+    out = formats.write(obj, tmp_path / Path(name).name)
     assert out.read_bytes() == path.read_bytes()
     assert formats.read(out) == obj
 
@@ -257,3 +262,19 @@ def test_durations_in_the_table_are_the_games_clock(ch):
             assert b - a == pytest.approx(p.cycle, abs=1e-9), p.id
         else:
             assert p.cycle is None
+
+
+def test_sample_weapon_three_formats_agree_and_have_trail_dummies(sample_dir: Path):
+    """The generated sword: .gmb and .gmc hold the same mesh, the .des its helper and trail."""
+    from meteor_anim.model.weapon import load_weapon
+    g = formats.read(sample_dir / "weapons" / "w0_90.gmb")
+    c = formats.read(sample_dir / "weapons" / "w0_90.gmc")
+    for a, b in zip(g.objects, c.objects):
+        assert np.allclose(a.positions, b.positions, atol=1e-6) and np.array_equal(a.faces, b.faces)
+    w = load_weapon(sample_dir, "w0_90")
+    assert w.right.mesh_path.suffix == ".gmc"                       # the text copy first, as the game
+    start, end = w.right.trail("R")
+    assert np.linalg.norm(end.position - start.position) == pytest.approx(22.0)
+    assert [p.visible for p in w.right.parts] == [True, False]
+    drag = TABLE[295].drag
+    assert drag is not None and drag[0] < drag[1]                    # the attack opens a trail window
