@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple
 
 from ._table import emit as _emit
-from .args import CHARACTER, FRAME, POSE_ID, Rule, excludes, needs
+from .args import CHARACTER, FRAME, POSE_ID, Rule, add_weapon, excludes, needs
 from .args import number as _number
 from .progress import step_bar
 
@@ -114,6 +114,9 @@ def register(sub: Any) -> None:
                    help="\"ALPHA\" materials: mask = alpha test at 0.5 (default), blend = blended")
     p.add_argument("--no-texture", action="store_true", help="flat grey instead of the textures")
     p.add_argument("--no-ground", action="store_true", help="no ground grid and shadow")
+    add_weapon(p, help="the weapon in the hands, with its trail while a pose's trail window is open: default = "
+                       "the character's own (none when the remake's tables give none), none, or a model name "
+                       "(w7_15) or weapon-item id")
     p.add_argument("-o", "--out", type=_output, required=True, metavar="OUT",
                    help="output file: .png, .gif, .webp or .mp4")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
@@ -143,6 +146,8 @@ def run_render(args: argparse.Namespace) -> int:
         raise MeteorError(f"{args.out}: exists; use --force to overwrite")
     check_output_dir(args.out.parent)      # the export rule: checked first, created after the work
     ch = load_character(args.folder, args.character, args.lod)
+    from ..model.weapon import choose_weapon
+    weapon = choose_weapon(ch.folder, args.character, args.weapon)
     notes_before = len(ch.notes)
     w, h = args.size
     opts = PreviewOptions(width=w, height=h, yaw=args.yaw, pitch=args.pitch, textured=not args.no_texture,
@@ -150,13 +155,15 @@ def run_render(args: argparse.Namespace) -> int:
     mode: Dict[str, Any]
     frames: List[Any]
     if args.sheet:
-        frames = [contact_sheet(ch, args.pose, args.sheet, columns=args.columns or 4, options=opts)]
+        frames = [contact_sheet(ch, args.pose, args.sheet, columns=args.columns or 4, options=opts,
+                                 weapon=weapon)]
         mode = {"pose": args.pose, "sheet": args.sheet}
     elif args.pose is not None and fmt in ANIMATED:
         times = move_times(ch.clip(args.pose).duration, fps, args.frames)
         step, close = step_bar("frame", args.quiet, f"pose {args.pose}")
         try:
-            frames = render_frames(ch, args.pose, times, options=opts, threads=args.threads, progress=step)
+            frames = render_frames(ch, args.pose, times, options=opts, threads=args.threads, progress=step,
+                                   weapon=weapon)
         finally:
             close()
         mode = {"pose": args.pose, "duration": round(float(len(times) / fps), 6)}
@@ -167,7 +174,7 @@ def run_render(args: argparse.Namespace) -> int:
             mode = {"frame": args.frame, "source": 1 if args.source is None else args.source}
         else:
             mode = {"rest": True}
-        frames = [render(ch, options=opts, **mode)]
+        frames = [render(ch, options=opts, weapon=weapon, **mode)]
     if fmt == "mp4" and (frames[0].shape[0] % 2 or frames[0].shape[1] % 2):
         frames = [np.pad(f, ((0, f.shape[0] % 2), (0, f.shape[1] % 2), (0, 0)), mode="edge") for f in frames]
     for note in ch.notes[notes_before:] if not args.quiet else ():
@@ -176,7 +183,8 @@ def run_render(args: argparse.Namespace) -> int:
     write_render(args.out, frames, fps=fps, overwrite=args.force)
     height, width = frames[0].shape[:2]
     info = {"path": str(args.out), "format": fmt, "width": int(width), "height": int(height),
-            "frames": len(frames), "fps": fps, "character": args.character, **mode}
+            "frames": len(frames), "fps": fps, "character": args.character, **mode,
+            "weapon": None if weapon is None else weapon.describe()}
     what = f"{len(frames)} frames at {fps:g} fps" if len(frames) > 1 else "still"
     _emit(info, args.json, f"{args.out}: {width}x{height} {fmt} ({what}) of character {args.character}")
     return 0

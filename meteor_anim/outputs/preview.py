@@ -17,13 +17,17 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from .._atomic import atomic_write_bytes
 from ..errors import MeteorError, MissingDataError
 from ..model.character import Character
+
+if TYPE_CHECKING:
+    from ..play.weapons import HeldWeapon
+    from .weapon_draw import WeaponMesh
 
 __all__ = ["BACKGROUND", "PreviewOptions", "render", "render_frames", "render_sequence", "contact_sheet",
            "png_bytes", "gif_bytes", "render_to_file", "move_times", "default_threads"]
@@ -125,7 +129,8 @@ def _ground_level(ch: Character) -> float:
 class _Scene:
     """What every frame of one render shares: textures, material modes, framing, floor."""
 
-    def __init__(self, ch: Character, opt: PreviewOptions, bounds: Bounds, centre_xy: np.ndarray) -> None:
+    def __init__(self, ch: Character, opt: PreviewOptions, bounds: Bounds, centre_xy: np.ndarray,
+                 weapon: Optional["WeaponMesh"] = None, trail_rgba: Optional[np.ndarray] = None) -> None:
         from ..formats.texture import read_texture
         from .raster import MODE_BLEND, MODE_MASK, MODE_OPAQUE, pack_textures
         assert ch.mesh is not None
@@ -163,6 +168,14 @@ class _Scene:
             mat_mode[i] = (MODE_BLEND if opt.alpha == "blend" else MODE_MASK) if alpha else MODE_OPAQUE
         if not images:
             images.append(None)
+        # a weapon's parts (issue 23): more triangles after the character's, their own textures
+        w_first = len(images)
+        if weapon is not None:
+            images.extend(weapon.images)
+        self.trail_tex = -1
+        if trail_rgba is not None:
+            images.append(trail_rgba)
+            self.trail_tex = len(images) - 1
         self.flat, self.meta = pack_textures(images)
         tm = np.asarray(mesh.triangle_materials, np.int64)
         ok = (tm >= 0) & (tm < len(mesh.materials))
@@ -170,9 +183,16 @@ class _Scene:
         self.tris = np.ascontiguousarray(mesh.triangles, np.int64)
         self.tri_tex = np.ascontiguousarray(mat_tex[tm] if len(mesh.materials) else np.zeros(len(tm), np.int64))
         self.tri_mode = np.ascontiguousarray(mat_mode[tm] if len(mesh.materials) else np.zeros(len(tm), np.int64))
+        uv = np.asarray(mesh.uvs, np.float64)
+        if weapon is not None and len(weapon.triangles):
+            self.tris = np.ascontiguousarray(np.concatenate([self.tris, weapon.triangles + mesh.num_vertices]))
+            self.tri_tex = np.ascontiguousarray(np.concatenate([self.tri_tex, weapon.tri_image + w_first]))
+            self.tri_mode = np.ascontiguousarray(np.concatenate([self.tri_mode,
+                                                                 np.full(len(weapon.triangles), MODE_OPAQUE)]))
+            uv = np.concatenate([uv, weapon.uvs])
         self.blend = np.nonzero(self.tri_mode == MODE_BLEND)[0]
         self.solid = np.nonzero(self.tri_mode != MODE_BLEND)[0]
-        self.uv = np.ascontiguousarray(mesh.uvs, np.float64)
+        self.uv = np.ascontiguousarray(uv, np.float64)
         w, h = opt.dims
         ss = int(opt.supersample)
         self.w, self.h, self.ss = w * ss, h * ss, ss
@@ -227,8 +247,10 @@ class _Scene:
         img = Image.fromarray((mask * 255).astype(np.uint8), "L").filter(ImageFilter.GaussianBlur(radius))
         return np.asarray(img, np.float32) / 255.0
 
-    def draw(self, p: np.ndarray, n: np.ndarray) -> np.ndarray:
-        """The (h,w,4) uint8 picture of one skinned pose.  Thread-safe once :meth:`ground`
+    def draw(self, p: np.ndarray, n: np.ndarray, trail: Optional[Tuple[np.ndarray, np.ndarray]] = None
+             ) -> np.ndarray:
+        """The (h,w,4) uint8 picture of one skinned pose (and weapon; ``trail``: a ribbon's
+        world vertices and triangles, drawn translucent last).  Thread-safe once :meth:`ground`
         has run (the kernels release the GIL: :func:`render_frames` draws frames in threads)."""
         from .raster import draw_triangles, finish, shade_ground
         g_rgb, g_depth, g_any = self.ground_cached()
@@ -246,6 +268,15 @@ class _Scene:
             far = np.argsort(-depth[self.tris[self.blend]].mean(axis=1), kind="stable")
             draw_triangles(self.tris, np.ascontiguousarray(self.blend[far]), px, py, depth, shade, self.uv,
                            self.tri_tex, self.tri_mode, self.flat, self.meta, rgb, zbuf)
+        if trail is not None and len(trail[1]) and self.trail_tex >= 0:
+            from .raster import MODE_BLEND
+            tv, tt = trail
+            tx, ty, tz = self.project(np.asarray(tv, np.float64))
+            m = len(tv)
+            k = len(tt)
+            draw_triangles(np.ascontiguousarray(tt, np.int64), np.arange(k, dtype=np.int64), tx, ty, tz,
+                           np.ones(m), np.full((m, 2), 0.5), np.full(k, self.trail_tex, np.int64),
+                           np.full(k, MODE_BLEND, np.int64), self.flat, self.meta, rgb, zbuf)
         out = np.empty((self.h // self.ss, self.w // self.ss, 4), np.uint8)
         finish(rgb, self.ss, out)
         return out
@@ -268,14 +299,45 @@ def _grid_step(height: float) -> float:
     return float(min((1, 2, 5, 10), key=lambda m: abs(m * mag - raw)) * mag)
 
 
-def _scene(ch: Character, positions: np.ndarray, opt: PreviewOptions) -> _Scene:
+def _scene(ch: Character, positions: np.ndarray, opt: PreviewOptions, weapon: Optional["WeaponMesh"] = None,
+           trail_rgba: Optional[np.ndarray] = None) -> _Scene:
     """The scene of a render: framed on every vertex of every frame, and with a ground, on
     the shadow they cast too."""
     p = positions.reshape(-1, 3)
     centre = p.mean(axis=0)[:2]
     if opt.ground and abs(opt.pitch) > 0.1:
         p = np.concatenate([p, _on_floor(p, _ground_level(ch))])
-    return _Scene(ch, opt, _bounds(p, opt), centre)
+    return _Scene(ch, opt, _bounds(p, opt), centre, weapon, trail_rgba)
+
+
+def _armed(ch: Character, held: Optional["HeldWeapon"], local: Sequence[Tuple[np.ndarray, np.ndarray]],
+           p: np.ndarray, n: np.ndarray, opt: PreviewOptions,
+           place: Optional[Callable[[np.ndarray, np.ndarray], Tuple[np.ndarray, np.ndarray]]] = None):
+    """(positions, normals, weapon mesh) with the weapon's vertices after the character's
+    (``place`` moves the skeleton's world poses into the world first, as the frames are)."""
+    if held is None:
+        return p, n, None
+    from ..runtime.local_to_model import local_to_model
+    from .weapon_draw import place_weapon, weapon_mesh
+    wm = weapon_mesh(held, opt.textured)
+    for note in wm.notes:
+        if note not in ch.notes:
+            ch.notes.append(note)
+    if not wm.num_vertices:
+        return p, n, wm
+    rot = np.stack([r for r, _ in local])
+    trans = np.stack([t for _, t in local])
+    w = local_to_model(ch.skeleton.parents, rot, trans)
+    wr, wp = (w.rot, w.pos) if place is None else place(w.rot, w.pos)
+    wpos, wnrm = place_weapon(wm, held, wr, wp)
+    return np.concatenate([p, wpos], axis=1), np.concatenate([n, wnrm], axis=1), wm
+
+
+def _held(ch: Character, weapon: Any) -> Optional["HeldWeapon"]:
+    if weapon is None:
+        return None
+    from ..play.weapons import HeldWeapon, hold
+    return weapon if isinstance(weapon, HeldWeapon) else hold(ch.skeleton, weapon)
 
 
 #: direction of the light that casts the ground shadow (steep, from the front right)
@@ -291,15 +353,25 @@ def _on_floor(p: np.ndarray, floor: float) -> np.ndarray:
 # public API
 # ---------------------------------------------------------------------------------------
 def render(ch: Character, *, options: Optional[PreviewOptions] = None,
-           bounds: Optional[Bounds] = None, **pose) -> np.ndarray:
+           bounds: Optional[Bounds] = None, weapon: Any = None, **pose) -> np.ndarray:
     """(H,W,4) uint8 RGBA image of ``ch`` at ``pose`` (``rest=True``, ``pose=P, time=T``,
     or ``frame=F, source=S`` as :func:`meteor_anim.play.character.local_pose`).
-    ``bounds`` (screen-space lo, hi) fixes the framing."""
+    ``bounds`` (screen-space lo, hi) fixes the framing.  ``weapon`` (a Weapon or
+    HeldWeapon) is drawn in the hands, with its trail when ``pose``'s window is open."""
     from ..play.character import local_pose
     opt = options or PreviewOptions()
-    p, n = _skinned_many(ch, [local_pose(ch, **pose)])
-    sc = _scene(ch, p, opt) if bounds is None else _Scene(ch, opt, bounds, p[0].mean(axis=0)[:2])
-    return sc.draw(p[0], n[0])
+    local = [local_pose(ch, **pose)]
+    p, n = _skinned_many(ch, local)
+    held = _held(ch, weapon)
+    p, n, wm = _armed(ch, held, local, p, n, opt)
+    trail = None
+    if held is not None and pose.get("pose") is not None:
+        from .weapon_draw import pose_trail
+        trail = pose_trail(ch, held, int(pose["pose"]), [float(pose.get("time", 0.0))])
+    rgba = None if trail is None else trail.rgba
+    sc = (_scene(ch, p, opt, wm, rgba) if bounds is None
+          else _Scene(ch, opt, bounds, p[0].mean(axis=0)[:2], wm, rgba))
+    return sc.draw(p[0], n[0], None if trail is None else trail.at(float(pose.get("time", 0.0))))
 
 
 def move_times(duration: float, fps: float, frames: Optional[int] = None) -> np.ndarray:
@@ -325,7 +397,7 @@ def default_threads() -> int:
 
 
 def _draw_all(sc: _Scene, p: np.ndarray, n: np.ndarray, threads: Optional[int],
-              progress: Optional[Progress]) -> List[np.ndarray]:
+              progress: Optional[Progress], trails: Optional[Sequence[Any]] = None) -> List[np.ndarray]:
     """Every frame of a scene, in order.  The drawing kernels and Pillow's blur release the
     GIL, so frames are drawn in ``threads`` threads (default :func:`default_threads`) with
     the same result as one by one; ``progress(done, total)`` after each frame, in order."""
@@ -336,14 +408,14 @@ def _draw_all(sc: _Scene, p: np.ndarray, n: np.ndarray, threads: Optional[int],
     sc.ground_cached()                     # shared by every frame: made before the threads start
     out: List[np.ndarray] = []
     if t == 1 or count < 2:
-        frames = (sc.draw(p[i], n[i]) for i in range(count))
+        frames = (sc.draw(p[i], n[i], None if trails is None else trails[i]) for i in range(count))
         for img in frames:
             out.append(img)
             if progress is not None:
                 progress(len(out), count)
         return out
     with ThreadPoolExecutor(max_workers=min(t, count), thread_name_prefix="meteor-render") as ex:
-        for img in ex.map(lambda i: sc.draw(p[i], n[i]), range(count)):
+        for img in ex.map(lambda i: sc.draw(p[i], n[i], None if trails is None else trails[i]), range(count)):
             out.append(img)
             if progress is not None:
                 progress(len(out), count)
@@ -352,15 +424,24 @@ def _draw_all(sc: _Scene, p: np.ndarray, n: np.ndarray, threads: Optional[int],
 
 def render_frames(ch: Character, pose_id: int, times: Union[Sequence[float], np.ndarray], *,
                   options: Optional[PreviewOptions] = None, threads: Optional[int] = None,
-                  progress: Optional[Progress] = None) -> List[np.ndarray]:
+                  progress: Optional[Progress] = None, weapon: Any = None) -> List[np.ndarray]:
     """RGBA images of pose ``pose_id`` at each play time (loops wrap at the game's loop,
     one-shot poses hold their end), all in one framing.  ``threads``: frames drawn at
     once (default: the cores, at most 4; the same images either way); ``progress(done,
-    total)`` is called as frames are done."""
+    total)`` is called as frames are done; ``weapon`` is drawn in the hands, with the
+    pose's trail while its window is open (play/trails.py)."""
     opt = options or PreviewOptions()
-    p, n = _skinned_many(ch, _pose_locals(ch, pose_id, times))
-    sc = _scene(ch, p, opt)
-    return _draw_all(sc, p, n, threads, progress)
+    local = _pose_locals(ch, pose_id, times)
+    p, n = _skinned_many(ch, local)
+    held = _held(ch, weapon)
+    p, n, wm = _armed(ch, held, local, p, n, opt)
+    trail = None
+    if held is not None:
+        from .weapon_draw import pose_trail
+        trail = pose_trail(ch, held, pose_id, list(np.asarray(times, np.float64)))
+    sc = _scene(ch, p, opt, wm, None if trail is None else trail.rgba)
+    trails = None if trail is None else [trail.at(float(t)) for t in np.asarray(times, np.float64)]
+    return _draw_all(sc, p, n, threads, progress, trails)
 
 
 def png_bytes(image: np.ndarray) -> bytes:
@@ -371,21 +452,21 @@ def png_bytes(image: np.ndarray) -> bytes:
 
 
 def render_to_file(ch: Character, path: Path, *, overwrite: bool = False,
-                   options: Optional[PreviewOptions] = None, **pose) -> Tuple[Path, np.ndarray]:
+                   options: Optional[PreviewOptions] = None, weapon: Any = None, **pose) -> Tuple[Path, np.ndarray]:
     """Render and write a PNG atomically (temporary file, then rename)."""
-    image = render(ch, options=options, **pose)
+    image = render(ch, options=options, weapon=weapon, **pose)
     return atomic_write_bytes(path, png_bytes(image), overwrite=overwrite), image
 
 
 def contact_sheet(ch: Character, pose_id: int, count: int, *, columns: int = 4,
-                  options: Optional[PreviewOptions] = None, labels: bool = True) -> np.ndarray:
+                  options: Optional[PreviewOptions] = None, labels: bool = True, weapon: Any = None) -> np.ndarray:
     """``count`` renders evenly spaced over one pass of a pose, tiled ``columns`` wide, in
     one framing; each tile carries its time (``labels``)."""
     if count < 1:
         raise MeteorError("a contact sheet needs at least one frame")
     duration = ch.clip(pose_id).duration
     times = np.linspace(0.0, duration, count, endpoint=False) if count > 1 else np.array([0.0])
-    tiles = render_frames(ch, pose_id, times, options=options)
+    tiles = render_frames(ch, pose_id, times, options=options, weapon=weapon)
     if labels:
         tiles = [_label(t, f"{s:.3f} s") for t, s in zip(tiles, times)]
     cols = max(1, min(columns, count))
