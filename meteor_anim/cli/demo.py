@@ -88,12 +88,17 @@ def _run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.P
         done(f"using the game folder {result.folder}, character {character}")
     ch = load_character(result.folder, character)
     result.notes.extend(ch.notes)
+    # the weapon in the hands (issue 23): the sample's sword, or the character's own
+    from ..model.weapon import choose_weapon
+    from ..synthetic import SAMPLE_WEAPON
+    weapon_spec = SAMPLE_WEAPON if folder is None else "default"
+    weapon = choose_weapon(ch.folder, character, weapon_spec)
 
     if "glb" in steps:
         n += 1
         done = _step(result, "glb", n, total, progress)
         r = export_character(result.folder, character, out, ExportOptions(format="glb", root_motion="keep",
-                                                                          force=True))
+                                                                          force=True, weapon=weapon_spec))
         for w in r.warnings:
             if w not in result.notes:
                 result.notes.append(w)
@@ -103,10 +108,12 @@ def _run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.P
         n += 1
         done = _step(result, "gif", n, total, progress)
         walk, attack = pick_moves(ch)
-        rot, trans, pos, face, poses = walk_into_attack(ch, walk, attack)
+        pose_times: List[float] = []
+        rot, trans, pos, face, poses = walk_into_attack(ch, walk, attack, pose_times=pose_times)
         pos[:, :2] = 0.0                        # a camera that follows the character
+        trail = _trail_ticks(ch, attack, poses, pose_times, GIF_FPS) if weapon is not None else None
         frames = render_sequence(ch, rot, trans, positions=pos, facing_deg=face,
-                                 options=PreviewOptions(size=GIF_SIZE, yaw=90.0))
+                                 options=PreviewOptions(size=GIF_SIZE, yaw=90.0), weapon=weapon, trail=trail)
         path = out / f"p{character}_walk_attack.gif"
         data = gif_bytes(frames, GIF_FPS)
         atomic_write_bytes(path, data, overwrite=True)
@@ -190,6 +197,22 @@ def _simulate_step(ch: Any, out: Path, character: int) -> Tuple[Path, str]:
     if stick:
         wall = f"walked by the stick, as the game walks (its frames do not move d_base), {wall}"
     return path, f"simulate: walk (pose {walk}) {wall}; jump apex z = {apex:.1f}; plot {plot}"
+
+
+def _trail_ticks(ch: Any, attack: Optional[int], poses: Sequence[int], pose_times: Sequence[float],
+                 fps: float) -> Optional[Tuple[Any, Any, Any]]:
+    """(tick times, window open per tick, spec) of the attack's trail, or None without one."""
+    import numpy as np
+
+    from ..play.trails import trail_spec
+    if attack is None:
+        return None
+    p = ch.pose(attack)
+    spec = trail_spec(p, ch.timing(p))
+    if spec is None:
+        return None
+    open_ = np.array([q == attack and spec.t0 <= t <= spec.t1 for q, t in zip(poses, pose_times)])
+    return np.arange(len(poses)) / fps, open_, spec
 
 
 def _gif_frames(data: bytes) -> int:

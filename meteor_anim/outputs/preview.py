@@ -500,29 +500,61 @@ def _label(tile: np.ndarray, text: str) -> np.ndarray:
 def render_sequence(ch: Character, local_rot: np.ndarray, local_trans: np.ndarray, *,
                     positions: Optional[np.ndarray] = None, facing_deg: Optional[np.ndarray] = None,
                     options: Optional[PreviewOptions] = None, threads: Optional[int] = None,
-                    progress: Optional[Progress] = None) -> List[np.ndarray]:
+                    progress: Optional[Progress] = None, weapon: Any = None,
+                    trail: Optional[Tuple[np.ndarray, np.ndarray, Any]] = None) -> List[np.ndarray]:
     """Frames of ``ch`` at ``F`` local poses ``(F,N,4)``/``(F,N,3)`` (e.g. an action player's
     ticks), each turned by ``facing_deg[f]`` about +Z and moved to ``positions[f]`` (world,
     native), all drawn with one framing so the travel shows.  (H,W,4) uint8 RGBA each;
-    ``threads`` and ``progress`` as for :func:`render_frames`."""
+    ``threads`` and ``progress`` as for :func:`render_frames`.  ``weapon`` is drawn in the
+    hands; ``trail`` = (tick times (F,), window open per tick (F,), a ``TrailSpec`` for the
+    life time and colour) draws its ribbon from the ticks whose window is open."""
     rot = np.asarray(local_rot, np.float32)
     trans = np.asarray(local_trans, np.float32)
     if rot.ndim != 3 or trans.shape != rot.shape[:2] + (3,):
         raise ValueError(f"local poses must be (F,N,4) and (F,N,3), got {rot.shape} and {trans.shape}")
     f = len(rot)
-    p, n = _skinned_many(ch, [(rot[i], trans[i]) for i in range(f)])
-    if facing_deg is not None:
-        a = np.radians(np.asarray(facing_deg, np.float64).reshape(f))
-        c, s_ = np.cos(a)[:, None], np.sin(a)[:, None]
-        for arr in (p, n):
-            x, y = arr[..., 0].copy(), arr[..., 1].copy()
-            arr[..., 0], arr[..., 1] = c * x - s_ * y, s_ * x + c * y
-    if positions is not None:
-        p += np.asarray(positions, np.float64).reshape(f, 1, 3)
+    local = [(rot[i], trans[i]) for i in range(f)]
+    p, n = _skinned_many(ch, local)
+    a = None if facing_deg is None else np.radians(np.asarray(facing_deg, np.float64).reshape(f))
+    off = None if positions is None else np.asarray(positions, np.float64).reshape(f, 1, 3)
+
+    def place(pts: np.ndarray, normals: Optional[np.ndarray] = None) -> None:
+        for arr in (pts,) if normals is None else (pts, normals):
+            if a is not None:
+                c, s_ = np.cos(a)[:, None], np.sin(a)[:, None]
+                x, y = arr[..., 0].copy(), arr[..., 1].copy()
+                arr[..., 0], arr[..., 1] = c * x - s_ * y, s_ * x + c * y
+        if off is not None:
+            pts += off
+
+    def place_world(wr: np.ndarray, wp: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        from ..runtime import quat
+        wp = np.asarray(wp, np.float64).copy()
+        wr = np.asarray(wr, np.float64)
+        place(wp)
+        if a is not None:
+            qz = np.stack([np.cos(a / 2), np.zeros(f), np.zeros(f), np.sin(a / 2)], axis=1)[:, None]
+            wr = quat.mul(qz, wr)
+        return wr, wp
+
+    place(p, n)
+    held = _held(ch, weapon)
+    p, n, wm = _armed(ch, held, local, p, n, options or PreviewOptions(), place_world)
     if not np.isfinite(p).all():
         raise ValueError("render_sequence: poses or positions are not finite")
-    sc = _scene(ch, p, options or PreviewOptions())
-    return _draw_all(sc, p, n, threads, progress)
+    trails = None
+    rgba = None
+    if held is not None and trail is not None:
+        from ..runtime.local_to_model import local_to_model
+        from .weapon_draw import sequence_trail
+        times, open_, spec = trail
+        w = local_to_model(ch.skeleton.parents, rot, trans)
+        wr, wp = place_world(w.rot, w.pos)
+        tr = sequence_trail(held, wr, wp, np.asarray(times, np.float64), np.asarray(open_, bool), spec)
+        rgba = tr.rgba
+        trails = [tr.at(float(t)) for t in np.asarray(times, np.float64)]
+    sc = _scene(ch, p, options or PreviewOptions(), wm, rgba)
+    return _draw_all(sc, p, n, threads, progress, trails)
 
 
 def gif_bytes(frames: Sequence[np.ndarray], fps: float) -> bytes:

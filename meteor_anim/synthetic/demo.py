@@ -42,10 +42,12 @@ def pick_moves(ch: Character) -> Tuple[int, Optional[int]]:
     return walk, attack
 
 
-def walk_into_attack(ch: Character, walk: int, attack: Optional[int], *, fps: float = GIF_FPS
+def walk_into_attack(ch: Character, walk: int, attack: Optional[int], *, fps: float = GIF_FPS,
+                     pose_times: Optional[List[float]] = None
                      ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, List[int]]:
     """Tick an action player through ``walk`` then ``attack`` (freeze blend ``BLEND_S``) until
-    it is back at idle; (local_rot, local_trans, positions, facing_deg, pose per frame)."""
+    it is back at idle; (local_rot, local_trans, positions, facing_deg, pose per frame).
+    ``pose_times`` (a list) receives each tick's clock in its pose (for trail windows)."""
     from ..play import ActionPlayer
     pl = ActionPlayer(ch)
     pl.play(walk, blend=0.0)
@@ -62,6 +64,8 @@ def walk_into_attack(ch: Character, walk: int, attack: Optional[int], *, fps: fl
         pos.append(pl.position)
         face.append(pl.facing_deg)
         poses.append(pl.pose)
+        if pose_times is not None:
+            pose_times.append(pl.clock)
         if cut and done_at is None and pl.pose != attack:
             done_at = t                      # back at idle (or the attack's link)
         if done_at is not None and t - done_at >= 0.4:
