@@ -24,7 +24,9 @@ two (C,V,3) outputs: the memory floor), ``skin_layout`` (how the kernel works),
 timed interleaved in the same run), ``skin_vs_einsum`` (over a plain
 ``np.einsum`` implementation of the same skinning), ``tick_alloc_bytes`` (tracemalloc peak
 of one warm batched tick of separate jobs; ``fused_tick_alloc_bytes`` the same for the
-fused job), plus the raw timings behind them.  The ``.pos``/``.skc`` parse rates and their
+fused job), ``crowd_tick_ms`` / ``crowd_tick_weapon_ms`` / ``crowd_tick_weapon_ratio`` (the
+``Crowd`` tick of 1,000 sample characters without and with a weapon's holder matrices and
+trail points, interleaved; issue 23's goal <= 1.1x), plus the raw timings behind them.  The ``.pos``/``.skc`` parse rates and their
 ratios to the parsers before issue 16 (``pos_parse_mb_per_s``, ...) come from
 ``bench_formats.parse_rates``.
 
@@ -69,7 +71,8 @@ SKIN_POSES = 256
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = {"cli_startup_ms": ("<=", 250.0), "sample_fk_ms": ("<=", 3.0), "sample_fk_speedup": (">=", 20.0),
            "skin_mverts_per_s": (">=", 400.0), "skin_k4_mverts_per_s": (">=", 240.0),
-           "sample_fk_fused_ms": ("<=", 0.18), "sample_fk_matrices_ms": ("<=", 0.3)}
+           "sample_fk_fused_ms": ("<=", 0.18), "sample_fk_matrices_ms": ("<=", 0.3),
+           "crowd_tick_weapon_ratio": ("<=", 1.1)}
 
 
 # --------------------------------------------------------------------------------------
@@ -349,6 +352,7 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
     out["skin_vs_einsum"] = t_einsum / t["skin"]
     out["skin_max_abs_diff_vs_einsum"] = float(max(np.abs(o_p - e_p).max(), np.abs(o_n - e_n).max()))
 
+    out.update(crowd_weapon(max(10, repeat // 4)))
     out.update(startup(3 if quick else 7, cold=not quick))
     from bench_formats import parse_rates     # pos/skc_parse_mb_per_s, *_previous_*, *_vs_previous
     parse = parse_rates(5 if quick else 15)
@@ -358,6 +362,34 @@ def run(repeat: int = 200, quick: bool = False) -> Dict[str, Any]:
                           for key, (op, lim) in TARGETS.items() if key in out}
     out["targets_met"].update(parse_met)
     return out
+
+
+def crowd_weapon(rounds: int) -> Dict[str, Any]:
+    """Issue 23: the Crowd tick of 1,000 generated sample characters with and without a
+    weapon (its holders' model matrices and trail points computed in every tick), timed
+    interleaved; ``crowd_tick_weapon_ratio`` = with / without (goal <= 1.1)."""
+    import tempfile
+    from meteor_anim.model import load_character
+    from meteor_anim.model.weapon import load_weapon
+    from meteor_anim.play import Crowd
+    from meteor_anim.synthetic import SAMPLE_WEAPON, make_sample_folder
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = make_sample_folder(tmp)
+        ch = load_character(folder, 0)
+        weapon = load_weapon(folder, SAMPLE_WEAPON)
+    crowds = {"bare": Crowd(ch, CHARACTERS), "weapon": Crowd(ch, CHARACTERS)}
+    crowds["weapon"].set_weapon(weapon)
+    for cr in crowds.values():
+        cr.play(295)
+        for _ in range(3):
+            cr.update(1 / 60)
+    times: Dict[str, list] = {}
+    for _ in range(rounds):
+        for name, cr in crowds.items():
+            times.setdefault(name, []).append(best_of(lambda cr=cr: cr.update(1 / 60), 1)[0])
+    bare, armed = min(times["bare"]), min(times["weapon"])
+    return {"crowd_tick_ms": bare * 1e3, "crowd_tick_weapon_ms": armed * 1e3,
+            "crowd_tick_weapon_ratio": armed / bare}
 
 
 # --------------------------------------------------------------------------------------
@@ -451,6 +483,8 @@ def table(r: Dict[str, Any]) -> str:
         ("  1/2/3/4 influences everywhere", " / ".join(f"{x:.0f}" for x in r["skin_group_mverts_per_s"].values())
          + " M verts/s", ""),
         ("  only writing the outputs", f"{r['skin_output_write_ms']:.3f} ms (skin {r['skin_ms']:.3f} ms)", ""),
+        ("Crowd tick, 1000 sample characters", f"{r['crowd_tick_ms']:.2f} ms; with a weapon "
+         f"{r['crowd_tick_weapon_ms']:.2f} ms ({r['crowd_tick_weapon_ratio']:.3f}x)", "<= 1.1x"),
         ("cli info P0.pos (CPU)", f"{r.get('cli_startup_ms', float('nan')):.0f} ms", "<= 250 ms"),
         ("  all imported up front", f"{r.get('cli_startup_eager_ms', float('nan')):.0f} ms "
          f"({r.get('cli_startup_speedup', float('nan')):.1f}x)", ""),

@@ -456,6 +456,38 @@ class Crowd:
             self._world_rot[rows], self._world_pos[rows] = w.rot, w.pos
             assert w.mat is not None
             self._world_mat[rows] = w.mat
+        if self.weapon is not None:        # issue 23: the holders follow the hands, every tick
+            self.weapon.update(self._world_mat, rows)
+
+    # weapons -------------------------------------------------------------------------------
+    #: the weapon every character holds (:class:`~meteor_anim.play.weapons.CrowdWeapon`), or None
+    weapon: Optional[Any] = None
+
+    def set_weapon(self, weapon: Any) -> None:
+        """Give every character ``weapon`` (a Weapon or HeldWeapon; None: empty hands); from
+        then on each tick also computes :attr:`weapon_mat` and :attr:`weapon_trail`."""
+        from .weapons import CrowdWeapon
+        self.weapon = None if weapon is None else CrowdWeapon(self.character.skeleton, weapon, self.count)
+        if self.weapon is not None:
+            self._flush()
+            self.weapon.update(self._world_mat, None)
+
+    @property
+    def weapon_mat(self) -> Optional[np.ndarray]:
+        """(C,H,4,4) float32 model-space matrices of each character's weapon holders (the
+        weapon meshes' matrices, one per hand held), or None without a weapon."""
+        if self.weapon is None:
+            return None
+        self._flush()
+        return self.weapon.mat
+
+    @property
+    def weapon_trail(self) -> Optional[np.ndarray]:
+        """(C,H,2,3) model-space trail start/end points per hand (NaN without trail dummies)."""
+        if self.weapon is None:
+            return None
+        self._flush()
+        return self.weapon.trail
 
     # windows -------------------------------------------------------------------------------
     def _window_state(self, sel: Union[slice, np.ndarray]) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -18,7 +18,7 @@ here is in the character's model space (native); the trail segment of a hand is 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, Optional, Tuple
+from typing import Any, List, Optional, Tuple
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from ..model.weapon import HANDS, TRAIL_DUMMIES, GameModel, Weapon
 from ..runtime import quat
 from ..runtime.local_to_model import local_to_model
 
-__all__ = ["HeldWeapon", "hold", "weapon_world", "holder_matrices", "trail_segments", "node_names"]
+__all__ = ["HeldWeapon", "hold", "weapon_world", "holder_matrices", "trail_segments", "node_names", "CrowdWeapon"]
 
 
 @dataclass(eq=False)
@@ -118,6 +118,45 @@ def trail_segments(held: HeldWeapon, world_rot: np.ndarray, world_pos: np.ndarra
             if k >= 0:
                 out[..., i, j, :] = pos[..., k, :]
     return out
+
+
+class CrowdWeapon:
+    """One weapon for every character of a crowd: the holders' model matrices (C,H,4,4) and
+    trail points (C,H,2,3), recomputed from the skeletons' matrices in one batched matmul."""
+
+    def __init__(self, skeleton: Skeleton, weapon: Any, count: int) -> None:
+        self.held = weapon if isinstance(weapon, HeldWeapon) else hold(skeleton, weapon)
+        h = len(self.held.sides)
+        self.mat = np.zeros((count, h, 4, 4), np.float32)
+        off = np.zeros((h, 4, 4), np.float32)
+        off[:, :3, :3] = quat.to_matrix(self.held.offsets)
+        off[:, 3, 3] = 1
+        self._offset = off
+        # trail points in the holders' frames (homogeneous), NaN where a hand has none
+        pts = np.full((h, 2, 4), np.nan, np.float32)
+        for i in range(h):
+            for j in range(2):
+                k = self.held.trail_nodes[i, j]
+                if k >= 0:
+                    pts[i, j, :3] = self.held.node_pos[k]
+                    pts[i, j, 3] = 1
+        self._trail_local = pts
+        self.trail = np.full((count, h, 2, 3), np.nan, np.float32)
+
+    def update(self, world_mat: np.ndarray, rows: Optional[np.ndarray]) -> None:
+        """Recompute rows ``rows`` (None: all) from the skeletons' (C,N,4,4) matrices.  One
+        (C*4,4) x (4,4) product per hand: numpy's batched matmul of 4x4 stacks costs ~0.35 us
+        a matrix (1,000 characters: ~0.4 ms), a flat product ~10 us."""
+        for h, node in enumerate(self.held.hand_nodes.tolist()):
+            hand = world_mat[:, node] if rows is None else world_mat[rows, node]      # (c,4,4)
+            m = (hand.reshape(-1, 4) @ self._offset[h]).reshape(-1, 4, 4)
+            pts = (m[:, :3, :].reshape(-1, 4) @ self._trail_local[h].T).reshape(-1, 3, 2)
+            if rows is None:
+                self.mat[:, h] = m
+                self.trail[:, h] = pts.transpose(0, 2, 1)
+            else:
+                self.mat[rows, h] = m
+                self.trail[rows, h] = pts.transpose(0, 2, 1)
 
 
 def node_names(held: Optional[HeldWeapon]) -> List[str]:

@@ -68,3 +68,24 @@ def test_trail_segments_follow_a_pose(p1):
     length = np.linalg.norm(seg[0, 1] - seg[0, 0])
     d = held.models[0]
     assert length == pytest.approx(np.linalg.norm(d.dummy("d_wpnRE").position - d.dummy("d_wpnRS").position), rel=1e-4)
+
+
+def test_crowd_tick_carries_weapon_matrices_and_trail_points(sample_character, sample_folder):
+    from meteor_anim.play import Crowd
+    w = load_weapon(sample_folder, "w0_90")
+    crowd = Crowd(sample_character, 5)
+    assert crowd.weapon_mat is None
+    crowd.set_weapon(w)
+    crowd.play(295, chars=[1, 3])
+    held = hold(sample_character.skeleton, w)
+    for _ in range(12):
+        crowd.update(1 / 30)
+        for i in range(5):
+            r, p = weapon_world(held, crowd.world_rot[i], crowd.world_pos[i])
+            assert np.allclose(crowd.weapon_mat[i, 0, :3, 3], p[0], atol=1e-4)
+            assert np.allclose(crowd.weapon_mat[i, 0, :3, :3], quat.to_matrix(r[0]), atol=1e-4)
+            seg = trail_segments(held, crowd.world_rot[i], crowd.world_pos[i])
+            assert np.allclose(crowd.weapon_trail[i], seg, atol=1e-3)
+    crowd.play(0, chars=[0])             # a start between ticks: flushed when read
+    r, p = weapon_world(held, crowd.world_rot[0], crowd.world_pos[0])
+    assert np.allclose(crowd.weapon_mat[0, 0, :3, 3], p[0], atol=1e-4)
