@@ -260,7 +260,7 @@ def build_gltf(character: "Character", clips: Sequence[ExportClip], *, scale: fl
     weapon_info = None
     if weapon is not None:
         from .weapon_gltf import add_weapon
-        weapon_info = add_weapon(gltf, blob, weapon, scale, warnings)
+        weapon_info = add_weapon(gltf, blob, weapon, scale, warnings, accessor=_accessor, texture_image=texture_image)
 
     # animations ----------------------------------------------------------------------
     channels = _add_animations(gltf, blob, character, clips, height, scale)

@@ -31,9 +31,17 @@ def _q_gltf(q: np.ndarray) -> List[float]:
     return [float(g[1]), float(g[2]), float(g[3]), float(g[0])]
 
 
+class _Parts:
+    """The glTF writer's buffer helpers, handed in by :func:`meteor_anim.outputs.gltf.build_gltf`
+    (this module is imported by it, so it does not import it back)."""
+
+    accessor: Any = None
+    texture_image: Any = None
+
+
 def _model_material(gltf: G.GLTF2, blob: Any, mm: ModelMaterial, images: Dict[str, Optional[int]],
                     warnings: List[str], label: str) -> int:
-    from .gltf import texture_image
+    texture_image = _Parts.texture_image
     pbr = G.PbrMetallicRoughness(baseColorFactor=[1.0, 1.0, 1.0, float(min(max(mm.shader.opaque, 0.0), 1.0))],
                                  metallicFactor=0.0, roughnessFactor=1.0)
     if mm.texture and mm.texture_path is None:
@@ -67,7 +75,7 @@ def _model_material(gltf: G.GLTF2, blob: Any, mm: ModelMaterial, images: Dict[st
 
 def _part_mesh(gltf: G.GLTF2, blob: Any, model: GameModel, part: ModelPart, scale: float,
                mat_cache: Dict[int, int], images: Dict[str, Optional[int]], warnings: List[str]) -> Optional[int]:
-    from .gltf import _accessor
+    _accessor = _Parts.accessor
     if not part.num_vertices or not len(part.triangles):
         return None
     pos = np.asarray(convert_positions(part.positions.astype(np.float64), "native", "gltf", scale), np.float32)
@@ -125,8 +133,11 @@ def add_model_meshes(gltf: G.GLTF2, blob: Any, model: GameModel, scale: float, w
     return out
 
 
-def add_weapon(gltf: G.GLTF2, blob: Any, held: HeldWeapon, scale: float, warnings: List[str]) -> Dict[str, Any]:
-    """Add the weapon's nodes under the hand nodes (skeleton node i = glTF node i)."""
+def add_weapon(gltf: G.GLTF2, blob: Any, held: HeldWeapon, scale: float, warnings: List[str], *,
+               accessor: Any, texture_image: Any) -> Dict[str, Any]:
+    """Add the weapon's nodes under the hand nodes (skeleton node i = glTF node i);
+    ``accessor``/``texture_image``: the writer's helpers."""
+    _Parts.accessor, _Parts.texture_image = accessor, texture_image
     images: Dict[str, Optional[int]] = {}
     holders = []
     for i, (side, model) in enumerate(zip(held.sides, held.models)):
