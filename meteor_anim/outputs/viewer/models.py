@@ -40,6 +40,30 @@ JSON_TYPE = "application/json; charset=utf-8"
 _NUM = r"(0|[1-9][0-9]{0,3})"     # no leading zeros: one spelling per character
 _CHAR_JSON = re.compile(rf"/api/p{_NUM}\.json")
 _MODEL = re.compile(rf"/models/p{_NUM}(?:_(full|800|300))?\.glb")
+#: a weapon or scene object by its model name, spelled as the folder lists it (issue 23)
+_WEAPON = re.compile(r"/models/(weapons|objects)/([A-Za-z0-9_]{1,64})\.glb")
+
+
+def _holder_offsets(sk: Any) -> Dict[str, List[float]]:
+    """{"R": [x, y, z, w], "L": ...}: a weapon holder's local rotation under each hand dummy
+    the skeleton has, converted to glTF (play/weapons.py says why it is not identity)."""
+    import numpy as np
+
+    from ...runtime import quat
+    from ...runtime.local_to_model import local_to_model
+    from ...spaces import convert_rotations
+    rest = local_to_model(sk.parents, sk.rest_rotations, sk.rest_translations)
+    out: Dict[str, List[float]] = {}
+    for side, name in (("R", "d_wpnR"), ("L", "d_wpnL")):
+        try:
+            i = sk.index(name)
+        except KeyError:
+            continue
+        q = np.asarray(convert_rotations(quat.inverse(quat.normalize(rest.rot[i]))[None].astype(np.float64),
+                                         "native", "gltf"), np.float64)[0]
+        q /= np.linalg.norm(q)
+        out[side] = [float(q[1]), float(q[2]), float(q[3]), float(q[0])]
+    return out
 
 
 def why_not_playable(pose: "Pose", sources: Mapping[int, Optional["AmbFile"]]) -> Optional[str]:
@@ -165,7 +189,46 @@ class Catalogue:
         if m:
             n = int(m.group(1))
             return self._get(n, "glb", m.group(2)) if n in self.numbers else None
+        m = _WEAPON.fullmatch(path)
+        if m:
+            names = self.folder.weapons() if m.group(1) == "weapons" else self.folder.objects()
+            return self.model_resource(m.group(2), m.group(1) == "weapons") if m.group(2) in names else None
         return None
+
+    # weapons and scene objects (issue 23) ----------------------------------------------
+    def weapon_names(self, number: int) -> Tuple[List[str], Optional[str]]:
+        """(the folder's weapon models, the character's own first; the own one or None)."""
+        from ...model.weapon_table import own_weapon
+        names = self.folder.weapons()
+        it = own_weapon(number)
+        own = None
+        if it is not None:
+            low = {n.lower(): n for n in names}
+            have = [low[m.lower()] for m in it.models(0) if m and m.lower() in low]
+            own = have[0] if have else None
+        return ([own] + [n for n in names if n != own]) if own else names, own
+
+    def model_resource(self, name: str, weapon: bool) -> Resource:
+        """The GLB of weapon (both hands of a pair) or scene object ``name``, cached by the
+        content of its files."""
+        from ...model.weapon import load_model, load_weapon
+        from ..weapon_glb import model_glb, weapon_glb
+        mf = self.folder.model(name)
+        files: List[str] = [str(p) for p in (mf.gmb, mf.gmc, mf.des) if p is not None]
+        if weapon:
+            w = load_weapon(self.folder, name)
+            files = sorted({str(p) for _, m in w.hands() for p in (m.mesh_path, m.des_path) if p})
+        key = hashlib.sha256("\n".join(f"{f}={self._hash_file(Path(f))}" for f in map(str, files)).encode()).hexdigest()
+        with self._lock:
+            hit = self._cache.get(("model", 0, name))
+            if hit is not None and hit.key == key:
+                return hit.resource
+        body = weapon_glb(w, self.options.scale) if weapon else model_glb(load_model(self.folder, name),
+                                                                           self.options.scale)
+        res = Resource(body, GLB_TYPE)
+        with self._lock:
+            self._cache[("model", 0, name)] = _Entry(key, res)
+        return res
 
     def glb(self, number: int, lod: Optional[str] = None) -> bytes:
         return self._get(number, "glb", lod).body
@@ -217,7 +280,11 @@ class Catalogue:
         all_warn = list(dict.fromkeys(prep.warnings + list(build.warnings)))
         self.warnings[number] = all_warn
         url = f"/models/p{number}{'_' + lod if lod else ''}.glb"
+        weapons, own = self.weapon_names(number)
         table = {"character": number, "lod": lod, "glb": url, "root_motion": opts.root_motion,
                  "alpha": opts.alpha, "nodes": nodes,
-                 "warnings": all_warn, "poses": rows}
+                 "warnings": all_warn, "poses": rows,
+                 # issue 23: the weapon picker (the character's own first) and the holders' rotation
+                 # under each hand in glTF space (x y z w): inverse(hand rest rotation)
+                 "weapons": weapons, "weapon": own, "weapon_offsets": _holder_offsets(sk)}
         return gltf_bytes(build, binary=True), _clean(table)

@@ -14,7 +14,7 @@ const ui = {
   status: $('status'), character: $('character'), search: $('search'), poses: $('poses'), stage: $('stage'),
   mode: $('mode'), blendtime: $('blendtime'), rootmotion: $('rootmotion'), skeleton: $('skeleton'),
   wireframe: $('wireframe'), lod: $('lod'), shot: $('shot'), tip: $('tip'), play: $('play'), back: $('back'),
-  fwd: $('fwd'), speed: $('speed'), loop: $('loop'), scrub: $('scrub'), clock: $('clock'),
+  fwd: $('fwd'), speed: $('speed'), loop: $('loop'), scrub: $('scrub'), clock: $('clock'), weapon: $('weapon'),
 };
 const BACKGROUND = 0x282c34;
 
@@ -54,7 +54,7 @@ new ResizeObserver(resize).observe(ui.stage);
 
 // state --------------------------------------------------------------------------------------
 const S = {
-  listing: null, character: null, table: null, rows: new Map(), lod: null,
+  listing: null, character: null, table: null, rows: new Map(), lod: null, weapon: null, weaponObj: [],
   model: null, rig: null, clips: [], skeletonHelper: null, markers: [], height: 1,
   row: null, clip: -1, t: 0, speed: 1, playing: true, blend: null, last: performance.now(),
   offset: new THREE.Vector3(), rootH: new THREE.Vector2(), rootNode: -1, rootRest: new THREE.Vector3(),
@@ -204,7 +204,7 @@ function state() {
   advance(performance.now());
   return {
     character: S.character, pose: S.row ? S.row.id : null, time: S.t, speed: S.speed, playing: S.playing,
-    blending: !!S.blend, blend_weight: blendWeight(),
+    blending: !!S.blend, blend_weight: blendWeight(), weapon: S.weapon ?? null,
   };
 }
 
@@ -253,6 +253,7 @@ async function getJSON(url) {
 }
 
 function disposeModel() {
+  disposeWeapon();
   if (!S.model) return;
   holder.remove(S.model);
   if (S.skeletonHelper) { scene.remove(S.skeletonHelper); S.skeletonHelper.dispose(); S.skeletonHelper = null; }
@@ -309,6 +310,8 @@ async function select(number) {
     fillLods(entry.lods);
     await loadModel(S.lod && S.lod !== table.lod ? `/models/p${n}_${S.lod}.glb` : table.glb);
     S.character = n; S.table = table;
+    fillWeapons(table);
+    await setWeapon(table.weapon);             // the character's own weapon first (none when it has none)
     S.rows = new Map(table.poses.map((r) => [r.id, r]));
     S.row = null; S.blend = null; S.offset.set(0, 0, 0); S.rootH.set(S.rootRest.x, S.rootRest.z);
     ui.character.value = String(n);
@@ -326,11 +329,63 @@ async function select(number) {
   return job;
 }
 
+// weapons (issue 23): a weapon GLB per model (/models/weapons/NAME.glb, groups weapon_R /
+// weapon_L) hung under the hand bones in a holder turned by the table's weapon_offsets (the
+// remake's holder: world identity at the .bnc rest pose, docs/weapons.md)
+function disposeWeapon() {
+  for (const h of S.weaponObj || []) {
+    if (h.parent) h.parent.remove(h);
+    h.traverse((o) => {
+      if (o.geometry) o.geometry.dispose();
+      for (const m of [].concat(o.material || [])) { for (const k in m) if (m[k] && m[k].isTexture) m[k].dispose(); m.dispose(); }
+    });
+  }
+  S.weaponObj = [];
+}
+
+function fillWeapons(table) {
+  ui.weapon.innerHTML = '';
+  const none = document.createElement('option'); none.value = ''; none.textContent = '(none)'; ui.weapon.appendChild(none);
+  for (const w of table.weapons || []) {
+    const o = document.createElement('option'); o.value = w; o.textContent = w + (w === table.weapon ? ' (own)' : '');
+    ui.weapon.appendChild(o);
+  }
+}
+
+async function setWeapon(name) {
+  const want = name == null || name === '' ? null : String(name);
+  if (want !== null && !(S.table && (S.table.weapons || []).includes(want))) {
+    throw new Error(`no weapon ${name} in this folder (weapons(): ${(S.table && S.table.weapons || []).join(', ') || 'none'})`);
+  }
+  const gltf = want === null ? null : await new GLTFLoader().loadAsync(`/models/weapons/${want}.glb`);
+  disposeWeapon();
+  if (gltf) {
+    for (const side of ['R', 'L']) {
+      const group = gltf.scene.getObjectByName(`weapon_${side}`);
+      const hand = S.model && S.model.getObjectByName(`d_wpn${side}`);
+      const q = S.table.weapon_offsets && S.table.weapon_offsets[side];
+      if (!group || !hand || !q) continue;
+      const h = new THREE.Group();
+      h.name = `weapon_${side}_holder`;
+      h.quaternion.set(q[0], q[1], q[2], q[3]);
+      h.add(group);
+      group.traverse((o) => { if (o.isMesh) { o.castShadow = true; o.frustumCulled = false; } });
+      hand.add(h);
+      S.weaponObj.push(h);
+    }
+  }
+  S.weapon = want;
+  ui.weapon.value = want === null ? '' : want;
+  applyWireframe();
+  return state();
+}
+
 async function switchLod(lod) {
   if (!S.table) return;
   const keep = { id: S.row && S.row.id, t: S.t, playing: S.playing };
   S.lod = lod;
   await loadModel(`/models/p${S.character}_${lod}.glb`);
+  await setWeapon(S.weapon);
   S.blend = null;
   if (keep.id != null) { play(keep.id, { blend: 0 }); seek(keep.t); if (!keep.playing) pause(); }
 }
@@ -545,6 +600,7 @@ function wire() {
   ui.wireframe.addEventListener('change', applyWireframe);
   ui.rootmotion.addEventListener('change', () => { S.offset.set(0, 0, 0); frameCamera(); });
   ui.lod.addEventListener('change', () => switchLod(ui.lod.value).catch(report));
+  ui.weapon.addEventListener('change', () => setWeapon(ui.weapon.value || null).catch(report));
   ui.shot.addEventListener('click', screenshot);
   renderer.domElement.addEventListener('pointermove', hover);
   window.addEventListener('keydown', (ev) => {
@@ -593,6 +649,8 @@ export async function start() {
     })) : []),
     play: (p, opts) => play(p, opts || {}),
     pause, resume, seek, setSpeed, state,
+    weapons: () => (S.table ? [...(S.table.weapons || [])] : []),
+    setWeapon,
     snapshot, screenshot, overlay, markers,
   };
   renderer.setAnimationLoop(frame);
