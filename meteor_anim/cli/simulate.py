@@ -9,7 +9,7 @@ from typing import Any
 from .._atomic import atomic_write_bytes, check_output_dir, make_output_dir
 from ..errors import OutputError
 from ._table import emit as _emit
-from .args import CHARACTER
+from .args import CHARACTER, add_weapon
 
 
 def register(sub: Any) -> None:
@@ -22,8 +22,11 @@ def register(sub: Any) -> None:
                    help="character number (0-9999)")
     p.add_argument("--script", type=Path, required=True, metavar="S.json", help="the script (docs/player.md)")
     p.add_argument("--world", type=Path, metavar="FILE",
-                   help="collision geometry: .obj .gltf .glb .stl or a JSON scene (docs/motion.md); "
+                   help="collision geometry: .obj .gltf .glb .stl, a JSON scene (docs/motion.md) or a game "
+                        "object .gmb/.gmc with its .des (docs/weapons.md); "
                         "default: an endless floor at z = 0")
+    add_weapon(p, help="the weapon held (its hit boxes strike when an Attack block names 'weapon'; each "
+                       "tick's attack_volumes): default = the character's own, none, or a model name")
     p.add_argument("--up", choices=("z", "y"), default=None,
                    help="the world file's up axis (default: y for glTF/GLB, z otherwise)")
     p.add_argument("--csv", type=Path, metavar="OUT.csv", help="also write the trajectory as CSV (one row a tick)")
@@ -49,8 +52,10 @@ def run_simulate(args: argparse.Namespace) -> int:
             raise OutputError(f"{out_path}: exists; use --force to overwrite")
         if out_path is not None:
             check_output_dir(out_path.parent)      # export's rule: checked first, made after the work
-    ch = load_character(args.folder, args.character, with_mesh=False)
-    out = simulate_motion(ch, script, world)
+    # the mesh sizes the bones' attack boxes (ticks' attack_volumes, issue 23)
+    ch = load_character(args.folder, args.character)
+    from ..model.weapon import choose_weapon
+    out = simulate_motion(ch, script, world, weapon=choose_weapon(ch.folder, args.character, args.weapon))
     for out_path in (args.csv, args.plot):
         if out_path is not None:
             make_output_dir(out_path.parent)

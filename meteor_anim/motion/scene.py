@@ -252,7 +252,7 @@ def read_mesh(path: PathLike, up: Optional[str] = None, scale: Optional[float] =
     ext = p.suffix.lower()
     if ext not in MESH_EXTENSIONS:
         raise FormatError(f"unknown world extension {p.suffix!r}; expected .json or one of "
-                          f"{', '.join(MESH_EXTENSIONS)}", str(p))
+                          f"{', '.join(MESH_EXTENSIONS + MODEL_EXTENSIONS)}", str(p))
     if up is None:
         up = "y" if ext in _Y_UP_BY_FORMAT else "z"
     if up not in ("z", "y"):
@@ -283,8 +283,33 @@ def read_mesh(path: PathLike, up: Optional[str] = None, scale: Optional[float] =
     return v, f
 
 
+#: the game's own model files (issue 23): a scene object's mesh, with the .des beside it
+MODEL_EXTENSIONS = (".gmb", ".gmc")
+
+
+def read_model_world(path: PathLike, up: Optional[str] = None, scale: Optional[float] = None) -> Triangles:
+    """Triangles of a game model (``BBox01.gmb``, ``.gmc``; the ``.des`` beside it), native
+    space, every part that has faces (a scene object's meshes are already where the level puts
+    them relative to its origin; the remake builds them at identity, as weapons)."""
+    from ..model.weapon import load_file_model
+    if up not in (None, "z") or scale not in (None, 1.0):
+        raise FormatError("a .gmb/.gmc world is in the game's own space and units (no --up/--scale)", str(path))
+    model = load_file_model(path)
+    vs, fs, n = [], [], 0
+    for part in model.parts:
+        if part.num_vertices and len(part.triangles):
+            vs.append(part.positions.astype(np.float64))
+            fs.append(part.triangles.astype(np.int64) + n)
+            n += part.num_vertices
+    if not fs:
+        raise FormatError("model has no triangles to collide with", str(path))
+    return np.concatenate(vs), np.concatenate(fs)
+
+
 def read_world_file(path: PathLike, up: Optional[str] = None, scale: Optional[float] = None) -> Triangles:
-    """JSON scene or mesh file, by extension."""
+    """JSON scene, mesh file or game model (``.gmb``/``.gmc``), by extension."""
+    if Path(path).suffix.lower() in MODEL_EXTENSIONS:
+        return read_model_world(path, up, scale)
     if Path(path).suffix.lower() == ".json":
         if scale is not None:
             raise ValueError("scale applies to mesh files, not to JSON scenes (they are in game units)")

@@ -63,20 +63,36 @@ MOTION_HANDLERS = {**HANDLERS, "jump": _jump, "target": _target, "wall_kick": _w
 
 
 def simulate(character: Character, script: Script, world: Optional[World] = None, *,
-             snap: bool = True, warp: bool = True, **options: Any) -> Dict[str, Any]:
+             snap: bool = True, warp: bool = True, weapon: Any = None, **options: Any) -> Dict[str, Any]:
     """Run ``script`` on ``character`` in ``world`` (default: the endless floor at z = 0).
-    ``options`` go to :class:`~meteor_anim.play.crowd.Crowd`."""
+    ``options`` go to :class:`~meteor_anim.play.crowd.Crowd`.  Each tick also lists its
+    ``attack_volumes`` (play/attack_volumes.py): while an Attack window is open, the boxes
+    that strike (the bones it names; the ``weapon``'s hit boxes when it names ``weapon``),
+    as world boxes ``{kind, name, min, max}``; empty otherwise."""
+    from ..play.attack_volumes import AttackVolumes
     w = world if world is not None else World.endless_floor()
     mover = WorldMover(w, 1, snap=snap, warp=warp)
     crowd = Crowd(character, 1, mover=mover, **options)
     crowd.place(script.position)
     mover.bind(crowd)
+    if weapon is not None:
+        crowd.set_weapon(weapon)
+    volumes = AttackVolumes(character, None if crowd.weapon is None else crowd.weapon.held)
 
     def record(cr: Crowd, tick: Dict[str, Any]) -> None:
         n = mover.contact_normal(0)
         if n is not None and not all(math.isfinite(float(v)) for v in n):
             raise MeteorError(f"simulate: tick at t = {tick['t']:g} s: the contact normal is not finite")
         tick["contact_normal"] = None if n is None else [round(float(v), 9) + 0.0 for v in n]   # no -0.0
+        live: List[Dict[str, Any]] = []
+        a = int(cr.attack[0])
+        if a >= 0:
+            pose = character.pose(tick["pose"])
+            if a < len(pose.attacks):
+                wm = cr.weapon_mat
+                live = volumes.live(pose.attacks[a].bones, cr.world_mat[0], None if wm is None else wm[0],
+                                    tick["position"], tick["facing_deg"])
+        tick["attack_volumes"] = live
 
     return _play_simulate(character, script, crowd=crowd, handlers=MOTION_HANDLERS, record=record)
 

@@ -22,7 +22,7 @@ def test_simulate_json(sample_folder, tmp_path, capsys) -> None:
     out = json.loads(capsys.readouterr().out)
     assert len(out["ticks"]) == 31
     assert set(out["ticks"][0]) == {"t", "position", "velocity", "facing_deg", "on_ground", "touching_wall",
-                                    "pose", "frame", "blending", "events", "contact_normal"}
+                                    "pose", "frame", "blending", "events", "contact_normal", "attack_volumes"}
 
 
 def test_simulate_table(sample_folder, tmp_path, capsys) -> None:
