@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from .args import PORT, add_alpha, add_character, add_folder, add_lod, add_poses, add_root_motion
+from .args import PORT, weapon_spec, add_alpha, add_character, add_folder, add_lod, add_poses, add_root_motion
 
 
 def register(sub: Any) -> None:
@@ -15,7 +15,10 @@ def register(sub: Any) -> None:
                                    "answers only its own routes: a character picker, every pose with a timeline, "
                                    "blends, overlays. Each character's GLB is built in memory on first use. "
                                    "Works offline (three.js ships with meteor-anim). Ctrl-C stops it.")
-    add_folder(p)
+    add_folder(p, help="game folder, or a .gmb/.gmc scene object (its .des beside it) to show on its own")
+    p.add_argument("--object", type=weapon_spec, default=None, metavar="NAME",
+                   help="show scene object (or weapon) NAME of the folder on its own (BBox01; any case): "
+                        "like giving its .gmb/.gmc, with the folder's textures")
     add_character(p, required=False,
                   help="character shown first (default: the lowest number); its model is built at start-up")
     p.add_argument("--host", default="127.0.0.1",
@@ -50,10 +53,14 @@ def _open_browser(url: str) -> None:
 def run_view(args: argparse.Namespace) -> int:
     from ..errors import MeteorError
     from ..outputs.viewer import build_site, make_server
-    if not args.folder.is_dir():
-        raise MeteorError(f"{args.folder}: not a folder")
+    obj = args.object
+    if args.folder.suffix.lower() in (".gmb", ".gmc") and args.folder.is_file():
+        # a scene object (or weapon) on its own, with the .des beside it (issue 23)
+        obj, args.folder = args.folder.stem, args.folder.parent
+    elif not args.folder.is_dir():
+        raise MeteorError(f"{args.folder}: not a folder (or a .gmb/.gmc object file)")
     site = build_site(args.folder, args.character, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
-                      alpha=args.alpha, cdn=args.cdn)
+                      alpha=args.alpha, cdn=args.cdn, obj=obj)
     for w in site.warnings:
         print(f"meteor-anim: warning: {w}", file=sys.stderr)
     if site.cdn:
@@ -65,7 +72,8 @@ def run_view(args: argparse.Namespace) -> int:
         raise MeteorError(f"cannot listen on {args.host}:{args.port}: {e.strerror or e}") from None
     assert site.catalogue is not None
     n = len(site.catalogue.numbers)
-    print(f"serving {n} character(s) of {args.folder} at {server.url}  (Ctrl-C to stop)", flush=True)
+    what = f"object {obj}" if obj is not None else f"{n} character(s)"
+    print(f"serving {what} of {args.folder} at {server.url}  (Ctrl-C to stop)", flush=True)
     if not args.no_browser:
         _open_browser(server.url)
     try:

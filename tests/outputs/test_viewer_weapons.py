@@ -66,3 +66,27 @@ def test_real_character_holds_its_own_weapon_first(browser: Any, data_dir: Path)
     finally:
         p.close()
         srv.stop()
+
+
+def test_a_scene_object_alone(browser: Any, data_dir: Path, tmp_path: Path) -> None:
+    """`meteor-anim view BBox01.gmb`: the object on its own, no character needed."""
+    src = data_dir / "objects"
+    if not src.is_dir():
+        pytest.skip("no objects/ in the data folder")
+    srv = make_server(build_site(src, obj="bbox01"), "127.0.0.1", 0)
+    srv.start()
+    p = Page(browser, srv.url)
+    try:
+        p.page.wait_for_function("() => window.meteorViewer && window.meteorViewer.state().object", timeout=90000)
+        st = p.js(f"() => {V}.state()")
+        assert st["object"] == "BBox01" and st["character"] is None
+        assert p.js(f"() => {V}.objects()") == ["BBox01", "bridge01", "Chair01", "Desk02"]
+        img = data_url_image(p.js(f"() => {V}.snapshot({{view: 'front', size: 128}})"))
+        assert (np.abs(img.astype(int) - [40, 44, 52]).sum(axis=2) > 30).mean() > 0.2   # the box fills the view
+        assert p.js(f"() => {V}.showObject('Desk02')")["object"] == "Desk02"
+        with pytest.raises(Exception, match="no object nope"):
+            p.js(f"() => {V}.showObject('nope')")
+        assert p.errors() == []
+    finally:
+        p.close()
+        srv.stop()

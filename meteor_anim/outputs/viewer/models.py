@@ -125,12 +125,13 @@ class Catalogue:
 
     def __init__(self, folder: Union[str, "os.PathLike[str]", GameFolder], *, lod: Optional[str] = None,
                  poses: Optional[Sequence[int]] = None,
-                 root_motion: str = "keep", alpha: str = "mask", scale: Optional[float] = None) -> None:
+                 root_motion: str = "keep", alpha: str = "mask", scale: Optional[float] = None,
+                 allow_empty: bool = False) -> None:
         self.folder = folder if isinstance(folder, GameFolder) else GameFolder(folder)
         self.options = ExportOptions(format="glb", lod=lod, poses=poses, root_motion=root_motion, alpha=alpha,
                                      scale=scale)
         self.numbers: List[int] = sorted(self.folder.characters)
-        if not self.numbers:
+        if not self.numbers and not allow_empty:     # allow_empty: a page showing one object (issue 23)
             raise MeteorError(f"{self.folder.path}: no characters found (no P*.bnc)")
         self._lock = threading.Lock()
         self._building: Dict[Tuple[int, str], threading.Lock] = {}

@@ -118,10 +118,14 @@ class Site:
 
 def build_site(folder: Union[str, "os.PathLike[str]", GameFolder], character: Optional[int] = None, *,
                lod: Optional[str] = None, poses: Optional[Sequence[int]] = None, root_motion: str = "keep", alpha: str = "mask",
-               scale: Optional[float] = None, cdn: bool = False) -> Site:
+               scale: Optional[float] = None, cdn: bool = False, obj: Optional[str] = None) -> Site:
     """The site for every character of ``folder`` (``character``: the one shown first).
     Models are built when the page first asks for them; with ``character`` given, its
-    model is built now, so a broken character fails here rather than in the browser."""
+    model is built now, so a broken character fails here rather than in the browser.
+    ``obj``: a scene object (or weapon) model of the folder shown on its own (``view
+    BBox01.gmb``); it is built now, for the same reason."""
+    if obj is not None:
+        return _object_site(folder, obj, scale=scale, cdn=cdn)
     cat = Catalogue(folder, lod=lod, poses=poses, root_motion=root_motion, alpha=alpha, scale=scale)
     if character is not None and int(character) not in cat.numbers:
         raise MeteorError(f"{cat.folder.path}: no character {character} "
@@ -136,7 +140,18 @@ def build_site(folder: Union[str, "os.PathLike[str]", GameFolder], character: Op
     return site
 
 
-def build_routes(cat: Catalogue, first: int, *, cdn: bool = False) -> Site:
+def _object_site(folder: Union[str, "os.PathLike[str]", GameFolder], obj: str, *, scale: Optional[float],
+                 cdn: bool) -> Site:
+    cat = Catalogue(folder, scale=scale, allow_empty=True)
+    mf = cat.folder.model(obj)                     # any case; an unknown name names close ones
+    weapon = mf.is_weapon
+    names = cat.folder.weapons() if weapon else cat.folder.objects()
+    name = next((n for n in names if n.lower() == mf.name.lower()), mf.name)
+    cat.resolve(f"/models/{'weapons' if weapon else 'objects'}/{name}.glb")     # built now: fails here
+    return build_routes(cat, -1, cdn=cdn, shown={"object": name, "kind": "weapons" if weapon else "objects"})
+
+
+def build_routes(cat: Catalogue, first: int, *, cdn: bool = False, shown: Optional[Dict[str, str]] = None) -> Site:
     """Fixed routes (page, scripts, favicon, character list, three.js unless ``cdn``) and
     the CSP allowing only this origin (and the pinned CDN in CDN mode)."""
     base = CDN_BASE if cdn else "/vendor/three/"
@@ -156,7 +171,9 @@ def build_routes(cat: Catalogue, first: int, *, cdn: bool = False) -> Site:
            f"base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
     listing = {"folder": str(cat.folder.path.name), "default": int(first), "three": {"version": THREE_VERSION,
                "cdn": cdn}, "options": {"root_motion": cat.options.root_motion, "alpha": cat.options.alpha,
-                                        "lod": cat.options.lod}, "characters": cat.characters()}
+                                        "lod": cat.options.lod}, "characters": cat.characters(),
+               # issue 23: the folder's scene objects, and the one shown alone (view BBox01.gmb)
+               "objects": cat.folder.objects(), "object": None if shown is None else shown}
     routes: Dict[str, Resource] = {
         "/": Resource(html.encode("utf-8"), "text/html; charset=utf-8"),
         "/favicon.ico": Resource(favicon_ico(), "image/x-icon"),

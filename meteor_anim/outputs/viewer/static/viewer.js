@@ -54,7 +54,7 @@ new ResizeObserver(resize).observe(ui.stage);
 
 // state --------------------------------------------------------------------------------------
 const S = {
-  listing: null, character: null, table: null, rows: new Map(), lod: null, weapon: null, weaponObj: [],
+  listing: null, character: null, table: null, rows: new Map(), lod: null, weapon: null, weaponObj: [], object: null,
   model: null, rig: null, clips: [], skeletonHelper: null, markers: [], height: 1,
   row: null, clip: -1, t: 0, speed: 1, playing: true, blend: null, last: performance.now(),
   offset: new THREE.Vector3(), rootH: new THREE.Vector2(), rootNode: -1, rootRest: new THREE.Vector3(),
@@ -126,6 +126,7 @@ function blendWeight() { return S.blend ? Math.min(Math.max(S.blend.elapsed / S.
 
 function pose() {
   const rig = S.rig;
+  if (!rig) return;                 // an object shown alone has no rig
   if (S.shownAt !== S.last) {     // keep the pose shown before this one: inertialization's rate
     if (S.shownAt !== undefined) { rig.copy(S.prevPose, S.pose); S.prevDt = ((S.last - S.shownAt) / 1000) * S.speed; }
     S.shownAt = S.last;
@@ -204,7 +205,7 @@ function state() {
   advance(performance.now());
   return {
     character: S.character, pose: S.row ? S.row.id : null, time: S.t, speed: S.speed, playing: S.playing,
-    blending: !!S.blend, blend_weight: blendWeight(), weapon: S.weapon ?? null,
+    blending: !!S.blend, blend_weight: blendWeight(), weapon: S.weapon ?? null, object: S.object ?? null,
   };
 }
 
@@ -285,7 +286,7 @@ function frameCamera() {
   const box = meshBox(false);
   const size = box.getSize(new THREE.Vector3());
   const centre = box.getCenter(new THREE.Vector3());
-  S.height = Math.max(size.y, 0.1);
+  S.height = Math.max(S.object ? Math.max(size.x, size.y, size.z) : size.y, 0.1);   // an object: its widest side
   controls.target.copy(centre);
   camera.position.copy(centre).add(new THREE.Vector3(S.height * 0.35, S.height * 0.15, S.height * 2.6));
   camera.near = S.height / 100; camera.far = S.height * 200; camera.updateProjectionMatrix();
@@ -309,7 +310,7 @@ async function select(number) {
     S.lod = S.listing.options.lod || (entry.lods[0] ?? null);
     fillLods(entry.lods);
     await loadModel(S.lod && S.lod !== table.lod ? `/models/p${n}_${S.lod}.glb` : table.glb);
-    S.character = n; S.table = table;
+    S.character = n; S.table = table; S.object = null;
     fillWeapons(table);
     await setWeapon(table.weapon);             // the character's own weapon first (none when it has none)
     S.rows = new Map(table.poses.map((r) => [r.id, r]));
@@ -377,6 +378,27 @@ async function setWeapon(name) {
   S.weapon = want;
   ui.weapon.value = want === null ? '' : want;
   applyWireframe();
+  return state();
+}
+
+// a scene object (or weapon) on its own (meteor-anim view BBox01.gmb): no character, no clock
+async function showObject(name) {
+  const kind = S.listing.object && S.listing.object.object === name ? S.listing.object.kind
+    : (S.listing.objects || []).includes(name) ? 'objects' : null;
+  if (!kind) throw new Error(`no object ${name} in this folder (objects(): ${(S.listing.objects || []).join(', ') || 'none'})`);
+  const gltf = await new GLTFLoader().loadAsync(`/models/${kind}/${name}.glb`);
+  disposeModel();
+  const model = gltf.scene;
+  model.traverse((o) => { if (o.isMesh) { o.castShadow = true; o.frustumCulled = false; } });
+  holder.add(model);
+  S.model = model; S.rig = null; S.row = null; S.table = null; S.markers = []; S.object = name;
+  S.offset.set(0, 0, 0);
+  frameCamera();
+  applyWireframe();
+  timeline.show(null);
+  let tris = 0;
+  model.traverse((o) => { if (o.isMesh && o.geometry.index) tris += o.geometry.index.count / 3; });
+  setStatus(`${name}: ${tris} triangles (hidden helpers not drawn)`);
   return state();
 }
 
@@ -651,8 +673,11 @@ export async function start() {
     pause, resume, seek, setSpeed, state,
     weapons: () => (S.table ? [...(S.table.weapons || [])] : []),
     setWeapon,
+    objects: () => [...(S.listing.objects || [])],
+    showObject,
     snapshot, screenshot, overlay, markers,
   };
   renderer.setAnimationLoop(frame);
+  if (S.listing.object) { await showObject(S.listing.object.object); return; }
   await select(S.listing.default);
 }
