@@ -31,6 +31,9 @@ def register(sub: Any) -> None:
     add_alpha(p)
     p.add_argument("--cdn", action="store_true",
                    help="load three.js from its pinned CDN instead of the copy shipped with meteor-anim")
+    p.add_argument("--edit", action="store_true",
+                   help="let the page change the poses' timing, windows and links and save them to the "
+                        ".pos files of FOLDER (a backup is kept beside each; read-only without it)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
     p.add_argument("-v", "--verbose", action="store_true", help="log every request on stderr")
     p.set_defaults(func=run_view)
@@ -60,7 +63,7 @@ def run_view(args: argparse.Namespace) -> int:
     elif not args.folder.is_dir():
         raise MeteorError(f"{args.folder}: not a folder (or a .gmb/.gmc object file)")
     site = build_site(args.folder, args.character, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
-                      alpha=args.alpha, cdn=args.cdn, obj=obj)
+                      alpha=args.alpha, cdn=args.cdn, edit=args.edit, obj=obj)
     for w in site.warnings:
         print(f"meteor-anim: warning: {w}", file=sys.stderr)
     if site.cdn:
@@ -73,7 +76,8 @@ def run_view(args: argparse.Namespace) -> int:
     assert site.catalogue is not None
     n = len(site.catalogue.numbers)
     what = f"object {obj}" if obj is not None else f"{n} character(s)"
-    print(f"serving {what} of {args.folder} at {server.url}  (Ctrl-C to stop)", flush=True)
+    mode = "; editing: saves go to its .pos files" if args.edit else ""
+    print(f"serving {what} of {args.folder} at {server.url}{mode}  (Ctrl-C to stop)", flush=True)
     if not args.no_browser:
         _open_browser(server.url)
     try:

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Union
 
 from ...errors import MeteorError
 from ...model.folder import GameFolder
+from .editor import MAX_EDIT_BODY, Editor
 from .models import JSON_TYPE, Catalogue
 from .server import Resource, ViewerServer
 
@@ -37,7 +38,7 @@ JS_TYPE = "text/javascript; charset=utf-8"
 #: @fontsource/noto-sans-sc release shipped in static/vendor/fonts (tools/viewer/fonts.py)
 FONT_VERSION = "5.3.0"
 _FONT_TYPES = {".woff2": "font/woff2", ".css": "text/css; charset=utf-8"}
-_PAGE_FILES = ("boot.js", "viewer.js", "timeline.js", "blend.js")
+_PAGE_FILES = ("boot.js", "viewer.js", "timeline.js", "blend.js", "editor.js")
 
 
 def _static(name: str) -> bytes:
@@ -114,14 +115,18 @@ class Site:
     cdn: bool
     catalogue: Optional[Catalogue] = None
     warnings: List[str] = field(default_factory=list)
+    #: the pose-table editor (``view --edit``); None: the viewer is read-only
+    editor: Optional[Editor] = None
 
 
 def build_site(folder: Union[str, "os.PathLike[str]", GameFolder], character: Optional[int] = None, *,
                lod: Optional[str] = None, poses: Optional[Sequence[int]] = None, root_motion: str = "keep", alpha: str = "mask",
-               scale: Optional[float] = None, cdn: bool = False, obj: Optional[str] = None) -> Site:
+               scale: Optional[float] = None, cdn: bool = False, edit: bool = False,
+               obj: Optional[str] = None) -> Site:
     """The site for every character of ``folder`` (``character``: the one shown first).
     Models are built when the page first asks for them; with ``character`` given, its
     model is built now, so a broken character fails here rather than in the browser.
+    ``edit``: the page may change the characters' ``.pos`` files (docs/viewer.md).
     ``obj``: a scene object (or weapon) model of the folder shown on its own (``view
     BBox01.gmb``); it is built now, for the same reason."""
     if obj is not None:
@@ -131,7 +136,13 @@ def build_site(folder: Union[str, "os.PathLike[str]", GameFolder], character: Op
         raise MeteorError(f"{cat.folder.path}: no character {character} "
                           f"(found {', '.join(str(n) for n in cat.numbers)})")
     first = int(character) if character is not None else cat.numbers[0]
-    site = build_routes(cat, first, cdn=cdn)
+    editor = None
+    if edit:
+        editor = Editor(cat.folder, scale=cat.options.resolved_scale, root_motion=cat.options.root_motion,
+                        alpha=cat.options.alpha)
+        if character is not None:
+            editor.session(first)          # a table that cannot be edited fails here
+    site = build_routes(cat, first, cdn=cdn, editor=editor)
     if character is not None:
         table = cat.pose_table(first)
         if cat.options.poses is not None and not any(p["shown"] for p in table["poses"]):
@@ -151,7 +162,8 @@ def _object_site(folder: Union[str, "os.PathLike[str]", GameFolder], obj: str, *
     return build_routes(cat, -1, cdn=cdn, shown={"object": name, "kind": "weapons" if weapon else "objects"})
 
 
-def build_routes(cat: Catalogue, first: int, *, cdn: bool = False, shown: Optional[Dict[str, str]] = None) -> Site:
+def build_routes(cat: Catalogue, first: int, *, cdn: bool = False, editor: Optional[Editor] = None,
+                 shown: Optional[Dict[str, str]] = None) -> Site:
     """Fixed routes (page, scripts, favicon, character list, three.js unless ``cdn``) and
     the CSP allowing only this origin (and the pinned CDN in CDN mode)."""
     base = CDN_BASE if cdn else "/vendor/three/"
@@ -172,6 +184,7 @@ def build_routes(cat: Catalogue, first: int, *, cdn: bool = False, shown: Option
     listing = {"folder": str(cat.folder.path.name), "default": int(first), "three": {"version": THREE_VERSION,
                "cdn": cdn}, "options": {"root_motion": cat.options.root_motion, "alpha": cat.options.alpha,
                                         "lod": cat.options.lod}, "characters": cat.characters(),
+               "edit": None if editor is None else {"token": editor.token, "max_body": MAX_EDIT_BODY},
                # issue 23: the folder's scene objects, and the one shown alone (view BBox01.gmb)
                "objects": cat.folder.objects(), "object": None if shown is None else shown}
     routes: Dict[str, Resource] = {
@@ -191,10 +204,20 @@ def build_routes(cat: Catalogue, first: int, *, cdn: bool = False, shown: Option
         for rel, data in vendor_files().items():
             ctype = JS_TYPE if rel.endswith(".js") else "text/plain; charset=utf-8"
             routes["/vendor/three/" + rel] = Resource(data, ctype)
-    return Site(routes, csp, cdn, cat)
+    return Site(routes, csp, cdn, cat, editor=editor)
 
 
 def make_server(site: Site, host: str = "127.0.0.1", port: int = 8000, **kwargs: Any) -> ViewerServer:
     """A :class:`ViewerServer` for ``site`` (kwargs: timeout, idle_timeout, max_connections, log, ...)."""
     resolve = site.catalogue.resolve if site.catalogue is not None else None
+    ed = site.editor
+    if ed is not None:
+        models = resolve
+
+        def resolve(path: str) -> Optional[Resource]:
+            if path.startswith("/api/edit/"):
+                return ed.resolve_glb(path)
+            return models(path) if models is not None else None
+        return ViewerServer(site.routes, host, port, csp=site.csp, resolve=resolve, post=ed.handle,
+                            token_ok=ed.token_ok, max_post_bytes=MAX_EDIT_BODY, **kwargs)
     return ViewerServer(site.routes, host, port, csp=site.csp, resolve=resolve, **kwargs)
