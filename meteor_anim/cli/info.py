@@ -102,7 +102,8 @@ def folder_info(path: Path) -> Dict[str, Any]:
             entry["notes"] = [str(e)]
         chars.append(entry)
     return {"format": "folder", "path": str(path), "shared_amb": None if gf.shared_amb is None else str(gf.shared_amb),
-            "textures": sorted({p.name for p in gf.textures.values()}), "characters": chars}
+            "textures": sorted({p.name for p in gf.textures.values()}), "characters": chars,
+            "weapons": gf.weapons(), "objects": gf.objects()}
 
 
 def run_info(args: argparse.Namespace) -> int:
@@ -113,6 +114,9 @@ def run_info(args: argparse.Namespace) -> int:
                  "missing": ", ".join(c["missing"]) or "-"} for c in info["characters"]]
         notes = [n for c in info["characters"] for n in c["notes"]]
         human = f"{path}: {len(rows)} character(s)\n" + render(rows, ["character", "poses", "playable", "missing"])
+        if info["weapons"] or info["objects"]:
+            human += (f"\n{len(info['weapons'])} weapon model(s), {len(info['objects'])} scene object(s)"
+                      " (meteor-anim info FILE.gmb|.gmc|.des for one)")
         if notes:
             human += "\n\n" + "\n".join(notes)
         emit(info, args.json, human)

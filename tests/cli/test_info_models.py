@@ -36,3 +36,10 @@ def test_info_bad_gmb_is_one_line_exit_2(capsys, tmp_path: Path):
     assert main(["info", str(p)]) == 2
     err = capsys.readouterr()[1].strip()
     assert "bad.gmb @ byte 10" in err and "\n" not in err
+
+
+def test_info_folder_lists_weapons_and_objects(capsys, data_dir: Path):
+    _need(data_dir / "weapons")
+    d = _info(capsys, data_dir)
+    assert len(d["weapons"]) == 23 and "w7_15" in d["weapons"]
+    assert d["objects"] == ["BBox01", "bridge01", "Chair01", "Desk02"]
