@@ -2,6 +2,7 @@
 state().weapon; the character's own weapon first; the weapon hangs under the hand."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -90,3 +91,28 @@ def test_a_scene_object_alone(browser: Any, data_dir: Path, tmp_path: Path) -> N
     finally:
         p.close()
         srv.stop()
+
+
+def test_trail_and_hit_box_overlays(browser: Any, sample_folder: Path) -> None:
+    srv, p = _page(browser, sample_folder)
+    try:
+        row = next(r for r in json.loads(srv_get(srv, "/api/p0.json"))["poses"] if r["id"] == 295)
+        d = row["drags"][-1]
+        p.js(f"() => {V}.setWeapon('w0_90')")
+        p.js(f"() => {{ {V}.play(295, {{blend: 0}}); {V}.setSpeed(0.2); }}")
+        p.page.wait_for_function(f"() => {V}.state().time > {d['start_time'] + 0.08}", timeout=30000)
+        o = p.js(f"() => {V}.overlay({{hitBoxes: true}})")
+        assert o["trail"] and o["trailVertices"] >= 4                # a ribbon of at least two points
+        p.page.wait_for_function(f"() => {V}.state().time > {d['end_time'] + d['time'] + 0.05}", timeout=30000)
+        assert p.js(f"() => {V}.overlay()")["trailVertices"] == 0     # every point has lived its Drag.time
+        assert p.js(f"() => {V}.overlay({{trail: false}})")["trail"] is False
+        assert p.errors() == []
+    finally:
+        p.close()
+        srv.stop()
+
+
+def srv_get(srv: Any, path: str) -> str:
+    import urllib.request
+    with urllib.request.urlopen(srv.url.rstrip("/") + path, timeout=30) as r:
+        return r.read().decode("utf-8")

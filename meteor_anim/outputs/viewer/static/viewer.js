@@ -16,6 +16,7 @@ const ui = {
   mode: $('mode'), blendtime: $('blendtime'), rootmotion: $('rootmotion'), skeleton: $('skeleton'),
   wireframe: $('wireframe'), lod: $('lod'), shot: $('shot'), tip: $('tip'), play: $('play'), back: $('back'),
   fwd: $('fwd'), speed: $('speed'), loop: $('loop'), scrub: $('scrub'), clock: $('clock'), weapon: $('weapon'),
+  trail: $('trail'), hitboxes: $('hitboxes'),
 };
 const BACKGROUND = 0x282c34;
 
@@ -411,6 +412,83 @@ async function showObject(name) {
   return state();
 }
 
+// trails and hit boxes (issue 23) ---------------------------------------------------------
+// the trail: WeaponTrail's ribbon through each hand's d_wpn?S / d_wpn?E, a point per frame
+// while the pose's last Drag window is open, each living Drag.time s of the pose clock, in the
+// Drag colour at alpha 0.5 (docs/weapons.md); hit boxes: the weapon's (visible=0 / ...Box
+// parts) while an Attack window naming "weapon" is open
+const trailMat = new THREE.MeshBasicMaterial({ transparent: true, opacity: 0.5, side: THREE.DoubleSide, depthWrite: false });
+const trailMesh = new THREE.Mesh(new THREE.BufferGeometry(), trailMat);
+trailMesh.frustumCulled = false;
+trailMesh.renderOrder = 5;
+scene.add(trailMesh);
+const hitHelpers = [];
+
+function weaponParts(kind) {
+  const out = [];
+  for (const h of S.weaponObj || []) h.traverse((o) => { if (o.userData && o.userData.kind === kind) out.push(o); });
+  return out;
+}
+
+function trailEnds() {
+  const dummies = weaponParts('weapon_dummy');
+  const find = (end) => dummies.find((o) => o.name.toLowerCase().endsWith(end));
+  return ['r', 'l'].map((s) => [find(`d_wpn${s}s`), find(`d_wpn${s}e`)]).filter(([a, b]) => a && b);
+}
+
+function clearTrail() { S.trail = []; trailMesh.geometry.dispose(); trailMesh.geometry = new THREE.BufferGeometry(); S.trailVerts = 0; }
+
+function updateTrail() {
+  const rows = S.row && S.row.drags ? S.row.drags : [];
+  const d = rows.length ? rows[rows.length - 1] : null;
+  if (!ui.trail.checked || !d || d.start_time == null || !(S.weaponObj || []).length) { if (S.trailVerts) clearTrail(); return; }
+  const t = S.t;
+  if (S.trailPose !== S.row.id || t < (S.trailT ?? -1) - 1e-9) clearTrail();     // a new pose, a loop or a seek back
+  S.trailPose = S.row.id; S.trailT = t;
+  const ends = trailEnds();
+  if (!S.trail || S.trail.length !== ends.length) S.trail = ends.map(() => []);
+  if (t >= d.start_time - 1e-9 && t <= d.end_time + 1e-9) {
+    S.model.updateMatrixWorld(true);
+    ends.forEach(([a, b], i) => {
+      const pts = S.trail[i];
+      const last = pts[pts.length - 1];
+      const p = { t, a: a.getWorldPosition(new THREE.Vector3()), b: b.getWorldPosition(new THREE.Vector3()) };
+      if (last && Math.abs(last.t - t) < 1e-9) pts[pts.length - 1] = p; else pts.push(p);
+    });
+  }
+  const life = Number(d.time) || 0;
+  const pos = [], idx = [];
+  for (const pts of S.trail) {
+    while (pts.length && t - pts[0].t >= life) pts.shift();
+    const base = pos.length / 3;
+    pts.forEach((p, n) => {
+      pos.push(p.a.x, p.a.y, p.a.z, p.b.x, p.b.y, p.b.z);
+      if (n > 0) { const a = base + 2 * (n - 1), c = base + 2 * n; idx.push(a, a + 1, c, c + 1, c, a + 1); }
+    });
+  }
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.Float32BufferAttribute(pos, 3));
+  g.setIndex(idx);
+  trailMesh.geometry.dispose();
+  trailMesh.geometry = g;
+  S.trailVerts = pos.length / 3;
+  const c = d.color || [255, 255, 255];
+  trailMat.color.setRGB(c[0] / 255, c[1] / 255, c[2] / 255, THREE.SRGBColorSpace);
+}
+
+function updateHitBoxes() {
+  const t = S.t;
+  const open = !!(S.row && (S.row.attacks || []).some((a) => a.start_time != null && t >= a.start_time - 1e-9
+    && t <= a.end_time + 1e-9 && (a.bones || []).includes('weapon')));
+  const parts = ui.hitboxes.checked && open ? weaponParts('weapon_part').filter((o) => o.userData.hit_box) : [];
+  while (hitHelpers.length > parts.length) { const h = hitHelpers.pop(); scene.remove(h); h.geometry.dispose(); }
+  parts.forEach((o, i) => {
+    if (!hitHelpers[i]) { hitHelpers[i] = new THREE.BoxHelper(o, 0xff5050); scene.add(hitHelpers[i]); }
+    hitHelpers[i].setFromObject(o.children.length || o.isMesh ? o : o);
+  });
+  S.hitBoxes = parts.length;
+}
+
 async function switchLod(lod) {
   if (!S.table) return;
   const keep = { id: S.row && S.row.id, t: S.t, playing: S.playing };
@@ -580,6 +658,8 @@ async function overlay(opts = {}) {
   if (opts.skeleton != null) { ui.skeleton.checked = !!opts.skeleton; applySkeleton(); }
   if (opts.wireframe != null) { ui.wireframe.checked = !!opts.wireframe; applyWireframe(); }
   if (opts.rootMotion != null) { ui.rootmotion.checked = !!opts.rootMotion; S.offset.set(0, 0, 0); }
+  if (opts.trail != null) { ui.trail.checked = !!opts.trail; if (!opts.trail) clearTrail(); }
+  if (opts.hitBoxes != null) ui.hitboxes.checked = !!opts.hitBoxes;
   if (opts.lod != null && opts.lod !== S.lod) {
     if (![...ui.lod.options].some((o) => o.value === opts.lod)) throw new Error(`no LOD ${opts.lod} for p${S.character}`);
     ui.lod.value = opts.lod;
@@ -589,7 +669,8 @@ async function overlay(opts = {}) {
   S.model.traverse((o) => { if (o.isMesh && !S.markers.includes(o)) triangles += (o.geometry.index ? o.geometry.index.count : o.geometry.attributes.position.count) / 3; });
   pose();
   return { skeleton: ui.skeleton.checked, wireframe: ui.wireframe.checked, rootMotion: ui.rootmotion.checked,
-    lod: S.lod, triangles, position: holder.position.toArray(), height: S.height };
+    lod: S.lod, triangles, position: holder.position.toArray(), height: S.height,
+    trail: ui.trail.checked, trailVertices: S.trailVerts || 0, hitBoxes: S.hitBoxes || 0 };
 }
 
 // where each bone / dummy marker is on the canvas (CSS pixels), for scripts and tests
@@ -654,6 +735,8 @@ function frame() {
   if (S.rig && S.row) {
     advance(performance.now());
     pose();
+    updateTrail();
+    updateHitBoxes();
     ui.scrub.value = String(S.t);
     ui.clock.textContent = `${S.t.toFixed(3)} / ${S.row.duration.toFixed(3)} s` + (S.blend ? ` (${S.blend.mode} ${Math.round(100 * blendWeight())}%)` : '');
     timeline.update(S.t);
