@@ -75,13 +75,14 @@ def model_info(path: Path, obj: Any) -> Dict[str, Any]:
     des = _sibling_des(path)
     declared = (dict(zip(("objects", "dummies", "vertices", "faces"), obj.declared))
                 if isinstance(obj.declared, tuple) else dict(obj.declared))
+    n_mesh = int(declared.get("objects", len(obj.objects)))    # the .des items that are meshes, as the remake counts
     return {"textures": list(obj.textures),
             "shaders": [{"texture": s.texture, "mode": s.mode, "two_side": s.two_side, "blend": s.blend,
                          "opaque": s.opaque} for s in obj.shaders],
             "objects": [o.name for o in obj.objects],
-            "dummies": [] if des is None else [i.name for i in des.items[len(obj.objects):]],
+            "dummies": [] if des is None else [i.name for i in des.items[n_mesh:]],
             "vertices": obj.num_vertices, "faces": obj.num_faces,
-            "hidden": [] if des is None else [i.name for i in des.items[:len(obj.objects)] if not i.visible],
+            "hidden": [] if des is None else [i.name for i in des.items[:n_mesh] if not i.visible],
             "declared": declared,
             "object_details": [{"name": o.name, "vertices": o.num_vertices, "faces": o.num_faces}
                                for o in obj.objects]}

@@ -43,3 +43,10 @@ def test_info_folder_lists_weapons_and_objects(capsys, data_dir: Path):
     d = _info(capsys, data_dir)
     assert len(d["weapons"]) == 23 and "w7_15" in d["weapons"]
     assert d["objects"] == ["BBox01", "bridge01", "Chair01", "Desk02"]
+
+
+def test_info_counts_dummies_by_the_declared_objects(capsys, data_dir: Path):
+    """w10_4l.GMC declares 2 objects and holds 1: the .des's second item is still a mesh slot."""
+    d = _info(capsys, _need(data_dir / "weapons" / "w10_4l.GMC"))
+    assert d["objects"] == ["wpnHB01"] and d["dummies"] == ["d_wpnLE", "d_wpnLS"]
+    assert d["declared"]["objects"] == 2 and d["hidden"] == ["LatBox"]

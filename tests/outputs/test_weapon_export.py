@@ -79,3 +79,15 @@ def test_bad_weapon_is_one_line_exit_2(sample_folder: Path, tmp_path: Path, caps
     err = capsys.readouterr()[1].strip()
     assert "\n" not in err and ("w9_999" in err or "--weapon" in err)
     assert not (tmp_path / "p0.glb").exists()
+
+
+def test_all_exports_each_character_with_its_own_weapon(data_dir: Path, tmp_path: Path):
+    if not (data_dir / "weapons").is_dir():
+        pytest.skip("no weapons/ in the data folder")
+    from meteor_anim.outputs import ExportOptions
+    from meteor_anim.outputs.batch import export_folder
+    batch = export_folder(data_dir, tmp_path, ExportOptions(poses=[0]), jobs=1)
+    own = {r.number: r.stats.get("weapon") for r in batch.results}
+    assert own[0] is None and own[1] == "匕-焰莲"           # P0 has none in the remake's tables; P1 W1_5
+    f = GltfFile(tmp_path / "p1.glb", loader="json")
+    assert f.gltf.extras["meteor_anim"]["weapon"]["models"] == ["w1_5"]
