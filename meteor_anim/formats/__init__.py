@@ -1,4 +1,5 @@
-"""Readers and writers for the four Meteor Blade character formats.
+"""Readers and writers for the four Meteor Blade character formats (and the weapon and
+scene-object files ``.gmb``, ``.gmc``, ``.des``).
 
 One module per format; each turns bytes into a plain typed object holding numpy
 arrays (in the files' own space: right-handed, Z up) and back.  No math beyond
