@@ -12,7 +12,7 @@ import pytest
 def bad_texture_folder(sample_folder: Path, tmp_path: Path) -> Path:
     folder = tmp_path / "g"
     shutil.copytree(sample_folder, folder)
-    t = next((folder / "textures").glob("*.tga"))
+    t = folder / "textures" / "sample01.tga"        # the character's (the sample's sword has its own)
     t.write_bytes(t.read_bytes()[:5000])           # truncated TGA
     return folder
 
