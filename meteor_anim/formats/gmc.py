@@ -128,13 +128,16 @@ def _object(r: LineReader, k: int, unclosed_ok: bool = True) -> GeoObject:
 
 
 _VCOLS = [1, 2, 3, 5, 6, 7, 14, 15]
+#: the bulk path takes blocks whose lines are at most this long (a numpy bytes array is as
+#: wide as its longest word: one 64 KB word in a block would make it ~1,000x the file)
+_FAST_LINE = 512
 
 
 def _vertices_fast(r: LineReader, k: int, nv: int):
     """All of an object's vertex lines at once (numpy), or None to take the line-by-line
     path, which finds and names the first bad line."""
     block = r.block(nv)
-    if block is None:
+    if block is None or (block and max(map(len, block)) > _FAST_LINE):
         return None
     rows = [ln.split() for ln in block]
     if any(len(w) != 16 for w in rows):
@@ -157,7 +160,7 @@ def _vertices_fast(r: LineReader, k: int, nv: int):
 
 def _faces_fast(r: LineReader, k: int, nf: int, nv: int):
     block = r.block(nf)
-    if block is None:
+    if block is None or (block and max(map(len, block)) > _FAST_LINE):
         return None
     rows = [ln.split() for ln in block]
     width = len(rows[0]) if rows else 5
