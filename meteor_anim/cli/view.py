@@ -61,7 +61,8 @@ def run_view(args: argparse.Namespace) -> int:
         # a scene object (or weapon) on its own, with the .des beside it (issue 23)
         obj, args.folder = args.folder.stem, args.folder.parent
     elif not args.folder.is_dir():
-        raise MeteorError(f"{args.folder}: not a folder (or a .gmb/.gmc object file)")
+        from ..model.folder import folder_error
+        raise folder_error(args.folder)
     site = build_site(args.folder, args.character, lod=args.lod, poses=args.poses, root_motion=args.root_motion,
                       alpha=args.alpha, cdn=args.cdn, edit=args.edit, obj=obj)
     for w in site.warnings:
