@@ -91,3 +91,14 @@ def test_all_exports_each_character_with_its_own_weapon(data_dir: Path, tmp_path
     assert own[0] is None and own[1] == "匕-焰莲"           # P0 has none in the remake's tables; P1 W1_5
     f = GltfFile(tmp_path / "p1.glb", loader="json")
     assert f.gltf.extras["meteor_anim"]["weapon"]["models"] == ["w1_5"]
+
+
+def test_separate_gltf_and_split_bvh_carry_the_weapon(sample_folder: Path, tmp_path: Path):
+    out = _export(tmp_path / "g", sample_folder, "--weapon", "w0_90", "--format", "gltf", "--separate",
+                  "--poses", "0")
+    doc = json.loads((out / "p0.gltf").read_text("utf-8"))
+    assert "weapon_R" in [n["name"] for n in doc["nodes"]] and doc["extras"]["meteor_anim"]["weapon"]["models"] == ["w0_90"]
+    out = _export(tmp_path / "b", sample_folder, "--weapon", "w0_90", "--format", "bvh", "--split",
+                  "--poses", "0,140")
+    sides = sorted(out.glob("*.bvh.json"))
+    assert len(sides) == 2 and all(json.loads(p.read_text("utf-8"))["weapon"]["models"] == ["w0_90"] for p in sides)
