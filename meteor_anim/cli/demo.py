@@ -58,8 +58,9 @@ def run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.Pa
     The jobs run on their numpy ``backend``: for one small character the compiled kernels'
     first-use compilation (tens of seconds on a fresh install) would cost far more than it
     saves (benchmarks/bench_demo.py measures both)."""
+    from .._atomic import output_dir
     from ..runtime import use_backend
-    with use_backend(backend):
+    with use_backend(backend), output_dir(out_dir):     # a failed demo leaves no empty folder
         return _run_demo(out_dir, folder, character, progress, steps)
 
 
@@ -74,7 +75,6 @@ def _run_demo(out_dir: Union[str, os.PathLike], folder: Optional[Union[str, os.P
     from ..outputs.preview import PreviewOptions, gif_bytes, render_sequence
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     total = len(steps)
     n = 0
     result = DemoResult(Path(folder) if folder is not None else out / "sample", int(character))
@@ -175,11 +175,13 @@ def _simulate_step(ch: Any, out: Path, character: int) -> Tuple[Path, str]:
     jump = 151 if ch.poses is not None and any(p.id == 151 for p in ch.playable_poses()) else None
     world = World.from_scene(WALL_SCENE, "wall_scene.json")
     doc = wall_script(walk, jump)
-    res = simulate(ch, check_script(doc, "wall_script.json"), world)
+    # the synthetic walk travels by d_base: its loop wraps the loop-safe way (the game's
+    # own walks do not move d_base, and the game's wrap would step the synthetic one back)
+    res = simulate(ch, check_script(doc, "wall_script.json"), world, root="smooth")
     stick = max(abs(tk["position"][1]) for tk in res["ticks"]) < 1.0
     if stick:        # the walk's frames do not move d_base (the game's do not): walk by the stick
         doc = wall_script(walk, jump, stick=True)
-        res = simulate(ch, check_script(doc, "wall_script.json"), world)
+        res = simulate(ch, check_script(doc, "wall_script.json"), world, root="smooth")
     for name, obj in (("wall_scene.json", WALL_SCENE), ("wall_script.json", doc)):
         atomic_write_bytes(out / name, (json.dumps(obj, indent=1) + "\n").encode(), overwrite=True)
     path = out / f"p{character}_wall_jump.json"

@@ -21,6 +21,8 @@ from ._limits import MAX_ABS_FLOAT, MAX_INT, MAX_LINE_BYTES
 __all__ = ["KeptLines", "LineReader", "same_words", "num", "integer"]
 
 _BLANKS = b" \t\r\x0b\x0c"
+#: the rest of what ``bytes.decode("latin-1").split()`` treats as blanks
+_OTHER_BLANKS = bytes(c for c in range(256) if chr(c).isspace() and bytes([c]) not in b" \t\r\n\x0b\x0c")
 
 
 def _key_of(word: str) -> Optional[bytes]:
@@ -119,7 +121,10 @@ class LineReader:
 
     def _skippable(self, ln: bytes) -> bool:
         s = ln.strip(_BLANKS)
-        return not s or s.startswith(b"#")
+        if not s or s.startswith(b"#"):
+            return True
+        # a line of other blanks (\x1c-\x1f, \x85, \xa0: what str.split() splits on) has no words either
+        return not s.translate(None, _OTHER_BLANKS)
 
     def at_end(self) -> bool:
         j = self.i

@@ -149,7 +149,7 @@ def _vertices_fast(r: LineReader, k: int, nv: int):
     try:
         vals = a[:, _VCOLS].astype(np.float64)
         cols = a[:, 9:13].astype(np.int64)
-    except ValueError:
+    except (ValueError, OverflowError):     # a word too big for int64: the line-by-line path names it
         return None
     if not (np.isfinite(vals).all() and (np.abs(vals) <= MAX_ABS_FLOAT).all()
             and ((cols >= 0) & (cols <= 255)).all()):
@@ -172,7 +172,7 @@ def _faces_fast(r: LineReader, k: int, nf: int, nv: int):
     try:
         ints = a[:, 1:5].astype(np.int64)
         fn = a[:, 5:8].astype(np.float64) if width == 8 else np.full((nf, 3), np.nan)
-    except ValueError:
+    except (ValueError, OverflowError):     # a word too big for int64: the line-by-line path names it
         return None
     if nf and (ints[:, 1:].min() < 0 or ints[:, 1:].max() >= nv or np.abs(ints[:, 0]).max() >= 2 ** 31 - 1):
         return None

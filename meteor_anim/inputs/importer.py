@@ -29,7 +29,7 @@ from ..formats.pos import Pose, PosFile
 from ..model.clip import SOURCE_OWN, SOURCE_SHARED
 from ..model.skeleton import Skeleton
 from .retarget import BoneMapArg, map_joints, retarget
-from .source import read_source
+from .source import SampledRig, read_source
 from .table import carry as carry_table
 
 __all__ = ["ImportedAnimation", "import_animation", "import_files", "dummy_tags", "DEFAULT_FPS",
@@ -118,19 +118,29 @@ def _records(skeleton: Skeleton, rot: np.ndarray, pos: np.ndarray, fps: int, fir
                                dummy_positions=pos[:, dn], dummy_rotations=rot[:, dn])
 
 
+#: longest pose name written, bytes in its codec (the game's are under 70; the .pos
+#: reader's line limit is 64 KB, and a 70,000-character name was refused by the read-back
+#: check with an error naming the user's table)
+MAX_NAME_BYTES = 255
+
+
 def _check_name(name: Optional[str], codec: str) -> Optional[str]:
+    from ..errors import excerpt
     if name is None:
         return None
     name = str(name).strip()
     if not name:
         return None
     if any(ord(c) < 32 or c in "{}" for c in name):
-        raise MeteorError(f"pose name {name!r}: no control characters or braces")
+        raise MeteorError(f"pose name {excerpt(name)}: no control characters or braces")
     probe = Pose(0, name=name, name_codec=codec)
     try:
-        probe.written_name()
+        written = probe.written_name()
     except ValueError as e:
         raise MeteorError(str(e)) from None
+    if written is not None and len(written) > MAX_NAME_BYTES:
+        raise MeteorError(f"pose name {excerpt(name)}: {len(written)} bytes in {codec}; a name may have at most "
+                          f"{MAX_NAME_BYTES}")
     return name
 
 
@@ -140,7 +150,10 @@ def _fps(fps: Any) -> int:
     return int(fps)
 
 
-def import_animation(skeleton: SkeletonArg, animation_file: Union[str, "os.PathLike[str]"], *,
+AnimationArg = Union[str, "os.PathLike[str]", SampledRig]
+
+
+def import_animation(skeleton: SkeletonArg, animation_file: AnimationArg, *,
                      animation: Union[None, int, str] = None, bone_map: BoneMapArg = None,
                      fps: int = DEFAULT_FPS, first_frame: int = 1, pose_id: int = 0, name: Optional[str] = None,
                      source: int = SOURCE_OWN, name_codec: str = "big5",
@@ -229,7 +242,7 @@ def _table_codec(table: PosFile) -> str:
     return "gbk" if gbk > big5 else "big5"
 
 
-def import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: Union[str, "os.PathLike[str]"],
+def import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: AnimationArg,
                  out_amb: Union[str, "os.PathLike[str]"], *, pos: Optional[Union[str, "os.PathLike[str]"]] = None,
                  pose_id: Optional[int] = None, name: Optional[str] = None,
                  animation: Union[None, int, str] = None, append_to: Optional[Union[str, "os.PathLike[str]"]] = None,
@@ -249,7 +262,23 @@ def import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: 
     - ``pos``: a new table holding the pose, or, when the file exists and ``force`` is
       set, that table with the pose added (every other pose's bytes kept) or replaced.
     - Nothing is written unless every check passes; existing outputs need ``force``.
+    - The files read and written (``append_to``, ``out_amb``, ``pos``) are locked for the
+      whole read-modify-write (:class:`meteor_anim._atomic.locked`, a ``.NAME.lock`` beside
+      each): a second import on the same files waits, then reads the first one's result.
     """
+    from .._atomic import locked
+    with locked([out_amb, pos, append_to]):
+        return _import_files(skeleton_path, animation_file, out_amb, pos=pos, pose_id=pose_id, name=name,
+                             animation=animation, append_to=append_to, bone_map=bone_map, fps=fps, force=force,
+                             carry=carry)
+
+
+def _import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: AnimationArg,
+                  out_amb: Union[str, "os.PathLike[str]"], *, pos: Optional[Union[str, "os.PathLike[str]"]],
+                  pose_id: Optional[int], name: Optional[str], animation: Union[None, int, str],
+                  append_to: Optional[Union[str, "os.PathLike[str]"]], bone_map: BoneMapArg, fps: Optional[int],
+                  force: bool, carry: bool) -> Dict[str, Any]:
+    """:func:`import_files` under its locks: every file is read here, after they were taken."""
     from .. import formats
     out_amb = Path(out_amb)
     if out_amb.suffix.lower() != ".amb":
@@ -321,7 +350,8 @@ def import_files(skeleton_path: Union[str, "os.PathLike[str]"], animation_file: 
                 k = next((i for i, p in enumerate(table.poses) if p.id > imp.pose.id), len(table.poses))
                 table.poses.insert(k, imp.pose)
         pos_bytes = pos_mod.serialize(table)
-        back = pos_mod.parse(pos_bytes, pos_path).get(imp.pose.id)
+        # the table as it would be written (not the user's file, which is untouched)
+        back = pos_mod.parse(pos_bytes, f"{pos_path} (as it would be written)").get(imp.pose.id)
         if back != imp.pose:       # what the file carried must read back as it was carried
             raise FormatError(f"pose {imp.pose.id} does not read back as imported from {animation_file}", pos_path)
         imp.warnings.extend(_dangling(imp.pose, table, pos_path))

@@ -277,3 +277,13 @@ def test_readers_never_raise_anything_but_format_error(blob):
                 mod.parse(data, "f")
             except FormatError:
                 pass
+
+
+def test_lines_of_other_blanks_and_huge_words_found_by_the_atheris_port():
+    """A line of \\x1c (a blank to str.split) is a blank line, kept; a colour beyond int64 in
+    the bulk vertex path is a FormatError naming its line (both were Python errors)."""
+    d = _DES.replace(b"Object d_wpnRS\n{", b"Object d_wpnRS\n\x1c\n{")
+    assert des.serialize(des.parse(d)) == d
+    with pytest.raises(FormatError, match="outside") as e:
+        gmc.parse(_GMC.replace(b"c 255 255 255 255 vt 1 0", b"c 99999999999999999999999 255 255 255 vt 1 0"), "x.gmc")
+    assert e.value.line == 20
