@@ -253,7 +253,13 @@ def test_render_and_sample_say_when_a_time_was_wrapped_or_clamped(capsys, sample
     # the sampled pose is the one at the time used
     at_used = json.loads(run(capsys, "sample", sample_folder, "-c", "0", "--pose", "140", "--time",
                              f"{doc['time_used']!r}", "--json")[1])
-    assert at_used["nodes"] == doc["nodes"] and capsys.readouterr().err == ""
+    # (within float32 rounding: the runtime may have switched to its compiled backend between
+    # the two calls in a long run, and the backends differ in the last bits)
+    assert [n["name"] for n in at_used["nodes"]] == [n["name"] for n in doc["nodes"]]
+    for a, b in zip(at_used["nodes"], doc["nodes"]):
+        assert a["position"] == pytest.approx(b["position"], abs=1e-4)
+        assert a["rotation"] == pytest.approx(b["rotation"], abs=1e-5)
+    assert capsys.readouterr().err == ""
     once = next(p for p in ch.poses if p.loop_start is None and ch.is_playable(p))
     d = ch.clip(once.id).duration
     code, out, err = run(capsys, "render", sample_folder, "-c", "0", "--pose", once.id, "--time", d + 3,
