@@ -129,8 +129,9 @@ def _movie_run(data: bytes, n: int) -> Outcome:
     return movie.check_movie(data)
 
 
-TARGETS: Dict[str, Target] = {name: _reader_target(name) for name in ("bnc", "skc", "amb", "pos", "characteract", "bvh",
-                                                                          "gltf")}
+TARGETS: Dict[str, Target] = {name: _reader_target(name)
+                               for name in ("bnc", "skc", "amb", "pos", "gmb", "gmc", "des", "characteract", "bvh",
+                                            "gltf")}
 TARGETS["read"] = Target("read", _read_seeds, _read_run, "read", ("meteor_anim.formats",), selector=True,
                          needs_data=True, keep=True)
 TARGETS["script"] = Target("script", _script_seeds, _script_run, "script", ("meteor_anim.play", "meteor_anim.motion"))

@@ -16,10 +16,12 @@ __all__ = ["register", "file_info", "folder_info"]
 
 def register(sub: Any) -> None:
     p = sub.add_parser("info", help="describe a game file or a game folder",
-                       description="Counts of a .bnc/.skc/.amb/.pos file or of the combo table characteract "
-                                   "(its groups and links), or the characters of a game folder "
+                       description="Counts of a .bnc/.skc/.amb/.pos file, the textures, shaders, objects, dummies, "
+                                   "vertices and faces of a .gmb/.gmc/.des weapon or object, the groups and links of "
+                                   "the combo table characteract, or the characters of a game folder "
                                    "with the files found, what is missing and how many poses can play.")
-    p.add_argument("path", type=Path, help="a .bnc, .skc, .amb or .pos file, a characteract, or a game folder")
+    p.add_argument("path", type=Path,
+                   help="a .bnc, .skc, .amb, .pos, .gmb, .gmc or .des file, a characteract, or a game folder")
     add_json(p)
     p.set_defaults(func=run_info)
 
@@ -49,7 +51,48 @@ def file_info(path: Path) -> Dict[str, Any]:
         out["counts"] = obj.counts()
         out["groups"] = [{"row": g.row, "first": g.first, "last": g.last, "line": g.line} for g in obj.groups]
         out["links"] = [{"pose": k.source, "targets": list(k.targets), "line": k.line} for k in obj.links]
+    elif ext in ("gmb", "gmc", "des"):
+        out.update(model_info(path, obj))
     return out
+
+
+def _sibling_des(path: Path) -> Any:
+    """The ``.des`` beside a mesh (same stem, any letter case), parsed, or None."""
+    try:
+        for q in path.parent.iterdir():
+            if q.suffix.lower() == ".des" and q.stem.lower() == path.stem.lower() and q.is_file():
+                return formats.read(q)
+    except OSError:
+        return None
+    return None
+
+
+def model_info(path: Path, obj: Any) -> Dict[str, Any]:
+    """``textures``, ``shaders``, ``objects`` and ``dummies`` (names), ``vertices``, ``faces``
+    of a .gmb/.gmc (dummies from the .des beside it) or a .des (public JSON contract)."""
+    if path.suffix.lower() == ".des":
+        n_obj = obj.declared[0]
+        return {"textures": [], "shaders": [], "objects": [i.name for i in obj.items[:n_obj]],
+                "dummies": [i.name for i in obj.items[n_obj:]], "vertices": None, "faces": None,
+                "hidden": [i.name for i in obj.items if not i.visible],
+                "declared": {"objects": obj.declared[0], "dummies": obj.declared[1]},
+                "object_details": [{"name": i.name, "position": list(i.position),
+                                    "quaternion": list(i.quaternion), "visible": i.visible,
+                                    "custom": list(i.custom)} for i in obj.items]}
+    des = _sibling_des(path)
+    declared = (dict(zip(("objects", "dummies", "vertices", "faces"), obj.declared))
+                if isinstance(obj.declared, tuple) else dict(obj.declared))
+    n_mesh = int(declared.get("objects", len(obj.objects)))    # the .des items that are meshes, as the remake counts
+    return {"textures": list(obj.textures),
+            "shaders": [{"texture": s.texture, "mode": s.mode, "two_side": s.two_side, "blend": s.blend,
+                         "opaque": s.opaque} for s in obj.shaders],
+            "objects": [o.name for o in obj.objects],
+            "dummies": [] if des is None else [i.name for i in des.items[n_mesh:]],
+            "vertices": obj.num_vertices, "faces": obj.num_faces,
+            "hidden": [] if des is None else [i.name for i in des.items[:n_mesh] if not i.visible],
+            "declared": declared,
+            "object_details": [{"name": o.name, "vertices": o.num_vertices, "faces": o.num_faces}
+                               for o in obj.objects]}
 
 
 def folder_info(path: Path) -> Dict[str, Any]:
@@ -68,7 +111,8 @@ def folder_info(path: Path) -> Dict[str, Any]:
         chars.append(entry)
     return {"format": "folder", "path": str(path), "shared_amb": None if gf.shared_amb is None else str(gf.shared_amb),
             "characteract": None if gf.characteract is None else str(gf.characteract),
-            "textures": sorted({p.name for p in gf.textures.values()}), "characters": chars}
+            "textures": sorted({p.name for p in gf.textures.values()}), "characters": chars,
+            "weapons": gf.weapons(), "objects": gf.objects()}
 
 
 def _short(ids: Any, width: int = 64) -> str:
@@ -85,6 +129,9 @@ def run_info(args: argparse.Namespace) -> int:
                  "missing": ", ".join(c["missing"]) or "-"} for c in info["characters"]]
         notes = [n for c in info["characters"] for n in c["notes"]]
         human = f"{path}: {len(rows)} character(s)\n" + render(rows, ["character", "poses", "playable", "missing"])
+        if info["weapons"] or info["objects"]:
+            human += (f"\n{len(info['weapons'])} weapon model(s), {len(info['objects'])} scene object(s)"
+                      " (meteor-anim info FILE.gmb|.gmc|.des for one)")
         human += "\n\ncombo table: " + (info["characteract"] or "none (no file named characteract)")
         if notes:
             human += "\n\n" + "\n".join(notes)
@@ -98,7 +145,14 @@ def run_info(args: argparse.Namespace) -> int:
     if not path.exists():
         raise MeteorError(f"{path}: no such file or folder")
     info = file_info(path)
-    if info["format"] == "pos":
+    if info["format"] in ("gmb", "gmc", "des"):
+        human = (f"{path}: {len(info['objects'])} object(s), {len(info['dummies'])} dummies"
+                 + ("" if info["vertices"] is None else f", {info['vertices']} vertices, {info['faces']} faces")
+                 + (f"\ntextures: {', '.join(info['textures'])}" if info["textures"] else "")
+                 + f"\nobjects: {', '.join(info['objects']) or '-'}"
+                 + f"\ndummies: {', '.join(info['dummies']) or '-'}"
+                 + (f"\nhidden (visible=0): {', '.join(info['hidden'])}" if info["hidden"] else ""))
+    elif info["format"] == "pos":
         human = f"{path}: {len(info['poses'])} poses\n" + render(info["poses"], ["id", "name", "source", "start", "end"])
     elif info["format"] == "characteract":
         c = info["counts"]

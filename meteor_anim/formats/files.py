@@ -1,5 +1,6 @@
-"""Read or write any of the game's formats, choosing the module by the file's extension
-(or, for the extension-less combo table ``characteract``, by its name).
+"""Read or write any of the game's formats (the four character files, the weapon and
+object meshes ``.gmb``/``.gmc`` and their ``.des``, the combo table ``characteract``),
+choosing the module by the file's extension (by its name for the extension-less ``characteract``).
 
 Every read first checks that the path is a regular file no larger than its format's
 limit, so a link to a device or a huge file is refused before a byte is read.
@@ -17,7 +18,8 @@ from ..errors import FormatError, read_error
 __all__ = ["read", "write", "read_bytes", "open_regular", "EXTENSIONS", "NAMES", "MAX_FILE_BYTES", "format_of"]
 
 #: extension -> module name
-EXTENSIONS = {".bnc": "bnc", ".skc": "skc", ".amb": "amb", ".pos": "pos"}
+EXTENSIONS = {".bnc": "bnc", ".skc": "skc", ".amb": "amb", ".pos": "pos",
+              ".gmb": "gmb", ".gmc": "gmc", ".des": "des"}
 #: whole file name (lower case) -> module name, for files without an extension of their own
 NAMES = {"characteract": "characteract", "character.act": "characteract"}
 
@@ -39,7 +41,8 @@ def _module(path: Union[str, os.PathLike]):
 
 
 #: Largest file each reader accepts (the shared character.amb is ~12 MB, text files < 1 MB).
-MAX_FILE_BYTES = {"amb": 1 << 30, "bnc": 64 << 20, "skc": 256 << 20, "pos": 64 << 20, "characteract": 4 << 20}
+MAX_FILE_BYTES = {"amb": 1 << 30, "bnc": 64 << 20, "skc": 256 << 20, "pos": 64 << 20,
+                  "gmb": 256 << 20, "gmc": 256 << 20, "des": 64 << 20, "characteract": 4 << 20}
 
 
 _KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
@@ -98,8 +101,8 @@ def read_bytes(path: Union[str, os.PathLike], limit: int) -> bytes:
 
 
 def read(path: Union[str, os.PathLike]) -> Any:
-    """Read a .bnc, .skc, .amb, .pos or characteract file, choosing the reader by extension
-    (by name for characteract)."""
+    """Read a .bnc, .skc, .amb, .pos, .gmb, .gmc, .des or characteract file, choosing the
+    reader by extension (by name for characteract)."""
     p = Path(path)
     mod = _module(p)
     return mod.parse(read_bytes(p, MAX_FILE_BYTES[format_of(p)]), p)

@@ -29,6 +29,8 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 from .._atomic import check_output_dir, output_dir
 from ..errors import MeteorError, OutputError
 from ..model.folder import GameFolder
+from ..model.weapon import choose_weapon
+from ..play.weapons import hold
 from .bvh import export_bvh, sidecar_path
 from .files import bin_path, export_gltf_separate, incomplete, split_bvh_glob, split_bvh_path
 from .gltf import export_gltf
@@ -153,26 +155,31 @@ def export_character(folder: Union[PathLike, GameFolder], number: int, out_dir: 
     prep = prepare_export(folder, number, opts, with_mesh=opts.format != "bvh", on_selected=selected,
                           progress=step)
     ch, clips, warnings = prep.character, prep.clips, prep.warnings
+    weapon = choose_weapon(ch.folder, number, opts.weapon)     # before any write: a bad name is exit 2
+    if weapon is not None:
+        warnings = warnings + weapon.notes
+    described = None if weapon is None else weapon.describe()
+    held = None if weapon is None else hold(ch.skeleton, weapon)
     scale = opts.resolved_scale
     kept: List[str] = []
     with output_dir(out):                  # only now: the inputs were read and are usable; a failed
         if opts.split:                     # write (a full disk) leaves no empty folder behind
-            stats, paths, kept, redo_split = _export_split(ch, clips, out, opts, step)
+            stats, paths, kept, redo_split = _export_split(ch, clips, out, opts, step, weapon=described)
             redo += redo_split
             if not paths and kept:
                 return ExportResult(number=number, ok=True, skipped=True, paths=kept, kept=kept,
                                     seconds=time.perf_counter() - t0, warnings=warnings)
         elif opts.format == "bvh":
             stats = export_bvh(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
-                               overwrite=overwrite, on_built=step)
+                               overwrite=overwrite, on_built=step, weapon=described)
         elif opts.separate:
             stats = export_gltf_separate(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
-                                         overwrite=overwrite, on_built=step, alpha=opts.alpha)
+                                         overwrite=overwrite, on_built=step, alpha=opts.alpha, weapon=held)
             paths = [Path(p) for p in stats.pop("files")]
         else:
             stats = export_gltf(ch, clips, paths[0], scale=scale, root_motion=opts.root_motion,
                                 binary=opts.format == "glb", overwrite=overwrite, on_built=step,
-                                alpha=opts.alpha)
+                                alpha=opts.alpha, weapon=held)
     step()
     warnings = list(dict.fromkeys(warnings + redo + list(stats.pop("warnings", []))))
     return ExportResult(number=number, ok=True, paths=[str(p) for p in paths], animations=len(clips),
@@ -181,7 +188,8 @@ def export_character(folder: Union[PathLike, GameFolder], number: int, out_dir: 
 
 
 def _export_split(ch: Any, clips: Sequence[Any], out: Path, opts: ExportOptions,
-                  step: Callable[[], None]) -> Tuple[Dict[str, Any], List[Path], List[str], List[str]]:
+                  step: Callable[[], None], weapon: Optional[Dict[str, Any]] = None
+                  ) -> Tuple[Dict[str, Any], List[Path], List[str], List[str]]:
     """``--split``: one BVH + sidecar per clip.  Returns (stats, written paths, kept paths,
     notes on files written again).  Existing pairs are refused up front without ``force``,
     kept when complete with ``skip_existing``."""
@@ -205,7 +213,7 @@ def _export_split(ch: Any, clips: Sequence[Any], out: Path, opts: ExportOptions,
     written: List[Path] = []
     for c, pair, over in todo:
         st = export_bvh(ch, [c], pair[0], scale=opts.resolved_scale, root_motion=opts.root_motion,
-                        overwrite=opts.force or over)
+                        overwrite=opts.force or over, weapon=weapon)
         stats["bytes"] += int(st["bytes"])
         stats["frames"] += int(st["frames"])
         stats["files"] += 2

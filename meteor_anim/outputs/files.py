@@ -103,13 +103,14 @@ def separate_gltf(build: "GltfBuild", stem: str) -> Tuple[bytes, List[Tuple[str,
 
 def export_gltf_separate(character: "Character", clips: Sequence["ExportClip"], path: os.PathLike, *, scale: float,
                          root_motion: str = "keep", overwrite: bool = False,
-                         on_built: Optional[Callable[[], None]] = None, alpha: str = "mask") -> Dict[str, Any]:
+                         on_built: Optional[Callable[[], None]] = None, alpha: str = "mask",
+                         weapon: Any = None) -> Dict[str, Any]:
     """Write ``path`` (``.gltf``), its ``.bin`` and its textures as one set
     (:func:`meteor_anim._atomic.atomic_write_files`: all new or all as before); stats like
     :func:`meteor_anim.outputs.gltf.export_gltf`'s, plus ``files`` (every path, the .gltf first)."""
     from .gltf import build_gltf
     path = Path(path)
-    build = build_gltf(character, clips, scale=scale, root_motion=root_motion, alpha=alpha)
+    build = build_gltf(character, clips, scale=scale, root_motion=root_motion, alpha=alpha, weapon=weapon)
     js, files = separate_gltf(build, path.stem)
     if on_built is not None:
         on_built()

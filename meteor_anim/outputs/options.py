@@ -48,6 +48,9 @@ class ExportOptions:
     skip_existing: bool = False              # keep outputs that exist and are complete (resume a batch)
     separate: bool = False                   # gltf: buffer in .bin and textures as image files beside it
     split: bool = False                      # bvh: one file (+ sidecar) per pose
+    #: "default" (the character's own weapon, model/weapon_table.py) | "none" | a model name
+    #: or weapon-item id (model/weapon.py load_weapon)
+    weapon: str = "default"
 
     def __post_init__(self) -> None:
         if self.format not in FORMATS:
@@ -57,6 +60,8 @@ class ExportOptions:
                               f"{', '.join(ROOT_MOTION_MODES)}")
         if self.alpha not in ALPHA_MODES:
             raise MeteorError(f"unknown alpha mode {self.alpha!r}; expected one of {', '.join(ALPHA_MODES)}")
+        if not isinstance(self.weapon, str) or not self.weapon.strip():
+            raise MeteorError(f"weapon must be 'default', 'none' or a weapon name, not {self.weapon!r}")
         if self.scale is not None and not (math.isfinite(self.scale) and MIN_SCALE <= self.scale <= MAX_SCALE):
             raise MeteorError(f"scale must be a number in {MIN_SCALE:g}..{MAX_SCALE:g}, not {self.scale!r}")
         if self.skip_existing and self.force:

@@ -22,13 +22,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.conftest import real_file
+from tests.conftest import _need, real_file
 from fuzz import harness
 from fuzz.cover import run_slice
 
 #: seconds of fuzzing a target gets in the suite (after its warm-up)
 SLICE = float(os.environ.get("METEOR_FUZZ_SECONDS", "3"))
-READERS = ("bnc", "skc", "amb", "pos", "characteract", "read", "bvh", "gltf")
+READERS = ("bnc", "skc", "amb", "pos", "gmb", "gmc", "des", "characteract", "read", "bvh", "gltf")
 
 
 def _known_signatures() -> Dict[str, str]:
@@ -63,7 +63,8 @@ def _tmp() -> Path:
 def test_fuzz_reader(target: str) -> None:
     pytest.importorskip("atheris", reason="the fuzz slice runs on atheris (the test extra; CPython on Linux)")
     for name in harness.SEED_FILES[target][:1]:
-        real_file(harness.SEED_SOURCE.get(name, name))  # skip (or fail under METEOR_REQUIRE_DATA=1) without the data
+        src = harness.SEED_SOURCE.get(name, name)   # skip (or fail under METEOR_REQUIRE_DATA=1) without the data
+        _need(harness.seed_path(src)) if "/" in src else real_file(src)   # weapons/, objects/ (issue 23)
     seeds = harness.load_seeds(target)
     st = run_slice(target, SLICE, seed=zlib.crc32(target.encode()) & 0x7FFFFFFF, extra=["--fresh"])
     print(f"\n{target}: {st['inputs']} inputs, {st['accepted']} accepted, {st['rejected']} rejected, cov {st['cov']}")

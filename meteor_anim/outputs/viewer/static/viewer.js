@@ -15,7 +15,8 @@ const ui = {
   status: $('status'), character: $('character'), search: $('search'), poses: $('poses'), stage: $('stage'),
   mode: $('mode'), blendtime: $('blendtime'), rootmotion: $('rootmotion'), skeleton: $('skeleton'),
   wireframe: $('wireframe'), lod: $('lod'), shot: $('shot'), tip: $('tip'), play: $('play'), back: $('back'),
-  fwd: $('fwd'), speed: $('speed'), loop: $('loop'), scrub: $('scrub'), clock: $('clock'),
+  fwd: $('fwd'), speed: $('speed'), loop: $('loop'), scrub: $('scrub'), clock: $('clock'), weapon: $('weapon'),
+  trail: $('trail'), hitboxes: $('hitboxes'),
   playableOnly: $('playableonly'), poseCount: $('posecount'), charNote: $('charnote'),
 };
 const BACKGROUND = 0x282c34;
@@ -56,7 +57,7 @@ new ResizeObserver(resize).observe(ui.stage);
 
 // state --------------------------------------------------------------------------------------
 const S = {
-  listing: null, character: null, table: null, rows: new Map(), lod: null,
+  listing: null, character: null, table: null, rows: new Map(), lod: null, weapon: null, weaponObj: [], object: null,
   model: null, rig: null, clips: [], skeletonHelper: null, markers: [], height: 1,
   row: null, clip: -1, t: 0, speed: 1, playing: true, blend: null, last: performance.now(),
   offset: new THREE.Vector3(), rootH: new THREE.Vector2(), rootNode: -1, rootRest: new THREE.Vector3(),
@@ -130,6 +131,7 @@ function blendWeight() { return S.blend ? Math.min(Math.max(S.blend.elapsed / S.
 
 function pose() {
   const rig = S.rig;
+  if (!rig) return;                 // an object shown alone has no rig
   if (S.shownAt !== S.last) {     // keep the pose shown before this one: inertialization's rate
     if (S.shownAt !== undefined) { rig.copy(S.prevPose, S.pose); S.prevDt = ((S.last - S.shownAt) / 1000) * S.speed; }
     S.shownAt = S.last;
@@ -208,7 +210,7 @@ function state() {
   advance(performance.now());
   return {
     character: S.character, pose: S.row ? S.row.id : null, time: S.t, speed: S.speed, playing: S.playing,
-    blending: !!S.blend, blend_weight: blendWeight(),
+    blending: !!S.blend, blend_weight: blendWeight(), weapon: S.weapon ?? null, object: S.object ?? null,
     ...(editor ? { dirty: editor.dirty() } : {}),
   };
 }
@@ -258,6 +260,7 @@ async function getJSON(url) {
 }
 
 function disposeModel() {
+  disposeWeapon();
   if (!S.model) return;
   holder.remove(S.model);
   if (S.skeletonHelper) { scene.remove(S.skeletonHelper); S.skeletonHelper.dispose(); S.skeletonHelper = null; }
@@ -293,7 +296,7 @@ function frameCamera() {
   const box = meshBox(false);
   const size = box.getSize(new THREE.Vector3());
   const centre = box.getCenter(new THREE.Vector3());
-  S.height = Math.max(size.y, 0.1);
+  S.height = Math.max(S.object ? Math.max(size.x, size.y, size.z) : size.y, 0.1);   // an object: its widest side
   controls.target.copy(centre);
   camera.position.copy(centre).add(new THREE.Vector3(S.height * 0.35, S.height * 0.15, S.height * 2.6));
   camera.near = S.height / 100; camera.far = S.height * 200; camera.updateProjectionMatrix();
@@ -317,7 +320,9 @@ async function select(number) {
     S.lod = S.listing.options.lod || (entry.lods[0] ?? null);
     fillLods(entry.lods);
     await loadModel(S.lod && S.lod !== table.lod ? `/models/p${n}_${S.lod}.glb` : table.glb);
-    S.character = n; S.table = table;
+    S.character = n; S.table = table; S.object = null;
+    fillWeapons(table);
+    await setWeapon(table.weapon);             // the character's own weapon first (none when it has none)
     S.rows = new Map(table.poses.map((r) => [r.id, r]));
     S.editedClips.clear();
     S.row = null; S.blend = null; S.offset.set(0, 0, 0); S.rootH.set(S.rootRest.x, S.rootRest.z);
@@ -338,11 +343,161 @@ async function select(number) {
   return job;
 }
 
+// weapons (issue 23): a weapon GLB per model (/models/weapons/NAME.glb, groups weapon_R /
+// weapon_L) hung under the hand bones in a holder turned by the table's weapon_offsets (the
+// remake's holder: world identity at the .bnc rest pose, docs/weapons.md)
+function disposeWeapon() {
+  for (const h of S.weaponObj || []) {
+    if (h.parent) h.parent.remove(h);
+    h.traverse((o) => {
+      if (o.geometry) o.geometry.dispose();
+      for (const m of [].concat(o.material || [])) { for (const k in m) if (m[k] && m[k].isTexture) m[k].dispose(); m.dispose(); }
+    });
+  }
+  S.weaponObj = [];
+}
+
+function fillWeapons(table) {
+  ui.weapon.innerHTML = '';
+  const none = document.createElement('option'); none.value = ''; none.textContent = '(none)'; ui.weapon.appendChild(none);
+  for (const w of table.weapons || []) {
+    const o = document.createElement('option'); o.value = w; o.textContent = w + (w === table.weapon ? ' (own)' : '');
+    ui.weapon.appendChild(o);
+  }
+}
+
+async function setWeapon(name) {
+  const want = name == null || name === '' ? null : String(name);
+  if (want !== null && !(S.table && (S.table.weapons || []).includes(want))) {
+    throw new Error(`no weapon ${name} in this folder (weapons(): ${(S.table && S.table.weapons || []).join(', ') || 'none'})`);
+  }
+  const gltf = want === null ? null : await new GLTFLoader().loadAsync(`/models/weapons/${want}.glb`);
+  disposeWeapon();
+  if (gltf) {
+    for (const side of ['R', 'L']) {
+      const group = gltf.scene.getObjectByName(`weapon_${side}`);
+      const hand = S.model && S.model.getObjectByName(`d_wpn${side}`);
+      const q = S.table.weapon_offsets && S.table.weapon_offsets[side];
+      if (!group || !hand || !q) continue;
+      const h = new THREE.Group();
+      h.name = `weapon_${side}_holder`;
+      h.quaternion.set(q[0], q[1], q[2], q[3]);
+      h.add(group);
+      group.traverse((o) => { if (o.isMesh) { o.castShadow = true; o.frustumCulled = false; } });
+      hand.add(h);
+      S.weaponObj.push(h);
+    }
+  }
+  S.weapon = want;
+  ui.weapon.value = want === null ? '' : want;
+  applyWireframe();
+  return state();
+}
+
+// a scene object (or weapon) on its own (meteor-anim view BBox01.gmb): no character, no clock
+async function showObject(name) {
+  const kind = S.listing.object && S.listing.object.object === name ? S.listing.object.kind
+    : (S.listing.objects || []).includes(name) ? 'objects' : null;
+  if (!kind) throw new Error(`no object ${name} in this folder (objects(): ${(S.listing.objects || []).join(', ') || 'none'})`);
+  const gltf = await new GLTFLoader().loadAsync(`/models/${kind}/${name}.glb`);
+  disposeModel();
+  const model = gltf.scene;
+  model.traverse((o) => { if (o.isMesh) { o.castShadow = true; o.frustumCulled = false; } });
+  holder.add(model);
+  S.model = model; S.rig = null; S.row = null; S.table = null; S.markers = []; S.object = name;
+  S.offset.set(0, 0, 0);
+  frameCamera();
+  applyWireframe();
+  timeline.show(null);
+  let tris = 0;
+  model.traverse((o) => { if (o.isMesh && o.geometry.index) tris += o.geometry.index.count / 3; });
+  setStatus(`${name}: ${tris} triangles (hidden helpers not drawn)`);
+  return state();
+}
+
+// trails and hit boxes (issue 23) ---------------------------------------------------------
+// the trail: WeaponTrail's ribbon through each hand's d_wpn?S / d_wpn?E, a point per frame
+// while the pose's last Drag window is open, each living Drag.time s of the pose clock, in the
+// Drag colour at alpha 0.5 (docs/weapons.md); hit boxes: the weapon's (visible=0 / ...Box
+// parts) while an Attack window naming "weapon" is open
+const trailMat = new THREE.MeshBasicMaterial({ transparent: true, opacity: 0.5, side: THREE.DoubleSide, depthWrite: false });
+const trailMesh = new THREE.Mesh(new THREE.BufferGeometry(), trailMat);
+trailMesh.frustumCulled = false;
+trailMesh.renderOrder = 5;
+scene.add(trailMesh);
+const hitHelpers = [];
+
+function weaponParts(kind) {
+  const out = [];
+  for (const h of S.weaponObj || []) h.traverse((o) => { if (o.userData && o.userData.kind === kind) out.push(o); });
+  return out;
+}
+
+function trailEnds() {
+  const dummies = weaponParts('weapon_dummy');
+  const find = (end) => dummies.find((o) => o.name.toLowerCase().endsWith(end));
+  return ['r', 'l'].map((s) => [find(`d_wpn${s}s`), find(`d_wpn${s}e`)]).filter(([a, b]) => a && b);
+}
+
+function clearTrail() { S.trail = []; trailMesh.geometry.dispose(); trailMesh.geometry = new THREE.BufferGeometry(); S.trailVerts = 0; }
+
+function updateTrail() {
+  const rows = S.row && S.row.drags ? S.row.drags : [];
+  const d = rows.length ? rows[rows.length - 1] : null;
+  if (!ui.trail.checked || !d || d.start_time == null || !(S.weaponObj || []).length) { if (S.trailVerts) clearTrail(); return; }
+  const t = S.t;
+  if (S.trailPose !== S.row.id || t < (S.trailT ?? -1) - 1e-9) clearTrail();     // a new pose, a loop or a seek back
+  S.trailPose = S.row.id; S.trailT = t;
+  const ends = trailEnds();
+  if (!S.trail || S.trail.length !== ends.length) S.trail = ends.map(() => []);
+  if (t >= d.start_time - 1e-9 && t <= d.end_time + 1e-9) {
+    S.model.updateMatrixWorld(true);
+    ends.forEach(([a, b], i) => {
+      const pts = S.trail[i];
+      const last = pts[pts.length - 1];
+      const p = { t, a: a.getWorldPosition(new THREE.Vector3()), b: b.getWorldPosition(new THREE.Vector3()) };
+      if (last && Math.abs(last.t - t) < 1e-9) pts[pts.length - 1] = p; else pts.push(p);
+    });
+  }
+  const life = Number(d.time) || 0;
+  const pos = [], idx = [];
+  for (const pts of S.trail) {
+    while (pts.length && t - pts[0].t >= life) pts.shift();
+    const base = pos.length / 3;
+    pts.forEach((p, n) => {
+      pos.push(p.a.x, p.a.y, p.a.z, p.b.x, p.b.y, p.b.z);
+      if (n > 0) { const a = base + 2 * (n - 1), c = base + 2 * n; idx.push(a, a + 1, c, c + 1, c, a + 1); }
+    });
+  }
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.Float32BufferAttribute(pos, 3));
+  g.setIndex(idx);
+  trailMesh.geometry.dispose();
+  trailMesh.geometry = g;
+  S.trailVerts = pos.length / 3;
+  const c = d.color || [255, 255, 255];
+  trailMat.color.setRGB(c[0] / 255, c[1] / 255, c[2] / 255, THREE.SRGBColorSpace);
+}
+
+function updateHitBoxes() {
+  const t = S.t;
+  const open = !!(S.row && (S.row.attacks || []).some((a) => a.start_time != null && t >= a.start_time - 1e-9
+    && t <= a.end_time + 1e-9 && (a.bones || []).includes('weapon')));
+  const parts = ui.hitboxes.checked && open ? weaponParts('weapon_part').filter((o) => o.userData.hit_box) : [];
+  while (hitHelpers.length > parts.length) { const h = hitHelpers.pop(); scene.remove(h); h.geometry.dispose(); }
+  parts.forEach((o, i) => {
+    if (!hitHelpers[i]) { hitHelpers[i] = new THREE.BoxHelper(o, 0xff5050); scene.add(hitHelpers[i]); }
+    hitHelpers[i].setFromObject(o.children.length || o.isMesh ? o : o);
+  });
+  S.hitBoxes = parts.length;
+}
+
 async function switchLod(lod) {
   if (!S.table) return;
   const keep = { id: S.row && S.row.id, t: S.t, playing: S.playing };
   S.lod = lod;
   await loadModel(`/models/p${S.character}_${lod}.glb`);
+  await setWeapon(S.weapon);
   S.blend = null;
   if (keep.id != null) { play(keep.id, { blend: 0 }); seek(keep.t); if (!keep.playing) pause(); }
 }
@@ -513,6 +668,8 @@ async function overlay(opts = {}) {
   if (opts.skeleton != null) { ui.skeleton.checked = !!opts.skeleton; applySkeleton(); }
   if (opts.wireframe != null) { ui.wireframe.checked = !!opts.wireframe; applyWireframe(); }
   if (opts.rootMotion != null) { ui.rootmotion.checked = !!opts.rootMotion; S.offset.set(0, 0, 0); }
+  if (opts.trail != null) { ui.trail.checked = !!opts.trail; if (!opts.trail) clearTrail(); }
+  if (opts.hitBoxes != null) ui.hitboxes.checked = !!opts.hitBoxes;
   if (opts.lod != null && opts.lod !== S.lod) {
     if (![...ui.lod.options].some((o) => o.value === opts.lod)) throw new Error(`no LOD ${opts.lod} for p${S.character}`);
     ui.lod.value = opts.lod;
@@ -522,7 +679,8 @@ async function overlay(opts = {}) {
   S.model.traverse((o) => { if (o.isMesh && !S.markers.includes(o)) triangles += (o.geometry.index ? o.geometry.index.count : o.geometry.attributes.position.count) / 3; });
   pose();
   return { skeleton: ui.skeleton.checked, wireframe: ui.wireframe.checked, rootMotion: ui.rootmotion.checked,
-    lod: S.lod, triangles, position: holder.position.toArray(), height: S.height };
+    lod: S.lod, triangles, position: holder.position.toArray(), height: S.height,
+    trail: ui.trail.checked, trailVertices: S.trailVerts || 0, hitBoxes: S.hitBoxes || 0 };
 }
 
 // where each bone / dummy marker is on the canvas (CSS pixels), for scripts and tests
@@ -568,6 +726,7 @@ function wire() {
   ui.wireframe.addEventListener('change', applyWireframe);
   ui.rootmotion.addEventListener('change', () => { S.offset.set(0, 0, 0); frameCamera(); });
   ui.lod.addEventListener('change', () => switchLod(ui.lod.value).catch(report));
+  ui.weapon.addEventListener('change', () => setWeapon(ui.weapon.value || null).catch(report));
   ui.shot.addEventListener('click', screenshot);
   renderer.domElement.addEventListener('pointermove', hover);
   window.addEventListener('keydown', (ev) => {
@@ -587,6 +746,8 @@ function frame() {
   if (S.rig && S.row) {
     advance(performance.now());
     pose();
+    updateTrail();
+    updateHitBoxes();
     ui.scrub.value = String(S.t);
     ui.clock.textContent = `${S.t.toFixed(3)} / ${S.row.duration.toFixed(3)} s` + (S.blend ? ` (${S.blend.mode} ${Math.round(100 * blendWeight())}%)` : '');
     timeline.update(S.t);
@@ -619,6 +780,10 @@ export async function start() {
     })) : []),
     play: (p, opts) => play(p, opts || {}),
     pause, resume, seek, setSpeed, state,
+    weapons: () => (S.table ? [...(S.table.weapons || [])] : []),
+    setWeapon,
+    objects: () => [...(S.listing.objects || [])],
+    showObject,
     snapshot, screenshot, overlay, markers,
   };
   if (S.listing.edit) {
@@ -634,6 +799,7 @@ export async function start() {
     window.meteorViewer.edit = editor.api;
   }
   renderer.setAnimationLoop(frame);
+  if (S.listing.object) { await showObject(S.listing.object.object); return; }
   await select(S.listing.default);
   if (editor) await editor.onCharacter();
 }
