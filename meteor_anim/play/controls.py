@@ -25,8 +25,9 @@ from ..errors import MeteorError
 from ..model.combos import REASONS as PRESS_REASONS
 from ..model.combos import Choice, ComboGraph, check_weapon, parse_keys, select
 from .events import SEQUENCE_NAMES
+from .table import PlayerError
 
-__all__ = ["Controls", "PRESS_REASONS", "SEQUENCE_NAMES", "allowed_matrix"]
+__all__ = ["Controls", "KeyPresses", "PRESS_REASONS", "SEQUENCE_NAMES", "allowed_matrix"]
 
 _CODE_OF = {name: i for i, name in enumerate(SEQUENCE_NAMES) if name}
 
@@ -121,3 +122,41 @@ class Controls:
             paid = rows[got]
             self.anger[paid] = np.where(np.isnan(self.anger[paid]), np.nan, self.anger[paid] - costs[got])
         return out
+
+
+class KeyPresses:
+    """:class:`~meteor_anim.play.crowd.Crowd`'s key-press methods (a mixin: the crowd keeps its
+    combo table in ``combos`` and its :class:`Controls` in ``_controls``)."""
+
+    combos: Any
+    _controls: Any
+
+    def _rows(self, chars: Any) -> np.ndarray:      # the crowd's own (checked character indices)
+        raise NotImplementedError
+
+    @property
+    def controls(self) -> Any:
+        """The key-press state (:class:`~meteor_anim.play.controls.Controls`: weapon, anger,
+        stance per character); needs a combo table."""
+        if self._controls is None:
+            if self.combos is None:
+                raise PlayerError("no combo table: the folder has no characteract (pass combos= a ComboGraph)")
+            self._controls = Controls(self, self.combos)
+        return self._controls
+
+    def press(self, keys: str, chars: Any = None) -> np.ndarray:
+        """Press ``keys`` (the game's letters: W A S D directions relative to the facing, J
+        attack, K jump, L defence; e.g. ``"SJ"``): each character's move is the one the keys
+        pick among its pose's links (:func:`meteor_anim.model.combos.select`, with its
+        weapon, see :meth:`set_controls`), then queued as :meth:`queue` queues.  Returns the
+        move each character of ``chars`` (sorted) took, -1 for none; events ``pressed`` /
+        ``press_unanswered`` say what was picked or why not."""
+        return self.controls.press(self, keys, self._rows(chars))
+
+    def set_controls(self, chars: Any = None, *, weapon: Any = False, anger: Optional[float] = None,
+                     stance: Optional[int] = None) -> None:
+        """The weapon (a name of ``model.controls.WEAPONS``; None: no weapon, every row of the
+        key map counts), anger (NaN: not counted, the default) and heaven-lance stance
+        :meth:`press` picks with."""
+        self.controls.set(self._rows(chars), weapon=weapon, anger=anger, stance=stance)
+

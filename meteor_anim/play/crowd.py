@@ -42,6 +42,7 @@ from ..model.clock import DECIDE_AT_BLEND, DECIDE_NOW
 from ..runtime import jobs
 from . import root_motion as rm
 from .blend import Inertialization, pair_blend, ramp
+from .controls import KeyPresses
 from .events import QUEUE_REASONS, Event, EventLog, describe, rows_for
 from .mover import Mover, PlaneMover
 from .table import PlayerError, PoseTable
@@ -87,7 +88,7 @@ def _mode_code(mode: str) -> int:
     return MODES.index(mode) + 1
 
 
-class Crowd:
+class Crowd(KeyPresses):
     """``count`` characters of one :class:`~meteor_anim.model.character.Character`.
 
     Args:
@@ -364,33 +365,6 @@ class Crowd:
             self._start(cut, new, self._blend_arg(blend, cut, new, self.table.blend_cut),
                         self._mode_arg(mode, cut.size), self.time)
         return ok
-
-    @property
-    def controls(self) -> Any:
-        """The key-press state (:class:`~meteor_anim.play.controls.Controls`: weapon, anger,
-        stance per character); needs a combo table."""
-        if self._controls is None:
-            if self.combos is None:
-                raise PlayerError("no combo table: the folder has no characteract (pass combos= a ComboGraph)")
-            from .controls import Controls
-            self._controls = Controls(self, self.combos)
-        return self._controls
-
-    def press(self, keys: str, chars: Rows = None) -> np.ndarray:
-        """Press ``keys`` (the game's letters: W A S D directions relative to the facing, J
-        attack, K jump, L defence; e.g. ``"SJ"``): each character's move is the one the keys
-        pick among its pose's links (:func:`meteor_anim.model.combos.select`, with its
-        weapon, see :meth:`set_controls`), then queued as :meth:`queue` queues.  Returns the
-        move each character of ``chars`` (sorted) took, -1 for none; events ``pressed`` /
-        ``press_unanswered`` say what was picked or why not."""
-        return self.controls.press(self, keys, self._rows(chars))
-
-    def set_controls(self, chars: Rows = None, *, weapon: Any = False, anger: Optional[float] = None,
-                     stance: Optional[int] = None) -> None:
-        """The weapon (a name of ``model.controls.WEAPONS``; None: no weapon, every row of the
-        key map counts), anger (NaN: not counted, the default) and heaven-lance stance
-        :meth:`press` picks with."""
-        self.controls.set(self._rows(chars), weapon=weapon, anger=anger, stance=stance)
 
     def set_stun(self, seconds: Union[float, np.ndarray], chars: Rows = None) -> None:
         """Stun characters for ``seconds`` (PoseStatus.LockTime: a hit's TargetValue or
