@@ -306,8 +306,13 @@ def read_mesh(path: PathLike, up: Optional[str] = None, scale: Optional[float] =
         raise FormatError(f"cannot read mesh: {type(e).__name__}: {e}".splitlines()[0][:300], str(p)) from None
     if resolver.problem is not None:        # refused, though trimesh carried on without the file
         raise resolver.problem
-    v = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64).reshape(-1, 3)
-    f = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
+    v = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64)
+    f = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64)
+    if v.size % 3 or (v.ndim == 2 and v.shape[1] != 3):
+        raise FormatError(f"mesh vertices have shape {v.shape}, not (N, 3)", str(p))
+    if f.size % 3 or (f.ndim == 2 and f.shape[1] != 3):   # e.g. an OBJ of quads trimesh kept whole
+        raise FormatError(f"mesh faces have shape {f.shape}, not triangles (N, 3)", str(p))
+    v, f = v.reshape(-1, 3), f.reshape(-1, 3)
     if len(f) == 0:
         raise FormatError("mesh has no triangles", str(p))
     if len(f) > MAX_MESH_TRIANGLES:

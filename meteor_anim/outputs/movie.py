@@ -47,12 +47,16 @@ def _rgb(frames: Sequence[np.ndarray]) -> List[np.ndarray]:
     return out
 
 
+#: The frame rates a picture sequence may have (slower than one frame in 10 s is not a movie).
+MIN_FPS, MAX_FPS = 0.1, 240.0
+
+
 def encode(frames: Sequence[np.ndarray], fmt: str, fps: float = 30.0) -> bytes:
     """The bytes of ``frames`` (RGBA or RGB uint8) as ``fmt`` at ``fps`` frames a second."""
     from PIL import Image
     rgb = _rgb(frames)
-    if not (np.isfinite(fps) and 0 < fps <= 240):
-        raise MeteorError(f"fps must be in 0..240, not {fps}")
+    if not (np.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):     # a tiny fps overflows frame times
+        raise MeteorError(f"fps must be in {MIN_FPS:g}..{MAX_FPS:g}, not {fps}")
     ms = max(10, int(round(1000.0 / fps)))
     buf = io.BytesIO()
     if fmt == "png":

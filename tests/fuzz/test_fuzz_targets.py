@@ -12,15 +12,10 @@ from tests.fuzz.test_fuzz_readers import READERS, SLICE
 
 
 #: failures the slices found in code another branch is fixing: signature -> who
-KNOWN = {
-    # fps = 1e-300 passes the range check, then int(round(1000 / fps)) overflows
-    "OverflowError@movie.encode": "issue 27: outputs/movie.py (branch harden)",
-    # a tiny fps makes ffmpeg write no file, and _mp4 reads it anyway
-    "FileNotFoundError@movie._mp4": "issue 27: outputs/movie.py (branch harden)",
-    # a mesh whose faces are not triangles: reshape(-1, 3) raises ValueError
-    "ValueError@scene.read_mesh": "issue 27: motion/scene.py read_mesh (branch harden)",
-    # a 6 KB GLB made trimesh allocate 808 MB (a count taken from the file)
-    "memory@world.glb": "issue 27: world meshes through trimesh (branch harden)",
+KNOWN: dict = {
+    # (the four the slices found first are fixed: a tiny fps is refused by outputs/movie.encode
+    # (MIN_FPS), a mesh whose faces are not triangles by motion/scene.read_mesh, and a GLB that
+    # made trimesh allocate 808 MB is bounded by the world budget of issue 27)
 }
 
 

@@ -149,3 +149,21 @@ def test_simulate_from_inside_a_wall_plane_runs(sample_folder: Path, tmp_path: P
     ticks = json.loads(capsys.readouterr().out)["ticks"]
     xs = [t["position"][0] for t in ticks]
     assert all(math.isfinite(x) for x in xs) and abs(xs[-1]) > 1.0      # pushed out of the wall
+
+
+@pytest.mark.parametrize("faces", [np.arange(80).reshape(20, 4), np.arange(8)])
+def test_a_mesh_whose_faces_are_not_triangles_is_a_format_error(tmp_path: Path, monkeypatch, faces) -> None:
+    """Found by the world fuzz target: trimesh handed back faces that were not triangles (a
+    mutated OBJ) and ``reshape(-1, 3)`` raised ValueError from deep inside."""
+    import trimesh
+
+    class Loaded:
+        vertices = np.zeros((100, 3))
+
+    Loaded.faces = faces
+    monkeypatch.setattr(trimesh, "load", lambda *a, **k: Loaded())
+    path = tmp_path / "room.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(FormatError, match="not triangles") as e:
+        scene.read_mesh(path)
+    assert "room.obj" in str(e.value)
