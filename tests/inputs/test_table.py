@@ -480,7 +480,9 @@ def test_carried_attack_plays_like_the_original(sample_folder, sample_exports, t
         events, frames, rots = [], [], []
         for tick in range(70):
             if tick == 26:
-                assert pl.queue(296)               # inside the NextPose window (frames 254..270)
+                # inside the NextPose window (frames 254..270); the sample's combo table knows
+                # 295 -> 296 only, not the imported copy's new id: the timing is what is compared
+                assert pl.queue(296, allow_any=True)
             events += [(round(e.t, 6), e.kind, "self" if e.pose == pid else e.pose,
                         {k: v for k, v in e.info.items() if k != "from"})
                        for e in pl.update(1 / 60)]
